@@ -1,0 +1,120 @@
+//! The evaluation loop: whole episodes with a fixed policy, no learning.
+
+use std::ops::Range;
+
+use envs::{Env, EnvSpec, MeanStat, Metrics, derive_seed};
+
+use crate::policy::Policy;
+
+/// Seed stream of the policy, kept apart from the env's.
+const POLICY_STREAM: u64 = 1 << 63;
+
+/// The outcome of evaluating a policy.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Evaluation {
+    /// Episodes run.
+    pub episodes: u64,
+    /// Return per episode under the env's own reward structure.
+    pub training_reward: MeanStat,
+    /// The dissertation's metrics of those episodes.
+    pub metrics: Metrics,
+}
+
+impl Evaluation {
+    fn merge(&mut self, other: &Self) {
+        self.episodes += other.episodes;
+        self.training_reward.merge(&other.training_reward);
+        self.metrics.merge(&other.metrics);
+    }
+}
+
+/// Runs `episodes` episodes of `spec` with policies made by `make_policy`, split over
+/// `workers` threads. Episode `k` is seeded from `derive_seed(seed, k)` whatever the
+/// number of workers.
+pub fn evaluate<P, F>(spec: &EnvSpec, make_policy: F, episodes: u64, seed: u64, workers: usize) -> Evaluation
+where
+    P: Policy,
+    F: Fn() -> P + Sync,
+{
+    let workers = workers.clamp(1, episodes.max(1) as usize) as u64;
+    let share = episodes.div_ceil(workers);
+    let ranges: Vec<Range<u64>> =
+        (0..workers).map(|w| (w * share).min(episodes)..((w + 1) * share).min(episodes)).collect();
+    let parts: Vec<Evaluation> = std::thread::scope(|scope| {
+        let handles: Vec<_> = ranges
+            .into_iter()
+            .map(|range| scope.spawn(|| run_episodes(spec, &mut make_policy(), range, seed)))
+            .collect();
+        handles.into_iter().map(|h| h.join().expect("an evaluation worker panicked")).collect()
+    });
+    let mut parts = parts.into_iter();
+    let mut total = parts.next().expect("at least one worker");
+    parts.for_each(|part| total.merge(&part));
+    total
+}
+
+fn run_episodes(spec: &EnvSpec, policy: &mut impl Policy, episodes: Range<u64>, seed: u64) -> Evaluation {
+    let mut env = spec.build(seed);
+    let mut observation = vec![0.0; env.observation_len()];
+    let mut result =
+        Evaluation { episodes: 0, training_reward: MeanStat::default(), metrics: Metrics::for_env(&env) };
+    for k in episodes {
+        let episode_seed = derive_seed(seed, k);
+        env.reseed(episode_seed);
+        env.reset();
+        policy.begin_episode(derive_seed(episode_seed, POLICY_STREAM));
+        let mut total = 0.0;
+        loop {
+            env.observe(&mut observation);
+            let step = env.step(policy.act(&observation));
+            total += step.reward;
+            if step.done() {
+                break;
+            }
+        }
+        result.episodes += 1;
+        result.training_reward.push(total);
+        result.metrics.record(&env.episode());
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::policy::UniformRandom;
+    use envs::{EnvId, MetricsReport};
+
+    #[test]
+    fn the_split_over_workers_does_not_change_the_result() {
+        for id in [EnvId::MountainCarV2, EnvId::TempRegV40] {
+            let spec = EnvSpec::standard(id);
+            let actions = spec.build(0).action_count();
+            let one = evaluate(&spec, || UniformRandom::new(actions), 30, 5, 1);
+            let three = evaluate(&spec, || UniformRandom::new(actions), 30, 5, 3);
+            assert_eq!(one.episodes, 30);
+            assert_eq!(three.episodes, 30);
+            let (a, b) = (one.training_reward, three.training_reward);
+            assert!((a.mean().unwrap() - b.mean().unwrap()).abs() < 1e-9, "{id}");
+            assert!((a.std_error().unwrap() - b.std_error().unwrap()).abs() < 1e-9, "{id}");
+            match (one.metrics.report(), three.metrics.report()) {
+                (MetricsReport::MountainCar(x), MetricsReport::MountainCar(y)) => {
+                    assert_eq!(x.success_rate, y.success_rate);
+                    assert!((x.mean_reward.unwrap() - y.mean_reward.unwrap()).abs() < 1e-9);
+                }
+                (MetricsReport::TempReg(x), MetricsReport::TempReg(y)) => {
+                    assert!((x.control_score.unwrap() - y.control_score.unwrap()).abs() < 1e-12);
+                    assert!((x.preheat_score.unwrap() - y.preheat_score.unwrap()).abs() < 1e-12);
+                }
+                _ => panic!("families differ"),
+            }
+        }
+    }
+
+    #[test]
+    fn more_workers_than_episodes_is_fine() {
+        let spec = EnvSpec::standard(EnvId::TempRegV41);
+        let result = evaluate(&spec, || UniformRandom::new(8), 2, 0, 16);
+        assert_eq!(result.episodes, 2);
+    }
+}

@@ -1,0 +1,45 @@
+//! Env steps per second on one core, resets included: one env alone, and a batch of
+//! copies stepped in turn as an actor steps them.
+//!
+//! One env alone is latency-bound (each MountainCar step waits for the `cos` of the
+//! previous position); a batch lets the CPU overlap independent envs.
+
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
+use envs::{AnyEnv, Env, EnvId, EnvSpec};
+use std::hint::black_box;
+
+const STEPS: usize = 100_000;
+const BATCH: usize = 16;
+
+/// Steps every env of `batch` in turn until `STEPS` steps are done.
+fn run(batch: &mut [AnyEnv]) -> f64 {
+    let actions = batch[0].action_count();
+    let mut reward = 0.0;
+    for i in 0..STEPS / batch.len() {
+        // A cheap, varied action pattern: the policy's cost is not part of this.
+        let action = (i ^ (i >> 3)) % actions;
+        for env in batch.iter_mut() {
+            let step = env.step(action);
+            reward += step.reward;
+            if step.done() {
+                env.reset();
+            }
+        }
+    }
+    reward
+}
+
+fn env_steps(c: &mut Criterion) {
+    let mut group = c.benchmark_group("env_step");
+    group.throughput(Throughput::Elements(STEPS as u64));
+    for id in EnvId::ALL {
+        for size in [1, BATCH] {
+            let mut batch: Vec<AnyEnv> = (0..size as u64).map(|s| EnvSpec::standard(id).build(s)).collect();
+            group.bench_function(format!("{id}/batch-{size}"), |b| b.iter(|| black_box(run(&mut batch))));
+        }
+    }
+    group.finish();
+}
+
+criterion_group!(benches, env_steps);
+criterion_main!(benches);

@@ -1,0 +1,292 @@
+//! Env ids and scenario names as used on the command line, in configs and in logs, and
+//! the enum that builds and steps whichever env they name.
+
+use std::fmt;
+use std::str::FromStr;
+
+use serde::{Deserialize, Serialize};
+
+use crate::env::{Env, Step};
+use crate::mountain_car::{MountainCar, MountainCarEpisode, MountainCarReward, MountainCarScenario};
+use crate::tempreg::{TempReg, TempRegEpisode, TempRegReward, TempRegScenario};
+
+/// The five env ids: an environment together with its reward structure.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum EnvId {
+    /// MountainCar with the MCV1 reward.
+    #[serde(rename = "mountaincar-v1")]
+    MountainCarV1,
+    /// MountainCar with the MCV2 reward.
+    #[serde(rename = "mountaincar-v2")]
+    MountainCarV2,
+    /// Temperature regulation with the V4.0 reward.
+    #[serde(rename = "tempreg-v4.0")]
+    TempRegV40,
+    /// Temperature regulation with the V4.1 reward.
+    #[serde(rename = "tempreg-v4.1")]
+    TempRegV41,
+    /// Temperature regulation with the V4.2 reward.
+    #[serde(rename = "tempreg-v4.2")]
+    TempRegV42,
+}
+
+impl EnvId {
+    /// Every env id.
+    pub const ALL: [Self; 5] =
+        [Self::MountainCarV1, Self::MountainCarV2, Self::TempRegV40, Self::TempRegV41, Self::TempRegV42];
+
+    /// The id as written on the command line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::MountainCarV1 => "mountaincar-v1",
+            Self::MountainCarV2 => "mountaincar-v2",
+            Self::TempRegV40 => "tempreg-v4.0",
+            Self::TempRegV41 => "tempreg-v4.1",
+            Self::TempRegV42 => "tempreg-v4.2",
+        }
+    }
+
+    /// Which environment family the id belongs to.
+    pub fn family(self) -> Family {
+        match self {
+            Self::MountainCarV1 | Self::MountainCarV2 => Family::MountainCar,
+            Self::TempRegV40 | Self::TempRegV41 | Self::TempRegV42 => Family::TempReg,
+        }
+    }
+
+    /// Names of the scenarios this env can run.
+    pub fn scenario_names(self) -> Vec<&'static str> {
+        match self.family() {
+            Family::MountainCar => MountainCarScenario::ALL.iter().map(|s| s.name()).collect(),
+            Family::TempReg => TempRegScenario::ALL.iter().map(|s| s.name()).collect(),
+        }
+    }
+}
+
+impl fmt::Display for EnvId {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(self.name())
+    }
+}
+
+impl FromStr for EnvId {
+    type Err = SpecError;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        Self::ALL.into_iter().find(|id| id.name() == s).ok_or_else(|| SpecError::UnknownEnv(s.to_owned()))
+    }
+}
+
+/// The two environments of the dissertation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub enum Family {
+    /// Chapter 3.
+    MountainCar,
+    /// Chapter 4.
+    TempReg,
+}
+
+/// A scenario of either family.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Scenario {
+    /// A MountainCar scenario.
+    MountainCar(MountainCarScenario),
+    /// A temperature-regulation scenario.
+    TempReg(TempRegScenario),
+}
+
+impl Scenario {
+    /// The scenario's name.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::MountainCar(s) => s.name(),
+            Self::TempReg(s) => s.name(),
+        }
+    }
+}
+
+/// A bad env id or scenario name, with what would have been accepted.
+#[derive(Clone, Debug, PartialEq, Eq, thiserror::Error)]
+pub enum SpecError {
+    /// Not one of [`EnvId::ALL`].
+    #[error(
+        "unknown env '{0}'; expected one of: mountaincar-v1, mountaincar-v2, tempreg-v4.0, tempreg-v4.1, tempreg-v4.2"
+    )]
+    UnknownEnv(String),
+    /// Not a scenario of that env.
+    #[error("unknown scenario '{name}' for {env}; expected one of: {}", env.scenario_names().join(", "))]
+    UnknownScenario {
+        /// The env asked for.
+        env: EnvId,
+        /// The rejected name.
+        name: String,
+    },
+}
+
+/// An env id with a scenario: everything needed to build an env.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct EnvSpec {
+    /// Environment and reward structure.
+    pub id: EnvId,
+    /// Test scenario.
+    pub scenario: Scenario,
+}
+
+impl EnvSpec {
+    /// Looks up `scenario` among the scenarios of `id`.
+    ///
+    /// # Errors
+    /// If the name is not a scenario of that env.
+    pub fn new(id: EnvId, scenario: &str) -> Result<Self, SpecError> {
+        let unknown = || SpecError::UnknownScenario { env: id, name: scenario.to_owned() };
+        let scenario = match id.family() {
+            Family::MountainCar => Scenario::MountainCar(
+                *MountainCarScenario::ALL.iter().find(|s| s.name() == scenario).ok_or_else(unknown)?,
+            ),
+            Family::TempReg => Scenario::TempReg(
+                *TempRegScenario::ALL.iter().find(|s| s.name() == scenario).ok_or_else(unknown)?,
+            ),
+        };
+        Ok(Self { id, scenario })
+    }
+
+    /// The env on its standard scenario.
+    pub fn standard(id: EnvId) -> Self {
+        Self::new(id, "standard").expect("every env has a standard scenario")
+    }
+
+    /// Builds the env with its first episode drawn from `seed`.
+    pub fn build(&self, seed: u64) -> AnyEnv {
+        match (self.id, self.scenario) {
+            (EnvId::MountainCarV1 | EnvId::MountainCarV2, Scenario::MountainCar(s)) => {
+                let reward = if self.id == EnvId::MountainCarV1 {
+                    MountainCarReward::V1
+                } else {
+                    MountainCarReward::V2
+                };
+                AnyEnv::MountainCar(MountainCar::new(s.params(), reward, seed))
+            }
+            (EnvId::TempRegV40 | EnvId::TempRegV41 | EnvId::TempRegV42, Scenario::TempReg(s)) => {
+                let reward = match self.id {
+                    EnvId::TempRegV40 => TempRegReward::V40,
+                    EnvId::TempRegV41 => TempRegReward::V41,
+                    _ => TempRegReward::V42,
+                };
+                AnyEnv::TempReg(TempReg::new(s.params(), reward, seed))
+            }
+            _ => unreachable!("EnvSpec::new pairs every id with a scenario of its own family"),
+        }
+    }
+}
+
+impl fmt::Display for EnvSpec {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{}/{}", self.id, self.scenario.name())
+    }
+}
+
+/// Either environment, dispatched by a match instead of a virtual call so a batch of
+/// them steps without indirection.
+#[derive(Clone, Debug)]
+pub enum AnyEnv {
+    /// A MountainCar env.
+    MountainCar(MountainCar),
+    /// A temperature-regulation env.
+    TempReg(TempReg),
+}
+
+/// What the episode so far did, for the metrics.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum EpisodeSummary {
+    /// A MountainCar episode.
+    MountainCar(MountainCarEpisode),
+    /// A temperature-regulation episode.
+    TempReg(TempRegEpisode),
+}
+
+impl AnyEnv {
+    /// The current episode's summary.
+    pub fn episode(&self) -> EpisodeSummary {
+        match self {
+            Self::MountainCar(e) => EpisodeSummary::MountainCar(e.episode()),
+            Self::TempReg(e) => EpisodeSummary::TempReg(e.episode()),
+        }
+    }
+}
+
+macro_rules! dispatch {
+    ($self:ident, $env:ident => $body:expr) => {
+        match $self {
+            AnyEnv::MountainCar($env) => $body,
+            AnyEnv::TempReg($env) => $body,
+        }
+    };
+}
+
+impl Env for AnyEnv {
+    fn observation_len(&self) -> usize {
+        dispatch!(self, e => e.observation_len())
+    }
+
+    fn action_count(&self) -> usize {
+        dispatch!(self, e => e.action_count())
+    }
+
+    fn reseed(&mut self, seed: u64) {
+        dispatch!(self, e => e.reseed(seed))
+    }
+
+    fn reset(&mut self) {
+        dispatch!(self, e => e.reset())
+    }
+
+    fn step(&mut self, action: usize) -> Step {
+        dispatch!(self, e => e.step(action))
+    }
+
+    fn observe(&self, out: &mut [f32]) {
+        dispatch!(self, e => e.observe(out))
+    }
+
+    fn observe_exact(&self, out: &mut [f64]) {
+        dispatch!(self, e => e.observe_exact(out))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn ids_round_trip_through_their_names() {
+        for id in EnvId::ALL {
+            assert_eq!(id.name().parse::<EnvId>(), Ok(id));
+            assert_eq!(id.to_string(), id.name());
+        }
+    }
+
+    #[test]
+    fn unknown_names_list_the_choices() {
+        let err = "cartpole".parse::<EnvId>().unwrap_err().to_string();
+        assert!(err.contains("'cartpole'") && err.contains("tempreg-v4.1"), "{err}");
+        let err = EnvSpec::new(EnvId::TempRegV41, "steep").unwrap_err().to_string();
+        assert!(err.contains("'steep'") && err.contains("switch-144"), "{err}");
+        let err = EnvSpec::new(EnvId::MountainCarV2, "hot").unwrap_err().to_string();
+        assert!(err.contains("mirrored"), "{err}");
+    }
+
+    #[test]
+    fn every_scenario_of_every_env_builds() {
+        for id in EnvId::ALL {
+            for name in id.scenario_names() {
+                let spec = EnvSpec::new(id, name).unwrap();
+                let mut env = spec.build(1);
+                let mut obs = vec![0.0; env.observation_len()];
+                env.observe(&mut obs);
+                let step = env.step(env.action_count() - 1);
+                assert!(step.reward.is_finite(), "{spec}");
+                assert_eq!(spec.to_string(), format!("{}/{name}", id.name()));
+            }
+        }
+    }
+}

@@ -1,0 +1,58 @@
+//! `launcher`: the one command of the project. It turns flags into work: today it
+//! evaluates fixed policies (`eval`), prints exact trajectories (`rollout`), and runs the
+//! main job; training, the distributed actor–learner, experiments and benchmarks plug in
+//! here as they land.
+//!
+//! Design decision: bad input is a usage error with exit code 2, printed the way clap
+//! prints its own, and it is caught before any work starts; failures while working exit
+//! with 1.
+
+mod cli;
+mod eval;
+mod rollout;
+
+use std::process::ExitCode;
+
+use clap::{CommandFactory, Parser, error::ErrorKind};
+use cli::{Cli, Command};
+
+/// Input the user must fix; reported like clap's own errors, with exit code 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let subcommand = cli.command.as_ref().map(Command::name);
+    let result = match cli.command {
+        Some(Command::Rollout(args)) => rollout::run(&args),
+        Some(Command::Eval(args)) => eval::run(&args),
+        None => eval::run_main_job(&cli.run),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(err) => match err.downcast_ref::<UsageError>() {
+            Some(usage) => usage_error(subcommand, &usage.0),
+            None => {
+                eprintln!("error: {err:#}");
+                ExitCode::FAILURE
+            }
+        },
+    }
+}
+
+/// Prints `message` with the usage of the subcommand it concerns and exits with code 2.
+fn usage_error(subcommand: Option<&str>, message: &str) -> ! {
+    let mut command = Cli::command();
+    command.build();
+    let command = match subcommand.and_then(|name| command.find_subcommand_mut(name)) {
+        Some(sub) => sub.clone(),
+        None => command,
+    };
+    command.clone().error(ErrorKind::InvalidValue, message).exit()
+}
+
+/// Resolves an env id and scenario name into a spec, or a usage error naming the choices.
+pub fn env_spec(id: envs::EnvId, scenario: &str) -> anyhow::Result<envs::EnvSpec> {
+    envs::EnvSpec::new(id, scenario).map_err(|e| UsageError(e.to_string()).into())
+}

@@ -1,0 +1,180 @@
+//! The command line as a user meets it: output formats, and errors with exit code 2.
+
+use std::process::{Command, Output};
+
+use envs::{Env, EnvId, EnvSpec, MountainCar, MountainCarReward, MountainCarScenario};
+use serde_json::Value;
+
+fn launcher(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_launcher")).args(args).output().expect("launcher runs")
+}
+
+fn stdout_lines(output: &Output) -> Vec<Value> {
+    assert!(output.status.success(), "stderr: {}", String::from_utf8_lossy(&output.stderr));
+    String::from_utf8(output.stdout.clone())
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap_or_else(|e| panic!("{e}: {l}")))
+        .collect()
+}
+
+fn numbers(v: &Value) -> Vec<f64> {
+    v.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()).collect()
+}
+
+#[test]
+fn mountaincar_rollout_prints_exact_states() {
+    for start in [["--start", "-0.5,0"], ["--start=-0.5,0", "--scenario=standard"]] {
+        let mut args = vec!["rollout", "--env", "mountaincar-v2"];
+        args.extend(start);
+        args.extend(["--actions", "2,0,1,2"]);
+        let output = launcher(&args);
+        let lines = stdout_lines(&output);
+        assert_eq!(lines.len(), 4);
+        let first_line = String::from_utf8_lossy(&output.stdout).lines().next().unwrap().to_owned();
+        let keys = [
+            "\"t\":",
+            "\"obs\":",
+            "\"action\":",
+            "\"reward\":",
+            "\"next_obs\":",
+            "\"terminated\":",
+            "\"truncated\":",
+        ];
+        let positions: Vec<usize> = keys.iter().map(|k| first_line.find(k).expect(k)).collect();
+        assert!(positions.is_sorted() && positions[0] == 1, "key order of {first_line}");
+        let mut env = MountainCar::new(MountainCarScenario::Standard.params(), MountainCarReward::V2, 0);
+        env.reset_to(-0.5, 0.0).unwrap();
+        for (t, (line, action)) in lines.iter().zip([2, 0, 1, 2]).enumerate() {
+            assert_eq!(line.as_object().unwrap().len(), keys.len());
+            let (x, v) = env.state();
+            assert_eq!(numbers(&line["obs"]), [x, v]);
+            let step = env.step(action);
+            let (x, v) = env.state();
+            assert_eq!(line["t"], t);
+            assert_eq!(line["action"], action);
+            assert_eq!(numbers(&line["next_obs"]), [x, v], "full f64 precision");
+            assert_eq!(line["reward"].as_f64().unwrap(), step.reward);
+            assert_eq!(line["terminated"], false);
+            assert_eq!(line["truncated"], false);
+        }
+    }
+}
+
+#[test]
+fn rollout_stops_when_the_episode_ends() {
+    let output =
+        launcher(&["rollout", "--env", "mountaincar-v1", "--start", "0.49,0.02", "--actions", "2,2,2"]);
+    let lines = stdout_lines(&output);
+    assert_eq!(lines.len(), 1);
+    assert_eq!(lines[0]["terminated"], true);
+    assert!(String::from_utf8_lossy(&output.stderr).contains("2 remaining actions were not taken"));
+}
+
+#[test]
+fn tempreg_rollout_comes_from_the_seed() {
+    let args = ["rollout", "--env", "tempreg-v4.1", "--seed", "3", "--actions", "4,5,0"];
+    let first = stdout_lines(&launcher(&args));
+    assert_eq!(first, stdout_lines(&launcher(&args)), "same seed, same rollout");
+    let env = EnvSpec::standard(EnvId::TempRegV41).build(3);
+    let mut obs = [0.0; 9];
+    env.observe_exact(&mut obs);
+    assert_eq!(numbers(&first[0]["obs"]), obs);
+    assert_eq!(numbers(&first[0]["obs"])[5], 24.0);
+    let after = numbers(&first[1]["next_obs"]);
+    assert_eq!(after[5], 22.0, "countdown");
+    assert_eq!(after[6..], [1.0, 0.0, 1.0], "flags are the bits of action 5");
+    let other =
+        stdout_lines(&launcher(&["rollout", "--env", "tempreg-v4.1", "--seed", "4", "--actions", "0"]));
+    assert_ne!(other[0]["obs"], first[0]["obs"]);
+}
+
+#[test]
+fn eval_json_has_the_mountaincar_keys() {
+    let args = ["eval", "--env", "mountaincar-v1", "--policy", "energy-pump", "--episodes", "200", "--json"];
+    let lines = stdout_lines(&launcher(&args));
+    assert_eq!(lines.len(), 1);
+    let r = &lines[0];
+    assert_eq!(r["episodes"], 200);
+    assert_eq!(r["success_rate"], 1.0);
+    let mean = r["mean_reward"].as_f64().unwrap();
+    assert!((-200.0..-80.0).contains(&mean), "{mean}");
+    assert_eq!(r["buckets"].as_array().unwrap().len(), 4);
+    let in_buckets: u64 =
+        r["buckets"].as_array().unwrap().iter().map(|b| b["episodes"].as_u64().unwrap()).sum();
+    assert_eq!(in_buckets, 200);
+}
+
+#[test]
+fn eval_json_has_the_temperature_keys_as_fractions() {
+    let args = ["eval", "--env", "tempreg-v4.0", "--scenario", "fast-small", "--policy", "random"];
+    let lines = stdout_lines(&launcher(&[&args[..], &["--episodes", "20", "--json"]].concat()));
+    let r = &lines[0];
+    assert_eq!(r["episodes"], 20);
+    assert_eq!(r["scenario"], "fast-small");
+    for key in ["control_score", "preheat_score", "heater", "cooler", "window", "energy_per_step"] {
+        let share = r[key].as_f64().unwrap_or_else(|| panic!("{key} missing"));
+        assert!((0.0..=1.0).contains(&share), "{key} = {share}");
+    }
+    // A random policy switches each component on about half the time.
+    assert!((r["heater"].as_f64().unwrap() - 0.5).abs() < 0.05);
+}
+
+#[test]
+fn eval_table_and_the_main_job() {
+    let output = launcher(&[
+        "eval",
+        "--env",
+        "mountaincar-v2",
+        "--scenario",
+        "steep",
+        "--policy",
+        "random",
+        "--episodes",
+        "10",
+    ]);
+    let text = String::from_utf8(output.stdout).unwrap();
+    assert!(output.status.success());
+    assert!(text.contains("mountaincar-v2/steep") && text.contains("mean reward (MCV1)"), "{text}");
+
+    let output = launcher(&["--actors", "2", "--env", "tempreg-v4.1", "--episodes", "4"]);
+    assert!(output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("training is not implemented yet"));
+    assert!(String::from_utf8(output.stdout).unwrap().contains("control score"));
+}
+
+#[test]
+fn bad_input_is_a_usage_error_with_exit_code_2() {
+    let cases: &[(&[&str], &str)] = &[
+        (&["rollout", "--env", "cartpole", "--actions", "1"], "cartpole"),
+        (
+            &["rollout", "--env", "mountaincar-v1", "--scenario", "hot", "--actions", "1"],
+            "unknown scenario 'hot'",
+        ),
+        (&["rollout", "--env", "mountaincar-v1", "--start", "-0.5", "--actions", "1"], "POSITION,VELOCITY"),
+        (&["rollout", "--env", "mountaincar-v1", "--start", "x,0", "--actions", "1"], "POSITION,VELOCITY"),
+        (&["rollout", "--env", "mountaincar-v1", "--start", "-2,0", "--actions", "1"], "off the track"),
+        (&["rollout", "--env", "mountaincar-v1", "--start", "-0.5,0.1", "--actions", "1"], "velocity"),
+        (&["rollout", "--env", "mountaincar-v1", "--actions", "0,3"], "action 3 (entry 1) is out of range"),
+        (&["rollout", "--env", "tempreg-v4.2", "--actions", "8"], "valid actions are 0..=7"),
+        (&["rollout", "--env", "tempreg-v4.2", "--actions", "-1"], "-1"),
+        (
+            &["rollout", "--env", "tempreg-v4.2", "--start", "1,0", "--actions", "1"],
+            "--start applies to mountaincar",
+        ),
+        (&["rollout", "--env", "tempreg-v4.2"], "--actions"),
+        (&["eval", "--env", "tempreg-v4.1", "--policy", "energy-pump"], "MountainCar policy"),
+        (&["eval", "--env", "tempreg-v4.1", "--policy", "greedy"], "greedy"),
+        (&["eval", "--env", "tempreg-v4.1", "--policy", "random", "--episodes", "0"], "--episodes"),
+        (&["--env", "tempreg-v4.1", "--scenario", "mirrored"], "unknown scenario 'mirrored'"),
+        (&["--actors", "0"], "--actors"),
+        (&["--bogus"], "--bogus"),
+    ];
+    for (args, expected) in cases {
+        let output = launcher(args);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{args:?}: expected '{expected}' in {stderr}");
+        assert!(output.stdout.is_empty(), "{args:?} printed before failing");
+    }
+}

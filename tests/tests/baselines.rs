@@ -1,0 +1,83 @@
+//! Cross-crate checks of the envs through the actor's policies and evaluation loop.
+
+use actor::{EnergyPump, Policy, evaluate};
+use envs::{Env, EnvId, EnvSpec, EpisodeSummary, MetricsReport, MountainCarScenario};
+
+/// The energy pump is MountainCar's sanity baseline: from every standard start it must
+/// reach the goal within the 200-step limit.
+#[test]
+fn energy_pump_reaches_the_goal_from_every_standard_start() {
+    let spec = EnvSpec::standard(EnvId::MountainCarV1);
+    let params = MountainCarScenario::Standard.params();
+    let starts = 2001;
+    let mut worst = 0;
+    for k in 0..starts {
+        let start =
+            params.start_low + (params.start_high - params.start_low) * k as f64 / (starts - 1) as f64;
+        let envs::AnyEnv::MountainCar(mut car) = spec.build(0) else { unreachable!() };
+        car.reset_to(start, 0.0).unwrap();
+        let mut obs = [0.0f32; 2];
+        let mut pump = EnergyPump;
+        loop {
+            car.observe(&mut obs);
+            if car.step(pump.act(&obs)).done() {
+                break;
+            }
+        }
+        let episode = car.episode();
+        assert!(episode.reached_goal, "no goal from {start} in {} steps", episode.steps);
+        worst = worst.max(episode.steps);
+    }
+    assert!(worst < 200, "worst case {worst} steps");
+}
+
+#[test]
+fn energy_pump_evaluation_succeeds_on_every_episode() {
+    let result = evaluate(&EnvSpec::standard(EnvId::MountainCarV2), || EnergyPump, 1000, 3, 2);
+    let MetricsReport::MountainCar(report) = result.metrics.report() else { panic!("MountainCar report") };
+    assert_eq!(report.success_rate, Some(1.0));
+    assert!(report.buckets.iter().all(|b| b.success_rate == Some(1.0) && b.episodes > 150));
+}
+
+/// The env's episode summary agrees with a recount made from the observations alone.
+#[test]
+fn temperature_metrics_agree_with_a_recount_from_observations() {
+    for scenario in ["standard", "switch-12", "fast-small", "hot"] {
+        let spec = EnvSpec::new(EnvId::TempRegV40, scenario).unwrap();
+        let mut env = spec.build(17);
+        let mut obs = [0.0; 9];
+        let (mut in_target, mut switches, mut preheated, mut heater) = (0, 0, 0, 0);
+        let mut t = 0usize;
+        loop {
+            env.observe_exact(&mut obs);
+            let (target, countdown) = (obs[3], obs[5]);
+            // A crude thermostat, so the counts are not all zero.
+            let action = if obs[0] < target { 4 } else { 2 } | usize::from(t.is_multiple_of(3));
+            heater += usize::from(action & 4 != 0);
+            let step = env.step(action);
+            env.observe_exact(&mut obs);
+            in_target += usize::from((obs[0] - target).abs() <= 0.5);
+            if countdown == 1.0 {
+                switches += 1;
+                preheated += usize::from((obs[0] - obs[3]).abs() <= 0.5);
+            }
+            t += 1;
+            if step.done() {
+                break;
+            }
+        }
+        let EpisodeSummary::TempReg(e) = env.episode() else { panic!("temperature summary") };
+        assert_eq!(e.steps as usize, t, "{scenario}");
+        assert_eq!(
+            (
+                e.in_target_steps as usize,
+                e.switches as usize,
+                e.preheated_switches as usize,
+                e.heater_steps as usize
+            ),
+            (in_target, switches, preheated, heater),
+            "{scenario}"
+        );
+        assert!(in_target > 0, "{scenario}: the thermostat should hold the target sometimes");
+    }
+}
