@@ -830,6 +830,25 @@ mod tests {
     }
 
     #[test]
+    fn a_seed_fixes_the_whole_episode() {
+        let run = |seed| {
+            let mut env = TempReg::new(TempRegScenario::Standard.params(), TempRegReward::V40, seed);
+            let mut trace = Vec::new();
+            let mut obs = [0.0; OBSERVATION_LEN];
+            for t in 0..2 * 288 {
+                env.observe_exact(&mut obs);
+                trace.extend(obs);
+                if env.step(t % ACTIONS).truncated {
+                    env.reset();
+                }
+            }
+            trace
+        };
+        assert_eq!(run(31), run(31));
+        assert_ne!(run(31), run(32));
+    }
+
+    #[test]
     fn hot_scenario_starts_inside_at_50() {
         let mut env = TempReg::new(TempRegScenario::Hot.params(), TempRegReward::V40, 2);
         for _ in 0..20 {
