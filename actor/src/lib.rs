@@ -21,6 +21,10 @@
 
 mod evaluate;
 mod policy;
+mod qfunction;
+mod training;
 
 pub use evaluate::{Evaluation, evaluate};
 pub use policy::{EnergyPump, Policy, UniformRandom};
+pub use qfunction::QFunction;
+pub use training::{LinearSchedule, TrainingActor};

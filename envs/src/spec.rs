@@ -86,6 +86,26 @@ pub enum Family {
     TempReg,
 }
 
+impl Family {
+    /// The standard range of each observation value. Networks derive their fixed input
+    /// scaling from these and keep it in every scenario, so values outside the training
+    /// range (a countdown of 144, a hot climate) reach the network as such.
+    pub fn observation_ranges(self) -> Vec<(f32, f32)> {
+        match self {
+            // Position over the standard track, velocity over Gymnasium's speed limit.
+            Self::MountainCar => vec![(-1.2, 0.6), (-0.07, 0.07)],
+            Self::TempReg => {
+                let temperature = (-11.0, 30.0);
+                let outside = (-6.0, 25.0);
+                // The countdown over the standard switch interval, so its last steps stay apart.
+                let countdown = (1.0, 24.0);
+                let flag = (0.0, 1.0);
+                vec![temperature, outside, outside, temperature, temperature, countdown, flag, flag, flag]
+            }
+        }
+    }
+}
+
 /// A scenario of either family.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Scenario {
@@ -204,6 +224,16 @@ pub enum EpisodeSummary {
     TempReg(TempRegEpisode),
 }
 
+impl EpisodeSummary {
+    /// Steps the episode has taken.
+    pub fn steps(&self) -> u32 {
+        match self {
+            Self::MountainCar(e) => e.steps,
+            Self::TempReg(e) => e.steps,
+        }
+    }
+}
+
 impl AnyEnv {
     /// The current episode's summary.
     pub fn episode(&self) -> EpisodeSummary {
@@ -281,6 +311,7 @@ mod tests {
             for name in id.scenario_names() {
                 let spec = EnvSpec::new(id, name).unwrap();
                 let mut env = spec.build(1);
+                assert_eq!(id.family().observation_ranges().len(), env.observation_len());
                 let mut obs = vec![0.0; env.observation_len()];
                 env.observe(&mut obs);
                 let step = env.step(env.action_count() - 1);

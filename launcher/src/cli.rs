@@ -2,7 +2,11 @@
 
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use std::path::PathBuf;
+
 use envs::EnvId;
+
+use crate::config::Preset;
 
 /// Train and evaluate DQN-family agents on the dissertation's shaped-reward tasks.
 #[derive(Debug, Parser)]
@@ -48,24 +52,96 @@ pub struct EnvArgs {
     pub scenario: String,
 }
 
-/// The main job. Until training lands it evaluates a random policy.
+/// The main job: train an agent.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Actor workers running episodes in parallel.
-    #[arg(long, default_value_t = 2, value_parser = clap::value_parser!(u64).range(1..=1024))]
-    pub actors: u64,
-    /// Environment and reward structure.
-    #[arg(long, default_value = "tempreg-v4.1", value_parser = env_id_parser())]
-    pub env: EnvId,
-    /// Test scenario of that env.
-    #[arg(long, default_value = "standard")]
-    pub scenario: String,
-    /// Episodes to run.
-    #[arg(long, default_value_t = 100, value_parser = clap::value_parser!(u64).range(1..))]
-    pub episodes: u64,
-    /// Seed of the whole run.
-    #[arg(long, default_value_t = 0)]
-    pub seed: u64,
+    /// Run the actors and the learner in this process, over in-process channels (the
+    /// distributed mode over shared memory is not built yet, so this is also what runs
+    /// without the flag).
+    #[arg(long)]
+    pub single_process: bool,
+    /// Actor components, each stepping --envs-per-actor env copies [preset: 1].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub actors: Option<u32>,
+    /// Environment and reward structure [default: tempreg-v4.1, or the --config file's].
+    #[arg(long, value_parser = env_id_parser())]
+    pub env: Option<EnvId>,
+    /// Scenario to train on [default: standard].
+    #[arg(long)]
+    pub scenario: Option<String>,
+    /// Hyper-parameter preset [default: the env's final preset].
+    #[arg(long, value_enum)]
+    pub preset: Option<Preset>,
+    /// TOML file whose keys override the preset (unknown keys are rejected); flags
+    /// override the file.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Training episodes [preset: 1500; mountaincar-v2 1350, tempreg-v4.0 1000].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub episodes: Option<u64>,
+    /// Seed of every random stream of the run [default: 0].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Directory for the run's files [default: runs/ENV-TIMESTAMP].
+    #[arg(long)]
+    pub run_dir: Option<PathBuf>,
+    /// Learning algorithm.
+    #[arg(long, value_parser = PossibleValuesParser::new(["dqn", "ddqn", "dueling", "per"]))]
+    pub algo: Option<String>,
+    /// Regression loss.
+    #[arg(long, value_parser = PossibleValuesParser::new(["mse", "huber"]))]
+    pub loss: Option<String>,
+    /// Tensor backend of the learner.
+    #[arg(long, value_parser = PossibleValuesParser::new(["flex", "ndarray"]))]
+    pub backend: Option<String>,
+    /// Adam's learning rate.
+    #[arg(long, allow_hyphen_values = true)]
+    pub lr: Option<f64>,
+    /// Discount factor.
+    #[arg(long, allow_hyphen_values = true)]
+    pub gamma: Option<f64>,
+    /// Minibatch size.
+    #[arg(long)]
+    pub batch_size: Option<usize>,
+    /// Replay memory capacity.
+    #[arg(long)]
+    pub memory_size: Option<usize>,
+    /// Gradient steps between hard target-network copies.
+    #[arg(long)]
+    pub target_update: Option<u64>,
+    /// Final exploration rate.
+    #[arg(long, allow_hyphen_values = true)]
+    pub eps_min: Option<f64>,
+    /// Env steps of the linear epsilon decay.
+    #[arg(long)]
+    pub eps_decay_steps: Option<u64>,
+    /// PER sampling exponent τ.
+    #[arg(long, allow_hyphen_values = true)]
+    pub per_tau: Option<f64>,
+    /// PER initial importance exponent β (annealed to 1).
+    #[arg(long, allow_hyphen_values = true)]
+    pub per_beta: Option<f64>,
+    /// Hidden layer widths, comma separated (e.g. 128,128).
+    #[arg(long, value_delimiter = ',')]
+    pub hidden: Option<Vec<usize>>,
+    /// Gradient steps per env step.
+    #[arg(long, allow_hyphen_values = true)]
+    pub replay_ratio: Option<f64>,
+    /// Gradient steps between weight snapshots sent to the actors.
+    #[arg(long)]
+    pub sync_every: Option<u64>,
+    /// Env copies per actor.
+    #[arg(long)]
+    pub envs_per_actor: Option<usize>,
+    /// Training episodes between validations [default: 50].
+    #[arg(long)]
+    pub validation_interval: Option<u64>,
+    /// Greedy episodes per validation, 0 for none [default: 100].
+    #[arg(long)]
+    pub validation_episodes: Option<u64>,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
 }
 
 /// `launcher rollout`.
@@ -89,12 +165,20 @@ pub struct RolloutArgs {
 /// `launcher eval`.
 #[derive(Debug, Args)]
 pub struct EvalArgs {
-    /// Env and scenario.
-    #[command(flatten)]
-    pub env: EnvArgs,
-    /// The policy to evaluate.
-    #[arg(long, value_enum)]
-    pub policy: PolicyKind,
+    /// Environment and reward structure [default with --model: the run's].
+    #[arg(long, value_parser = env_id_parser(), required_unless_present = "model")]
+    pub env: Option<EnvId>,
+    /// Test scenario of that env (mountaincar: standard, force-0.01, force-0.05,
+    /// force-0.1, steep, mirrored, extended; tempreg: standard, switch-12, switch-144,
+    /// hot, small-changes, fast-small).
+    #[arg(long, default_value = "standard")]
+    pub scenario: String,
+    /// A fixed policy to evaluate.
+    #[arg(long, value_enum, required_unless_present = "model", conflicts_with = "model")]
+    pub policy: Option<PolicyKind>,
+    /// A trained model to evaluate greedily: a run directory (its model.bin).
+    #[arg(long)]
+    pub model: Option<PathBuf>,
     /// Episodes to run, each with its own seed derived from --seed.
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..))]
     pub episodes: u64,

@@ -1,13 +1,16 @@
-//! `launcher eval` and, until training lands, the main job: evaluate a fixed policy and
-//! print the dissertation's metrics as a table or one JSON object.
+//! `launcher eval`: evaluate a fixed policy or a trained model and print the
+//! dissertation's metrics as a table or one JSON object.
 
-use actor::{EnergyPump, Evaluation, UniformRandom, evaluate};
+use std::path::PathBuf;
+
+use actor::{EnergyPump, Evaluation, QFunction, UniformRandom, evaluate};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 use envs::{Env, EnvSpec, Family, MetricsReport, MountainCarReport, TempRegReport};
 use serde::Serialize;
 
-use crate::cli::{EvalArgs, PolicyKind, RunArgs};
-use crate::{UsageError, env_spec};
+use crate::cli::{EvalArgs, PolicyKind};
+use crate::run_dir::RunDir;
+use crate::{UsageError, env_spec, train};
 
 /// What `eval --json` prints.
 #[derive(Serialize)]
@@ -15,6 +18,8 @@ struct EvalJson<'a> {
     env: &'a str,
     scenario: &'a str,
     policy: &'a str,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    model: Option<String>,
     seed: u64,
     episodes: u64,
     mean_training_reward: Option<f64>,
@@ -23,37 +28,62 @@ struct EvalJson<'a> {
     metrics: MetricsReport,
 }
 
-/// Runs `launcher eval`.
-pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
-    let spec = env_spec(args.env.env, &args.env.scenario)?;
-    if args.policy == PolicyKind::EnergyPump && spec.id.family() != Family::MountainCar {
-        return Err(UsageError(format!(
-            "--policy energy-pump is a MountainCar policy; {} has no velocity to follow",
-            spec.id
-        ))
-        .into());
-    }
-    let threads = args.threads.map_or_else(default_threads, |t| t as usize);
-    let result = run_policy(&spec, args.policy, args.episodes, args.seed, threads);
-    if args.json {
-        println!("{}", serde_json::to_string(&json(&spec, args.policy, args.seed, &result))?);
-    } else {
-        print_table(&spec, args.policy, args.seed, &result);
-    }
-    Ok(())
+/// What acts in the evaluated episodes.
+enum Evaluated {
+    Fixed(PolicyKind),
+    Model { dir: PathBuf, q: Box<QFunction> },
 }
 
-/// Runs the main job. Training is not built yet, so it says so and evaluates a random
-/// policy with one worker per actor.
-pub fn run_main_job(args: &RunArgs) -> anyhow::Result<()> {
-    let spec = env_spec(args.env, &args.scenario)?;
-    eprintln!(
-        "note: training is not implemented yet; evaluating a uniformly random policy on {spec} \
-         ({} episodes over {} actor threads)",
-        args.episodes, args.actors
-    );
-    let result = run_policy(&spec, PolicyKind::Random, args.episodes, args.seed, args.actors as usize);
-    print_table(&spec, PolicyKind::Random, args.seed, &result);
+impl Evaluated {
+    fn name(&self) -> &'static str {
+        match self {
+            Self::Fixed(kind) => kind.name(),
+            Self::Model { .. } => "greedy",
+        }
+    }
+}
+
+/// Runs `launcher eval`.
+pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
+    let (spec, evaluated) = match (&args.model, args.policy) {
+        (Some(dir), _) => {
+            let run = RunDir::open(dir);
+            let config = run.config().map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;
+            let id = args.env.unwrap_or(config.env);
+            if id.family() != config.env.family() {
+                return Err(UsageError(format!(
+                    "--model {} was trained on {}, which is not a {} env",
+                    dir.display(),
+                    config.env,
+                    id
+                ))
+                .into());
+            }
+            let spec = env_spec(id, &args.scenario)?;
+            let layout = train::network_layout(&spec, &config);
+            let q = train::load_model(&dir.join(RunDir::MODEL), &layout)?;
+            (spec, Evaluated::Model { dir: dir.clone(), q: Box::new(q) })
+        }
+        (None, Some(kind)) => {
+            let spec = env_spec(args.env.expect("clap requires --env without --model"), &args.scenario)?;
+            if kind == PolicyKind::EnergyPump && spec.id.family() != Family::MountainCar {
+                return Err(UsageError(format!(
+                    "--policy energy-pump is a MountainCar policy; {} has no velocity to follow",
+                    spec.id
+                ))
+                .into());
+            }
+            (spec, Evaluated::Fixed(kind))
+        }
+        (None, None) => unreachable!("clap requires --policy or --model"),
+    };
+    let threads = args.threads.map_or_else(default_threads, |t| t as usize);
+    let result = run_policy(&spec, &evaluated, args.episodes, args.seed, threads);
+    if args.json {
+        println!("{}", serde_json::to_string(&json(&spec, &evaluated, args.seed, &result))?);
+    } else {
+        print_table(&spec, &evaluated, args.seed, &result);
+    }
     Ok(())
 }
 
@@ -61,21 +91,26 @@ fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, usize::from)
 }
 
-fn run_policy(spec: &EnvSpec, policy: PolicyKind, episodes: u64, seed: u64, threads: usize) -> Evaluation {
-    match policy {
-        PolicyKind::Random => {
+fn run_policy(spec: &EnvSpec, evaluated: &Evaluated, episodes: u64, seed: u64, threads: usize) -> Evaluation {
+    match evaluated {
+        Evaluated::Fixed(PolicyKind::Random) => {
             let actions = spec.build(seed).action_count();
             evaluate(spec, || UniformRandom::new(actions), episodes, seed, threads)
         }
-        PolicyKind::EnergyPump => evaluate(spec, || EnergyPump, episodes, seed, threads),
+        Evaluated::Fixed(PolicyKind::EnergyPump) => evaluate(spec, || EnergyPump, episodes, seed, threads),
+        Evaluated::Model { q, .. } => evaluate(spec, || q.as_ref().clone(), episodes, seed, threads),
     }
 }
 
-fn json<'a>(spec: &'a EnvSpec, policy: PolicyKind, seed: u64, result: &Evaluation) -> EvalJson<'a> {
+fn json<'a>(spec: &'a EnvSpec, evaluated: &Evaluated, seed: u64, result: &Evaluation) -> EvalJson<'a> {
     EvalJson {
         env: spec.id.name(),
         scenario: spec.scenario.name(),
-        policy: policy.name(),
+        policy: evaluated.name(),
+        model: match evaluated {
+            Evaluated::Model { dir, .. } => Some(dir.display().to_string()),
+            Evaluated::Fixed(_) => None,
+        },
         seed,
         episodes: result.episodes,
         mean_training_reward: result.training_reward.mean(),
@@ -84,8 +119,12 @@ fn json<'a>(spec: &'a EnvSpec, policy: PolicyKind, seed: u64, result: &Evaluatio
     }
 }
 
-fn print_table(spec: &EnvSpec, policy: PolicyKind, seed: u64, result: &Evaluation) {
-    println!("{spec}, policy {}, {} episodes, seed {seed}", policy.name(), result.episodes);
+fn print_table(spec: &EnvSpec, evaluated: &Evaluated, seed: u64, result: &Evaluation) {
+    let source = match evaluated {
+        Evaluated::Model { dir, .. } => format!("greedy model {}", dir.display()),
+        Evaluated::Fixed(kind) => format!("policy {}", kind.name()),
+    };
+    println!("{spec}, {source}, {} episodes, seed {seed}", result.episodes);
     let mut table = Table::new();
     table.load_style(UTF8_FULL_CONDENSED);
     match result.metrics.report() {

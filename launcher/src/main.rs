@@ -1,17 +1,26 @@
-//! `launcher`: the one command of the project. It turns flags into work: today it
-//! evaluates fixed policies (`eval`), prints exact trajectories (`rollout`), and runs the
-//! main job; training, the distributed actor–learner, experiments and benchmarks plug in
-//! here as they land.
+//! `launcher`: the one command of the project. It turns flags into work: the main job
+//! trains an agent (actors and learner in one process for now), `eval` evaluates fixed
+//! policies and trained models, `rollout` prints exact trajectories; the distributed
+//! actor–learner, experiments and benchmarks plug in here as they land.
 //!
 //! Design decision: bad input is a usage error with exit code 2, printed the way clap
 //! prints its own, and it is caught before any work starts; failures while working exit
 //! with 1.
 
 mod cli;
+mod config;
 mod eval;
 mod rollout;
+mod run_dir;
+mod train;
 
 use std::process::ExitCode;
+
+/// The learner allocates and frees the same large tensors at every update; glibc's
+/// malloc returns them to the kernel each time (measured: the page faults tripled the
+/// update's wall time), mimalloc keeps them.
+#[global_allocator]
+static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use clap::{CommandFactory, Parser, error::ErrorKind};
 use cli::{Cli, Command};
@@ -27,7 +36,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Rollout(args)) => rollout::run(&args),
         Some(Command::Eval(args)) => eval::run(&args),
-        None => eval::run_main_job(&cli.run),
+        None => train::run(&cli.run),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

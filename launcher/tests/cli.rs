@@ -136,11 +136,60 @@ fn eval_table_and_the_main_job() {
     let text = String::from_utf8(output.stdout).unwrap();
     assert!(output.status.success());
     assert!(text.contains("mountaincar-v2/steep") && text.contains("mean reward (MCV1)"), "{text}");
+}
 
-    let output = launcher(&["--actors", "2", "--env", "tempreg-v4.1", "--episodes", "4"]);
-    assert!(output.status.success());
-    assert!(String::from_utf8_lossy(&output.stderr).contains("training is not implemented yet"));
-    assert!(String::from_utf8(output.stdout).unwrap().contains("control score"));
+#[test]
+fn the_main_job_trains_and_writes_a_complete_run_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let run_arg = run.to_str().unwrap();
+    let output = launcher(&[
+        "--actors",
+        "2",
+        "--env",
+        "tempreg-v4.1",
+        "--episodes",
+        "4",
+        "--batch-size",
+        "32",
+        "--memory-size",
+        "2000",
+        "--validation-interval",
+        "2",
+        "--validation-episodes",
+        "3",
+        "--run-dir",
+        run_arg,
+        "--quiet",
+    ]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("distributed mode over shared memory is not built yet"), "{stderr}");
+    assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), run_arg);
+    for file in ["config.toml", "validation.csv", "checkpoint.bin", "model.bin"] {
+        assert!(run.join(file).metadata().is_ok_and(|m| m.len() > 0), "{file} missing or empty");
+    }
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(config.contains("actors = 2") && config.contains("batch_size = 32"), "{config}");
+    let log = std::fs::read_to_string(run.join("validation.csv")).unwrap();
+    let lines: Vec<&str> = log.lines().collect();
+    assert_eq!(lines.len(), 3, "header and two validation points: {log}");
+    assert!(lines[0].starts_with("episode,env_steps,updates,epsilon"));
+    assert!(lines[1].starts_with("2,") && lines[2].starts_with("4,"), "{log}");
+
+    // The trained model evaluates greedily, on any scenario of its env.
+    let output = launcher(&["eval", "--model", run_arg, "--scenario", "hot", "--episodes", "5", "--json"]);
+    let r = &stdout_lines(&output)[0];
+    assert_eq!(
+        (r["env"].as_str(), r["scenario"].as_str(), r["policy"].as_str()),
+        (Some("tempreg-v4.1"), Some("hot"), Some("greedy"))
+    );
+    assert!(r["control_score"].as_f64().is_some() && r["episodes"] == 5);
+
+    // A second run into the same directory is refused before it starts.
+    let output = launcher(&["--env", "tempreg-v4.1", "--episodes", "1", "--run-dir", run_arg, "--quiet"]);
+    assert_eq!(output.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("already holds a run"));
 }
 
 #[test]
@@ -168,6 +217,13 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
         (&["eval", "--env", "tempreg-v4.1", "--policy", "random", "--episodes", "0"], "--episodes"),
         (&["--env", "tempreg-v4.1", "--scenario", "mirrored"], "unknown scenario 'mirrored'"),
         (&["--actors", "0"], "--actors"),
+        (&["--lr", "-1"], "learning_rate must be finite and > 0"),
+        (&["--batch-size", "600", "--memory-size", "500"], "batch_size must be at most memory_size"),
+        (&["--algo", "sarsa"], "sarsa"),
+        (&["--env", "mountaincar-v1", "--preset", "tempreg-final"], "does not fit"),
+        (&["--config", "/nonexistent/config.toml"], "cannot read it"),
+        (&["eval", "--model", "/nonexistent/run"], "/nonexistent/run"),
+        (&["eval", "--env", "tempreg-v4.1"], "--policy"),
         (&["--bogus"], "--bogus"),
     ];
     for (args, expected) in cases {

@@ -1,0 +1,369 @@
+//! The training configuration: presets from SPEC.md, a TOML file on top, flags on top
+//! of that, and the checks every value passes before any work starts.
+
+use std::path::Path;
+
+use envs::{EnvId, EnvSpec, Family};
+use learner::{Algorithm, Backend, LearnerConfig, Loss};
+use serde::{Deserialize, Serialize};
+
+use crate::UsageError;
+use crate::cli::RunArgs;
+
+/// The hyper-parameter presets of SPEC.md.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Preset {
+    /// MountainCar base parameters (algorithm comparison, sweeps).
+    MountaincarBase,
+    /// MountainCar final parameters (DDQN).
+    MountaincarFinal,
+    /// Temperature base parameters.
+    TempregBase,
+    /// Temperature final parameters (DDQN).
+    TempregFinal,
+}
+
+impl Preset {
+    /// The final preset of an env's family, the default.
+    pub fn final_for(id: EnvId) -> Self {
+        match id.family() {
+            Family::MountainCar => Self::MountaincarFinal,
+            Family::TempReg => Self::TempregFinal,
+        }
+    }
+
+    fn family(self) -> Family {
+        match self {
+            Self::MountaincarBase | Self::MountaincarFinal => Family::MountainCar,
+            Self::TempregBase | Self::TempregFinal => Family::TempReg,
+        }
+    }
+}
+
+/// Everything a training run needs; saved as `config.toml` in the run directory.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TrainConfig {
+    /// Env id (environment and reward structure).
+    pub env: EnvId,
+    /// Scenario trained on.
+    pub scenario: String,
+    /// Preset the values started from.
+    pub preset: Preset,
+    /// Seed of every random stream of the run.
+    pub seed: u64,
+    /// Training episodes (summed over all env copies).
+    pub episodes: u64,
+    /// Actor components.
+    pub actors: u32,
+    /// Env copies each actor steps.
+    pub envs_per_actor: usize,
+    /// Exploration rate at the start.
+    pub eps_start: f64,
+    /// Exploration rate after the decay.
+    pub eps_min: f64,
+    /// Env steps over which epsilon decays linearly.
+    pub eps_decay_steps: u64,
+    /// Gradient steps per env step once the memory holds a batch.
+    pub replay_ratio: f64,
+    /// Gradient steps between weight snapshots sent to the actors.
+    pub sync_every: u64,
+    /// Training episodes between validations.
+    pub validation_interval: u64,
+    /// Greedy episodes per validation (0: no validation).
+    pub validation_episodes: u64,
+    /// The learner's parameters.
+    pub learner: LearnerConfig,
+}
+
+impl TrainConfig {
+    /// The preset's values for `env`.
+    pub fn preset(preset: Preset, env: EnvId) -> Self {
+        let mountaincar = preset.family() == Family::MountainCar;
+        let (lr, eps_min, decay, memory, batch, target) = match preset {
+            Preset::MountaincarBase => (5e-4, 0.01, 20_000, 20_000, 128, 1000),
+            Preset::MountaincarFinal => (5e-4, 0.05, 50_000, 100_000, 512, 1000),
+            Preset::TempregBase => (1e-4, 0.01, 57_600, 28_800, 128, 1440),
+            Preset::TempregFinal => (2.5e-4, 0.001, 28_800, 57_600, 256, 14_400),
+        };
+        let episodes = match (preset, env) {
+            (Preset::MountaincarFinal, EnvId::MountainCarV2) => 1350,
+            (Preset::TempregFinal, EnvId::TempRegV40) => 1000,
+            _ => 1500,
+        };
+        Self {
+            env,
+            scenario: "standard".to_owned(),
+            preset,
+            seed: 0,
+            episodes,
+            actors: 1,
+            envs_per_actor: 1,
+            eps_start: 1.0,
+            eps_min,
+            eps_decay_steps: decay,
+            replay_ratio: 1.0,
+            sync_every: 1,
+            validation_interval: 50,
+            validation_episodes: 100,
+            learner: LearnerConfig {
+                algorithm: Algorithm::Ddqn,
+                loss: Loss::Mse,
+                learning_rate: lr,
+                gamma: 0.99,
+                batch_size: batch,
+                memory_size: memory,
+                target_update: target,
+                per_tau: 0.7,
+                per_beta: 0.5,
+                hidden: if mountaincar { vec![256] } else { vec![128, 128] },
+                backend: Backend::Flex,
+            },
+        }
+    }
+
+    /// The config the main job's flags describe: the preset (from `--preset`, the file,
+    /// or the env's final one), the `--config` file's keys over it, the flags over both,
+    /// then [`TrainConfig::validate`].
+    ///
+    /// # Errors
+    /// A usage error naming the problem.
+    pub fn from_args(args: &RunArgs) -> anyhow::Result<(Self, EnvSpec)> {
+        let file = args.config.as_deref().map(read_table).transpose()?;
+        let from_file =
+            |key: &str| file.as_ref().and_then(|t| t.get(key)).map(|v| v.clone().try_into::<String>());
+        let env = match (args.env, from_file("env")) {
+            (Some(env), _) => env,
+            (None, Some(name)) => name
+                .ok()
+                .and_then(|n| n.parse().ok())
+                .ok_or_else(|| file_error(args, "env: not an env id"))?,
+            (None, None) => EnvId::TempRegV41,
+        };
+        let preset = match (args.preset, from_file("preset")) {
+            (Some(preset), _) => preset,
+            (None, Some(name)) => name
+                .ok()
+                .and_then(|n| <Preset as clap::ValueEnum>::from_str(&n, false).ok())
+                .ok_or_else(|| file_error(args, "preset: not a preset name"))?,
+            (None, None) => Preset::final_for(env),
+        };
+        let mut config = Self::preset(preset, env);
+        if let Some(table) = file {
+            config = config.overlay(table).map_err(|e| file_error(args, &e))?;
+        }
+        config.env = env;
+        config.preset = preset;
+        config.apply_flags(args);
+        let spec = config.validate()?;
+        Ok((config, spec))
+    }
+
+    /// This config with the keys of `overlay` replacing its own.
+    fn overlay(self, overlay: toml::Table) -> Result<Self, String> {
+        let mut merged = toml::Table::try_from(&self).expect("a config serialises to TOML");
+        merge(&mut merged, overlay);
+        merged.try_into().map_err(|e: toml::de::Error| e.to_string())
+    }
+
+    fn apply_flags(&mut self, a: &RunArgs) {
+        fn set<T: Clone>(field: &mut T, flag: &Option<T>) {
+            if let Some(value) = flag {
+                *field = value.clone();
+            }
+        }
+        let l = &mut self.learner;
+        set(&mut self.scenario, &a.scenario);
+        set(&mut self.episodes, &a.episodes);
+        set(&mut self.seed, &a.seed);
+        set(&mut self.actors, &a.actors);
+        set(&mut self.envs_per_actor, &a.envs_per_actor);
+        set(&mut self.eps_min, &a.eps_min);
+        set(&mut self.eps_decay_steps, &a.eps_decay_steps);
+        set(&mut self.replay_ratio, &a.replay_ratio);
+        set(&mut self.sync_every, &a.sync_every);
+        set(&mut self.validation_interval, &a.validation_interval);
+        set(&mut self.validation_episodes, &a.validation_episodes);
+        set(&mut l.learning_rate, &a.lr);
+        set(&mut l.gamma, &a.gamma);
+        set(&mut l.batch_size, &a.batch_size);
+        set(&mut l.memory_size, &a.memory_size);
+        set(&mut l.target_update, &a.target_update);
+        set(&mut l.per_tau, &a.per_tau);
+        set(&mut l.per_beta, &a.per_beta);
+        set(&mut l.hidden, &a.hidden);
+        let named = |name: &Option<String>| name.as_ref().map(|n| toml::Value::String(n.clone()));
+        if let Some(v) = named(&a.algo) {
+            l.algorithm = v.try_into().expect("clap only lets known algorithms through");
+        }
+        if let Some(v) = named(&a.loss) {
+            l.loss = v.try_into().expect("clap only lets known losses through");
+        }
+        if let Some(v) = named(&a.backend) {
+            l.backend = v.try_into().expect("clap only lets known backends through");
+        }
+    }
+
+    /// Checks every value; the first problem found names its field and allowed range.
+    ///
+    /// # Errors
+    /// A usage error.
+    pub fn validate(&self) -> Result<EnvSpec, UsageError> {
+        let spec = EnvSpec::new(self.env, &self.scenario).map_err(|e| UsageError(e.to_string()))?;
+        if self.preset.family() != self.env.family() {
+            return Err(UsageError(format!("preset {:?} does not fit {}", self.preset, self.env)));
+        }
+        let l = &self.learner;
+        let checks: [(bool, &str, &str); 18] = [
+            (self.episodes >= 1, "episodes", "at least 1"),
+            (self.actors >= 1, "actors", "at least 1"),
+            (self.envs_per_actor >= 1, "envs_per_actor", "at least 1"),
+            ((0.0..=1.0).contains(&self.eps_start), "eps_start", "in [0, 1]"),
+            ((0.0..=self.eps_start).contains(&self.eps_min), "eps_min", "in [0, eps_start]"),
+            (self.replay_ratio.is_finite() && self.replay_ratio >= 0.0, "replay_ratio", "finite and >= 0"),
+            (self.sync_every >= 1, "sync_every", "at least 1"),
+            (self.validation_interval >= 1, "validation_interval", "at least 1"),
+            (l.learning_rate.is_finite() && l.learning_rate > 0.0, "learning_rate", "finite and > 0"),
+            ((0.0..=1.0).contains(&l.gamma), "gamma", "in [0, 1]"),
+            (l.batch_size >= 1, "batch_size", "at least 1"),
+            (l.memory_size >= 1, "memory_size", "at least 1"),
+            (l.batch_size <= l.memory_size, "batch_size", "at most memory_size"),
+            (l.target_update >= 1, "target_update", "at least 1"),
+            (l.per_tau.is_finite() && l.per_tau >= 0.0, "per_tau", "finite and >= 0"),
+            ((0.0..=1.0).contains(&l.per_beta), "per_beta", "in [0, 1]"),
+            (!l.hidden.is_empty(), "hidden", "at least one layer"),
+            (l.hidden.iter().all(|&h| h >= 1), "hidden", "widths of at least 1"),
+        ];
+        for (ok, field, range) in checks {
+            if !ok {
+                return Err(UsageError(format!(
+                    "{field} must be {range}; the config has {}",
+                    self.value_of(field)
+                )));
+            }
+        }
+        Ok(spec)
+    }
+
+    fn value_of(&self, field: &str) -> String {
+        let table = toml::Table::try_from(self).expect("a config serialises to TOML");
+        table
+            .get(field)
+            .or_else(|| table.get("learner").and_then(|l| l.get(field)))
+            .map_or_else(|| "?".to_owned(), ToString::to_string)
+    }
+}
+
+fn read_table(path: &Path) -> anyhow::Result<toml::Table> {
+    let text = std::fs::read_to_string(path)
+        .map_err(|e| UsageError(format!("--config {}: cannot read it: {e}", path.display())))?;
+    Ok(toml::from_str(&text).map_err(|e| UsageError(format!("--config {}: {e}", path.display())))?)
+}
+
+fn file_error(args: &RunArgs, problem: &str) -> UsageError {
+    let path = args.config.as_deref().map_or_else(String::new, |p| p.display().to_string());
+    UsageError(format!("--config {path}: {problem}"))
+}
+
+/// Recursively replaces the keys of `base` by those of `overlay`.
+fn merge(base: &mut toml::Table, overlay: toml::Table) {
+    for (key, value) in overlay {
+        match (base.get_mut(&key), value) {
+            (Some(toml::Value::Table(inner)), toml::Value::Table(over)) => merge(inner, over),
+            (_, value) => {
+                base.insert(key, value);
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn write(text: &str) -> tempfile::NamedTempFile {
+        let mut file = tempfile::NamedTempFile::new().unwrap();
+        std::io::Write::write_all(&mut file, text.as_bytes()).unwrap();
+        file
+    }
+
+    #[test]
+    fn presets_have_the_spec_values() {
+        let mc = TrainConfig::preset(Preset::MountaincarFinal, EnvId::MountainCarV2);
+        assert_eq!((mc.episodes, mc.eps_min, mc.eps_decay_steps), (1350, 0.05, 50_000));
+        assert_eq!(
+            (mc.learner.batch_size, mc.learner.memory_size, mc.learner.target_update),
+            (512, 100_000, 1000)
+        );
+        let t = TrainConfig::preset(Preset::TempregFinal, EnvId::TempRegV40);
+        assert_eq!(
+            (t.episodes, t.learner.learning_rate, t.learner.hidden.clone()),
+            (1000, 2.5e-4, vec![128, 128])
+        );
+        let b = TrainConfig::preset(Preset::TempregBase, EnvId::TempRegV41);
+        assert_eq!(
+            (b.learner.target_update, b.eps_decay_steps, b.learner.memory_size),
+            (1440, 57_600, 28_800)
+        );
+        for preset in [Preset::MountaincarBase, Preset::MountaincarFinal] {
+            TrainConfig::preset(preset, EnvId::MountainCarV1).validate().unwrap();
+        }
+    }
+
+    fn args(extra: &[&str]) -> RunArgs {
+        use clap::Parser;
+        let cli = crate::cli::Cli::try_parse_from([&["launcher"], extra].concat()).unwrap();
+        cli.run
+    }
+
+    #[test]
+    fn a_file_overrides_single_keys_and_flags_override_the_file() {
+        let file = write(
+            "env = \"mountaincar-v1\"\nepisodes = 7\n[learner]\nlearning_rate = 0.001\nalgorithm = \"per\"\n",
+        );
+        let path = file.path().to_str().unwrap();
+        let (config, spec) = TrainConfig::from_args(&args(&["--config", path, "--lr", "0.002"])).unwrap();
+        assert_eq!(spec.id, EnvId::MountainCarV1);
+        assert_eq!(config.preset, Preset::MountaincarFinal);
+        assert_eq!((config.episodes, config.learner.learning_rate), (7, 0.002));
+        assert_eq!(config.learner.algorithm, Algorithm::Per);
+        assert_eq!(config.learner.batch_size, 512);
+        let (config, _) = TrainConfig::from_args(&args(&["--algo", "dueling", "--hidden", "64,32"])).unwrap();
+        assert_eq!((config.env, config.learner.algorithm), (EnvId::TempRegV41, Algorithm::Dueling));
+        assert_eq!(config.learner.hidden, [64, 32]);
+    }
+
+    #[test]
+    fn bad_files_are_usage_errors_that_name_the_key() {
+        let unknown = write("[learner]\nlearning_rat = 0.001\n");
+        let err = TrainConfig::from_args(&args(&["--config", unknown.path().to_str().unwrap()])).unwrap_err();
+        assert!(
+            err.downcast_ref::<UsageError>().is_some() && err.to_string().contains("learning_rat"),
+            "{err}"
+        );
+        let broken = write("episodes = = 3");
+        assert!(TrainConfig::from_args(&args(&["--config", broken.path().to_str().unwrap()])).is_err());
+        let wrong_type = write("episodes = \"many\"");
+        let err =
+            TrainConfig::from_args(&args(&["--config", wrong_type.path().to_str().unwrap()])).unwrap_err();
+        assert!(err.to_string().contains("episodes"), "{err}");
+    }
+
+    #[test]
+    fn invalid_values_name_their_field() {
+        let base = TrainConfig::preset(Preset::MountaincarFinal, EnvId::MountainCarV1);
+        let mut c = base.clone();
+        c.learner.learning_rate = -1.0;
+        assert!(c.validate().unwrap_err().0.contains("learning_rate must be finite and > 0"));
+        let mut c = base.clone();
+        c.learner.batch_size = c.learner.memory_size + 1;
+        assert!(c.validate().unwrap_err().0.contains("batch_size must be at most memory_size"));
+        let mut c = base.clone();
+        c.scenario = "hot".into();
+        assert!(c.validate().unwrap_err().0.contains("unknown scenario"));
+        let mut c = base;
+        c.preset = Preset::TempregFinal;
+        assert!(c.validate().unwrap_err().0.contains("does not fit"));
+    }
+}

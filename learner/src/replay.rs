@@ -1,0 +1,380 @@
+//! Replay memories: a uniform ring buffer and proportional prioritised replay (PER) on a
+//! sum-tree, both over the same flat, preallocated transition storage.
+
+use protocol::TransitionBatch;
+use rand::RngExt;
+
+use envs::EnvRng;
+
+/// Transitions in flat arrays, overwritten oldest first once full.
+#[derive(Clone, Debug)]
+struct Storage {
+    capacity: usize,
+    observation_len: usize,
+    len: usize,
+    next: usize,
+    observations: Vec<f32>,
+    next_observations: Vec<f32>,
+    actions: Vec<i64>,
+    rewards: Vec<f32>,
+    bootstrap: Vec<f32>,
+}
+
+impl Storage {
+    fn new(capacity: usize, observation_len: usize) -> Self {
+        Self {
+            capacity,
+            observation_len,
+            len: 0,
+            next: 0,
+            observations: vec![0.0; capacity * observation_len],
+            next_observations: vec![0.0; capacity * observation_len],
+            actions: vec![0; capacity],
+            rewards: vec![0.0; capacity],
+            bootstrap: vec![0.0; capacity],
+        }
+    }
+
+    /// Stores transition `k` of `batch` and returns the slot it went to.
+    fn insert(&mut self, batch: &TransitionBatch, k: usize) -> usize {
+        let slot = self.next;
+        let n = self.observation_len;
+        let row = k * n..(k + 1) * n;
+        self.observations[slot * n..(slot + 1) * n].copy_from_slice(&batch.observations[row.clone()]);
+        self.next_observations[slot * n..(slot + 1) * n].copy_from_slice(&batch.next_observations[row]);
+        self.actions[slot] = i64::from(batch.actions[k]);
+        self.rewards[slot] = batch.rewards[k];
+        self.bootstrap[slot] = if batch.terminated[k] { 0.0 } else { 1.0 };
+        self.next = (self.next + 1) % self.capacity;
+        self.len = (self.len + 1).min(self.capacity);
+        slot
+    }
+
+    fn gather(&self, out: &mut SampledBatch) {
+        let n = self.observation_len;
+        out.observations.clear();
+        out.next_observations.clear();
+        out.actions.clear();
+        out.rewards.clear();
+        out.bootstrap.clear();
+        for &i in &out.indices {
+            out.observations.extend_from_slice(&self.observations[i * n..(i + 1) * n]);
+            out.next_observations.extend_from_slice(&self.next_observations[i * n..(i + 1) * n]);
+            out.actions.push(self.actions[i]);
+            out.rewards.push(self.rewards[i]);
+            out.bootstrap.push(self.bootstrap[i]);
+        }
+    }
+}
+
+/// A sampled minibatch, reused from update to update so sampling does not allocate.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SampledBatch {
+    /// Slots the transitions came from (for priority updates).
+    pub indices: Vec<usize>,
+    /// Observations, row-major.
+    pub observations: Vec<f32>,
+    /// Actions taken.
+    pub actions: Vec<i64>,
+    /// Rewards.
+    pub rewards: Vec<f32>,
+    /// Next observations, row-major.
+    pub next_observations: Vec<f32>,
+    /// 0 where the transition terminated (no bootstrap), 1 elsewhere.
+    pub bootstrap: Vec<f32>,
+    /// Importance-sampling weights (all 1 for uniform replay).
+    pub weights: Vec<f32>,
+}
+
+impl SampledBatch {
+    /// Number of transitions.
+    pub fn len(&self) -> usize {
+        self.indices.len()
+    }
+
+    /// True when empty.
+    pub fn is_empty(&self) -> bool {
+        self.indices.is_empty()
+    }
+}
+
+/// A binary tree of sums over `leaves` priorities (rounded up to a power of two).
+#[derive(Clone, Debug)]
+pub struct SumTree {
+    leaves: usize,
+    nodes: Vec<f64>,
+}
+
+impl SumTree {
+    /// A tree of zeros with room for `capacity` priorities.
+    pub fn new(capacity: usize) -> Self {
+        let leaves = capacity.next_power_of_two();
+        Self { leaves, nodes: vec![0.0; 2 * leaves] }
+    }
+
+    /// Sum of all priorities.
+    pub fn total(&self) -> f64 {
+        self.nodes[1]
+    }
+
+    /// Priority at `index`.
+    pub fn get(&self, index: usize) -> f64 {
+        self.nodes[self.leaves + index]
+    }
+
+    /// Sets the priority at `index` and the sums above it.
+    pub fn set(&mut self, index: usize, priority: f64) {
+        let mut node = self.leaves + index;
+        self.nodes[node] = priority;
+        while node > 1 {
+            node /= 2;
+            self.nodes[node] = self.nodes[2 * node] + self.nodes[2 * node + 1];
+        }
+    }
+
+    /// The index whose cumulative range holds `mass` in `[0, total)`. Never returns a
+    /// leaf of zero priority, even when rounding puts `mass` at the very end.
+    pub fn find(&self, mut mass: f64) -> usize {
+        let mut node = 1;
+        while node < self.leaves {
+            let left = 2 * node;
+            if mass < self.nodes[left] || self.nodes[left + 1] <= 0.0 {
+                node = left;
+            } else {
+                mass -= self.nodes[left];
+                node = left + 1;
+            }
+        }
+        node - self.leaves
+    }
+}
+
+/// Proportional prioritisation: P(i) = p_i^τ / Σ p^τ with p = |δ| + ε.
+#[derive(Clone, Debug)]
+pub struct Prioritized {
+    tree: SumTree,
+    /// Sampling exponent τ.
+    pub exponent: f64,
+    /// Importance-sampling exponent β, annealed by the caller.
+    pub beta: f64,
+    /// Added to |δ| so no transition becomes unsampleable.
+    pub epsilon: f64,
+    max_priority: f64,
+}
+
+impl Prioritized {
+    fn new(capacity: usize, exponent: f64, beta: f64) -> Self {
+        Self { tree: SumTree::new(capacity), exponent, beta, epsilon: 1e-6, max_priority: 1.0 }
+    }
+}
+
+/// The two replay memories, over the same storage.
+#[derive(Clone, Debug)]
+pub struct Replay {
+    storage: Storage,
+    prioritized: Option<Prioritized>,
+}
+
+impl Replay {
+    /// Uniform sampling with replacement.
+    pub fn uniform(capacity: usize, observation_len: usize) -> Self {
+        Self { storage: Storage::new(capacity, observation_len), prioritized: None }
+    }
+
+    /// Proportional PER with sampling exponent `exponent` (τ) and initial `beta`.
+    pub fn prioritized(capacity: usize, observation_len: usize, exponent: f64, beta: f64) -> Self {
+        Self {
+            storage: Storage::new(capacity, observation_len),
+            prioritized: Some(Prioritized::new(capacity, exponent, beta)),
+        }
+    }
+
+    /// Transitions held.
+    pub fn len(&self) -> usize {
+        self.storage.len
+    }
+
+    /// True when empty.
+    pub fn is_empty(&self) -> bool {
+        self.storage.len == 0
+    }
+
+    /// Capacity in transitions.
+    pub fn capacity(&self) -> usize {
+        self.storage.capacity
+    }
+
+    /// The PER state, when prioritised.
+    pub fn prioritization(&mut self) -> Option<&mut Prioritized> {
+        self.prioritized.as_mut()
+    }
+
+    /// Stores every transition of `batch`; new ones get the current maximum priority.
+    pub fn insert(&mut self, batch: &TransitionBatch) {
+        for k in 0..batch.len() {
+            let slot = self.storage.insert(batch, k);
+            if let Some(per) = &mut self.prioritized {
+                per.tree.set(slot, per.max_priority.powf(per.exponent));
+            }
+        }
+    }
+
+    /// Samples `size` transitions into `out`: uniformly with replacement, or by priority
+    /// with one draw per equal slice of the total mass (stratified), with
+    /// importance-sampling weights (N·P(i))^-β normalised by the batch's largest.
+    ///
+    /// # Panics
+    /// If the memory is empty.
+    pub fn sample(&self, size: usize, rng: &mut EnvRng, out: &mut SampledBatch) {
+        assert!(!self.is_empty(), "sampling from an empty replay memory");
+        out.indices.clear();
+        out.weights.clear();
+        match &self.prioritized {
+            None => {
+                out.indices.extend((0..size).map(|_| rng.random_range(0..self.storage.len)));
+                out.weights.resize(size, 1.0);
+            }
+            Some(per) => {
+                let total = per.tree.total();
+                let segment = total / size as f64;
+                let n = self.storage.len as f64;
+                let mut largest = 0.0f64;
+                for j in 0..size {
+                    let mass = ((j as f64 + rng.random::<f64>()) * segment).min(total);
+                    let index = per.tree.find(mass);
+                    let weight = (n * per.tree.get(index) / total).powf(-per.beta);
+                    largest = largest.max(weight);
+                    out.indices.push(index);
+                    out.weights.push(weight as f32);
+                }
+                let largest = largest as f32;
+                out.weights.iter_mut().for_each(|w| *w /= largest);
+            }
+        }
+        self.storage.gather(out);
+    }
+
+    /// Sets the priorities of sampled slots from their TD errors; uniform replay ignores it.
+    pub fn update_priorities(&mut self, indices: &[usize], td_errors: &[f32]) {
+        if let Some(per) = &mut self.prioritized {
+            for (&index, &delta) in indices.iter().zip(td_errors) {
+                let priority = f64::from(delta.abs()) + per.epsilon;
+                per.max_priority = per.max_priority.max(priority);
+                per.tree.set(index, priority.powf(per.exponent));
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use envs::rng_from_seed;
+
+    fn batch(values: &[f32]) -> TransitionBatch {
+        let mut b = TransitionBatch::new(0, 1);
+        for &v in values {
+            b.push(&[v], 1, v, &[v + 0.5], v < 0.0);
+        }
+        b
+    }
+
+    #[test]
+    fn ring_overwrites_the_oldest() {
+        let mut replay = Replay::uniform(3, 1);
+        replay.insert(&batch(&[1.0, 2.0, 3.0, 4.0]));
+        assert_eq!(replay.len(), 3);
+        let mut out = SampledBatch::default();
+        replay.sample(300, &mut rng_from_seed(1), &mut out);
+        let mut seen: Vec<f32> = out.rewards.clone();
+        seen.sort_by(f32::total_cmp);
+        seen.dedup();
+        assert_eq!(seen, [2.0, 3.0, 4.0]);
+        for k in 0..out.len() {
+            assert_eq!(out.observations[k], out.rewards[k]);
+            assert_eq!(out.next_observations[k], out.rewards[k] + 0.5);
+        }
+        assert!(out.weights.iter().all(|&w| w == 1.0));
+    }
+
+    #[test]
+    fn terminated_transitions_do_not_bootstrap() {
+        let mut replay = Replay::uniform(2, 1);
+        replay.insert(&batch(&[-1.0, 1.0]));
+        let mut out = SampledBatch::default();
+        replay.sample(50, &mut rng_from_seed(2), &mut out);
+        for k in 0..out.len() {
+            assert_eq!(out.bootstrap[k], if out.rewards[k] < 0.0 { 0.0 } else { 1.0 });
+        }
+    }
+
+    #[test]
+    fn sum_tree_sums_and_finds() {
+        let mut tree = SumTree::new(5);
+        for (i, p) in [1.0, 2.0, 3.0, 4.0, 0.0].into_iter().enumerate() {
+            tree.set(i, p);
+        }
+        assert_eq!(tree.total(), 10.0);
+        assert_eq!(
+            [tree.find(0.0), tree.find(0.99), tree.find(1.0), tree.find(2.5), tree.find(9.99)],
+            [0, 0, 1, 1, 3]
+        );
+        // Rounding at the very end never lands on an empty leaf.
+        assert_eq!(tree.find(10.0), 3);
+        tree.set(1, 0.5);
+        assert_eq!(tree.total(), 8.5);
+    }
+
+    /// Sampling frequencies follow p^τ / Σ p^τ (fixed seed, 200k draws).
+    #[test]
+    fn prioritized_sampling_frequencies_match_priorities() {
+        let exponent = 0.7;
+        let mut replay = Replay::prioritized(4, 1, exponent, 0.5);
+        replay.insert(&batch(&[0.0, 1.0, 2.0, 3.0]));
+        let deltas = [1.0, 2.0, 3.0, 4.0];
+        replay.update_priorities(&[0, 1, 2, 3], &deltas);
+        let powered: Vec<f64> = deltas.iter().map(|d| (f64::from(*d) + 1e-6).powf(exponent)).collect();
+        let total: f64 = powered.iter().sum();
+        let mut counts = [0u32; 4];
+        let mut out = SampledBatch::default();
+        let mut rng = rng_from_seed(3);
+        for _ in 0..1000 {
+            replay.sample(200, &mut rng, &mut out);
+            out.indices.iter().for_each(|&i| counts[i] += 1);
+        }
+        for i in 0..4 {
+            let share = f64::from(counts[i]) / 200_000.0;
+            assert!(
+                (share - powered[i] / total).abs() < 0.005,
+                "slot {i}: {share} vs {}",
+                powered[i] / total
+            );
+        }
+    }
+
+    #[test]
+    fn importance_weights_are_normalised_by_the_batch_maximum() {
+        let mut replay = Replay::prioritized(2, 1, 1.0, 0.5);
+        replay.insert(&batch(&[0.0, 1.0]));
+        replay.update_priorities(&[0, 1], &[1.0 - 1e-6, 3.0 - 1e-6]);
+        let mut out = SampledBatch::default();
+        replay.sample(64, &mut rng_from_seed(4), &mut out);
+        // P = 1/4 and 3/4, N = 2: w = (N P)^-0.5 = sqrt(2) and sqrt(2/3); max is sqrt(2).
+        for k in 0..out.len() {
+            let expected = if out.indices[k] == 0 { 1.0 } else { (1.0f32 / 3.0).sqrt() };
+            assert!((out.weights[k] - expected).abs() < 1e-5, "{} {}", out.indices[k], out.weights[k]);
+        }
+        assert!(out.indices.contains(&0) && out.indices.contains(&1));
+    }
+
+    #[test]
+    fn new_transitions_get_the_maximum_priority() {
+        let mut replay = Replay::prioritized(4, 1, 1.0, 0.5);
+        replay.insert(&batch(&[0.0]));
+        assert_eq!(replay.prioritized.as_ref().unwrap().tree.get(0), 1.0);
+        replay.update_priorities(&[0], &[5.0]);
+        replay.insert(&batch(&[1.0]));
+        let per = replay.prioritized.as_ref().unwrap();
+        assert!((per.tree.get(1) - (5.0 + 1e-6)).abs() < 1e-12);
+    }
+}
