@@ -94,6 +94,18 @@ impl QNetwork {
         value + advantage.clone() - advantage.mean_dim(1)
     }
 
+    /// Q-values of observations given row-major, returned row-major: the batch forward
+    /// pass without tensors in the caller's hands.
+    pub fn q_values(&self, observations: &[f32]) -> Vec<f32> {
+        let inputs = self.layout.inputs;
+        let device = self.input_offset.device();
+        let x = Tensor::<2>::from_data(
+            TensorData::new(observations.to_vec(), [observations.len() / inputs, inputs]),
+            &device,
+        );
+        self.forward(x).into_data().iter::<f32>().collect()
+    }
+
     /// The network as a burn record (burnpack bytes), for checkpoints and the final model.
     ///
     /// # Errors

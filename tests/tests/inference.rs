@@ -1,0 +1,67 @@
+//! The actor's plain-Rust Q-function and the learner's burn network give the same
+//! Q-values from the same weights.
+
+use actor::QFunction;
+use envs::{Family, rng_from_seed};
+use learner::{Backend, QNetwork};
+use protocol::{NetworkLayout, WeightSnapshot};
+use rand::RngExt;
+
+fn layout(family: Family, hidden: Vec<usize>, dueling: bool) -> NetworkLayout {
+    let ranges = family.observation_ranges();
+    NetworkLayout {
+        inputs: ranges.len(),
+        hidden,
+        actions: if family == Family::MountainCar { 3 } else { 8 },
+        dueling,
+        input_offset: ranges.iter().map(|(lo, hi)| (lo + hi) / 2.0).collect(),
+        input_scale: ranges.iter().map(|(lo, hi)| 2.0 / (hi - lo)).collect(),
+    }
+}
+
+#[test]
+fn plain_rust_inference_matches_burn() {
+    let cases = [
+        layout(Family::MountainCar, vec![256], false),
+        layout(Family::MountainCar, vec![256], true),
+        layout(Family::TempReg, vec![128, 128], false),
+        layout(Family::TempReg, vec![128, 128], true),
+        layout(Family::TempReg, vec![16, 8, 4], true),
+    ];
+    for (k, layout) in cases.into_iter().enumerate() {
+        for backend in [Backend::Flex, Backend::Ndarray] {
+            let device = backend.device();
+            let mut rng = rng_from_seed(k as u64);
+            let network = QNetwork::init(&layout, &mut rng, &device);
+            let snapshot = WeightSnapshot {
+                version: 1,
+                learner_updates: 0,
+                env_steps: 0,
+                layout: layout.clone(),
+                parameters: network.parameters(),
+            };
+            let mut q = QFunction::new(&snapshot).unwrap();
+            let rows = 64;
+            let observations: Vec<f32> = (0..rows * layout.inputs)
+                .map(|i| {
+                    let (lo, hi) =
+                        (layout.input_offset[i % layout.inputs], layout.input_scale[i % layout.inputs]);
+                    lo + rng.random_range(-1.5f32..1.5) / hi
+                })
+                .collect();
+            let expected = network.q_values(&observations);
+            let mut got = vec![0.0; layout.actions];
+            for r in 0..rows {
+                q.q_values(&observations[r * layout.inputs..(r + 1) * layout.inputs], &mut got);
+                for a in 0..layout.actions {
+                    let e = expected[r * layout.actions + a];
+                    assert!(
+                        (got[a] - e).abs() <= 1e-4 * (1.0 + e.abs()),
+                        "case {k} {backend:?} row {r} action {a}: {} vs {e}",
+                        got[a]
+                    );
+                }
+            }
+        }
+    }
+}
