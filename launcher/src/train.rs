@@ -63,16 +63,12 @@ pub struct TrainOutcome {
 /// The network shape for `spec`: the config's hidden layers and the env's fixed input
 /// scaling, mapping each standard range onto [-1, 1].
 pub fn network_layout(spec: &EnvSpec, config: &TrainConfig) -> NetworkLayout {
-    let env = spec.build(0);
-    let ranges = spec.id.family().observation_ranges();
-    NetworkLayout {
-        inputs: env.observation_len(),
-        hidden: config.learner.hidden.clone(),
-        actions: env.action_count(),
-        dueling: config.learner.algorithm.dueling(),
-        input_offset: ranges.iter().map(|(lo, hi)| (lo + hi) / 2.0).collect(),
-        input_scale: ranges.iter().map(|(lo, hi)| 2.0 / (hi - lo)).collect(),
-    }
+    NetworkLayout::scaled(
+        &spec.id.family().observation_ranges(),
+        config.learner.hidden.clone(),
+        spec.build(0).action_count(),
+        config.learner.algorithm.dueling(),
+    )
 }
 
 /// Trains as `config` says, writing the log, checkpoints and final model into `run`.

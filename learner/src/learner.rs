@@ -369,14 +369,7 @@ mod tests {
     }
 
     fn layout() -> NetworkLayout {
-        NetworkLayout {
-            inputs: 2,
-            hidden: vec![8],
-            actions: 3,
-            dueling: false,
-            input_offset: vec![0.0; 2],
-            input_scale: vec![1.0; 2],
-        }
+        NetworkLayout::scaled(&[(-1.0, 1.0); 2], vec![8], 3, false)
     }
 
     fn transitions() -> TransitionBatch {

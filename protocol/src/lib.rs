@@ -116,6 +116,19 @@ pub struct NetworkLayout {
 }
 
 impl NetworkLayout {
+    /// A layout whose fixed input scaling maps each observation value's `(low, high)`
+    /// range onto [-1, 1].
+    pub fn scaled(ranges: &[(f32, f32)], hidden: Vec<usize>, actions: usize, dueling: bool) -> Self {
+        Self {
+            inputs: ranges.len(),
+            hidden,
+            actions,
+            dueling,
+            input_offset: ranges.iter().map(|(low, high)| (low + high) / 2.0).collect(),
+            input_scale: ranges.iter().map(|(low, high)| 2.0 / (high - low)).collect(),
+        }
+    }
+
     /// `(inputs, outputs)` of each linear layer, in parameter order.
     pub fn linear_layers(&self) -> Vec<(usize, usize)> {
         let mut layers = vec![(self.inputs, self.hidden[0])];

@@ -8,15 +8,8 @@ use protocol::{NetworkLayout, WeightSnapshot};
 use rand::RngExt;
 
 fn layout(family: Family, hidden: Vec<usize>, dueling: bool) -> NetworkLayout {
-    let ranges = family.observation_ranges();
-    NetworkLayout {
-        inputs: ranges.len(),
-        hidden,
-        actions: if family == Family::MountainCar { 3 } else { 8 },
-        dueling,
-        input_offset: ranges.iter().map(|(lo, hi)| (lo + hi) / 2.0).collect(),
-        input_scale: ranges.iter().map(|(lo, hi)| 2.0 / (hi - lo)).collect(),
-    }
+    let actions = if family == Family::MountainCar { 3 } else { 8 };
+    NetworkLayout::scaled(&family.observation_ranges(), hidden, actions, dueling)
 }
 
 #[test]
