@@ -105,7 +105,7 @@ pub fn train(
     let mut episodes = 0u64;
     let mut owed_updates = 0.0f64;
     let mut next_validation = config.validation_interval;
-    let mut last_validation = f64::NAN;
+    let mut last_validation = "–".to_owned();
     let (mut last_report, mut steps_at_report, mut updates_at_report) = (Instant::now(), 0u64, 0u64);
 
     while episodes < config.episodes {
@@ -139,7 +139,7 @@ pub fn train(
         if config.validation_episodes > 0 && episodes >= next_validation {
             next_validation += config.validation_interval;
             let row = validate(spec, config, &learner, epsilon, episodes, started);
-            last_validation = row.mean_reward;
+            last_validation = format!("{:.1}", row.mean_reward);
             log.serialize(&row)?;
             log.flush()?;
             validations.push(row);
@@ -149,7 +149,7 @@ pub fn train(
         if last_report.elapsed().as_secs_f64() >= 0.5 {
             let seconds = last_report.elapsed().as_secs_f64();
             progress.set_message(format!(
-                "{:.0} steps/s, {:.0} updates/s, ε {epsilon:.3}, last validation {last_validation:.1}",
+                "{:.0} steps/s, {:.0} updates/s, ε {epsilon:.3}, last validation {last_validation}",
                 (learner.env_steps() - steps_at_report) as f64 / seconds,
                 (learner.updates() - updates_at_report) as f64 / seconds,
             ));
