@@ -16,13 +16,13 @@
 //! assert_eq!(result.episodes, 20);
 //! ```
 //!
-//! Design decision: the actor reads weights as flat `f32` slices with its own forward
+//! Design decisions: the actor reads weights as flat `f32` slices with its own forward
 //! pass instead of a tensor library, so a greedy action on MountainCar's network costs
-//! 0.73 µs (`cargo bench -p actor`), and
-//! actors never link burn. Every evaluation episode gets its own seed, derived from the run's
-//! seed and the episode's index, for the env and the policy alike. Splitting the
-//! episodes over any number of worker threads therefore gives the same episodes, and
-//! evaluation parallelises without changing its result.
+//! 0.73 µs (`cargo bench -p actor`) and actors never link burn. Every evaluation
+//! episode gets its own seed, derived from the run's seed and the episode's index, for
+//! the env and the policy alike; splitting the episodes over any number of worker
+//! threads therefore gives the same episodes, and evaluation parallelises without
+//! changing its result.
 
 mod evaluate;
 mod policy;
