@@ -35,7 +35,6 @@ pub struct TrainingActor {
     next_observation: Vec<f32>,
     returns: Vec<f64>,
     q: QFunction,
-    weights_version: u64,
     rng: EnvRng,
     batch: TransitionBatch,
 }
@@ -72,7 +71,6 @@ impl TrainingActor {
             returns: vec![0.0; copies],
             next_observation: vec![0.0; observation_len],
             q: QFunction::new(weights)?,
-            weights_version: weights.version,
             rng: rng_from_seed(derive_seed(actor_seed, u64::MAX)),
             batch: TransitionBatch::new(id, observation_len),
             envs,
@@ -86,13 +84,7 @@ impl TrainingActor {
     /// If the snapshot's parameters do not match its layout.
     pub fn load(&mut self, weights: &WeightSnapshot) -> Result<(), String> {
         self.q = QFunction::new(weights)?;
-        self.weights_version = weights.version;
         Ok(())
-    }
-
-    /// Version of the weights in use.
-    pub fn weights_version(&self) -> u64 {
-        self.weights_version
     }
 
     /// Steps every env once with exploration rate `epsilon` and returns the transitions

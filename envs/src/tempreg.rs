@@ -395,11 +395,6 @@ impl TempReg {
         env
     }
 
-    /// The scenario's parameters.
-    pub fn params(&self) -> &TempRegParams {
-        &self.params
-    }
-
     /// The climate of the current episode.
     pub fn climate(&self) -> &Climate {
         &self.params.climates[self.climate]

@@ -207,11 +207,6 @@ impl Learner {
         }
     }
 
-    /// The config it runs with.
-    pub fn config(&self) -> &LearnerConfig {
-        &self.config
-    }
-
     /// The online network.
     pub fn online(&self) -> &QNetwork {
         self.online.as_ref().expect("the online network is only taken during an update")

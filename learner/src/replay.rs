@@ -199,11 +199,6 @@ impl Replay {
         self.storage.len == 0
     }
 
-    /// Capacity in transitions.
-    pub fn capacity(&self) -> usize {
-        self.storage.capacity
-    }
-
     /// The PER state, when prioritised.
     pub fn prioritization(&mut self) -> Option<&mut Prioritized> {
         self.prioritized.as_mut()
