@@ -15,13 +15,16 @@
 //! network's max; DDQN and the two built on it: the online network's argmax, rated by
 //! the target network), whether the network duels, and whether replay is prioritised
 //! (which adds importance weights to the loss and feeds TD errors back as priorities).
-//! The lines that differ between DQN and DDQN stand side by side in
-//! [`Learner::update`].
+//! The two lines that differ between DQN and DDQN stand side by side in
+//! [`bootstrap_target`], which [`Learner::update`] calls.
 
 mod learner;
 mod network;
 mod replay;
 
-pub use learner::{Algorithm, Backend, Learner, LearnerConfig, Loss, NumericalError, UpdateStats};
+pub use learner::{
+    Algorithm, Backend, Learner, LearnerConfig, Loss, NumericalError, UpdateStats, bootstrap_target,
+    elementwise_loss,
+};
 pub use network::QNetwork;
 pub use replay::{Prioritized, Replay, SampledBatch, SumTree};

@@ -8,8 +8,8 @@
 //!
 //! Design decision: messages are flat arrays of plain numbers (structure of arrays, one
 //! `Vec` per field), so a batch is built without per-transition allocation, copied into
-//! the replay memory with slice copies, and (in the distributed mode) encoded without
-//! walking nested structures. The crate has no burn and no env types: a weight snapshot
+//! the replay memory with slice copies, and kept as plain arrays for the distributed
+//! mode's encoding (not built yet). The crate has no burn and no env types: a weight snapshot
 //! is a [`NetworkLayout`] plus one `f32` slice, readable by a plain-Rust forward pass.
 
 use serde::{Deserialize, Serialize};
