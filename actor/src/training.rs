@@ -35,8 +35,9 @@ pub struct TrainingActor {
     next_observation: Vec<f32>,
     returns: Vec<f64>,
     q: QFunction,
+    weights_version: u64,
     rng: EnvRng,
-    batch: TransitionBatch,
+    env_steps: u64,
 }
 
 impl TrainingActor {
@@ -71,8 +72,9 @@ impl TrainingActor {
             returns: vec![0.0; copies],
             next_observation: vec![0.0; observation_len],
             q: QFunction::new(weights)?,
+            weights_version: weights.version,
             rng: rng_from_seed(derive_seed(actor_seed, u64::MAX)),
-            batch: TransitionBatch::new(id, observation_len),
+            env_steps: 0,
             envs,
             observations,
         })
@@ -84,14 +86,35 @@ impl TrainingActor {
     /// If the snapshot's parameters do not match its layout.
     pub fn load(&mut self, weights: &WeightSnapshot) -> Result<(), String> {
         self.q = QFunction::new(weights)?;
+        self.weights_version = weights.version;
         Ok(())
     }
 
-    /// Steps every env once with exploration rate `epsilon` and returns the transitions
-    /// (an env that finished is reset, and its episode reported in the batch).
-    pub fn step(&mut self, epsilon: f64) -> &TransitionBatch {
-        self.batch.clear();
-        let n = self.batch.observation_len;
+    /// Version of the weights it acts with.
+    pub fn weights_version(&self) -> u64 {
+        self.weights_version
+    }
+
+    /// Env steps made so far, over all copies.
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+
+    /// Number of env copies, which is the transitions one [`TrainingActor::step`] makes.
+    pub fn copies(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Values per observation.
+    pub fn observation_len(&self) -> usize {
+        self.next_observation.len()
+    }
+
+    /// Steps every env once with exploration rate `epsilon`, appending the transitions
+    /// to `batch` (an env that finished is reset, and its episode reported in the batch).
+    pub fn step(&mut self, epsilon: f64, batch: &mut TransitionBatch) {
+        let n = self.next_observation.len();
+        self.env_steps += self.envs.len() as u64;
         for (k, env) in self.envs.iter_mut().enumerate() {
             let observation = &mut self.observations[k * n..(k + 1) * n];
             let action = if self.rng.random_bool(epsilon) {
@@ -101,7 +124,7 @@ impl TrainingActor {
             };
             let step = env.step(action);
             env.observe(&mut self.next_observation);
-            self.batch.push(
+            batch.push(
                 observation,
                 action as u8,
                 step.reward as f32,
@@ -111,7 +134,7 @@ impl TrainingActor {
             self.returns[k] += step.reward;
             if step.done() {
                 let steps = env.episode().steps();
-                self.batch.finished_episodes.push(FinishedEpisode { steps, total_reward: self.returns[k] });
+                batch.finished_episodes.push(FinishedEpisode { steps, total_reward: self.returns[k] });
                 self.returns[k] = 0.0;
                 env.reset();
                 env.observe(observation);
@@ -119,7 +142,6 @@ impl TrainingActor {
                 observation.copy_from_slice(&self.next_observation);
             }
         }
-        &self.batch
     }
 }
 

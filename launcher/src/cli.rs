@@ -6,7 +6,7 @@ use std::path::PathBuf;
 
 use envs::EnvId;
 
-use crate::config::Preset;
+use crate::config::{Exploration, Preset};
 
 /// Train and evaluate DQN-family agents on the dissertation's shaped-reward tasks.
 #[derive(Debug, Parser)]
@@ -27,6 +27,37 @@ pub enum Command {
     Rollout(RolloutArgs),
     /// Evaluate a fixed policy and print the dissertation's metrics.
     Eval(EvalArgs),
+    /// The learner process of a distributed run (started by the launcher).
+    #[command(hide = true)]
+    LearnerProcess(ProcessArgs),
+    /// An actor process of a distributed run (started by the launcher).
+    #[command(hide = true)]
+    ActorProcess(ActorProcessArgs),
+}
+
+/// What a process of a distributed run is told by the launcher that starts it.
+#[derive(Debug, Args)]
+pub struct ProcessArgs {
+    /// The run directory, holding `config.toml`.
+    #[arg(long)]
+    pub run_dir: PathBuf,
+    /// The run's id on this host, which names its shared-memory services.
+    #[arg(long)]
+    pub run_id: String,
+}
+
+/// An actor process's orders.
+#[derive(Debug, Args)]
+pub struct ActorProcessArgs {
+    /// The run.
+    #[command(flatten)]
+    pub process: ProcessArgs,
+    /// Actor slot, 0 to actors − 1.
+    #[arg(long)]
+    pub slot: u32,
+    /// How many times the slot's actor was restarted before this one.
+    #[arg(long, default_value_t = 0)]
+    pub incarnation: u32,
 }
 
 impl Command {
@@ -35,6 +66,8 @@ impl Command {
         match self {
             Self::Rollout(_) => "rollout",
             Self::Eval(_) => "eval",
+            Self::LearnerProcess(_) => "learner-process",
+            Self::ActorProcess(_) => "actor-process",
         }
     }
 }
@@ -55,9 +88,9 @@ pub struct EnvArgs {
 /// The main job: train an agent.
 #[derive(Debug, Args)]
 pub struct RunArgs {
-    /// Run the actors and the learner in this process, over in-process channels (the
-    /// distributed mode over shared memory is not built yet, so this is also what runs
-    /// without the flag).
+    /// Run the actors and the learner in this process, over in-process channels, in a
+    /// fixed order: a seed then fixes the whole run. Without it, the learner and each
+    /// actor are processes talking over shared memory.
     #[arg(long)]
     pub single_process: bool,
     /// Actor components, each stepping --envs-per-actor env copies [preset: 1].
@@ -133,6 +166,10 @@ pub struct RunArgs {
     /// Env copies per actor.
     #[arg(long)]
     pub envs_per_actor: Option<usize>,
+    /// How actors explore: the linear decay, or Ape-X's constant per-actor rates
+    /// [default: linear].
+    #[arg(long, value_enum)]
+    pub exploration: Option<Exploration>,
     /// Training episodes between validations [default: 50].
     #[arg(long)]
     pub validation_interval: Option<u64>,

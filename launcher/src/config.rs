@@ -41,6 +41,17 @@ impl Preset {
     }
 }
 
+/// How actors choose their exploration rate.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+#[serde(rename_all = "kebab-case")]
+pub enum Exploration {
+    /// The dissertation's linear decay over the learner's env steps, the same for all.
+    #[default]
+    Linear,
+    /// Ape-X's constant per-actor rates, ε_i = 0.4^(1 + 7 i / (N − 1)).
+    Apex,
+}
+
 /// Everything a training run needs; saved as `config.toml` in the run directory.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -59,6 +70,9 @@ pub struct TrainConfig {
     pub actors: u32,
     /// Env copies each actor steps.
     pub envs_per_actor: usize,
+    /// How actors explore.
+    #[serde(default)]
+    pub exploration: Exploration,
     /// Exploration rate at the start.
     pub eps_start: f64,
     /// Exploration rate after the decay.
@@ -100,6 +114,7 @@ impl TrainConfig {
             episodes,
             actors: 1,
             envs_per_actor: 1,
+            exploration: Exploration::Linear,
             eps_start: 1.0,
             eps_min,
             eps_decay_steps: decay,
@@ -179,6 +194,7 @@ impl TrainConfig {
         set(&mut self.seed, &a.seed);
         set(&mut self.actors, &a.actors);
         set(&mut self.envs_per_actor, &a.envs_per_actor);
+        set(&mut self.exploration, &a.exploration);
         set(&mut self.eps_min, &a.eps_min);
         set(&mut self.eps_decay_steps, &a.eps_decay_steps);
         set(&mut self.replay_ratio, &a.replay_ratio);

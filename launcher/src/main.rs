@@ -7,11 +7,16 @@
 //! prints its own, and it is caught before any work starts; failures while working exit
 //! with 1.
 
+mod actor_loop;
 mod cli;
 mod config;
 mod eval;
+mod learner_loop;
+mod processes;
+mod progress;
 mod rollout;
 mod run_dir;
+mod supervisor;
 mod train;
 
 use std::process::ExitCode;
@@ -36,6 +41,8 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Rollout(args)) => rollout::run(&args),
         Some(Command::Eval(args)) => eval::run(&args),
+        Some(Command::LearnerProcess(args)) => processes::learner(&args),
+        Some(Command::ActorProcess(args)) => processes::actor(&args),
         None => train::run(&cli.run),
     };
     match result {

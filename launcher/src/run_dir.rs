@@ -23,6 +23,10 @@ impl RunDir {
     pub const CONFIG: &'static str = "config.toml";
     /// Name of the final model.
     pub const MODEL: &'static str = "model.bin";
+    /// Name of the newest checkpoint.
+    pub const CHECKPOINT: &'static str = "checkpoint.bin";
+    /// Name of the learner's account of the run.
+    pub const SUMMARY: &'static str = "summary.json";
 
     /// Creates the directory (which must not hold an earlier run) and writes the config
     /// into it, so an unwritable place fails before training starts.
@@ -36,7 +40,7 @@ impl RunDir {
         fs::create_dir_all(path).with_context(|| format!("creating the run directory {}", path.display()))?;
         let run = Self { path: path.to_owned() };
         let text = toml::to_string_pretty(config).context("serialising the config")?;
-        run.write_atomically(Self::CONFIG, text.as_bytes())?;
+        run.write(Self::CONFIG, text.as_bytes())?;
         Ok(run)
     }
 
@@ -75,10 +79,14 @@ impl RunDir {
     /// If serialising or writing fails.
     pub fn write_model(&self, name: &str, network: &QNetwork) -> anyhow::Result<()> {
         let bytes = network.to_bytes().context("serialising the network")?;
-        self.write_atomically(name, &bytes)
+        self.write(name, &bytes)
     }
 
-    fn write_atomically(&self, name: &str, bytes: &[u8]) -> anyhow::Result<()> {
+    /// Writes `bytes` as the file `name`, atomically.
+    ///
+    /// # Errors
+    /// If the file cannot be written.
+    pub fn write(&self, name: &str, bytes: &[u8]) -> anyhow::Result<()> {
         let target = self.path.join(name);
         let temporary = self.path.join(format!(".{name}.partial"));
         let mut file =

@@ -164,9 +164,9 @@ fn the_main_job_trains_and_writes_a_complete_run_directory() {
     ]);
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
-    assert!(stderr.contains("distributed mode over shared memory is not built yet"), "{stderr}");
+    assert!(stderr.contains("with 2 actor processes"), "{stderr}");
     assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), run_arg);
-    for file in ["config.toml", "validation.csv", "checkpoint.bin", "model.bin"] {
+    for file in ["config.toml", "validation.csv", "checkpoint.bin", "model.bin", "summary.json"] {
         assert!(run.join(file).metadata().is_ok_and(|m| m.len() > 0), "{file} missing or empty");
     }
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();

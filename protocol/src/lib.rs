@@ -6,21 +6,38 @@
 //! actor:   load weights ◀── WeightSnapshot ◀──transport── learner: every sync interval
 //! ```
 //!
+//! [`LearnerStatus`] carries the learner's progress and each actor's credit (how many of
+//! its transitions the learner has taken), [`ActorStats`] the actors' own counts, and
+//! [`Control`] the launcher's heartbeat and stop. [`wire`] turns each into bytes behind
+//! a versioned, checksummed header; [`services`] names the streams of one run.
+//!
 //! Design decision: messages are flat arrays of plain numbers (structure of arrays, one
 //! `Vec` per field), so a batch is built without per-transition allocation, copied into
-//! the replay memory with slice copies, and kept as plain arrays for the distributed
-//! mode's encoding (not built yet). The crate has no burn and no env types: a weight snapshot
-//! is a [`NetworkLayout`] plus one `f32` slice, readable by a plain-Rust forward pass.
+//! the replay memory with slice copies, and sent as raw arrays. The crate has no burn, no
+//! env types and no transport: a weight snapshot is a [`NetworkLayout`] plus one `f32`
+//! slice, readable by a plain-Rust forward pass.
 
 use serde::{Deserialize, Serialize};
+
+pub mod services;
+pub mod wire;
+
+pub use services::{Channel, RunId};
+pub use wire::{DecodeError, Kind, Message};
 
 /// Transitions from one actor, in the order the actor made them.
 #[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct TransitionBatch {
     /// The actor that made them.
     pub actor: u32,
-    /// Per-actor batch counter, starting at 0.
+    /// How many times the actor had been restarted when it made them (0 at first).
+    pub incarnation: u32,
+    /// Per-actor batch counter, starting at 0 for each incarnation.
     pub sequence: u64,
+    /// Env steps this incarnation of the actor had made after the batch.
+    pub actor_env_steps: u64,
+    /// Version of the weights the actor acted with.
+    pub weights_version: u64,
     /// Values per observation.
     pub observation_len: usize,
     /// Observations, `len() * observation_len` values, row-major.
@@ -78,6 +95,17 @@ impl TransitionBatch {
         self.rewards.push(reward);
         self.next_observations.extend_from_slice(next_observation);
         self.terminated.push(terminated);
+    }
+
+    /// Appends all transitions and finished episodes of `other`.
+    pub fn append(&mut self, other: &TransitionBatch) {
+        debug_assert_eq!(other.observation_len, self.observation_len);
+        self.observations.extend_from_slice(&other.observations);
+        self.actions.extend_from_slice(&other.actions);
+        self.rewards.extend_from_slice(&other.rewards);
+        self.next_observations.extend_from_slice(&other.next_observations);
+        self.terminated.extend_from_slice(&other.terminated);
+        self.finished_episodes.extend_from_slice(&other.finished_episodes);
     }
 
     /// Empties the batch for reuse, keeping its buffers, and advances the sequence.
@@ -153,6 +181,39 @@ impl NetworkLayout {
     pub fn parameter_count(&self) -> usize {
         self.linear_layers().iter().map(|(i, o)| i * o + o).sum()
     }
+
+    /// Checks that the layout describes a network this project can build, within
+    /// bounds that keep every size computation from overflowing (a layout read from
+    /// the wire is not trusted).
+    ///
+    /// # Errors
+    /// Names the first field out of range.
+    pub fn check(&self) -> Result<(), String> {
+        const MAX_WIDTH: usize = 1 << 16;
+        const MAX_HIDDEN_LAYERS: usize = 16;
+        let in_range = |what: &str, value: usize, max: usize| {
+            if (1..=max).contains(&value) {
+                Ok(())
+            } else {
+                Err(format!("{what} is {value}, not in 1..={max}"))
+            }
+        };
+        in_range("inputs", self.inputs, MAX_WIDTH)?;
+        in_range("actions", self.actions, usize::from(u8::MAX) + 1)?;
+        in_range("the number of hidden layers", self.hidden.len(), MAX_HIDDEN_LAYERS)?;
+        for &width in &self.hidden {
+            in_range("a hidden width", width, MAX_WIDTH)?;
+        }
+        if self.input_offset.len() != self.inputs || self.input_scale.len() != self.inputs {
+            return Err(format!(
+                "the input scaling has {} offsets and {} scales for {} inputs",
+                self.input_offset.len(),
+                self.input_scale.len(),
+                self.inputs
+            ));
+        }
+        Ok(())
+    }
 }
 
 /// The learner's weights at one moment, broadcast to actors.
@@ -168,6 +229,62 @@ pub struct WeightSnapshot {
     pub layout: NetworkLayout,
     /// All parameters, laid out as [`NetworkLayout`] describes.
     pub parameters: Vec<f32>,
+}
+
+/// What the learner tells the actors and the launcher, often: its progress, and how
+/// many transitions of each actor it has taken, which is the actors' credit.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct LearnerStatus {
+    /// Training episodes finished, over all actors.
+    pub episodes: u64,
+    /// Env steps received, over all actors; drives the linear epsilon schedule.
+    pub env_steps: u64,
+    /// Gradient steps made.
+    pub updates: u64,
+    /// Version of the newest weight snapshot published.
+    pub weights_version: u64,
+    /// Per actor slot: the incarnation last heard from and how many of its transitions
+    /// the learner has taken into replay.
+    pub consumed: Vec<ActorCredit>,
+    /// Mean reward of the newest validation.
+    pub last_validation: Option<f64>,
+    /// Training is over: actors stop.
+    pub finished: bool,
+}
+
+/// How many transitions of one actor incarnation the learner has taken.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ActorCredit {
+    /// The incarnation counted.
+    pub incarnation: u32,
+    /// Transitions of it taken into replay.
+    pub transitions: u64,
+}
+
+/// What an actor reports about itself, about once a second.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ActorStats {
+    /// Actor slot.
+    pub actor: u32,
+    /// Restart count of the slot.
+    pub incarnation: u32,
+    /// Env steps of this incarnation.
+    pub env_steps: u64,
+    /// Episodes it finished.
+    pub episodes: u64,
+    /// Version of the weights it acts with.
+    pub weights_version: u64,
+    /// Seconds it spent waiting for credit.
+    pub waiting_seconds: f64,
+}
+
+/// What the launcher tells every process.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Control {
+    /// The launcher is alive; a process that hears none for a while exits.
+    Heartbeat,
+    /// Finish what is in hand and exit.
+    Stop,
 }
 
 #[cfg(test)]

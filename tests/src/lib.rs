@@ -1,3 +1,120 @@
 //! Cross-crate and multi-process tests of the whole system; the tests live under
-//! `tests/tests/`, and this library will hold what they share (process helpers, unique
-//! service names) once there is more than one of them.
+//! `tests/tests/`, and this library holds what the multi-process ones share: finding
+//! the launcher binary and running it with a time bound while reading its log.
+
+use std::io::{BufRead, BufReader};
+use std::path::PathBuf;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+/// The `launcher` binary of this build, which `cargo test --workspace` builds next to
+/// the test executables (a test crate cannot name another package's binary directly).
+///
+/// # Panics
+/// If it is not there, saying how to build it.
+pub fn launcher_binary() -> PathBuf {
+    let exe = std::env::current_exe().expect("the test knows its own path");
+    let dir = exe.parent().and_then(|deps| deps.parent()).expect("tests run from target/<profile>/deps");
+    let launcher = dir.join("launcher");
+    assert!(
+        launcher.exists(),
+        "{} is missing; run the tests with `cargo test --workspace --release`, which builds it",
+        launcher.display()
+    );
+    launcher
+}
+
+/// A launcher process whose stderr is collected line by line as it runs.
+pub struct Running {
+    child: Child,
+    lines: Arc<Mutex<Vec<String>>>,
+    reader: Option<std::thread::JoinHandle<()>>,
+}
+
+impl Running {
+    /// Starts the launcher with `args`.
+    ///
+    /// # Panics
+    /// If it cannot start.
+    pub fn start(args: &[&str]) -> Self {
+        let mut child = Command::new(launcher_binary())
+            .args(args)
+            .env("IOX2_LOG_LEVEL", "Error")
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::piped())
+            .spawn()
+            .expect("the launcher starts");
+        let stderr = child.stderr.take().expect("stderr is piped");
+        let lines = Arc::new(Mutex::new(Vec::new()));
+        let sink = Arc::clone(&lines);
+        let reader = std::thread::spawn(move || {
+            for line in BufReader::new(stderr).lines().map_while(Result::ok) {
+                sink.lock().expect("no reader panics").push(line);
+            }
+        });
+        Self { child, lines, reader: Some(reader) }
+    }
+
+    /// The stderr lines so far.
+    pub fn lines(&self) -> Vec<String> {
+        self.lines.lock().expect("no reader panics").clone()
+    }
+
+    /// Waits until a stderr line satisfies `find`, returning what it found.
+    ///
+    /// # Panics
+    /// After `limit`, or if the launcher exits first.
+    pub fn wait_for<T>(&mut self, limit: Duration, find: impl Fn(&str) -> Option<T>) -> T {
+        let deadline = Instant::now() + limit;
+        loop {
+            if let Some(found) = self.lines().iter().find_map(|line| find(line)) {
+                return found;
+            }
+            assert!(Instant::now() < deadline, "no such line within {limit:?}:\n{}", self.lines().join("\n"));
+            if let Ok(Some(status)) = self.child.try_wait() {
+                panic!("the launcher ended ({status}) first:\n{}", self.lines().join("\n"));
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        }
+    }
+
+    /// Waits for the exit, killing the launcher after `limit`; returns the status and
+    /// all of stderr.
+    ///
+    /// # Panics
+    /// If the launcher ran past `limit`.
+    pub fn finish(mut self, limit: Duration) -> (ExitStatus, String) {
+        let deadline = Instant::now() + limit;
+        let status = loop {
+            if let Some(status) = self.child.try_wait().expect("the child can be waited for") {
+                break status;
+            }
+            if Instant::now() > deadline {
+                // Killing is the cleanup; the launcher's children follow within their
+                // heartbeat timeout.
+                drop(self.child.kill());
+                drop(self.child.wait());
+                panic!("the launcher ran past {limit:?}:\n{}", self.lines().join("\n"));
+            }
+            std::thread::sleep(Duration::from_millis(20));
+        };
+        if let Some(reader) = self.reader.take() {
+            drop(reader.join());
+        }
+        (status, self.lines().join("\n"))
+    }
+}
+
+/// The number after `marker` in `line`, e.g. the pid in "actor 1 started (pid 42)".
+pub fn number_after(line: &str, marker: &str) -> Option<u32> {
+    let rest = &line[line.find(marker)? + marker.len()..];
+    rest.split(|c: char| !c.is_ascii_digit()).next()?.parse().ok()
+}
+
+/// True while a process with `pid` exists (and is not a zombie).
+pub fn alive(pid: u32) -> bool {
+    std::fs::read_to_string(format!("/proc/{pid}/stat"))
+        .is_ok_and(|stat| stat.rsplit(')').next().is_some_and(|rest| !rest.trim_start().starts_with('Z')))
+}

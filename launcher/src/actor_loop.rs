@@ -1,0 +1,225 @@
+//! The actor's side of a run, the same in both modes: step the env copies with the
+//! newest weights, send the transitions in batches, and stay within the credit the
+//! learner grants, which is how the replay ratio holds across processes.
+//!
+//! Credit: an actor may have at most [`credit_window`] transitions sent that the
+//! learner has not yet taken into replay (the learner's status says how many it took).
+//! At a positive replay ratio the learner takes a batch only after making the updates
+//! the previous ones were owed, so actors wait for the learner and the ratio of updates
+//! to env steps stays as configured; at replay ratio 0 the learner takes everything at
+//! once and the window only keeps the shared-memory queue from overflowing.
+
+use std::time::{Duration, Instant};
+
+use actor::{LinearSchedule, TrainingActor};
+use envs::{EnvSpec, derive_seed};
+use protocol::{ActorStats, Control, Message, TransitionBatch, WeightSnapshot};
+use transport::Link;
+
+use crate::config::{Exploration, TrainConfig};
+use crate::learner_loop::apex_epsilon;
+
+/// Seed stream of restarted actors, so a restarted slot does not replay its episodes.
+const RESTART_STREAM: u64 = 1 << 60;
+/// How often an actor reports its statistics.
+const STATS_INTERVAL: Duration = Duration::from_secs(1);
+
+/// Transitions an actor sends at once.
+pub fn flush_size(config: &TrainConfig) -> usize {
+    if config.replay_ratio > 0.0 {
+        // The learner trains after each batch: sending every step keeps it as close to
+        // the single-process order as processes allow.
+        config.envs_per_actor
+    } else {
+        config.envs_per_actor.max(256)
+    }
+}
+
+/// Transitions an actor may have in flight, not yet taken by the learner.
+pub fn credit_window(config: &TrainConfig) -> u64 {
+    let flush = flush_size(config) as u64;
+    if config.replay_ratio > 0.0 { 8 * flush } else { 16 * flush }
+}
+
+/// How an actor picks its exploration rate.
+#[derive(Clone, Copy, Debug)]
+enum Epsilon {
+    Schedule(LinearSchedule),
+    Constant(f64),
+}
+
+/// The actor component driven by messages.
+pub struct ActorLoop {
+    actor: TrainingActor,
+    slot: u32,
+    incarnation: u32,
+    epsilon: Epsilon,
+    outgoing: TransitionBatch,
+    flush_size: usize,
+    window: u64,
+    sent: u64,
+    consumed: u64,
+    learner_env_steps: u64,
+    episodes: u64,
+    waiting: Duration,
+    finished: bool,
+    stop: bool,
+    last_stats: Instant,
+    last_heartbeat: Instant,
+}
+
+impl ActorLoop {
+    /// Actor `slot` (restarted `incarnation` times) of the run `config` describes,
+    /// starting with `weights`.
+    ///
+    /// # Errors
+    /// If the weights do not fit the env.
+    pub fn new(
+        spec: &EnvSpec,
+        config: &TrainConfig,
+        slot: u32,
+        incarnation: u32,
+        weights: &WeightSnapshot,
+    ) -> anyhow::Result<Self> {
+        let seed = match incarnation {
+            0 => config.seed,
+            k => derive_seed(config.seed, RESTART_STREAM + u64::from(k)),
+        };
+        let actor = TrainingActor::new(spec, slot, config.envs_per_actor, seed, weights)
+            .map_err(anyhow::Error::msg)?;
+        let epsilon = match config.exploration {
+            Exploration::Linear => Epsilon::Schedule(LinearSchedule {
+                start: config.eps_start,
+                end: config.eps_min,
+                steps: config.eps_decay_steps,
+            }),
+            Exploration::Apex => Epsilon::Constant(apex_epsilon(slot, config.actors)),
+        };
+        let mut outgoing = TransitionBatch::new(slot, actor.observation_len());
+        outgoing.incarnation = incarnation;
+        Ok(Self {
+            actor,
+            slot,
+            incarnation,
+            epsilon,
+            outgoing,
+            flush_size: flush_size(config),
+            window: credit_window(config),
+            sent: 0,
+            consumed: 0,
+            learner_env_steps: 0,
+            episodes: 0,
+            waiting: Duration::ZERO,
+            finished: false,
+            stop: false,
+            last_stats: Instant::now(),
+            last_heartbeat: Instant::now(),
+        })
+    }
+
+    /// Handles everything waiting on the link.
+    ///
+    /// # Errors
+    /// If the link fails or a weight snapshot does not fit.
+    pub fn drain(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
+        while let Some(message) = link.receive()? {
+            match message {
+                Message::Weights(weights) if weights.version > self.actor.weights_version() => {
+                    self.actor.load(&weights).map_err(anyhow::Error::msg)?;
+                }
+                Message::Status(status) => {
+                    self.learner_env_steps = status.env_steps;
+                    self.finished |= status.finished;
+                    if let Some(credit) = status.consumed.get(self.slot as usize)
+                        && credit.incarnation == self.incarnation
+                    {
+                        self.consumed = credit.transitions;
+                    }
+                }
+                Message::Control(Control::Stop) => self.stop = true,
+                Message::Control(Control::Heartbeat) => self.last_heartbeat = Instant::now(),
+                Message::Weights(_) | Message::Transitions(_) | Message::Stats(_) => {}
+            }
+        }
+        Ok(())
+    }
+
+    /// True when training is over or the launcher said stop.
+    pub fn over(&self) -> bool {
+        self.finished || self.stop
+    }
+
+    /// True if one more step of every copy stays within the credit.
+    pub fn may_step(&self) -> bool {
+        let in_flight = self.sent + self.outgoing.len() as u64 - self.consumed;
+        !self.over() && in_flight + self.actor.copies() as u64 <= self.window
+    }
+
+    /// Steps every env copy once, keeping the transitions for the next send.
+    pub fn step(&mut self) {
+        let epsilon = match self.epsilon {
+            Epsilon::Schedule(schedule) => schedule.value(self.learner_env_steps),
+            Epsilon::Constant(value) => value,
+        };
+        let before = self.outgoing.finished_episodes.len();
+        self.actor.step(epsilon, &mut self.outgoing);
+        self.episodes += (self.outgoing.finished_episodes.len() - before) as u64;
+    }
+
+    /// True when enough transitions wait to be sent.
+    pub fn batch_full(&self) -> bool {
+        self.outgoing.len() >= self.flush_size
+    }
+
+    /// Sends the transitions kept so far, if any.
+    ///
+    /// # Errors
+    /// If the link fails.
+    pub fn flush(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
+        if self.outgoing.is_empty() {
+            return Ok(());
+        }
+        self.outgoing.actor_env_steps = self.actor.env_steps();
+        self.outgoing.weights_version = self.actor.weights_version();
+        link.send(&Message::Transitions(self.outgoing.clone()))?;
+        self.sent += self.outgoing.len() as u64;
+        self.outgoing.clear();
+        Ok(())
+    }
+
+    /// Sends statistics if a report is due.
+    ///
+    /// # Errors
+    /// If the link fails.
+    pub fn report(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
+        if self.last_stats.elapsed() < STATS_INTERVAL {
+            return Ok(());
+        }
+        link.send(&Message::Stats(ActorStats {
+            actor: self.slot,
+            incarnation: self.incarnation,
+            env_steps: self.actor.env_steps(),
+            episodes: self.episodes,
+            weights_version: self.actor.weights_version(),
+            waiting_seconds: self.waiting.as_secs_f64(),
+        }))?;
+        self.last_stats = Instant::now();
+        Ok(())
+    }
+
+    /// Waits for credit (or anything else) for at most `timeout`.
+    ///
+    /// # Errors
+    /// If the link fails.
+    pub fn wait(&mut self, link: &mut dyn Link, timeout: Duration) -> anyhow::Result<()> {
+        let started = Instant::now();
+        link.wait(timeout)?;
+        self.waiting += started.elapsed();
+        Ok(())
+    }
+
+    /// Time since the launcher's last heartbeat (or since the start).
+    pub fn since_heartbeat(&self) -> Duration {
+        self.last_heartbeat.elapsed()
+    }
+}

@@ -1,0 +1,511 @@
+//! The learner's side of a run, the same in both modes: take transitions from a
+//! [`Link`], make the updates they are owed, publish weights and status, validate on
+//! schedule, and keep the run directory's log, checkpoint and summary.
+
+use std::collections::VecDeque;
+use std::fs::File;
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use actor::{Evaluation, LinearSchedule, QFunction, evaluate};
+use anyhow::Context;
+use envs::{Env, EnvSpec, MetricsReport, derive_seed};
+use learner::Learner;
+use protocol::{ActorCredit, ActorStats, Control, LearnerStatus, Message, TransitionBatch, WeightSnapshot};
+use serde::{Deserialize, Serialize};
+use transport::{Link, Rejected};
+
+use crate::config::{Exploration, TrainConfig};
+use crate::run_dir::RunDir;
+use crate::train::network_layout;
+
+/// Seed streams of the run's components, apart from the actors' (0, 1, ...).
+const LEARNER_STREAM: u64 = 1 << 62;
+const VALIDATION_STREAM: u64 = 1 << 61;
+/// The longest the status goes unpublished, so the launcher's progress stays live.
+const STATUS_INTERVAL: Duration = Duration::from_millis(100);
+/// The longest one [`LearnerLoop::pump`] goes on while batches keep coming, so the
+/// process around it still looks at signals and heartbeats.
+const PUMP_BUDGET: Duration = Duration::from_millis(50);
+
+/// One line of `validation.csv`.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ValidationRow {
+    /// Training episodes finished when the validation ran.
+    pub episode: u64,
+    /// Env steps the learner had received.
+    pub env_steps: u64,
+    /// Gradient steps made.
+    pub updates: u64,
+    /// Exploration rate at that point (the mean over actors for Ape-X exploration).
+    pub epsilon: f64,
+    /// Seconds since the start of training.
+    pub wall_seconds: f64,
+    /// Mean greedy return under the training reward.
+    pub mean_reward: f64,
+    /// Its standard error.
+    pub mean_reward_stderr: Option<f64>,
+    /// MountainCar: mean MCV1 score (minus the steps).
+    pub mcv1_score: Option<f64>,
+    /// MountainCar: share of episodes that reached the goal.
+    pub success_rate: Option<f64>,
+    /// Temperature: control score.
+    pub control_score: Option<f64>,
+    /// Temperature: preheating score.
+    pub preheat_score: Option<f64>,
+}
+
+/// What the learner heard from one actor slot; part of `summary.json`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ActorSummary {
+    /// Incarnations of the slot that sent transitions.
+    pub incarnations: u32,
+    /// Transitions taken into replay.
+    pub transitions: u64,
+    /// Batches taken.
+    pub batches: u64,
+    /// Batches whose sequence number was not the next one expected.
+    pub sequence_gaps: u64,
+    /// Newest weight version the slot acted with.
+    pub newest_weights_version: u64,
+    /// The slot's newest statistics message.
+    pub last_stats: Option<ActorStatsSummary>,
+}
+
+/// The parts of [`ActorStats`] worth keeping.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct ActorStatsSummary {
+    /// Env steps of the reporting incarnation.
+    pub env_steps: u64,
+    /// Episodes it finished.
+    pub episodes: u64,
+    /// Seconds it waited for credit.
+    pub waiting_seconds: f64,
+}
+
+/// `summary.json`: the learner's account of the run.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct RunSummary {
+    /// Training episodes finished.
+    pub episodes: u64,
+    /// Env steps received.
+    pub env_steps: u64,
+    /// Gradient steps made.
+    pub updates: u64,
+    /// Weight snapshots published.
+    pub weights_published: u64,
+    /// Seconds from the learner's start to the end of training.
+    pub wall_seconds: f64,
+    /// Per actor slot.
+    pub actors: Vec<ActorSummary>,
+    /// Bytes dropped by the transport because they were not a message, by reason.
+    pub rejected_messages: std::collections::BTreeMap<String, u64>,
+    /// Decoded batches refused because they did not fit the run, with the newest reason.
+    pub refused_batches: u64,
+    /// Why the newest batch was refused.
+    pub last_refusal: Option<String>,
+    /// The newest validation.
+    pub last_validation: Option<ValidationRow>,
+}
+
+/// Whether validation episodes run in the loop's thread or beside it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ValidationMode {
+    /// In the loop, with all cores: training waits, and a seed fixes the whole run.
+    Inline,
+    /// In a thread of its own, so training goes on meanwhile.
+    Background,
+}
+
+/// The state of a validation that was started.
+struct Pending {
+    row: ValidationRow,
+    result: mpsc::Receiver<Evaluation>,
+}
+
+/// What one [`LearnerLoop::pump`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Pumped {
+    /// Something was received or trained; false means the learner may sleep.
+    pub worked: bool,
+    /// The launcher asked to stop.
+    pub stop: bool,
+}
+
+/// The learner component driven by messages.
+pub struct LearnerLoop {
+    spec: EnvSpec,
+    config: TrainConfig,
+    run: RunDir,
+    learner: Learner,
+    mode: ValidationMode,
+    version: u64,
+    episodes: u64,
+    owed_updates: f64,
+    credit: Vec<ActorCredit>,
+    expected_sequence: Vec<u64>,
+    inbox: Vec<VecDeque<TransitionBatch>>,
+    turn: usize,
+    summary: RunSummary,
+    next_validation: u64,
+    pending: Option<Pending>,
+    log: csv::Writer<File>,
+    validations: Vec<ValidationRow>,
+    started: Instant,
+    last_status: Instant,
+    last_heartbeat: Instant,
+    actions: usize,
+}
+
+impl LearnerLoop {
+    /// A learner for `config`, logging into `run`.
+    ///
+    /// # Errors
+    /// If the log cannot be created.
+    pub fn new(
+        spec: &EnvSpec,
+        config: &TrainConfig,
+        run: &RunDir,
+        mode: ValidationMode,
+    ) -> anyhow::Result<Self> {
+        let layout = network_layout(spec, config);
+        let learner = Learner::new(config.learner.clone(), &layout, derive_seed(config.seed, LEARNER_STREAM));
+        let slots = config.actors as usize;
+        Ok(Self {
+            spec: *spec,
+            config: config.clone(),
+            run: run.clone(),
+            learner,
+            mode,
+            version: 0,
+            episodes: 0,
+            owed_updates: 0.0,
+            credit: vec![ActorCredit::default(); slots],
+            expected_sequence: vec![0; slots],
+            inbox: vec![VecDeque::new(); slots],
+            turn: 0,
+            summary: RunSummary { actors: vec![ActorSummary::default(); slots], ..RunSummary::default() },
+            next_validation: config.validation_interval,
+            pending: None,
+            log: run.validation_log()?,
+            validations: Vec::new(),
+            started: Instant::now(),
+            last_status: Instant::now(),
+            last_heartbeat: Instant::now(),
+            actions: spec.build(0).action_count(),
+        })
+    }
+
+    /// Publishes the initial weights and status, which actors wait for.
+    ///
+    /// # Errors
+    /// If the link fails.
+    pub fn announce(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
+        link.send(&Message::Weights(self.learner.snapshot(self.version)))?;
+        self.publish_status(link, false)
+    }
+
+    /// The initial weights, for actors built beside the learner.
+    pub fn snapshot(&self) -> WeightSnapshot {
+        self.learner.snapshot(self.version)
+    }
+
+    /// True once the episode budget is spent.
+    pub fn done(&self) -> bool {
+        self.episodes >= self.config.episodes
+    }
+
+    /// Time since the launcher's last heartbeat (or since the start).
+    pub fn since_heartbeat(&self) -> Duration {
+        self.last_heartbeat.elapsed()
+    }
+
+    /// Takes every message waiting, training after each transition batch the updates
+    /// it is owed, and validates when due. Batches are taken from the actors in turn, so
+    /// no actor's stream waits behind another's.
+    ///
+    /// # Errors
+    /// A numerical fault in training, a file that cannot be written, a failed link.
+    pub fn pump(&mut self, link: &mut dyn Link) -> anyhow::Result<Pumped> {
+        let mut pumped = Pumped::default();
+        let started = Instant::now();
+        while !self.done() && started.elapsed() < PUMP_BUDGET {
+            pumped.stop |= self.collect(link, &mut pumped.worked)?;
+            if pumped.stop {
+                break;
+            }
+            let Some(batch) = self.next_in_turn() else { break };
+            self.take(&batch);
+            self.train_owed(link)?;
+            self.validate_if_due()?;
+            self.publish_status(link, false)?;
+        }
+        if self.config.replay_ratio == 0.0 && self.learner.ready() && !self.done() {
+            self.update(link)?;
+            pumped.worked = true;
+        }
+        self.collect_validation(false)?;
+        if self.last_status.elapsed() >= STATUS_INTERVAL {
+            self.publish_status(link, false)?;
+        }
+        self.merge_rejected(link.rejected());
+        Ok(pumped)
+    }
+
+    /// Receives everything waiting, queueing transition batches per actor slot; true if
+    /// the launcher said stop.
+    fn collect(&mut self, link: &mut dyn Link, worked: &mut bool) -> anyhow::Result<bool> {
+        while let Some(message) = link.receive()? {
+            *worked = true;
+            match message {
+                Message::Transitions(batch) => match self.check(&batch) {
+                    Ok(()) => self.inbox[batch.actor as usize].push_back(batch),
+                    Err(reason) => {
+                        self.summary.refused_batches += 1;
+                        self.summary.last_refusal = Some(reason);
+                    }
+                },
+                Message::Stats(stats) => self.record(&stats),
+                Message::Control(Control::Stop) => return Ok(true),
+                Message::Control(Control::Heartbeat) => self.last_heartbeat = Instant::now(),
+                Message::Weights(_) | Message::Status(_) => {}
+            }
+        }
+        Ok(false)
+    }
+
+    /// The oldest queued batch of the next slot in turn that has one.
+    fn next_in_turn(&mut self) -> Option<TransitionBatch> {
+        let slots = self.inbox.len();
+        (0..slots).find_map(|offset| {
+            let slot = (self.turn + offset) % slots;
+            let batch = self.inbox[slot].pop_front()?;
+            self.turn = (slot + 1) % slots;
+            Some(batch)
+        })
+    }
+
+    /// Takes a batch that fits the run into replay.
+    fn take(&mut self, batch: &TransitionBatch) {
+        let slot = batch.actor as usize;
+        let (credit, actor) = (&mut self.credit[slot], &mut self.summary.actors[slot]);
+        if credit.incarnation != batch.incarnation || actor.batches == 0 {
+            *credit = ActorCredit { incarnation: batch.incarnation, transitions: 0 };
+            self.expected_sequence[slot] = 0;
+            actor.incarnations += 1;
+        }
+        if batch.sequence != self.expected_sequence[slot] {
+            actor.sequence_gaps += 1;
+        }
+        self.expected_sequence[slot] = batch.sequence + 1;
+        credit.transitions += batch.len() as u64;
+        actor.transitions += batch.len() as u64;
+        actor.batches += 1;
+        actor.newest_weights_version = actor.newest_weights_version.max(batch.weights_version);
+
+        self.learner.observe(batch);
+        self.episodes += batch.finished_episodes.len() as u64;
+        self.owed_updates += self.config.replay_ratio * batch.len() as f64;
+    }
+
+    fn check(&self, batch: &TransitionBatch) -> Result<(), String> {
+        let inputs = self.spec.build(0).observation_len();
+        if batch.actor >= self.config.actors {
+            return Err(format!("actor slot {} in a run of {} actors", batch.actor, self.config.actors));
+        }
+        if batch.observation_len != inputs {
+            return Err(format!("observations of {} values, the env has {inputs}", batch.observation_len));
+        }
+        if let Some(action) = batch.actions.iter().find(|&&a| usize::from(a) >= self.actions) {
+            return Err(format!("action {action}, the env has {}", self.actions));
+        }
+        Ok(())
+    }
+
+    fn record(&mut self, stats: &ActorStats) {
+        if let Some(actor) = self.summary.actors.get_mut(stats.actor as usize) {
+            actor.last_stats = Some(ActorStatsSummary {
+                env_steps: stats.env_steps,
+                episodes: stats.episodes,
+                waiting_seconds: stats.waiting_seconds,
+            });
+        }
+    }
+
+    fn train_owed(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
+        if !self.learner.ready() {
+            self.owed_updates = 0.0;
+        }
+        while self.owed_updates >= 1.0 {
+            self.update(link)?;
+            self.owed_updates -= 1.0;
+        }
+        Ok(())
+    }
+
+    fn update(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
+        self.learner.set_progress(self.episodes as f64 / self.config.episodes as f64);
+        self.learner.update()?;
+        if self.learner.updates().is_multiple_of(self.config.sync_every) {
+            self.version += 1;
+            link.send(&Message::Weights(self.learner.snapshot(self.version)))?;
+        }
+        Ok(())
+    }
+
+    fn publish_status(&mut self, link: &mut dyn Link, finished: bool) -> anyhow::Result<()> {
+        let status = LearnerStatus {
+            episodes: self.episodes,
+            env_steps: self.learner.env_steps(),
+            updates: self.learner.updates(),
+            weights_version: self.version,
+            consumed: self.credit.clone(),
+            last_validation: self.validations.last().map(|row| row.mean_reward),
+            finished,
+        };
+        link.send(&Message::Status(status))?;
+        self.last_status = Instant::now();
+        Ok(())
+    }
+
+    fn validate_if_due(&mut self) -> anyhow::Result<()> {
+        // The last validation of a run must not be skipped for an earlier one in flight.
+        self.collect_validation(self.done())?;
+        if self.config.validation_episodes == 0
+            || self.episodes < self.next_validation
+            || self.pending.is_some()
+        {
+            return Ok(());
+        }
+        self.next_validation += self.config.validation_interval;
+        self.run.write_model(RunDir::CHECKPOINT, self.learner.online())?;
+        let row = ValidationRow {
+            episode: self.episodes,
+            env_steps: self.learner.env_steps(),
+            updates: self.learner.updates(),
+            epsilon: epsilon_at(&self.config, self.learner.env_steps()),
+            wall_seconds: self.started.elapsed().as_secs_f64(),
+            mean_reward: f64::NAN,
+            mean_reward_stderr: None,
+            mcv1_score: None,
+            success_rate: None,
+            control_score: None,
+            preheat_score: None,
+        };
+        let snapshot = self.learner.snapshot(self.version);
+        let (spec, episodes) = (self.spec, self.config.validation_episodes);
+        let seed = derive_seed(self.config.seed, VALIDATION_STREAM);
+        let (sender, result) = mpsc::channel();
+        let work = move |workers: usize| {
+            let q = QFunction::new(&snapshot).expect("the learner's own snapshot fits its layout");
+            // The receiver is gone only when the loop gave up; nothing to report then.
+            drop(sender.send(evaluate(&spec, || q.clone(), episodes, seed, workers)));
+        };
+        match self.mode {
+            ValidationMode::Inline => work(std::thread::available_parallelism().map_or(1, usize::from)),
+            ValidationMode::Background => drop(std::thread::spawn(move || work(1))),
+        }
+        self.pending = Some(Pending { row, result });
+        self.collect_validation(self.mode == ValidationMode::Inline)
+    }
+
+    /// Logs the validation in flight once its result is there (`wait`: block for it).
+    fn collect_validation(&mut self, wait: bool) -> anyhow::Result<()> {
+        let Some(pending) = &self.pending else { return Ok(()) };
+        let result = if wait {
+            pending.result.recv().ok()
+        } else {
+            match pending.result.try_recv() {
+                Err(mpsc::TryRecvError::Empty) => return Ok(()),
+                outcome => outcome.ok(),
+            }
+        };
+        let mut row = self.pending.take().expect("checked above").row;
+        let result = result.context("the validation thread failed")?;
+        fill(&mut row, &result);
+        self.log.serialize(&row)?;
+        self.log.flush()?;
+        self.validations.push(row);
+        Ok(())
+    }
+
+    fn merge_rejected(&mut self, rejected: &Rejected) {
+        self.summary.rejected_messages =
+            rejected.by_reason.iter().map(|(reason, n)| ((*reason).to_owned(), *n)).collect();
+    }
+
+    /// Finishes the run: waits for a validation in flight, writes the final model and
+    /// `summary.json`, and tells everyone training is over.
+    ///
+    /// # Errors
+    /// If a file cannot be written or the link fails.
+    pub fn finish(mut self, link: &mut dyn Link) -> anyhow::Result<RunSummary> {
+        self.collect_validation(true)?;
+        self.run.write_model(RunDir::MODEL, self.learner.online())?;
+        self.merge_rejected(link.rejected());
+        self.summary.episodes = self.episodes;
+        self.summary.env_steps = self.learner.env_steps();
+        self.summary.updates = self.learner.updates();
+        self.summary.weights_published = self.version + 1;
+        self.summary.wall_seconds = self.started.elapsed().as_secs_f64();
+        self.summary.last_validation = self.validations.last().cloned();
+        let json = serde_json::to_string_pretty(&self.summary).context("serialising the summary")?;
+        self.run.write(RunDir::SUMMARY, json.as_bytes())?;
+        self.publish_status(link, true)?;
+        Ok(self.summary)
+    }
+
+    /// Saves the online network as the checkpoint, for a run cut short; returns its path.
+    ///
+    /// # Errors
+    /// If it cannot be written.
+    pub fn checkpoint(&self) -> anyhow::Result<std::path::PathBuf> {
+        self.run.write_model(RunDir::CHECKPOINT, self.learner.online())?;
+        Ok(self.run.path().join(RunDir::CHECKPOINT))
+    }
+}
+
+/// The exploration rate the actors use when the learner has `env_steps`.
+pub fn epsilon_at(config: &TrainConfig, env_steps: u64) -> f64 {
+    match config.exploration {
+        Exploration::Linear => {
+            LinearSchedule { start: config.eps_start, end: config.eps_min, steps: config.eps_decay_steps }
+                .value(env_steps)
+        }
+        Exploration::Apex => {
+            (0..config.actors).map(|slot| apex_epsilon(slot, config.actors)).sum::<f64>()
+                / f64::from(config.actors)
+        }
+    }
+}
+
+/// Ape-X's constant exploration rate of actor `slot` among `actors`: 0.4^(1 + 7 i/(N − 1)),
+/// and 0.4 for a single actor.
+pub fn apex_epsilon(slot: u32, actors: u32) -> f64 {
+    let exponent = if actors <= 1 { 1.0 } else { 1.0 + 7.0 * f64::from(slot) / f64::from(actors - 1) };
+    0.4f64.powf(exponent)
+}
+
+fn fill(row: &mut ValidationRow, result: &Evaluation) {
+    row.mean_reward = result.training_reward.mean().unwrap_or(f64::NAN);
+    row.mean_reward_stderr = result.training_reward.std_error();
+    match result.metrics.report() {
+        MetricsReport::MountainCar(r) => (row.mcv1_score, row.success_rate) = (r.mean_reward, r.success_rate),
+        MetricsReport::TempReg(r) => {
+            (row.control_score, row.preheat_score) = (r.control_score, r.preheat_score)
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn apex_rates_span_0_4_to_0_4_to_the_8th() {
+        assert_eq!(apex_epsilon(0, 1), 0.4);
+        assert!((apex_epsilon(0, 8) - 0.4).abs() < 1e-12);
+        assert!((apex_epsilon(7, 8) - 0.4f64.powi(8)).abs() < 1e-12);
+        assert!(apex_epsilon(3, 8) < apex_epsilon(2, 8));
+    }
+}

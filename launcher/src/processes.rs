@@ -1,0 +1,147 @@
+//! The learner and actor processes of a distributed run: each joins the run's shared
+//! memory, drives its component loop, and exits when training ends, when the launcher
+//! says stop, on SIGINT/SIGTERM, or when the launcher's heartbeats stop.
+
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use envs::EnvSpec;
+use protocol::{Control, Message, RunId, WeightSnapshot};
+use transport::shm::ShmLink;
+use transport::{Link, Role};
+
+use crate::actor_loop::ActorLoop;
+use crate::cli::{ActorProcessArgs, ProcessArgs};
+use crate::config::TrainConfig;
+use crate::learner_loop::{LearnerLoop, ValidationMode};
+use crate::run_dir::RunDir;
+
+/// A process that hears no heartbeat from the launcher for this long exits.
+pub const HEARTBEAT_TIMEOUT: Duration = Duration::from_secs(10);
+/// How often a busy process checks for signals and heartbeats.
+const CHECK_INTERVAL: Duration = Duration::from_millis(50);
+/// Longest sleep when there is nothing to do.
+const IDLE_WAIT: Duration = Duration::from_millis(20);
+
+struct Joined {
+    run: RunDir,
+    config: TrainConfig,
+    spec: EnvSpec,
+    link: ShmLink,
+}
+
+fn join(args: &ProcessArgs, role: Role) -> anyhow::Result<Joined> {
+    let run = RunDir::open(&args.run_dir);
+    let config = run.config()?;
+    let spec = config.validate().map_err(|e| anyhow::anyhow!("{}: {e}", RunDir::CONFIG))?;
+    let run_id = RunId::new(&args.run_id).map_err(anyhow::Error::msg)?;
+    transport::shm::quiet_logs();
+    let link = ShmLink::join(&run_id, role, config.actors as usize)
+        .with_context(|| format!("joining run {run_id} as {role:?}"))?;
+    Ok(Joined { run, config, spec, link })
+}
+
+/// Watches for the reasons a process must stop on its own.
+struct Watchdog {
+    last_check: Instant,
+}
+
+impl Watchdog {
+    fn new() -> Self {
+        Self { last_check: Instant::now() }
+    }
+
+    /// `Ok(true)` when a signal asked the process to terminate.
+    fn check(&mut self, link: &ShmLink, since_heartbeat: Duration) -> anyhow::Result<bool> {
+        if self.last_check.elapsed() < CHECK_INTERVAL {
+            return Ok(false);
+        }
+        self.last_check = Instant::now();
+        if since_heartbeat > HEARTBEAT_TIMEOUT {
+            bail!("no heartbeat from the launcher for {} s; it is gone", since_heartbeat.as_secs());
+        }
+        Ok(link.termination_requested())
+    }
+}
+
+/// `launcher learner-process`: trains until the episode budget is spent.
+///
+/// # Errors
+/// Training faults, files, the link, or an interruption (which saves a checkpoint).
+pub fn learner(args: &ProcessArgs) -> anyhow::Result<()> {
+    let Joined { run, config, spec, mut link } = join(args, Role::Learner)?;
+    let mut learner = LearnerLoop::new(&spec, &config, &run, ValidationMode::Background)?;
+    learner.announce(&mut link)?;
+    let mut watchdog = Watchdog::new();
+    while !learner.done() {
+        let pumped = learner.pump(&mut link)?;
+        let signalled = watchdog.check(&link, learner.since_heartbeat())?;
+        if pumped.stop || signalled {
+            let checkpoint = learner.checkpoint()?;
+            bail!("training was interrupted; the newest weights are in {}", checkpoint.display());
+        }
+        if !pumped.worked {
+            link.wait(IDLE_WAIT)?;
+        }
+    }
+    learner.finish(&mut link)?;
+    Ok(())
+}
+
+/// `launcher actor-process`: steps envs until training is over.
+///
+/// # Errors
+/// The link, or weights that do not fit the env.
+pub fn actor(args: &ActorProcessArgs) -> anyhow::Result<()> {
+    let Joined { config, spec, mut link, .. } = join(&args.process, Role::Actor(args.slot))?;
+    if args.slot >= config.actors {
+        bail!("actor slot {} in a run of {} actors", args.slot, config.actors);
+    }
+    let Some(weights) = first_weights(&mut link)? else { return Ok(()) };
+    let mut actor = ActorLoop::new(&spec, &config, args.slot, args.incarnation, &weights)?;
+    let mut watchdog = Watchdog::new();
+    actor.drain(&mut link)?;
+    while !actor.over() {
+        if watchdog.check(&link, actor.since_heartbeat())? {
+            break;
+        }
+        if actor.may_step() {
+            actor.step();
+            if actor.batch_full() {
+                actor.flush(&mut link)?;
+                actor.drain(&mut link)?;
+            }
+        } else {
+            actor.flush(&mut link)?;
+            actor.drain(&mut link)?;
+            if !actor.may_step() && !actor.over() {
+                actor.wait(&mut link, IDLE_WAIT)?;
+                actor.drain(&mut link)?;
+            }
+        }
+        actor.report(&mut link)?;
+    }
+    Ok(())
+}
+
+/// Waits for the learner's first weights; `None` if the run ends first.
+fn first_weights(link: &mut ShmLink) -> anyhow::Result<Option<WeightSnapshot>> {
+    let started = Instant::now();
+    loop {
+        while let Some(message) = link.receive()? {
+            match message {
+                Message::Weights(weights) => return Ok(Some(weights)),
+                Message::Control(Control::Stop) => return Ok(None),
+                Message::Status(status) if status.finished => return Ok(None),
+                _ => {}
+            }
+        }
+        if link.termination_requested() {
+            return Ok(None);
+        }
+        if started.elapsed() > HEARTBEAT_TIMEOUT {
+            bail!("no weights from the learner after {} s", HEARTBEAT_TIMEOUT.as_secs());
+        }
+        link.wait(IDLE_WAIT)?;
+    }
+}

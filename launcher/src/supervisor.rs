@@ -1,0 +1,228 @@
+//! The distributed mode's supervisor: starts the learner and actor processes (this
+//! binary, with hidden subcommands), shows one progress bar from the learner's status,
+//! sends heartbeats, restarts actors that die, stops everything when training ends or
+//! on Ctrl-C, and removes the run's shared memory, and that of crashed earlier runs.
+
+use std::path::Path;
+use std::process::{Child, Command, ExitStatus, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use protocol::{Control, Message, RunId};
+use transport::shm::{self, ShmLink};
+use transport::{Link, Role};
+
+use crate::config::TrainConfig;
+use crate::learner_loop::RunSummary;
+use crate::progress::Progress;
+use crate::run_dir::RunDir;
+
+/// Heartbeats per [`crate::processes::HEARTBEAT_TIMEOUT`]: plenty.
+const HEARTBEAT_INTERVAL: Duration = Duration::from_millis(500);
+/// How often the supervisor looks at its children and the status.
+const POLL_INTERVAL: Duration = Duration::from_millis(50);
+/// How long processes get to exit after a stop before they are killed.
+const STOP_GRACE: Duration = Duration::from_secs(10);
+/// Restarts of one actor slot after which the run is given up.
+const MAX_RESTARTS_PER_SLOT: u32 = 20;
+
+/// A run id that is unique on the host and names the launcher's pid, so a later
+/// launcher can tell whether the run's owner is still alive.
+fn new_run_id() -> RunId {
+    let nanos =
+        std::time::SystemTime::now().duration_since(std::time::UNIX_EPOCH).map_or(0, |d| d.subsec_nanos());
+    RunId::new(&format!("p{}-{nanos:08x}", std::process::id())).expect("the id has only allowed characters")
+}
+
+/// The launcher pid a run id names, if it was made by [`new_run_id`].
+fn owner_pid(run: &RunId) -> Option<u32> {
+    run.as_str().strip_prefix('p')?.split('-').next()?.parse().ok()
+}
+
+/// Removes the shared memory of runs whose launcher is no longer alive.
+fn remove_stale_runs(progress: &Progress) {
+    for run in shm::runs_on_host() {
+        let Some(pid) = owner_pid(&run) else { continue };
+        if Path::new(&format!("/proc/{pid}")).exists() {
+            continue;
+        }
+        match shm::remove_run_files(&run) {
+            Ok(n) => progress.println(&format!("removed {n} shared-memory files left by crashed run {run}")),
+            Err(e) => progress.println(&format!("warning: cannot remove the files of stale run {run}: {e}")),
+        }
+    }
+}
+
+struct Processes {
+    exe: std::path::PathBuf,
+    run_dir: std::path::PathBuf,
+    run_id: RunId,
+}
+
+impl Processes {
+    fn spawn(&self, role: &[String]) -> anyhow::Result<Child> {
+        Command::new(&self.exe)
+            .args(role)
+            .arg("--run-dir")
+            .arg(&self.run_dir)
+            .arg("--run-id")
+            .arg(self.run_id.as_str())
+            .stdin(Stdio::null())
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .with_context(|| format!("starting {}", self.exe.display()))
+    }
+
+    fn learner(&self) -> anyhow::Result<Child> {
+        self.spawn(&["learner-process".to_owned()])
+    }
+
+    fn actor(&self, slot: u32, incarnation: u32) -> anyhow::Result<Child> {
+        self.spawn(&[
+            "actor-process".to_owned(),
+            "--slot".to_owned(),
+            slot.to_string(),
+            "--incarnation".to_owned(),
+            incarnation.to_string(),
+        ])
+    }
+}
+
+struct ActorProcess {
+    child: Child,
+    incarnation: u32,
+}
+
+fn describe(status: ExitStatus) -> String {
+    use std::os::unix::process::ExitStatusExt;
+    match (status.code(), status.signal()) {
+        (Some(code), _) => format!("exit code {code}"),
+        (None, Some(signal)) => format!("signal {signal}"),
+        (None, None) => "an unknown status".to_owned(),
+    }
+}
+
+/// Waits up to `grace` for every child, then kills the rest.
+fn reap(children: &mut [&mut Child], grace: Duration) {
+    let deadline = Instant::now() + grace;
+    for child in children {
+        while Instant::now() < deadline && matches!(child.try_wait(), Ok(None)) {
+            std::thread::sleep(POLL_INTERVAL);
+        }
+        if matches!(child.try_wait(), Ok(None)) {
+            // Already gone is fine: either way it is not running afterwards.
+            drop(child.kill());
+        }
+        drop(child.wait());
+    }
+}
+
+/// Runs training as one learner and `config.actors` actor processes.
+///
+/// # Errors
+/// If a process cannot start, the learner fails, an actor keeps dying, or the run is
+/// interrupted; the run directory keeps the newest checkpoint.
+pub fn supervise(config: &TrainConfig, run: &RunDir, show_progress: bool) -> anyhow::Result<RunSummary> {
+    let mut progress = Progress::new(config, show_progress);
+    shm::quiet_logs();
+    remove_stale_runs(&progress);
+    let run_id = new_run_id();
+    let processes = Processes {
+        exe: std::env::current_exe().context("finding the launcher's own executable")?,
+        run_dir: run.path().to_owned(),
+        run_id: run_id.clone(),
+    };
+    let outcome = {
+        let mut link = ShmLink::join(&run_id, Role::Supervisor, config.actors as usize)?;
+        progress.println(&format!("run {run_id}: shared-memory services rlshape/{run_id}/*"));
+        watch(config, &processes, &mut link, &mut progress)
+    };
+    let removed = shm::remove_run_files(&run_id);
+    progress.finish();
+    let summary = outcome?;
+    removed.with_context(|| format!("removing the shared memory of run {run_id}"))?;
+    Ok(summary)
+}
+
+fn watch(
+    config: &TrainConfig,
+    processes: &Processes,
+    link: &mut ShmLink,
+    progress: &mut Progress,
+) -> anyhow::Result<RunSummary> {
+    let mut learner = processes.learner()?;
+    progress.println(&format!("learner started (pid {})", learner.id()));
+    let mut actors = Vec::new();
+    for slot in 0..config.actors {
+        let child = processes.actor(slot, 0)?;
+        progress.println(&format!("actor {slot} started (pid {})", child.id()));
+        actors.push(ActorProcess { child, incarnation: 0 });
+    }
+    let mut last_heartbeat: Option<Instant> = None;
+    let mut finished = false;
+    let learner_status = loop {
+        if last_heartbeat.is_none_or(|t| t.elapsed() >= HEARTBEAT_INTERVAL) {
+            link.send(&Message::Control(Control::Heartbeat))?;
+            last_heartbeat = Some(Instant::now());
+        }
+        while let Some(message) = link.receive()? {
+            if let Message::Status(status) = message {
+                finished |= status.finished;
+                progress.update(&status);
+            }
+        }
+        if let Some(status) = learner.try_wait()? {
+            break status;
+        }
+        if link.termination_requested() {
+            stop(link, &mut learner, &mut actors);
+            bail!(
+                "interrupted; the newest checkpoint is in {}",
+                processes.run_dir.join(RunDir::CHECKPOINT).display()
+            );
+        }
+        for (slot, actor) in (0u32..).zip(actors.iter_mut()) {
+            let Some(status) = actor.child.try_wait()? else { continue };
+            if finished {
+                continue;
+            }
+            if actor.incarnation >= MAX_RESTARTS_PER_SLOT {
+                stop(link, &mut learner, &mut actors);
+                bail!("actor {slot} died {} times; giving up", MAX_RESTARTS_PER_SLOT + 1);
+            }
+            link.clean_up_dead_processes();
+            actor.incarnation += 1;
+            actor.child = processes.actor(slot, actor.incarnation)?;
+            progress.println(&format!(
+                "actor {slot} ended with {}; restarted it as incarnation {} (pid {})",
+                describe(status),
+                actor.incarnation,
+                actor.child.id()
+            ));
+        }
+        link.wait(POLL_INTERVAL)?;
+    };
+    link.send(&Message::Control(Control::Stop))?;
+    let mut children: Vec<&mut Child> = actors.iter_mut().map(|a| &mut a.child).collect();
+    reap(&mut children, STOP_GRACE);
+    if !learner_status.success() {
+        bail!(
+            "the learner ended with {}; the newest checkpoint is in {}",
+            describe(learner_status),
+            processes.run_dir.join(RunDir::CHECKPOINT).display()
+        );
+    }
+    let path = processes.run_dir.join(RunDir::SUMMARY);
+    let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+    serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// Tells every process to stop and waits for them, killing those that do not.
+fn stop(link: &mut ShmLink, learner: &mut Child, actors: &mut [ActorProcess]) {
+    // Even if the stop cannot be sent, the processes are reaped (killed) below.
+    drop(link.send(&Message::Control(Control::Stop)));
+    let mut children: Vec<&mut Child> =
+        std::iter::once(learner).chain(actors.iter_mut().map(|a| &mut a.child)).collect();
+    reap(&mut children, STOP_GRACE);
+}

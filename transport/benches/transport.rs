@@ -1,0 +1,149 @@
+//! Throughput and latency of the shared-memory transport, between threads that each
+//! hold their own link (the same shared-memory path processes take).
+//!
+//! `cargo bench -p transport --bench transport`: for batches of 64 and 1024
+//! MountainCar transitions and 1 and 2 publishing actors, transitions/s and MB/s from
+//! encode to decoded message; then the one-way latency of a one-transition batch,
+//! half of a ping-pong round trip with both sides blocking on their wake events.
+
+use std::time::{Duration, Instant};
+
+use protocol::{LearnerStatus, Message, RunId, TransitionBatch};
+use transport::shm::{self, ShmLink};
+use transport::{Link, Role};
+
+const REPEATS: usize = 5;
+
+fn batch(actor: u32, transitions: usize) -> TransitionBatch {
+    let mut batch = TransitionBatch::new(actor, 2);
+    for k in 0..transitions {
+        let x = k as f32 * 1e-3;
+        batch.push(&[x, -x], (k % 3) as u8, -1.0, &[x + 1e-4, -x], k % 200 == 199);
+    }
+    batch
+}
+
+fn median(mut values: Vec<f64>) -> f64 {
+    values.sort_by(f64::total_cmp);
+    values[values.len() / 2]
+}
+
+/// Seconds to move `messages` batches of `transitions` from each of `actors` publishers.
+fn throughput_once(run: &RunId, actors: u32, transitions: usize, messages: usize) -> (f64, usize) {
+    let mut encoded = Vec::new();
+    Message::Transitions(batch(0, transitions)).encode(&mut encoded);
+    let bytes = encoded.len();
+    let seconds = std::thread::scope(|scope| {
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        let learner = scope.spawn(move || {
+            let mut link = ShmLink::join(run, Role::Learner, actors as usize).unwrap();
+            ready_tx.send(()).unwrap();
+            let (mut received, expected) = (0, messages * actors as usize);
+            let mut started = None;
+            while received < expected {
+                match link.receive().unwrap() {
+                    Some(Message::Transitions(b)) => {
+                        started.get_or_insert_with(Instant::now);
+                        assert_eq!(b.len(), transitions);
+                        received += 1;
+                    }
+                    Some(_) => {}
+                    None => link.wait(Duration::from_millis(1)).unwrap(),
+                }
+            }
+            started.unwrap().elapsed().as_secs_f64()
+        });
+        ready_rx.recv().unwrap();
+        for actor in 0..actors {
+            scope.spawn(move || {
+                let mut link = ShmLink::join(run, Role::Actor(actor), actors as usize).unwrap();
+                let message = Message::Transitions(batch(actor, transitions));
+                for _ in 0..messages {
+                    link.send(&message).unwrap();
+                }
+            });
+        }
+        learner.join().unwrap()
+    });
+    (seconds, bytes)
+}
+
+fn latency_once(run: &RunId, round_trips: usize) -> Vec<f64> {
+    std::thread::scope(|scope| {
+        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
+        scope.spawn(move || {
+            let mut link = ShmLink::join(run, Role::Learner, 1).unwrap();
+            ready_tx.send(()).unwrap();
+            let mut answered = 0;
+            while answered < round_trips {
+                match link.receive().unwrap() {
+                    Some(Message::Transitions(b)) => {
+                        let status = LearnerStatus { updates: b.sequence, ..LearnerStatus::default() };
+                        link.send(&Message::Status(status)).unwrap();
+                        answered += 1;
+                    }
+                    Some(_) => {}
+                    None => link.wait(Duration::from_millis(100)).unwrap(),
+                }
+            }
+        });
+        ready_rx.recv().unwrap();
+        let mut link = ShmLink::join(run, Role::Actor(0), 1).unwrap();
+        let mut message = batch(0, 1);
+        let mut one_way = Vec::with_capacity(round_trips);
+        for sequence in 0..round_trips as u64 {
+            message.sequence = sequence;
+            let started = Instant::now();
+            link.send(&Message::Transitions(message.clone())).unwrap();
+            loop {
+                match link.receive().unwrap() {
+                    Some(Message::Status(s)) if s.updates == sequence => break,
+                    Some(_) => {}
+                    None => link.wait(Duration::from_millis(100)).unwrap(),
+                }
+            }
+            one_way.push(started.elapsed().as_secs_f64() / 2.0);
+        }
+        one_way
+    })
+}
+
+fn main() {
+    shm::quiet_logs();
+    let run = |name: &str| RunId::new(&format!("bench-{}-{name}", std::process::id())).unwrap();
+    println!(
+        "| publishers | transitions/batch | bytes/batch | transitions/s (median of {REPEATS}) | MB/s | spread |"
+    );
+    println!("|---|---|---|---|---|---|");
+    for actors in [1u32, 2] {
+        for (transitions, messages) in [(64usize, 20_000usize), (1024, 2_000)] {
+            let mut rates = Vec::new();
+            let mut bytes = 0;
+            for k in 0..REPEATS {
+                let id = run(&format!("t{actors}-{transitions}-{k}"));
+                let (seconds, b) = throughput_once(&id, actors, transitions, messages);
+                shm::remove_run_files(&id).unwrap();
+                bytes = b;
+                rates.push((messages * actors as usize) as f64 / seconds);
+            }
+            let (low, high) =
+                (rates.iter().copied().fold(f64::MAX, f64::min), rates.iter().copied().fold(0.0, f64::max));
+            let messages_per_second = median(rates);
+            println!(
+                "| {actors} | {transitions} | {bytes} | {:.2} M | {:.0} | {:.2}–{:.2} M |",
+                messages_per_second * transitions as f64 / 1e6,
+                messages_per_second * bytes as f64 / 1e6,
+                low * transitions as f64 / 1e6,
+                high * transitions as f64 / 1e6,
+            );
+        }
+    }
+    let id = run("latency");
+    let mut one_way = latency_once(&id, 20_000);
+    shm::remove_run_files(&id).unwrap();
+    one_way.sort_by(f64::total_cmp);
+    let at = |q: f64| one_way[((one_way.len() - 1) as f64 * q) as usize] * 1e6;
+    println!();
+    println!("one-way latency, 1-transition batch, blocking wake-ups, 20000 round trips:");
+    println!("median {:.1} µs, p90 {:.1} µs, p99 {:.1} µs", at(0.5), at(0.9), at(0.99));
+}

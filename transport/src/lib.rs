@@ -1,0 +1,125 @@
+//! Moves [`protocol::Message`]s between the launcher, the learner and the actors.
+//!
+//! Each process (or thread) holds one [`Link`] for its [`Role`]. The role fixes what it
+//! may send and what it hears:
+//!
+//! | role | sends | hears |
+//! |---|---|---|
+//! | actor | transitions, actor stats | weights, learner status, control |
+//! | learner | weights, learner status | transitions, actor stats, control |
+//! | supervisor | control | learner status |
+//!
+//! Two implementations: [`local`] over crossbeam channels, for the single-process mode
+//! and tests, and [`shm`] over iceoryx2 shared memory, one service per
+//! [`protocol::Channel`], named by the run. Bytes that are not a message are dropped
+//! and counted in [`Rejected`], never passed on and never a panic.
+
+use std::collections::BTreeMap;
+use std::time::Duration;
+
+use protocol::{Channel, DecodeError, Message};
+
+pub mod local;
+pub mod shm;
+
+/// Which end of the run a link serves.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Role {
+    /// Actor slot `n`.
+    Actor(u32),
+    /// The learner.
+    Learner,
+    /// The launcher watching the run.
+    Supervisor,
+}
+
+impl Role {
+    /// Channels this role publishes on.
+    pub fn sends(self) -> &'static [Channel] {
+        match self {
+            Role::Actor(_) => &[Channel::ToLearner],
+            Role::Learner => &[Channel::Weights, Channel::Status],
+            Role::Supervisor => &[Channel::Control],
+        }
+    }
+
+    /// Channels this role subscribes to, the most urgent first.
+    pub fn hears(self) -> &'static [Channel] {
+        match self {
+            Role::Actor(_) => &[Channel::Control, Channel::Status, Channel::Weights],
+            Role::Learner => &[Channel::Control, Channel::ToLearner],
+            Role::Supervisor => &[Channel::Status],
+        }
+    }
+}
+
+/// A transport failure: a link could not be made or a message not sent.
+#[derive(Debug, thiserror::Error)]
+pub enum TransportError {
+    /// The role may not send on that channel.
+    #[error("a {role:?} does not send on the {channel:?} channel")]
+    NotSender {
+        /// Who tried.
+        role: Role,
+        /// Where.
+        channel: Channel,
+    },
+    /// The other end is gone (in-process channels only).
+    #[error("the {0:?} channel has no receiver left")]
+    Disconnected(Channel),
+    /// The shared-memory layer failed.
+    #[error("shared memory: {0}")]
+    Shm(String),
+}
+
+/// Bytes dropped because they were not a valid message, by reason.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct Rejected {
+    /// All rejections.
+    pub total: u64,
+    /// Per [`DecodeError::reason`].
+    pub by_reason: BTreeMap<&'static str, u64>,
+    /// The newest rejection, for the error message.
+    pub last: Option<DecodeError>,
+}
+
+impl Rejected {
+    /// Counts one rejection.
+    pub fn count(&mut self, error: DecodeError) {
+        self.total += 1;
+        *self.by_reason.entry(error.reason()).or_default() += 1;
+        self.last = Some(error);
+    }
+}
+
+/// One participant's connection to the run.
+pub trait Link {
+    /// Sends `message` on its channel to everyone who hears that channel.
+    ///
+    /// # Errors
+    /// If this role does not send such messages, or the transport failed.
+    fn send(&mut self, message: &Message) -> Result<(), TransportError>;
+
+    /// The next message waiting for this role, most urgent channel first, or `None`.
+    ///
+    /// # Errors
+    /// If the transport failed (not for invalid bytes: those are counted and skipped).
+    fn receive(&mut self) -> Result<Option<Message>, TransportError>;
+
+    /// Blocks until a message may have arrived for this role, or `timeout` passed.
+    ///
+    /// # Errors
+    /// If the transport failed.
+    fn wait(&mut self, timeout: Duration) -> Result<(), TransportError>;
+
+    /// True once the process was asked to terminate (SIGINT or SIGTERM).
+    fn termination_requested(&self) -> bool;
+
+    /// What was dropped as invalid so far.
+    fn rejected(&self) -> &Rejected;
+}
+
+/// The channel `message` travels on.
+pub fn channel_of(message: &Message) -> Channel {
+    message.kind().channel()
+}

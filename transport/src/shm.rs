@@ -1,0 +1,375 @@
+//! Links over iceoryx2 shared memory between processes of one host.
+//!
+//! Each [`Channel`] is one publish-subscribe service of raw bytes (the
+//! [`protocol::wire`] encoding); two event services wake the learner and the actors, so a
+//! process with nothing to do sleeps in [`Link::wait`] instead of polling. Every file of
+//! a run starts with the run's prefix, [`file_prefix`], so runs never meet and a run's
+//! leftovers can be found and removed by name.
+//!
+//! Service limits are set for the number of actors, with spare slots for restarted
+//! ones (iceoryx2's defaults allow two publishers per service). Weights and status keep
+//! only their newest message (a buffer of one that overwrites), so the learner never
+//! waits for a slow actor and a restarted actor gets the latest at once. The stream to
+//! the learner never overwrites: the actors' credit keeps it from filling.
+
+use std::collections::HashMap;
+use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
+
+use iceoryx2::port::listener::Listener;
+use iceoryx2::port::notifier::Notifier;
+use iceoryx2::port::publisher::Publisher;
+use iceoryx2::port::subscriber::Subscriber;
+use iceoryx2::port::update_connections::UpdateConnections;
+use iceoryx2::prelude::*;
+use protocol::{Channel, Message, RunId};
+
+use crate::{Link, Rejected, Role, TransportError, channel_of};
+
+/// Actor slots beyond `--actors`, for restarted actors whose dead predecessors are not
+/// yet cleaned up.
+pub const SPARE_SLOTS: usize = 4;
+/// Messages the learner's subscriber holds per actor before an actor's send waits.
+pub const TO_LEARNER_BUFFER: usize = 256;
+/// First message size the publishers reserve for; larger ones grow the segment.
+const INITIAL_MESSAGE_BYTES: usize = 64 * 1024;
+/// How often publishers look for new subscribers, which is when a subscriber that
+/// joined late gets the newest weights and status from the history.
+const CONNECTION_UPDATE_INTERVAL: Duration = Duration::from_millis(20);
+
+/// The prefix of every shared-memory file of `run`.
+pub fn file_prefix(run: &RunId) -> String {
+    format!("rlshape_{run}_")
+}
+
+/// Sets iceoryx2's log level from `IOX2_LOG_LEVEL`, or to errors only, which hides its
+/// warning that no config file exists (the defaults are what a run wants).
+pub fn quiet_logs() {
+    set_log_level_from_env_or(LogLevel::Error);
+}
+
+/// Where iceoryx2 keeps its files on this host.
+fn resource_dirs() -> [PathBuf; 2] {
+    [PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")]
+}
+
+/// Every file on the host whose name starts with `prefix`.
+fn files_with_prefix(prefix: &str) -> Vec<PathBuf> {
+    fn walk(dir: &Path, prefix: &str, found: &mut Vec<PathBuf>) {
+        let Ok(entries) = std::fs::read_dir(dir) else { return };
+        for entry in entries.flatten() {
+            let path = entry.path();
+            if entry.file_name().to_string_lossy().starts_with(prefix) {
+                found.push(path);
+            } else if entry.file_type().is_ok_and(|t| t.is_dir()) {
+                walk(&path, prefix, found);
+            }
+        }
+    }
+    let mut found = Vec::new();
+    for dir in resource_dirs() {
+        walk(&dir, prefix, &mut found);
+    }
+    found
+}
+
+/// The shared-memory files `run` has on this host.
+pub fn run_files(run: &RunId) -> Vec<PathBuf> {
+    files_with_prefix(&file_prefix(run))
+}
+
+/// Removes every shared-memory file of `run`; call it only when no process of the run
+/// is alive. Returns how many were removed.
+///
+/// # Errors
+/// If a file exists but cannot be removed.
+pub fn remove_run_files(run: &RunId) -> std::io::Result<usize> {
+    let files = run_files(run);
+    for file in &files {
+        match std::fs::remove_file(file) {
+            Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
+            _ => {}
+        }
+    }
+    Ok(files.len())
+}
+
+/// The runs that have shared-memory files on this host.
+pub fn runs_on_host() -> Vec<RunId> {
+    let mut runs: Vec<RunId> = files_with_prefix("rlshape_")
+        .iter()
+        .filter_map(|path| {
+            let name = path.file_name()?.to_str()?;
+            RunId::new(name.strip_prefix("rlshape_")?.split('_').next()?).ok()
+        })
+        .collect();
+    runs.sort_by(|a, b| a.as_str().cmp(b.as_str()));
+    runs.dedup();
+    runs
+}
+
+type Bytes = [u8];
+
+/// One role's connection to a run over iceoryx2.
+pub struct ShmLink {
+    role: Role,
+    node: Node<ipc::Service>,
+    publishers: HashMap<Channel, Publisher<ipc::Service, Bytes, ()>>,
+    subscribers: Vec<Subscriber<ipc::Service, Bytes, ()>>,
+    wake_learner: Notifier<ipc::Service>,
+    wake_actors: Notifier<ipc::Service>,
+    listener: Option<Listener<ipc::Service>>,
+    encoded: Vec<u8>,
+    rejected: Rejected,
+    connections_updated: Instant,
+}
+
+fn shm_error(what: &str) -> impl Fn(&dyn std::fmt::Debug) -> TransportError + '_ {
+    move |e| TransportError::Shm(format!("{what}: {e:?}"))
+}
+
+impl ShmLink {
+    /// Joins `run` as `role`, in a run of `actors` actor slots (every process of the
+    /// run must pass the same number: it sizes the services).
+    ///
+    /// # Errors
+    /// If a service cannot be created or opened, for example because a process of
+    /// another build made it with other limits.
+    pub fn join(run: &RunId, role: Role, actors: usize) -> Result<Self, TransportError> {
+        let mut config = Config::global_config().clone();
+        config.global.prefix =
+            FileName::new(file_prefix(run).as_bytes()).map_err(|e| shm_error("the file prefix")(&e))?;
+        let node = NodeBuilder::new()
+            .config(&config)
+            .create::<ipc::Service>()
+            .map_err(|e| shm_error("creating the node")(&e))?;
+        let slots = actors + SPARE_SLOTS;
+        let max_nodes = slots + 8;
+
+        let data_service = |channel: Channel| {
+            let name =
+                ServiceName::new(&run.service(channel)).map_err(|e| shm_error("a service name")(&e))?;
+            let builder = node.service_builder(&name).publish_subscribe::<Bytes>().max_nodes(max_nodes);
+            let builder = match channel {
+                Channel::ToLearner => builder
+                    .max_publishers(slots)
+                    .max_subscribers(2)
+                    .subscriber_max_buffer_size(TO_LEARNER_BUFFER)
+                    .enable_safe_overflow(false),
+                Channel::Weights | Channel::Status => builder
+                    .max_publishers(2)
+                    .max_subscribers(slots + 2)
+                    .subscriber_max_buffer_size(1)
+                    .history_size(1)
+                    .enable_safe_overflow(true),
+                _ => builder
+                    .max_publishers(2)
+                    .max_subscribers(slots + 2)
+                    .subscriber_max_buffer_size(16)
+                    .enable_safe_overflow(true),
+            };
+            builder.open_or_create().map_err(|e| shm_error(channel.name())(&e))
+        };
+        let event_service = |channel: Channel| {
+            let name =
+                ServiceName::new(&run.service(channel)).map_err(|e| shm_error("a service name")(&e))?;
+            node.service_builder(&name)
+                .event()
+                .max_nodes(max_nodes)
+                .max_notifiers(max_nodes)
+                .max_listeners(max_nodes)
+                .open_or_create()
+                .map_err(|e| shm_error(channel.name())(&e))
+        };
+
+        let mut publishers = HashMap::new();
+        for &channel in role.sends() {
+            let publisher = data_service(channel)?
+                .publisher_builder()
+                .initial_max_slice_len(INITIAL_MESSAGE_BYTES)
+                .allocation_strategy(AllocationStrategy::PowerOfTwo)
+                .backpressure_strategy(BackpressureStrategy::RetryUntilDelivered)
+                .create()
+                .map_err(|e| shm_error("a publisher")(&e))?;
+            publishers.insert(channel, publisher);
+        }
+        let subscribers = role
+            .hears()
+            .iter()
+            .map(|&channel| {
+                data_service(channel)?
+                    .subscriber_builder()
+                    .create()
+                    .map_err(|e| shm_error("a subscriber")(&e))
+            })
+            .collect::<Result<_, _>>()?;
+        let notifier = |channel| {
+            event_service(channel)?.notifier_builder().create().map_err(|e| shm_error("a notifier")(&e))
+        };
+        let wake_learner = notifier(Channel::WakeLearner)?;
+        let wake_actors = notifier(Channel::WakeActors)?;
+        let listener = match role {
+            Role::Actor(_) => Some(Channel::WakeActors),
+            Role::Learner => Some(Channel::WakeLearner),
+            Role::Supervisor => None,
+        }
+        .map(|channel| {
+            event_service(channel)?.listener_builder().create().map_err(|e| shm_error("a listener")(&e))
+        })
+        .transpose()?;
+        Ok(Self {
+            role,
+            node,
+            publishers,
+            subscribers,
+            wake_learner,
+            wake_actors,
+            listener,
+            encoded: Vec::new(),
+            rejected: Rejected::default(),
+            connections_updated: Instant::now(),
+        })
+    }
+
+    /// Removes what processes of this run that died left registered, so their slots
+    /// can be reused and nobody waits on them.
+    pub fn clean_up_dead_processes(&self) {
+        self.node.try_cleanup_dead_nodes();
+    }
+
+    /// Sends bytes as they are, valid or not: for tests of the receiving side.
+    ///
+    /// # Errors
+    /// If this role does not send on `channel`, or the transport failed.
+    pub fn send_raw(&mut self, channel: Channel, bytes: &[u8]) -> Result<(), TransportError> {
+        let publisher =
+            self.publishers.get(&channel).ok_or(TransportError::NotSender { role: self.role, channel })?;
+        let sample =
+            publisher.loan_slice_uninit(bytes.len()).map_err(|e| shm_error("loaning a sample")(&e))?;
+        sample.write_from_slice(bytes).send().map_err(|e| shm_error("sending")(&e))?;
+        let wake =
+            |notifier: &Notifier<ipc::Service>| notifier.notify().map_err(|e| shm_error("notifying")(&e));
+        match channel {
+            Channel::ToLearner => wake(&self.wake_learner)?,
+            Channel::Control => {
+                wake(&self.wake_learner)?;
+                wake(&self.wake_actors)?
+            }
+            _ => wake(&self.wake_actors)?,
+        };
+        Ok(())
+    }
+}
+
+impl Link for ShmLink {
+    fn send(&mut self, message: &Message) -> Result<(), TransportError> {
+        let mut encoded = std::mem::take(&mut self.encoded);
+        message.encode(&mut encoded);
+        let sent = self.send_raw(channel_of(message), &encoded);
+        self.encoded = encoded;
+        sent
+    }
+
+    fn receive(&mut self) -> Result<Option<Message>, TransportError> {
+        if self.connections_updated.elapsed() >= CONNECTION_UPDATE_INTERVAL {
+            for publisher in self.publishers.values() {
+                publisher.update_connections().map_err(|e| shm_error("connecting to new subscribers")(&e))?;
+            }
+            self.connections_updated = Instant::now();
+        }
+        for subscriber in &self.subscribers {
+            while let Some(sample) = subscriber.receive().map_err(|e| shm_error("receiving")(&e))? {
+                match Message::decode(sample.payload()) {
+                    Ok(message) => return Ok(Some(message)),
+                    Err(error) => self.rejected.count(error),
+                }
+            }
+        }
+        Ok(None)
+    }
+
+    fn wait(&mut self, timeout: Duration) -> Result<(), TransportError> {
+        match &self.listener {
+            Some(listener) => {
+                listener.timed_wait(|_| {}, timeout).map_err(|e| shm_error("waiting for an event")(&e))?;
+            }
+            // Only the end of a sleep is wanted here; a signal that cuts it short is
+            // seen by `termination_requested`.
+            None => drop(self.node.wait(timeout)),
+        }
+        Ok(())
+    }
+
+    fn termination_requested(&self) -> bool {
+        self.node.wait(Duration::ZERO).is_err()
+    }
+
+    fn rejected(&self) -> &Rejected {
+        &self.rejected
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use protocol::{Control, LearnerStatus, TransitionBatch};
+
+    use super::*;
+
+    fn unique_run(test: &str) -> RunId {
+        RunId::new(&format!("test-{}-{test}", std::process::id())).unwrap()
+    }
+
+    #[test]
+    fn messages_cross_and_garbage_is_counted() {
+        let run = unique_run("cross");
+        {
+            let mut learner = ShmLink::join(&run, Role::Learner, 2).unwrap();
+            let mut actors = [
+                ShmLink::join(&run, Role::Actor(0), 2).unwrap(),
+                ShmLink::join(&run, Role::Actor(1), 2).unwrap(),
+            ];
+            let mut supervisor = ShmLink::join(&run, Role::Supervisor, 2).unwrap();
+
+            let mut batch = TransitionBatch::new(1, 2);
+            batch.push(&[1.0, 2.0], 1, -1.0, &[3.0, 4.0], true);
+            actors[1].send_raw(Channel::ToLearner, b"not a message at all").unwrap();
+            actors[1].send(&Message::Transitions(batch.clone())).unwrap();
+            learner.wait(Duration::from_secs(5)).unwrap();
+            assert_eq!(learner.receive().unwrap(), Some(Message::Transitions(batch)));
+            assert_eq!(learner.rejected().total, 1);
+            assert_eq!(learner.rejected().by_reason["bad-magic"], 1);
+
+            for updates in [1, 2] {
+                learner
+                    .send(&Message::Status(LearnerStatus { updates, ..LearnerStatus::default() }))
+                    .unwrap();
+            }
+            supervisor.send(&Message::Control(Control::Stop)).unwrap();
+            for actor in &mut actors {
+                actor.wait(Duration::from_secs(5)).unwrap();
+                assert_eq!(actor.receive().unwrap(), Some(Message::Control(Control::Stop)));
+                // Status keeps only the newest.
+                assert!(matches!(actor.receive().unwrap(), Some(Message::Status(s)) if s.updates == 2));
+                assert_eq!(actor.receive().unwrap(), None);
+            }
+            assert!(!run_files(&run).is_empty());
+            assert!(runs_on_host().contains(&run));
+        }
+        remove_run_files(&run).unwrap();
+        assert_eq!(run_files(&run), Vec::<PathBuf>::new());
+    }
+
+    #[test]
+    fn runs_do_not_hear_each_other() {
+        let (one, two) = (unique_run("iso-a"), unique_run("iso-b"));
+        {
+            let mut actor = ShmLink::join(&one, Role::Actor(0), 1).unwrap();
+            let mut learner = ShmLink::join(&two, Role::Learner, 1).unwrap();
+            actor.send(&Message::Transitions(TransitionBatch::new(0, 1))).unwrap();
+            learner.wait(Duration::from_millis(50)).unwrap();
+            assert_eq!(learner.receive().unwrap(), None);
+        }
+        remove_run_files(&one).unwrap();
+        remove_run_files(&two).unwrap();
+    }
+}
