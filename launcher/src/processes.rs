@@ -51,16 +51,19 @@ impl Watchdog {
         Self { last_check: Instant::now() }
     }
 
-    /// `Ok(true)` when a signal asked the process to terminate.
-    fn check(&mut self, link: &ShmLink, since_heartbeat: Duration) -> anyhow::Result<bool> {
+    /// Why the process must stop now, if it must: a signal, or the launcher is gone.
+    fn check(&mut self, link: &ShmLink, since_heartbeat: Duration) -> Option<String> {
         if self.last_check.elapsed() < CHECK_INTERVAL {
-            return Ok(false);
+            return None;
         }
         self.last_check = Instant::now();
         if since_heartbeat > HEARTBEAT_TIMEOUT {
-            bail!("no heartbeat from the launcher for {} s; it is gone", since_heartbeat.as_secs());
+            return Some(format!(
+                "no heartbeat from the launcher for {} s; it is gone",
+                since_heartbeat.as_secs()
+            ));
         }
-        Ok(link.termination_requested())
+        link.termination_requested().then(|| "interrupted by a signal".to_owned())
     }
 }
 
@@ -75,10 +78,14 @@ pub fn learner(args: &ProcessArgs) -> anyhow::Result<()> {
     let mut watchdog = Watchdog::new();
     while !learner.done() {
         let pumped = learner.pump(&mut link)?;
-        let signalled = watchdog.check(&link, learner.since_heartbeat())?;
-        if pumped.stop || signalled {
+        let reason = if pumped.stop {
+            Some("the launcher said stop".to_owned())
+        } else {
+            watchdog.check(&link, learner.since_heartbeat())
+        };
+        if let Some(reason) = reason {
             let checkpoint = learner.checkpoint()?;
-            bail!("training was interrupted; the newest weights are in {}", checkpoint.display());
+            bail!("training stopped ({reason}); the newest weights are in {}", checkpoint.display());
         }
         if !pumped.worked {
             link.wait(IDLE_WAIT)?;
@@ -102,8 +109,10 @@ pub fn actor(args: &ActorProcessArgs) -> anyhow::Result<()> {
     let mut watchdog = Watchdog::new();
     actor.drain(&mut link)?;
     while !actor.over() {
-        if watchdog.check(&link, actor.since_heartbeat())? {
-            break;
+        match watchdog.check(&link, actor.since_heartbeat()) {
+            Some(reason) if actor.since_heartbeat() > HEARTBEAT_TIMEOUT => bail!("{reason}"),
+            Some(_) => break,
+            None => {}
         }
         if actor.may_step() {
             actor.step();

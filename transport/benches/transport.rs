@@ -6,6 +6,7 @@
 //! encode to decoded message; then the one-way latency of a one-transition batch,
 //! half of a ping-pong round trip with both sides blocking on their wake events.
 
+use std::sync::Barrier;
 use std::time::{Duration, Instant};
 
 use protocol::{LearnerStatus, Message, RunId, TransitionBatch};
@@ -33,17 +34,19 @@ fn throughput_once(run: &RunId, actors: u32, transitions: usize, messages: usize
     let mut encoded = Vec::new();
     Message::Transitions(batch(0, transitions)).encode(&mut encoded);
     let bytes = encoded.len();
+    // Everyone joins first; the clock runs from the common start to the last decode.
+    // Publishers stay until the learner has everything: a publisher that leaves takes
+    // its undelivered samples with it.
+    let start = Barrier::new(actors as usize + 2);
+    let done = Barrier::new(actors as usize + 1);
     let seconds = std::thread::scope(|scope| {
-        let (ready_tx, ready_rx) = std::sync::mpsc::channel();
-        let learner = scope.spawn(move || {
+        let learner = scope.spawn(|| {
             let mut link = ShmLink::join(run, Role::Learner, actors as usize).unwrap();
-            ready_tx.send(()).unwrap();
+            start.wait();
             let (mut received, expected) = (0, messages * actors as usize);
-            let mut started = None;
             while received < expected {
                 match link.receive().unwrap() {
                     Some(Message::Transitions(b)) => {
-                        started.get_or_insert_with(Instant::now);
                         assert_eq!(b.len(), transitions);
                         received += 1;
                     }
@@ -51,19 +54,25 @@ fn throughput_once(run: &RunId, actors: u32, transitions: usize, messages: usize
                     None => link.wait(Duration::from_millis(1)).unwrap(),
                 }
             }
-            started.unwrap().elapsed().as_secs_f64()
+            let finished = Instant::now();
+            done.wait();
+            finished
         });
-        ready_rx.recv().unwrap();
         for actor in 0..actors {
+            let (start, done) = (&start, &done);
             scope.spawn(move || {
                 let mut link = ShmLink::join(run, Role::Actor(actor), actors as usize).unwrap();
                 let message = Message::Transitions(batch(actor, transitions));
+                start.wait();
                 for _ in 0..messages {
                     link.send(&message).unwrap();
                 }
+                done.wait();
             });
         }
-        learner.join().unwrap()
+        start.wait();
+        let started = Instant::now();
+        (learner.join().unwrap() - started).as_secs_f64()
     });
     (seconds, bytes)
 }
@@ -116,7 +125,7 @@ fn main() {
     );
     println!("|---|---|---|---|---|---|");
     for actors in [1u32, 2] {
-        for (transitions, messages) in [(64usize, 20_000usize), (1024, 2_000)] {
+        for (transitions, messages) in [(64usize, 100_000usize), (1024, 10_000)] {
             let mut rates = Vec::new();
             let mut bytes = 0;
             for k in 0..REPEATS {

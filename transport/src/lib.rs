@@ -67,6 +67,9 @@ pub enum TransportError {
     /// The other end is gone (in-process channels only).
     #[error("the {0:?} channel has no receiver left")]
     Disconnected(Channel),
+    /// Nobody subscribes to a channel whose messages must not be lost.
+    #[error("nobody receives on the {0:?} channel (is the learner running?)")]
+    NoReceiver(Channel),
     /// The shared-memory layer failed.
     #[error("shared memory: {0}")]
     Shm(String),

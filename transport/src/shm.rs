@@ -16,7 +16,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
-use iceoryx2::port::listener::Listener;
+use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
 use iceoryx2::port::subscriber::Subscriber;
@@ -33,6 +33,12 @@ pub const SPARE_SLOTS: usize = 4;
 pub const TO_LEARNER_BUFFER: usize = 256;
 /// First message size the publishers reserve for; larger ones grow the segment.
 const INITIAL_MESSAGE_BYTES: usize = 64 * 1024;
+/// How long [`Link::wait`] polls before it blocks on the wake event: an answer that
+/// comes within it is seen in about a microsecond instead of after a wake-up of the
+/// thread (tens of microseconds here), and an idle process spins only this long.
+const SPIN_BEFORE_BLOCKING: Duration = Duration::from_micros(50);
+/// How long a batch for the learner is retried while no learner subscribes.
+const DELIVERY_PATIENCE: Duration = Duration::from_secs(2);
 /// How often publishers look for new subscribers, which is when a subscriber that
 /// joined late gets the newest weights and status from the history.
 const CONNECTION_UPDATE_INTERVAL: Duration = Duration::from_millis(20);
@@ -244,9 +250,22 @@ impl ShmLink {
     pub fn send_raw(&mut self, channel: Channel, bytes: &[u8]) -> Result<(), TransportError> {
         let publisher =
             self.publishers.get(&channel).ok_or(TransportError::NotSender { role: self.role, channel })?;
-        let sample =
-            publisher.loan_slice_uninit(bytes.len()).map_err(|e| shm_error("loaning a sample")(&e))?;
-        sample.write_from_slice(bytes).send().map_err(|e| shm_error("sending")(&e))?;
+        let publish = || -> Result<usize, TransportError> {
+            let sample =
+                publisher.loan_slice_uninit(bytes.len()).map_err(|e| shm_error("loaning a sample")(&e))?;
+            sample.write_from_slice(bytes).send().map_err(|e| shm_error("sending")(&e))
+        };
+        // A publisher can miss a subscriber that registered at the same moment, and then
+        // delivers to nobody; transitions must not vanish that way, so they are sent
+        // again once the publisher has looked for subscribers, until the learner has them.
+        let deadline = Instant::now() + DELIVERY_PATIENCE;
+        while publish()? == 0 && channel == Channel::ToLearner {
+            if Instant::now() > deadline {
+                return Err(TransportError::NoReceiver(channel));
+            }
+            std::thread::sleep(Duration::from_millis(1));
+            publisher.update_connections().map_err(|e| shm_error("connecting to new subscribers")(&e))?;
+        }
         let wake =
             |notifier: &Notifier<ipc::Service>| notifier.notify().map_err(|e| shm_error("notifying")(&e));
         match channel {
@@ -289,9 +308,22 @@ impl Link for ShmLink {
     }
 
     fn wait(&mut self, timeout: Duration) -> Result<(), TransportError> {
+        let spin_until = Instant::now() + SPIN_BEFORE_BLOCKING.min(timeout);
+        while Instant::now() < spin_until {
+            for subscriber in &self.subscribers {
+                if subscriber.has_samples().map_err(|e| shm_error("polling")(&e))? {
+                    return Ok(());
+                }
+            }
+            std::hint::spin_loop();
+        }
         match &self.listener {
             Some(listener) => {
-                listener.timed_wait(|_| {}, timeout).map_err(|e| shm_error("waiting for an event")(&e))?;
+                match listener.timed_wait(|_| {}, timeout) {
+                    // A signal ends the wait early; `termination_requested` reports it.
+                    Ok(_) | Err(ListenerWaitError::InterruptSignal) => {}
+                    Err(e) => return Err(shm_error("waiting for an event")(&e)),
+                }
             }
             // Only the end of a sleep is wanted here; a signal that cuts it short is
             // seen by `termination_requested`.
@@ -359,15 +391,51 @@ mod tests {
         assert_eq!(run_files(&run), Vec::<PathBuf>::new());
     }
 
+    /// A publisher made at the same moment as the subscriber can miss it at first; the
+    /// batch must arrive anyway.
+    #[test]
+    fn batches_sent_while_the_learner_joins_are_not_lost() {
+        for attempt in 0..40 {
+            let run = unique_run(&format!("race-{attempt}"));
+            let start = std::sync::Barrier::new(2);
+            let received = std::thread::scope(|scope| {
+                let learner = scope.spawn(|| {
+                    start.wait();
+                    let mut link = ShmLink::join(&run, Role::Learner, 1).unwrap();
+                    let deadline = Instant::now() + Duration::from_secs(5);
+                    while Instant::now() < deadline {
+                        if let Some(Message::Transitions(batch)) = link.receive().unwrap() {
+                            return Some(batch.sequence);
+                        }
+                        link.wait(Duration::from_millis(10)).unwrap();
+                    }
+                    None
+                });
+                start.wait();
+                let mut actor = ShmLink::join(&run, Role::Actor(0), 1).unwrap();
+                let mut batch = TransitionBatch::new(0, 1);
+                batch.sequence = 7;
+                actor.send(&Message::Transitions(batch)).unwrap();
+                let received = learner.join().unwrap();
+                drop(actor);
+                received
+            });
+            remove_run_files(&run).unwrap();
+            assert_eq!(received, Some(7), "attempt {attempt}");
+        }
+    }
+
     #[test]
     fn runs_do_not_hear_each_other() {
         let (one, two) = (unique_run("iso-a"), unique_run("iso-b"));
         {
             let mut actor = ShmLink::join(&one, Role::Actor(0), 1).unwrap();
-            let mut learner = ShmLink::join(&two, Role::Learner, 1).unwrap();
+            let mut own_learner = ShmLink::join(&one, Role::Learner, 1).unwrap();
+            let mut other_learner = ShmLink::join(&two, Role::Learner, 1).unwrap();
             actor.send(&Message::Transitions(TransitionBatch::new(0, 1))).unwrap();
-            learner.wait(Duration::from_millis(50)).unwrap();
-            assert_eq!(learner.receive().unwrap(), None);
+            other_learner.wait(Duration::from_millis(50)).unwrap();
+            assert_eq!(other_learner.receive().unwrap(), None);
+            assert!(matches!(own_learner.receive().unwrap(), Some(Message::Transitions(_))));
         }
         remove_run_files(&one).unwrap();
         remove_run_files(&two).unwrap();
