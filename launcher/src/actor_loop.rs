@@ -223,3 +223,53 @@ impl ActorLoop {
         self.last_heartbeat.elapsed()
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use protocol::{ActorCredit, LearnerStatus};
+    use transport::Role;
+    use transport::local::LocalHub;
+
+    use super::*;
+    use crate::learner_loop::tests::small_config;
+    use crate::train::network_layout;
+
+    #[test]
+    fn an_actor_stops_at_its_credit_and_goes_on_when_the_learner_takes() {
+        let config = small_config(1);
+        let spec = config.validate().unwrap();
+        let layout = network_layout(&spec, &config);
+        let weights = WeightSnapshot {
+            version: 0,
+            learner_updates: 0,
+            env_steps: 0,
+            parameters: vec![0.0; layout.parameter_count()],
+            layout,
+        };
+        let hub = LocalHub::new(1);
+        let (mut link, mut learner) = (hub.link(Role::Actor(0)), hub.link(Role::Learner));
+        let mut actor = ActorLoop::new(&spec, &config, 0, 0, &weights).unwrap();
+        let mut steps = 0;
+        while actor.may_step() {
+            actor.step();
+            actor.flush(&mut link).unwrap();
+            steps += 1;
+        }
+        assert_eq!(steps, credit_window(&config));
+
+        let credit = |incarnation, transitions| LearnerStatus {
+            consumed: vec![ActorCredit { incarnation, transitions }],
+            ..LearnerStatus::default()
+        };
+        // Credit for another incarnation of the slot is not this actor's.
+        learner.send(&Message::Status(credit(1, 5))).unwrap();
+        actor.drain(&mut link).unwrap();
+        assert!(!actor.may_step());
+        learner.send(&Message::Status(credit(0, 5))).unwrap();
+        actor.drain(&mut link).unwrap();
+        assert!(actor.may_step());
+        learner.send(&Message::Status(LearnerStatus { finished: true, ..credit(0, 8) })).unwrap();
+        actor.drain(&mut link).unwrap();
+        assert!(actor.over() && !actor.may_step());
+    }
+}

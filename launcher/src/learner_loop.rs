@@ -498,8 +498,67 @@ fn fill(row: &mut ValidationRow, result: &Evaluation) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
+    use envs::EnvId;
+    use protocol::TransitionBatch;
+    use transport::Role;
+    use transport::local::LocalHub;
+
     use super::*;
+    use crate::config::Preset;
+
+    /// A MountainCar config for two actors that trains on tiny batches, no validation.
+    pub(crate) fn small_config(actors: u32) -> TrainConfig {
+        let mut config = TrainConfig::preset(Preset::MountaincarBase, EnvId::MountainCarV1);
+        config.actors = actors;
+        config.validation_episodes = 0;
+        config.learner.batch_size = 2;
+        config.learner.memory_size = 100;
+        config.learner.hidden = vec![4];
+        config
+    }
+
+    fn batch(actor: u32, sequence: u64, observation_len: usize) -> TransitionBatch {
+        let mut batch = TransitionBatch::new(actor, observation_len);
+        batch.sequence = sequence;
+        let observation = vec![0.0; observation_len];
+        batch.push(&observation, 1, -1.0, &observation, false);
+        batch
+    }
+
+    #[test]
+    fn actors_are_served_in_turn_and_misfits_are_refused() {
+        let config = small_config(2);
+        let spec = config.validate().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::create(&dir.path().join("run"), &config).unwrap();
+        let hub = LocalHub::new(2);
+        let (mut link, mut watch) = (hub.link(Role::Learner), hub.link(Role::Supervisor));
+        let (mut first, mut second) = (hub.link(Role::Actor(0)), hub.link(Role::Actor(1)));
+        for sequence in 0..3 {
+            first.send(&Message::Transitions(batch(0, sequence, 2))).unwrap();
+        }
+        second.send(&Message::Transitions(batch(1, 0, 2))).unwrap();
+        second.send(&Message::Transitions(batch(1, 1, 3))).unwrap();
+        second.send(&Message::Transitions(batch(1, 5, 2))).unwrap();
+
+        let mut learner = LearnerLoop::new(&spec, &config, &run, ValidationMode::Inline).unwrap();
+        assert!(learner.pump(&mut link).unwrap().worked);
+        let mut taken = Vec::new();
+        while let Some(Message::Status(status)) = watch.receive().unwrap() {
+            taken.push(status.consumed.iter().map(|c| c.transitions).collect::<Vec<_>>());
+        }
+        assert_eq!(taken, [vec![1, 0], vec![1, 1], vec![2, 1], vec![2, 2], vec![3, 2]]);
+        assert_eq!(learner.summary.actors[1].sequence_gaps, 1);
+        // Two transitions fill the batch; each one after that owes an update.
+        assert_eq!(learner.learner.updates(), 4);
+
+        let summary = learner.finish(&mut link).unwrap();
+        assert_eq!(summary.refused_batches, 1);
+        assert_eq!(summary.last_refusal.as_deref(), Some("observations of 3 values, the env has 2"));
+        assert_eq!(summary.actors[0].transitions, 3);
+        assert!(run.path().join(RunDir::SUMMARY).exists() && run.path().join(RunDir::MODEL).exists());
+    }
 
     #[test]
     fn apex_rates_span_0_4_to_0_4_to_the_8th() {
