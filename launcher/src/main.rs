@@ -1,7 +1,9 @@
 //! `launcher`: the one command of the project. It turns flags into work: the main job
-//! trains an agent (actors and learner in one process for now), `eval` evaluates fixed
-//! policies and trained models, `rollout` prints exact trajectories; the distributed
-//! actor–learner, experiments and benchmarks plug in here as they land.
+//! trains an agent (a learner and actor processes under a supervisor, or everything in
+//! one thread with `--single-process`), `eval` evaluates fixed policies and trained
+//! models, `rollout` prints exact trajectories; the hidden `learner-process` and
+//! `actor-process` subcommands are the distributed run's processes. Experiments and
+//! benchmarks plug in here as they land.
 //!
 //! Design decision: bad input is a usage error with exit code 2, printed the way clap
 //! prints its own, and it is caught before any work starts; failures while working exit
