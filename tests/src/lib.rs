@@ -80,6 +80,12 @@ impl Running {
         }
     }
 
+    /// Kills the launcher (SIGKILL), as a crash would, and reaps it.
+    pub fn kill(&mut self) {
+        drop(self.child.kill());
+        drop(self.child.wait());
+    }
+
     /// Waits for the exit, killing the launcher after `limit`; returns the status and
     /// all of stderr.
     ///

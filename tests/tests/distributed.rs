@@ -102,3 +102,33 @@ fn a_killed_actor_is_restarted_and_the_run_completes() {
     assert!(summary["episodes"].as_u64().unwrap() >= 150);
     assert_eq!(transport::shm::run_files(&run_id(&log)), Vec::<std::path::PathBuf>::new());
 }
+
+#[test]
+fn a_dead_launcher_takes_its_processes_with_it_and_the_next_launch_cleans_up() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut launcher = Running::start(&args(run.to_str().unwrap(), "100000"));
+    let run_id = launcher
+        .wait_for(LIMIT, |line| line.strip_prefix("run ").map(|l| l.split(':').next().unwrap().to_owned()));
+    let pids: Vec<u32> = ["actor 0 started", "actor 1 started", "learner started"]
+        .iter()
+        .map(|marker| {
+            launcher.wait_for(LIMIT, |line| {
+                line.starts_with(marker).then(|| number_after(line, "(pid ")).flatten()
+            })
+        })
+        .collect();
+    launcher.kill();
+    let deadline = std::time::Instant::now() + Duration::from_secs(30);
+    while pids.iter().any(|&pid| alive(pid)) {
+        assert!(std::time::Instant::now() < deadline, "processes outlived the launcher: {pids:?}");
+        std::thread::sleep(Duration::from_millis(100));
+    }
+    assert!(run.join("checkpoint.bin").exists(), "the learner saves its weights when the launcher is gone");
+
+    let run_id = RunId::new(&run_id).unwrap();
+    let next = dir.path().join("next");
+    let (status, log) = Running::start(&args(next.to_str().unwrap(), "2")).finish(LIMIT);
+    assert!(status.success(), "{log}");
+    assert_eq!(transport::shm::run_files(&run_id), Vec::<std::path::PathBuf>::new(), "{log}");
+}
