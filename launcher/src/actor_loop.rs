@@ -181,7 +181,12 @@ impl ActorLoop {
         }
         self.outgoing.actor_env_steps = self.actor.env_steps();
         self.outgoing.weights_version = self.actor.weights_version();
-        link.send(&Message::Transitions(self.outgoing.clone()))?;
+        // The batch travels inside the message and comes back, keeping its buffers.
+        let message = Message::Transitions(std::mem::take(&mut self.outgoing));
+        let sent = link.send(&message);
+        let Message::Transitions(batch) = message else { unreachable!("built as transitions above") };
+        self.outgoing = batch;
+        sent?;
         self.sent += self.outgoing.len() as u64;
         self.outgoing.clear();
         Ok(())

@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 use actor::{Evaluation, LinearSchedule, QFunction, evaluate};
 use anyhow::Context;
-use envs::{Env, EnvSpec, MetricsReport, derive_seed};
+use envs::{EnvSpec, MetricsReport, derive_seed};
 use learner::Learner;
 use protocol::{ActorCredit, ActorStats, Control, LearnerStatus, Message, TransitionBatch, WeightSnapshot};
 use serde::{Deserialize, Serialize};
@@ -154,6 +154,7 @@ pub struct LearnerLoop {
     started: Instant,
     last_status: Instant,
     last_heartbeat: Instant,
+    inputs: usize,
     actions: usize,
 }
 
@@ -192,7 +193,8 @@ impl LearnerLoop {
             started: Instant::now(),
             last_status: Instant::now(),
             last_heartbeat: Instant::now(),
-            actions: spec.build(0).action_count(),
+            inputs: layout.inputs,
+            actions: layout.actions,
         })
     }
 
@@ -309,7 +311,7 @@ impl LearnerLoop {
     }
 
     fn check(&self, batch: &TransitionBatch) -> Result<(), String> {
-        let inputs = self.spec.build(0).observation_len();
+        let inputs = self.inputs;
         if batch.actor >= self.config.actors {
             return Err(format!("actor slot {} in a run of {} actors", batch.actor, self.config.actors));
         }
