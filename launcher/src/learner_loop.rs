@@ -311,12 +311,14 @@ impl LearnerLoop {
     }
 
     fn check(&self, batch: &TransitionBatch) -> Result<(), String> {
-        let inputs = self.inputs;
         if batch.actor >= self.config.actors {
             return Err(format!("actor slot {} in a run of {} actors", batch.actor, self.config.actors));
         }
-        if batch.observation_len != inputs {
-            return Err(format!("observations of {} values, the env has {inputs}", batch.observation_len));
+        if batch.observation_len != self.inputs {
+            return Err(format!(
+                "observations of {} values, the env has {}",
+                batch.observation_len, self.inputs
+            ));
         }
         if let Some(action) = batch.actions.iter().find(|&&a| usize::from(a) >= self.actions) {
             return Err(format!("action {action}, the env has {}", self.actions));

@@ -41,6 +41,25 @@ fn join(args: &ProcessArgs, role: Role) -> anyhow::Result<Joined> {
     Ok(Joined { run, config, spec, link })
 }
 
+/// Why a process stops on its own.
+enum Halt {
+    /// SIGINT or SIGTERM: an orderly end.
+    Signal,
+    /// No heartbeats: the launcher died, an error.
+    LauncherGone(Duration),
+}
+
+impl std::fmt::Display for Halt {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            Halt::Signal => f.write_str("interrupted by a signal"),
+            Halt::LauncherGone(silence) => {
+                write!(f, "no heartbeat from the launcher for {} s; it is gone", silence.as_secs())
+            }
+        }
+    }
+}
+
 /// Watches for the reasons a process must stop on its own.
 struct Watchdog {
     last_check: Instant,
@@ -51,19 +70,16 @@ impl Watchdog {
         Self { last_check: Instant::now() }
     }
 
-    /// Why the process must stop now, if it must: a signal, or the launcher is gone.
-    fn check(&mut self, link: &ShmLink, since_heartbeat: Duration) -> Option<String> {
+    /// Why the process must stop now, if it must.
+    fn check(&mut self, link: &ShmLink, since_heartbeat: Duration) -> Option<Halt> {
         if self.last_check.elapsed() < CHECK_INTERVAL {
             return None;
         }
         self.last_check = Instant::now();
         if since_heartbeat > HEARTBEAT_TIMEOUT {
-            return Some(format!(
-                "no heartbeat from the launcher for {} s; it is gone",
-                since_heartbeat.as_secs()
-            ));
+            return Some(Halt::LauncherGone(since_heartbeat));
         }
-        link.termination_requested().then(|| "interrupted by a signal".to_owned())
+        link.termination_requested().then_some(Halt::Signal)
     }
 }
 
@@ -81,7 +97,7 @@ pub fn learner(args: &ProcessArgs) -> anyhow::Result<()> {
         let reason = if pumped.stop {
             Some("the launcher said stop".to_owned())
         } else {
-            watchdog.check(&link, learner.since_heartbeat())
+            watchdog.check(&link, learner.since_heartbeat()).map(|halt| halt.to_string())
         };
         if let Some(reason) = reason {
             let checkpoint = learner.checkpoint()?;
@@ -110,17 +126,15 @@ pub fn actor(args: &ActorProcessArgs) -> anyhow::Result<()> {
     actor.drain(&mut link)?;
     while !actor.over() {
         match watchdog.check(&link, actor.since_heartbeat()) {
-            Some(reason) if actor.since_heartbeat() > HEARTBEAT_TIMEOUT => bail!("{reason}"),
-            Some(_) => break,
+            Some(halt @ Halt::LauncherGone(_)) => bail!("{halt}"),
+            Some(Halt::Signal) => break,
             None => {}
         }
         if actor.may_step() {
             actor.step();
-            if actor.batch_full() {
-                actor.flush(&mut link)?;
-                actor.drain(&mut link)?;
-            }
-        } else {
+        }
+        // Weights and credit are read when a batch goes out, not at every step.
+        if actor.batch_full() || !actor.may_step() {
             actor.flush(&mut link)?;
             actor.drain(&mut link)?;
             if !actor.may_step() && !actor.over() {

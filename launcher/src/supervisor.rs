@@ -103,6 +103,17 @@ fn describe(status: ExitStatus) -> String {
     }
 }
 
+/// Where the run's newest weights are, for an error message: a learner killed before
+/// its first validation left none.
+fn checkpoint_state(run_dir: &Path) -> String {
+    let checkpoint = run_dir.join(RunDir::CHECKPOINT);
+    if checkpoint.exists() {
+        format!("the newest checkpoint is in {}", checkpoint.display())
+    } else {
+        "no checkpoint was written yet (one is written at each validation)".to_owned()
+    }
+}
+
 /// Waits up to `grace` for every child, then kills the rest.
 fn reap(children: &mut [&mut Child], grace: Duration) {
     let deadline = Instant::now() + grace;
@@ -177,10 +188,7 @@ fn watch(
         }
         if link.termination_requested() {
             stop(link, &mut learner, &mut actors);
-            bail!(
-                "interrupted; the newest checkpoint is in {}",
-                processes.run_dir.join(RunDir::CHECKPOINT).display()
-            );
+            bail!("interrupted; {}", checkpoint_state(&processes.run_dir));
         }
         for (slot, actor) in (0u32..).zip(actors.iter_mut()) {
             let Some(status) = actor.child.try_wait()? else { continue };
@@ -208,9 +216,9 @@ fn watch(
     reap(&mut children, STOP_GRACE);
     if !learner_status.success() {
         bail!(
-            "the learner ended with {}; the newest checkpoint is in {}",
+            "the learner ended with {}; {}",
             describe(learner_status),
-            processes.run_dir.join(RunDir::CHECKPOINT).display()
+            checkpoint_state(&processes.run_dir)
         );
     }
     let path = processes.run_dir.join(RunDir::SUMMARY);

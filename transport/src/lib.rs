@@ -121,8 +121,3 @@ pub trait Link {
     /// What was dropped as invalid so far.
     fn rejected(&self) -> &Rejected;
 }
-
-/// The channel `message` travels on.
-pub fn channel_of(message: &Message) -> Channel {
-    message.kind().channel()
-}

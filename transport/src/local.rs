@@ -7,7 +7,7 @@ use std::time::Duration;
 use crossbeam_channel::{Receiver, RecvTimeoutError, Sender, TryRecvError, unbounded};
 use protocol::{Channel, Message};
 
-use crate::{Link, Rejected, Role, TransportError, channel_of};
+use crate::{Link, Rejected, Role, TransportError};
 
 /// The links of one in-process run: a learner, `actors` actors and a supervisor.
 pub struct LocalHub {
@@ -73,7 +73,7 @@ pub struct LocalLink {
 
 impl Link for LocalLink {
     fn send(&mut self, message: &Message) -> Result<(), TransportError> {
-        let channel = channel_of(message);
+        let channel = message.kind().channel();
         let hearers =
             self.routes.get(&channel).ok_or(TransportError::NotSender { role: self.role, channel })?;
         for hearer in hearers {

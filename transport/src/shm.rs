@@ -24,7 +24,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use protocol::{Channel, Message, RunId};
 
-use crate::{Link, Rejected, Role, TransportError, channel_of};
+use crate::{Link, Rejected, Role, TransportError};
 
 /// Actor slots beyond `--actors`, for restarted actors whose dead predecessors are not
 /// yet cleaned up.
@@ -243,7 +243,8 @@ impl ShmLink {
         self.node.try_cleanup_dead_nodes();
     }
 
-    /// Sends bytes as they are, valid or not: for tests of the receiving side.
+    /// Sends bytes as they are, valid or not: the path of [`Link::send`], and of tests
+    /// that feed the receiving side garbage.
     ///
     /// # Errors
     /// If this role does not send on `channel`, or the transport failed.
@@ -284,7 +285,7 @@ impl Link for ShmLink {
     fn send(&mut self, message: &Message) -> Result<(), TransportError> {
         let mut encoded = std::mem::take(&mut self.encoded);
         message.encode(&mut encoded);
-        let sent = self.send_raw(channel_of(message), &encoded);
+        let sent = self.send_raw(message.kind().channel(), &encoded);
         self.encoded = encoded;
         sent
     }
