@@ -19,7 +19,8 @@ use transport::Link;
 use crate::config::{Exploration, TrainConfig};
 use crate::learner_loop::apex_epsilon;
 
-/// Seed stream of restarted actors, so a restarted slot does not replay its episodes.
+/// Seed streams of restarted actors and of the actors of a resumed run, so neither
+/// replays episodes its slot played already.
 const RESTART_STREAM: u64 = 1 << 60;
 /// How often an actor reports its statistics.
 const STATS_INTERVAL: Duration = Duration::from_secs(1);
@@ -70,7 +71,10 @@ pub struct ActorLoop {
 
 impl ActorLoop {
     /// Actor `slot` (restarted `incarnation` times) of the run `config` describes,
-    /// starting with `weights`.
+    /// starting with `weights`. The first actors of a new run play the episodes of the
+    /// run's seed; any other actor (restarted, or starting when the learner has env
+    /// steps, as in a resumed run) plays those of a stream of its incarnation and the
+    /// learner's env steps.
     ///
     /// # Errors
     /// If the weights do not fit the env.
@@ -81,9 +85,9 @@ impl ActorLoop {
         incarnation: u32,
         weights: &WeightSnapshot,
     ) -> anyhow::Result<Self> {
-        let seed = match incarnation {
-            0 => config.seed,
-            k => derive_seed(config.seed, RESTART_STREAM + u64::from(k)),
+        let seed = match (incarnation, weights.env_steps) {
+            (0, 0) => config.seed,
+            (k, steps) => derive_seed(derive_seed(config.seed, RESTART_STREAM + u64::from(k)), steps),
         };
         let actor = TrainingActor::new(spec, slot, config.envs_per_actor, seed, weights)
             .map_err(anyhow::Error::msg)?;

@@ -29,7 +29,7 @@ pub enum Command {
     Eval(EvalArgs),
     /// The learner process of a distributed run (started by the launcher).
     #[command(hide = true)]
-    LearnerProcess(ProcessArgs),
+    LearnerProcess(LearnerProcessArgs),
     /// An actor process of a distributed run (started by the launcher).
     #[command(hide = true)]
     ActorProcess(ActorProcessArgs),
@@ -44,6 +44,17 @@ pub struct ProcessArgs {
     /// The run's id on this host, which names its shared-memory services.
     #[arg(long)]
     pub run_id: String,
+}
+
+/// The learner process's orders.
+#[derive(Debug, Args)]
+pub struct LearnerProcessArgs {
+    /// The run.
+    #[command(flatten)]
+    pub process: ProcessArgs,
+    /// Go on from the run directory's checkpoint.
+    #[arg(long)]
+    pub resume: bool,
 }
 
 /// An actor process's orders.
@@ -93,6 +104,10 @@ pub struct RunArgs {
     /// actor are processes talking over shared memory.
     #[arg(long)]
     pub single_process: bool,
+    /// Go on with the run in this directory from its newest checkpoint, with its
+    /// config.toml (so no other training flag may be given).
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = TRAINING_FLAGS)]
+    pub resume: Option<PathBuf>,
     /// Actor components, each stepping --envs-per-actor env copies [preset: 1].
     #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
     pub actors: Option<u32>,
@@ -180,6 +195,37 @@ pub struct RunArgs {
     #[arg(long)]
     pub quiet: bool,
 }
+
+/// The flags that make a config, which `--resume` takes from the run instead.
+const TRAINING_FLAGS: [&str; 27] = [
+    "actors",
+    "env",
+    "scenario",
+    "preset",
+    "config",
+    "episodes",
+    "seed",
+    "run_dir",
+    "algo",
+    "loss",
+    "backend",
+    "lr",
+    "gamma",
+    "batch_size",
+    "memory_size",
+    "target_update",
+    "eps_min",
+    "eps_decay_steps",
+    "per_tau",
+    "per_beta",
+    "hidden",
+    "replay_ratio",
+    "sync_every",
+    "envs_per_actor",
+    "exploration",
+    "validation_interval",
+    "validation_episodes",
+];
 
 /// `launcher rollout`.
 #[derive(Debug, Args)]

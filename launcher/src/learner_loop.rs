@@ -10,13 +10,13 @@ use std::time::{Duration, Instant};
 use actor::{Evaluation, LinearSchedule, QFunction, evaluate};
 use anyhow::Context;
 use envs::{EnvSpec, MetricsReport, derive_seed};
-use learner::Learner;
+use learner::{Learner, LearnerState};
 use protocol::{ActorCredit, ActorStats, Control, LearnerStatus, Message, TransitionBatch, WeightSnapshot};
 use serde::{Deserialize, Serialize};
 use transport::{Link, Rejected};
 
 use crate::config::{Exploration, TrainConfig};
-use crate::run_dir::RunDir;
+use crate::run_dir::{RunDir, read_sealed};
 use crate::train::network_layout;
 
 /// Seed streams of the run's components, apart from the actors' (0, 1, ...).
@@ -108,6 +108,36 @@ pub struct RunSummary {
     pub last_validation: Option<ValidationRow>,
 }
 
+/// `checkpoint.bin`: the learner loop's whole state, so `--resume` goes on where it
+/// stopped. The actors are not in it: those of a resumed run start new episodes, and
+/// the episodes that were under way are lost.
+#[derive(Serialize, Deserialize)]
+struct Checkpoint {
+    learner: LearnerState,
+    progress: LoopState,
+}
+
+/// The loop's own part of a checkpoint.
+#[derive(Serialize, Deserialize)]
+struct LoopState {
+    weights_version: u64,
+    episodes: u64,
+    owed_updates: f64,
+    next_validation: u64,
+    validations: Vec<ValidationRow>,
+    summary: RunSummary,
+    wall_seconds: f64,
+}
+
+/// How a learner loop begins.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Start {
+    /// A new run: fresh networks, an empty memory.
+    Fresh,
+    /// From the run directory's checkpoint.
+    Resume,
+}
+
 /// Whether validation episodes run in the loop's thread or beside it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum ValidationMode {
@@ -143,6 +173,8 @@ pub struct LearnerLoop {
     episodes: u64,
     owed_updates: f64,
     credit: Vec<ActorCredit>,
+    /// Slots whose current incarnation sent a batch since this loop began.
+    heard: Vec<bool>,
     expected_sequence: Vec<u64>,
     inbox: Vec<VecDeque<TransitionBatch>>,
     turn: usize,
@@ -159,38 +191,78 @@ pub struct LearnerLoop {
 }
 
 impl LearnerLoop {
-    /// A learner for `config`, logging into `run`.
+    /// A learner for `config`, logging into `run`: a new one, or the one `run`'s
+    /// checkpoint holds.
     ///
     /// # Errors
-    /// If the log cannot be created.
+    /// If the log cannot be written, or the checkpoint is missing, damaged or of
+    /// another config.
     pub fn new(
         spec: &EnvSpec,
         config: &TrainConfig,
         run: &RunDir,
         mode: ValidationMode,
+        start: Start,
     ) -> anyhow::Result<Self> {
         let layout = network_layout(spec, config);
-        let learner = Learner::new(config.learner.clone(), &layout, derive_seed(config.seed, LEARNER_STREAM));
         let slots = config.actors as usize;
+        let (learner, saved) = match start {
+            Start::Fresh => {
+                let learner =
+                    Learner::new(config.learner.clone(), &layout, derive_seed(config.seed, LEARNER_STREAM));
+                let progress = LoopState {
+                    weights_version: 0,
+                    episodes: 0,
+                    owed_updates: 0.0,
+                    next_validation: config.validation_interval,
+                    validations: Vec::new(),
+                    summary: RunSummary {
+                        actors: vec![ActorSummary::default(); slots],
+                        ..RunSummary::default()
+                    },
+                    wall_seconds: 0.0,
+                };
+                (learner, progress)
+            }
+            Start::Resume => {
+                let path = run.path().join(RunDir::CHECKPOINT);
+                let Checkpoint { learner, progress } = postcard::from_bytes(&read_sealed(&path)?)
+                    .with_context(|| format!("{} does not hold a learner's state", path.display()))?;
+                let misfit = |e: &dyn std::fmt::Display| {
+                    anyhow::anyhow!("{} does not fit the run's config: {e}", path.display())
+                };
+                if progress.summary.actors.len() != slots {
+                    let actors = progress.summary.actors.len();
+                    return Err(misfit(&format!("it is of {actors} actors, the config has {slots}")));
+                }
+                (
+                    Learner::restore(config.learner.clone(), &layout, learner).map_err(|e| misfit(&e))?,
+                    progress,
+                )
+            }
+        };
         Ok(Self {
             spec: *spec,
             config: config.clone(),
             run: run.clone(),
             learner,
             mode,
-            version: 0,
-            episodes: 0,
-            owed_updates: 0.0,
+            version: saved.weights_version,
+            episodes: saved.episodes,
+            owed_updates: saved.owed_updates,
             credit: vec![ActorCredit::default(); slots],
+            heard: vec![false; slots],
             expected_sequence: vec![0; slots],
             inbox: vec![VecDeque::new(); slots],
             turn: 0,
-            summary: RunSummary { actors: vec![ActorSummary::default(); slots], ..RunSummary::default() },
-            next_validation: config.validation_interval,
+            summary: saved.summary,
+            next_validation: saved.next_validation,
             pending: None,
-            log: run.validation_log()?,
-            validations: Vec::new(),
-            started: Instant::now(),
+            log: run.validation_log(&saved.validations)?,
+            validations: saved.validations,
+            started: Instant::now()
+                .checked_sub(Duration::from_secs_f64(saved.wall_seconds))
+                .unwrap_or_else(Instant::now),
             last_status: Instant::now(),
             last_heartbeat: Instant::now(),
             inputs: layout.inputs,
@@ -198,12 +270,14 @@ impl LearnerLoop {
         })
     }
 
-    /// Publishes the initial weights and status, which actors wait for.
+    /// Publishes the initial weights and status, which actors wait for, and starts a
+    /// validation a resumed run is due (the one its checkpoint was taken for).
     ///
     /// # Errors
-    /// If the link fails.
+    /// If the link fails or the validation's checkpoint cannot be written.
     pub fn announce(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
         link.send(&Message::Weights(self.learner.snapshot(self.version)))?;
+        self.validate_if_due()?;
         self.publish_status(link, false)
     }
 
@@ -291,9 +365,10 @@ impl LearnerLoop {
     fn take(&mut self, batch: &TransitionBatch) {
         let slot = batch.actor as usize;
         let (credit, actor) = (&mut self.credit[slot], &mut self.summary.actors[slot]);
-        if credit.incarnation != batch.incarnation || actor.batches == 0 {
+        if credit.incarnation != batch.incarnation || !self.heard[slot] {
             *credit = ActorCredit { incarnation: batch.incarnation, transitions: 0 };
             self.expected_sequence[slot] = 0;
+            self.heard[slot] = true;
             actor.incarnations += 1;
         }
         if batch.sequence != self.expected_sequence[slot] {
@@ -349,7 +424,8 @@ impl LearnerLoop {
 
     fn update(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
         self.learner.set_progress(self.episodes as f64 / self.config.episodes as f64);
-        self.learner.update()?;
+        // The checkpoint on disk predates the fault: it is the last good state.
+        self.learner.update().map_err(|fault| anyhow::anyhow!("{fault}; {}", self.run.resume_hint()))?;
         if self.learner.updates().is_multiple_of(self.config.sync_every) {
             self.version += 1;
             link.send(&Message::Weights(self.learner.snapshot(self.version)))?;
@@ -381,8 +457,9 @@ impl LearnerLoop {
         {
             return Ok(());
         }
+        // Saved before the schedule moves on, so a run resumed from it validates here again.
+        self.save_checkpoint()?;
         self.next_validation += self.config.validation_interval;
-        self.run.write_model(RunDir::CHECKPOINT, self.learner.online())?;
         let row = ValidationRow {
             episode: self.episodes,
             env_steps: self.learner.env_steps(),
@@ -459,13 +536,32 @@ impl LearnerLoop {
         Ok(self.summary)
     }
 
-    /// Saves the online network as the checkpoint, for a run cut short; returns its path.
+    /// Saves the whole state as the checkpoint, for a run cut short, after the
+    /// validation in flight; returns how to go on from it.
     ///
     /// # Errors
     /// If it cannot be written.
-    pub fn checkpoint(&self) -> anyhow::Result<std::path::PathBuf> {
-        self.run.write_model(RunDir::CHECKPOINT, self.learner.online())?;
-        Ok(self.run.path().join(RunDir::CHECKPOINT))
+    pub fn checkpoint(&mut self) -> anyhow::Result<String> {
+        self.collect_validation(true)?;
+        self.save_checkpoint()?;
+        Ok(self.run.resume_hint())
+    }
+
+    fn save_checkpoint(&self) -> anyhow::Result<()> {
+        let checkpoint = Checkpoint {
+            learner: self.learner.state()?,
+            progress: LoopState {
+                weights_version: self.version,
+                episodes: self.episodes,
+                owed_updates: self.owed_updates,
+                next_validation: self.next_validation,
+                validations: self.validations.clone(),
+                summary: self.summary.clone(),
+                wall_seconds: self.started.elapsed().as_secs_f64(),
+            },
+        };
+        let bytes = postcard::to_allocvec(&checkpoint).context("serialising the checkpoint")?;
+        self.run.write_sealed(RunDir::CHECKPOINT, &bytes)
     }
 }
 
@@ -504,7 +600,7 @@ fn fill(row: &mut ValidationRow, result: &Evaluation) {
 #[cfg(test)]
 pub(crate) mod tests {
     use envs::EnvId;
-    use protocol::TransitionBatch;
+    use protocol::{FinishedEpisode, TransitionBatch};
     use transport::Role;
     use transport::local::LocalHub;
 
@@ -546,7 +642,8 @@ pub(crate) mod tests {
         second.send(&Message::Transitions(batch(1, 1, 3))).unwrap();
         second.send(&Message::Transitions(batch(1, 5, 2))).unwrap();
 
-        let mut learner = LearnerLoop::new(&spec, &config, &run, ValidationMode::Inline).unwrap();
+        let mut learner =
+            LearnerLoop::new(&spec, &config, &run, ValidationMode::Inline, Start::Fresh).unwrap();
         assert!(learner.pump(&mut link).unwrap().worked);
         let mut taken = Vec::new();
         while let Some(Message::Status(status)) = watch.receive().unwrap() {
@@ -562,6 +659,142 @@ pub(crate) mod tests {
         assert_eq!(summary.last_refusal.as_deref(), Some("observations of 3 values, the env has 2"));
         assert_eq!(summary.actors[0].transitions, 3);
         assert!(run.path().join(RunDir::SUMMARY).exists() && run.path().join(RunDir::MODEL).exists());
+    }
+
+    /// One batch of the actor of slot 0: four transitions, `episodes` of them ending one.
+    fn episode_batch(sequence: u64, episodes: usize) -> TransitionBatch {
+        let mut batch = TransitionBatch::new(0, 2);
+        batch.sequence = sequence;
+        for k in 0..4 {
+            let x = (sequence * 4 + k) as f32 / 100.0 - 0.5;
+            batch.push(&[x, 0.01], (k % 3) as u8, -1.0, &[x + 0.01, 0.02], false);
+        }
+        batch.finished_episodes = vec![FinishedEpisode { steps: 200, total_reward: -200.0 }; episodes];
+        batch
+    }
+
+    fn feed(
+        learner: &mut LearnerLoop,
+        actor: &mut dyn Link,
+        link: &mut dyn Link,
+        batches: &[TransitionBatch],
+    ) {
+        for batch in batches {
+            actor.send(&Message::Transitions(batch.clone())).unwrap();
+            learner.pump(link).unwrap();
+        }
+    }
+
+    fn rows(run: &RunDir) -> Vec<ValidationRow> {
+        let mut log = csv::Reader::from_path(run.path().join(RunDir::VALIDATION)).unwrap();
+        log.deserialize().collect::<Result<_, _>>().unwrap()
+    }
+
+    /// What a row says apart from its wall time.
+    fn measured(row: &ValidationRow) -> ValidationRow {
+        ValidationRow { wall_seconds: 0.0, ..row.clone() }
+    }
+
+    /// A learner killed after a checkpoint and resumed from it: the counters, weights and
+    /// log are those of the checkpoint, the validation it was taken for comes again with
+    /// the same result, and from there it learns exactly as the original did.
+    #[test]
+    fn a_resumed_loop_goes_on_from_its_checkpoint() {
+        let mut config = small_config(1);
+        (config.validation_interval, config.validation_episodes) = (1, 2);
+        let spec = config.validate().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::create(&dir.path().join("run"), &config).unwrap();
+        let hub = LocalHub::new(1);
+        let (mut link, mut actor) = (hub.link(Role::Learner), hub.link(Role::Actor(0)));
+        let mut original =
+            LearnerLoop::new(&spec, &config, &run, ValidationMode::Inline, Start::Fresh).unwrap();
+        original.announce(&mut link).unwrap();
+        // Episodes end in the first two batches: validations at episodes 1 and 2, each
+        // after a checkpoint; the one of episode 2 is the newest.
+        let batches: Vec<_> = (0..6).map(|k| episode_batch(k, usize::from(k < 2))).collect();
+        feed(&mut original, &mut actor, &mut link, &batches[..2]);
+        let at_checkpoint = (original.learner.env_steps(), original.learner.updates(), original.version);
+        let logged = rows(&run);
+        assert_eq!(logged.iter().map(|r| r.episode).collect::<Vec<_>>(), [1, 2]);
+        feed(&mut original, &mut actor, &mut link, &batches[2..4]);
+
+        let mut resumed =
+            LearnerLoop::new(&spec, &config, &run, ValidationMode::Inline, Start::Resume).unwrap();
+        assert_eq!((resumed.learner.env_steps(), resumed.learner.updates(), resumed.version), at_checkpoint);
+        assert_eq!(rows(&run).iter().map(measured).collect::<Vec<_>>(), [measured(&logged[0])]);
+        resumed.announce(&mut link).unwrap();
+        assert_eq!(
+            rows(&run).iter().map(measured).collect::<Vec<_>>(),
+            logged.iter().map(measured).collect::<Vec<_>>()
+        );
+
+        // From a checkpoint of the same moment, both learn the same from the same batches.
+        original.checkpoint().unwrap();
+        let mut resumed =
+            LearnerLoop::new(&spec, &config, &run, ValidationMode::Inline, Start::Resume).unwrap();
+        let mut resumed_actor = hub.link(Role::Actor(0));
+        feed(&mut original, &mut actor, &mut link, &batches[4..]);
+        feed(&mut resumed, &mut resumed_actor, &mut link, &batches[4..]);
+        assert_eq!(resumed.learner.updates(), original.learner.updates());
+        assert_eq!(resumed.snapshot().parameters, original.snapshot().parameters);
+    }
+
+    #[test]
+    fn a_damaged_checkpoint_or_one_of_another_config_is_refused() {
+        let config = small_config(1);
+        let spec = config.validate().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::create(&dir.path().join("run"), &config).unwrap();
+        let resume = |config: &TrainConfig| {
+            LearnerLoop::new(&spec, config, &run, ValidationMode::Inline, Start::Resume)
+                .err()
+                .unwrap()
+                .to_string()
+        };
+        assert!(resume(&config).contains("reading"));
+        let mut learner =
+            LearnerLoop::new(&spec, &config, &run, ValidationMode::Inline, Start::Fresh).unwrap();
+        learner.checkpoint().unwrap();
+        let mut wider = config.clone();
+        wider.learner.hidden = vec![5];
+        assert!(resume(&wider).contains("does not fit the run's config"), "{}", resume(&wider));
+        let mut more_actors = small_config(2);
+        more_actors.learner = config.learner.clone();
+        assert!(resume(&more_actors).contains("it is of 1 actors, the config has 2"));
+        let path = run.path().join(RunDir::CHECKPOINT);
+        let mut bytes = std::fs::read(&path).unwrap();
+        let last = bytes.len() - 1;
+        bytes[last] ^= 0x40;
+        std::fs::write(&path, &bytes).unwrap();
+        assert!(resume(&config).contains("checksum does not match"));
+    }
+
+    /// A loss that stops being a number ends training with an error that names the last
+    /// good checkpoint, which stays as it was.
+    #[test]
+    fn a_numerical_fault_names_the_last_good_checkpoint() {
+        let mut config = small_config(1);
+        config.learner.learning_rate = 1e30;
+        let spec = small_config(1).validate().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::create(&dir.path().join("run"), &config).unwrap();
+        let hub = LocalHub::new(1);
+        let (mut link, mut actor) = (hub.link(Role::Learner), hub.link(Role::Actor(0)));
+        let mut learner =
+            LearnerLoop::new(&spec, &config, &run, ValidationMode::Inline, Start::Fresh).unwrap();
+        learner.checkpoint().unwrap();
+        let checkpoint = std::fs::read(run.path().join(RunDir::CHECKPOINT)).unwrap();
+        let fault = (0..100).find_map(|k| {
+            let mut batch = episode_batch(k, 0);
+            batch.rewards.iter_mut().for_each(|r| *r = 1e30);
+            actor.send(&Message::Transitions(batch)).unwrap();
+            learner.pump(&mut link).err()
+        });
+        let message = fault.expect("the loss diverges").to_string();
+        assert!(message.contains("training stopped"), "{message}");
+        assert!(message.contains("checkpoint.bin") && message.contains("--resume"), "{message}");
+        assert_eq!(std::fs::read(run.path().join(RunDir::CHECKPOINT)).unwrap(), checkpoint);
     }
 
     #[test]

@@ -11,9 +11,9 @@ use transport::shm::ShmLink;
 use transport::{Link, Role};
 
 use crate::actor_loop::ActorLoop;
-use crate::cli::{ActorProcessArgs, ProcessArgs};
+use crate::cli::{ActorProcessArgs, LearnerProcessArgs, ProcessArgs};
 use crate::config::TrainConfig;
-use crate::learner_loop::{LearnerLoop, ValidationMode};
+use crate::learner_loop::{LearnerLoop, Start, ValidationMode};
 use crate::run_dir::RunDir;
 
 /// A process that hears no heartbeat from the launcher for this long exits.
@@ -87,9 +87,10 @@ impl Watchdog {
 ///
 /// # Errors
 /// Training faults, files, the link, or an interruption (which saves a checkpoint).
-pub fn learner(args: &ProcessArgs) -> anyhow::Result<()> {
-    let Joined { run, config, spec, mut link } = join(args, Role::Learner)?;
-    let mut learner = LearnerLoop::new(&spec, &config, &run, ValidationMode::Background)?;
+pub fn learner(args: &LearnerProcessArgs) -> anyhow::Result<()> {
+    let Joined { run, config, spec, mut link } = join(&args.process, Role::Learner)?;
+    let start = if args.resume { Start::Resume } else { Start::Fresh };
+    let mut learner = LearnerLoop::new(&spec, &config, &run, ValidationMode::Background, start)?;
     learner.announce(&mut link)?;
     let mut watchdog = Watchdog::new();
     while !learner.done() {
@@ -100,8 +101,8 @@ pub fn learner(args: &ProcessArgs) -> anyhow::Result<()> {
             watchdog.check(&link, learner.since_heartbeat()).map(|halt| halt.to_string())
         };
         if let Some(reason) = reason {
-            let checkpoint = learner.checkpoint()?;
-            bail!("training stopped ({reason}); the newest weights are in {}", checkpoint.display());
+            let hint = learner.checkpoint()?;
+            bail!("training stopped ({reason}); {hint}");
         }
         if !pumped.worked {
             link.wait(IDLE_WAIT)?;

@@ -1,14 +1,16 @@
 //! The run directory: the effective config, the validation log, checkpoints and the
 //! final model. Files other than the append-only log are written atomically (a
 //! temporary file in the same directory, then a rename), so a crash never leaves a
-//! half-written model behind.
+//! half-written model behind; the files the program reads back (checkpoint, model) are
+//! sealed with a checksum, so a damaged one is refused rather than half-read.
 
-use std::fs::{self, File};
+use std::fs::{self, File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use anyhow::Context;
+use anyhow::{Context, bail};
 use learner::QNetwork;
+use serde::Serialize;
 
 use crate::config::TrainConfig;
 
@@ -27,6 +29,8 @@ impl RunDir {
     pub const CHECKPOINT: &'static str = "checkpoint.bin";
     /// Name of the learner's account of the run.
     pub const SUMMARY: &'static str = "summary.json";
+    /// Name of the validation log.
+    pub const VALIDATION: &'static str = "validation.csv";
 
     /// Creates the directory (which must not hold an earlier run) and writes the config
     /// into it, so an unwritable place fails before training starts.
@@ -49,6 +53,22 @@ impl RunDir {
         Self { path: path.to_owned() }
     }
 
+    /// The config of a run that can be resumed: one with a checkpoint that has not
+    /// finished.
+    ///
+    /// # Errors
+    /// If the directory holds no run, a finished one, or none with a checkpoint.
+    pub fn resumable(&self) -> anyhow::Result<TrainConfig> {
+        let config = self.config()?;
+        if self.path.join(Self::SUMMARY).exists() && self.path.join(Self::MODEL).exists() {
+            bail!("the run finished (it has {} and {}); nothing to resume", Self::MODEL, Self::SUMMARY);
+        }
+        if !self.path.join(Self::CHECKPOINT).exists() {
+            bail!("the run has no {} yet (one is written at each validation)", Self::CHECKPOINT);
+        }
+        Ok(config)
+    }
+
     /// The directory.
     pub fn path(&self) -> &Path {
         &self.path
@@ -64,22 +84,63 @@ impl RunDir {
         toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))
     }
 
-    /// A CSV writer appending to `validation.csv`.
+    /// A CSV writer appending to `validation.csv`, which holds exactly the `earlier`
+    /// rows: none for a new run, those of the checkpoint for a resumed one (rows logged
+    /// after the checkpoint are dropped, and come again).
     ///
     /// # Errors
-    /// If the file cannot be created.
-    pub fn validation_log(&self) -> anyhow::Result<csv::Writer<File>> {
-        let path = self.path.join("validation.csv");
-        csv::Writer::from_path(&path).with_context(|| format!("creating {}", path.display()))
+    /// If the file cannot be written.
+    pub fn validation_log<Row: Serialize>(&self, earlier: &[Row]) -> anyhow::Result<csv::Writer<File>> {
+        let path = self.path.join(Self::VALIDATION);
+        if earlier.is_empty() {
+            return csv::Writer::from_path(&path).with_context(|| format!("creating {}", path.display()));
+        }
+        let mut text = csv::Writer::from_writer(Vec::new());
+        earlier.iter().try_for_each(|row| text.serialize(row)).context("serialising the validation log")?;
+        self.write(Self::VALIDATION, &text.into_inner().context("serialising the validation log")?)?;
+        let file = OpenOptions::new()
+            .append(true)
+            .open(&path)
+            .with_context(|| format!("opening {}", path.display()))?;
+        Ok(csv::WriterBuilder::new().has_headers(false).from_writer(file))
     }
 
-    /// Saves `network` as a burn record under `name`.
+    /// Saves `network` as a sealed burn record under `name`.
     ///
     /// # Errors
     /// If serialising or writing fails.
     pub fn write_model(&self, name: &str, network: &QNetwork) -> anyhow::Result<()> {
         let bytes = network.to_bytes().context("serialising the network")?;
+        self.write_sealed(name, &bytes)
+    }
+
+    /// Writes `payload` as the file `name`, sealed and atomically.
+    ///
+    /// # Errors
+    /// If the file cannot be written.
+    pub fn write_sealed(&self, name: &str, payload: &[u8]) -> anyhow::Result<()> {
+        let mut bytes = Vec::with_capacity(SEAL_HEADER + payload.len());
+        bytes.extend_from_slice(SEAL_MAGIC);
+        bytes.extend_from_slice(&SEAL_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+        bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+        bytes.extend_from_slice(payload);
         self.write(name, &bytes)
+    }
+
+    /// Where the newest checkpoint is and how to go on from it, for error messages: a
+    /// run stopped before its first validation has none.
+    pub fn resume_hint(&self) -> String {
+        let checkpoint = self.path.join(Self::CHECKPOINT);
+        if checkpoint.exists() {
+            format!(
+                "the newest checkpoint is {}; go on from it with `launcher --resume {}`",
+                checkpoint.display(),
+                self.path.display()
+            )
+        } else {
+            "no checkpoint was written yet (one is written at each validation)".to_owned()
+        }
     }
 
     /// Writes `bytes` as the file `name`, atomically.
@@ -95,5 +156,70 @@ impl RunDir {
             .and_then(|()| file.sync_all())
             .with_context(|| format!("writing {}", temporary.display()))?;
         fs::rename(&temporary, &target).with_context(|| format!("renaming into {}", target.display()))
+    }
+}
+
+const SEAL_MAGIC: &[u8; 8] = b"RLSHAPE\0";
+/// Version of the sealed format and of what is inside; a file of another is refused.
+const SEAL_VERSION: u32 = 1;
+/// Magic, version, CRC-32 of the payload, payload length.
+const SEAL_HEADER: usize = 8 + 4 + 4 + 8;
+
+/// The payload of a file written by [`RunDir::write_sealed`].
+///
+/// # Errors
+/// If the file cannot be read, is not sealed by this program, is of another format
+/// version, is truncated or longer than it says, or fails its checksum; each names the file.
+pub fn read_sealed(path: &Path) -> anyhow::Result<Vec<u8>> {
+    let mut bytes = fs::read(path).with_context(|| format!("reading {}", path.display()))?;
+    let name = path.display();
+    if bytes.len() < SEAL_HEADER || &bytes[..8] != SEAL_MAGIC {
+        bail!("{name} is not a checkpoint or model written by this program");
+    }
+    let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
+    let (version, checksum) = (word(8), word(12));
+    let length = u64::from_le_bytes(bytes[16..24].try_into().expect("8 bytes"));
+    if version != SEAL_VERSION {
+        bail!("{name} has format version {version}; this launcher reads version {SEAL_VERSION}");
+    }
+    let found = (bytes.len() - SEAL_HEADER) as u64;
+    if found != length {
+        bail!(
+            "{name} is truncated or damaged: it should hold {length} bytes after its header, it holds {found}"
+        );
+    }
+    let payload = bytes.split_off(SEAL_HEADER);
+    if crc32fast::hash(&payload) != checksum {
+        bail!("{name} is damaged: its checksum does not match its contents");
+    }
+    Ok(payload)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn sealed_files_round_trip_and_every_damage_is_refused() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::open(dir.path());
+        let payload: Vec<u8> = (0..=255).collect();
+        run.write_sealed("x.bin", &payload).unwrap();
+        let path = dir.path().join("x.bin");
+        assert_eq!(read_sealed(&path).unwrap(), payload);
+        let good = fs::read(&path).unwrap();
+        let refusal = |bytes: &[u8]| {
+            fs::write(&path, bytes).unwrap();
+            read_sealed(&path).unwrap_err().to_string()
+        };
+        assert!(refusal(&good[..100]).contains("truncated"));
+        assert!(refusal(&good[..10]).contains("not a checkpoint or model"));
+        let mut flipped = good.clone();
+        flipped[200] ^= 1;
+        assert!(refusal(&flipped).contains("checksum does not match"));
+        let mut other_version = good.clone();
+        other_version[8] = 2;
+        assert!(refusal(&other_version).contains("format version 2; this launcher reads version 1"));
+        assert!(read_sealed(&dir.path().join("missing.bin")).unwrap_err().to_string().contains("reading"));
     }
 }

@@ -13,7 +13,7 @@ use transport::shm::{self, ShmLink};
 use transport::{Link, Role};
 
 use crate::config::TrainConfig;
-use crate::learner_loop::RunSummary;
+use crate::learner_loop::{RunSummary, Start};
 use crate::progress::Progress;
 use crate::run_dir::RunDir;
 
@@ -55,8 +55,9 @@ fn remove_stale_runs(progress: &Progress) {
 
 struct Processes {
     exe: std::path::PathBuf,
-    run_dir: std::path::PathBuf,
+    run: RunDir,
     run_id: RunId,
+    start: Start,
 }
 
 impl Processes {
@@ -64,7 +65,7 @@ impl Processes {
         Command::new(&self.exe)
             .args(role)
             .arg("--run-dir")
-            .arg(&self.run_dir)
+            .arg(self.run.path())
             .arg("--run-id")
             .arg(self.run_id.as_str())
             .stdin(Stdio::null())
@@ -75,7 +76,11 @@ impl Processes {
     }
 
     fn learner(&self) -> anyhow::Result<Child> {
-        self.spawn(&["learner-process".to_owned()])
+        let mut role = vec!["learner-process".to_owned()];
+        if self.start == Start::Resume {
+            role.push("--resume".to_owned());
+        }
+        self.spawn(&role)
     }
 
     fn actor(&self, slot: u32, incarnation: u32) -> anyhow::Result<Child> {
@@ -103,17 +108,6 @@ fn describe(status: ExitStatus) -> String {
     }
 }
 
-/// Where the run's newest weights are, for an error message: a learner killed before
-/// its first validation left none.
-fn checkpoint_state(run_dir: &Path) -> String {
-    let checkpoint = run_dir.join(RunDir::CHECKPOINT);
-    if checkpoint.exists() {
-        format!("the newest checkpoint is in {}", checkpoint.display())
-    } else {
-        "no checkpoint was written yet (one is written at each validation)".to_owned()
-    }
-}
-
 /// Waits up to `grace` for every child, then kills the rest.
 fn reap(children: &mut [&mut Child], grace: Duration) {
     let deadline = Instant::now() + grace;
@@ -134,15 +128,21 @@ fn reap(children: &mut [&mut Child], grace: Duration) {
 /// # Errors
 /// If a process cannot start, the learner fails, an actor keeps dying, or the run is
 /// interrupted; the run directory keeps the newest checkpoint.
-pub fn supervise(config: &TrainConfig, run: &RunDir, show_progress: bool) -> anyhow::Result<RunSummary> {
+pub fn supervise(
+    config: &TrainConfig,
+    run: &RunDir,
+    start: Start,
+    show_progress: bool,
+) -> anyhow::Result<RunSummary> {
     let mut progress = Progress::new(config, show_progress);
     shm::quiet_logs();
     remove_stale_runs(&progress);
     let run_id = new_run_id();
     let processes = Processes {
         exe: std::env::current_exe().context("finding the launcher's own executable")?,
-        run_dir: run.path().to_owned(),
+        run: run.clone(),
         run_id: run_id.clone(),
+        start,
     };
     let outcome = {
         let mut link = ShmLink::join(&run_id, Role::Supervisor, config.actors as usize)?;
@@ -188,7 +188,7 @@ fn watch(
         }
         if link.termination_requested() {
             stop(link, &mut learner, &mut actors);
-            bail!("interrupted; {}", checkpoint_state(&processes.run_dir));
+            bail!("interrupted; {}", processes.run.resume_hint());
         }
         for (slot, actor) in (0u32..).zip(actors.iter_mut()) {
             let Some(status) = actor.child.try_wait()? else { continue };
@@ -215,13 +215,9 @@ fn watch(
     let mut children: Vec<&mut Child> = actors.iter_mut().map(|a| &mut a.child).collect();
     reap(&mut children, STOP_GRACE);
     if !learner_status.success() {
-        bail!(
-            "the learner ended with {}; {}",
-            describe(learner_status),
-            checkpoint_state(&processes.run_dir)
-        );
+        bail!("the learner ended with {}; {}", describe(learner_status), processes.run.resume_hint());
     }
-    let path = processes.run_dir.join(RunDir::SUMMARY);
+    let path = processes.run.path().join(RunDir::SUMMARY);
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
 }

@@ -13,12 +13,13 @@ use protocol::{Message, NetworkLayout, WeightSnapshot};
 use transport::local::LocalHub;
 use transport::{Link, Role};
 
+use crate::UsageError;
 use crate::actor_loop::ActorLoop;
 use crate::cli::RunArgs;
 use crate::config::TrainConfig;
-use crate::learner_loop::{LearnerLoop, RunSummary, ValidationMode};
+use crate::learner_loop::{LearnerLoop, RunSummary, Start, ValidationMode};
 use crate::progress::Progress;
-use crate::run_dir::RunDir;
+use crate::run_dir::{RunDir, read_sealed};
 use crate::supervisor;
 
 /// The network shape for `spec`: the config's hidden layers and the env's fixed input
@@ -32,8 +33,8 @@ pub fn network_layout(spec: &EnvSpec, config: &TrainConfig) -> NetworkLayout {
     )
 }
 
-/// Trains as `config` says in this thread, writing the log, checkpoints and final model
-/// into `run`.
+/// Trains as `config` says in this thread (a new run, or on from `run`'s checkpoint),
+/// writing the log, checkpoints and final model into `run`.
 ///
 /// # Errors
 /// If training hits a numerical fault or a file cannot be written; the last checkpoint
@@ -42,11 +43,12 @@ pub fn train(
     spec: &EnvSpec,
     config: &TrainConfig,
     run: &RunDir,
+    start: Start,
     show_progress: bool,
 ) -> anyhow::Result<RunSummary> {
     let hub = LocalHub::new(config.actors);
     let (mut learner_link, mut watch) = (hub.link(Role::Learner), hub.link(Role::Supervisor));
-    let mut learner = LearnerLoop::new(spec, config, run, ValidationMode::Inline)?;
+    let mut learner = LearnerLoop::new(spec, config, run, ValidationMode::Inline, start)?;
     let initial = learner.snapshot();
     let mut actors = (0..config.actors)
         .map(|slot| Ok((ActorLoop::new(spec, config, slot, 0, &initial)?, hub.link(Role::Actor(slot)))))
@@ -79,7 +81,7 @@ pub fn train(
 /// # Errors
 /// If the file is missing or does not hold a network of `layout`.
 pub fn load_model(path: &Path, layout: &NetworkLayout) -> anyhow::Result<QFunction> {
-    let bytes = std::fs::read(path).with_context(|| format!("reading the model {}", path.display()))?;
+    let bytes = read_sealed(path)?;
     let network = QNetwork::from_bytes(layout, bytes, &Backend::Flex.device())
         .with_context(|| format!("{} is not a model of this run's network", path.display()))?;
     let snapshot = WeightSnapshot {
@@ -103,25 +105,39 @@ pub fn default_run_dir(config: &TrainConfig) -> PathBuf {
 /// # Errors
 /// Usage errors before any work; training and file errors after.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
-    let (config, spec) = TrainConfig::from_args(args)?;
-    let path = args.run_dir.clone().unwrap_or_else(|| default_run_dir(&config));
-    let run = RunDir::create(&path, &config)?;
+    let (config, spec, run, start) = match &args.resume {
+        Some(path) => {
+            let run = RunDir::open(path);
+            let config =
+                run.resumable().map_err(|e| UsageError(format!("--resume {}: {e:#}", path.display())))?;
+            let spec =
+                config.validate().map_err(|e| UsageError(format!("--resume {}: {e}", path.display())))?;
+            (config, spec, run, Start::Resume)
+        }
+        None => {
+            let (config, spec) = TrainConfig::from_args(args)?;
+            let path = args.run_dir.clone().unwrap_or_else(|| default_run_dir(&config));
+            let run = RunDir::create(&path, &config)?;
+            (config, spec, run, Start::Fresh)
+        }
+    };
     let mode = if args.single_process {
         "in this process".to_owned()
     } else {
         format!("with {} actor processes", config.actors)
     };
+    let verb = if start == Start::Resume { "resuming" } else { "training" };
     eprintln!(
-        "training {spec} with {} {mode} ({} episodes, seed {}), writing {}",
+        "{verb} {spec} with {} {mode} ({} episodes, seed {}), writing {}",
         config.learner.algorithm.name(),
         config.episodes,
         config.seed,
         run.path().display()
     );
     let summary = if args.single_process {
-        train(&spec, &config, &run, !args.quiet)?
+        train(&spec, &config, &run, start, !args.quiet)?
     } else {
-        supervisor::supervise(&config, &run, !args.quiet)?
+        supervisor::supervise(&config, &run, start, !args.quiet)?
     };
     if let Some(last) = &summary.last_validation {
         eprintln!("last validation (episode {}): mean reward {:.2}", last.episode, last.mean_reward);

@@ -2,8 +2,8 @@
 //! that the four algorithms share.
 
 use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer};
-use burn::tensor::{Device, Int, Tensor, TensorData};
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
+use burn::tensor::{Bytes, Device, Int, Tensor, TensorData};
 use envs::{EnvRng, rng_from_seed};
 use protocol::{NetworkLayout, TransitionBatch, WeightSnapshot};
 use serde::{Deserialize, Serialize};
@@ -161,6 +161,36 @@ pub fn elementwise_loss(loss: Loss, td: Tensor<2>) -> Tensor<2> {
     }
 }
 
+/// Everything a [`Learner`] needs to go on exactly where it stopped: both networks (burn
+/// records), Adam's moments, the replay memory, the sampling generator and the counters.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LearnerState {
+    online: Vec<u8>,
+    target: Vec<u8>,
+    optimizer: Vec<u8>,
+    replay: Replay,
+    rng: EnvRng,
+    updates: u64,
+    env_steps: u64,
+}
+
+impl LearnerState {
+    /// Gradient steps the state had made.
+    pub fn updates(&self) -> u64 {
+        self.updates
+    }
+
+    /// Env steps it had received.
+    pub fn env_steps(&self) -> u64 {
+        self.env_steps
+    }
+}
+
+/// A learner state that cannot be saved or restored, in words.
+#[derive(Clone, Debug, PartialEq, thiserror::Error)]
+#[error("{0}")]
+pub struct StateError(String);
+
 /// Replay, networks and optimiser; [`Learner::update`] is the whole algorithm.
 pub struct Learner {
     config: LearnerConfig,
@@ -179,11 +209,7 @@ impl Learner {
     /// A learner for networks shaped like `layout` (whose `hidden` and `dueling` the
     /// config overrides), with weights and sampling drawn from `seed`.
     pub fn new(config: LearnerConfig, layout: &NetworkLayout, seed: u64) -> Self {
-        let layout = NetworkLayout {
-            hidden: config.hidden.clone(),
-            dueling: config.algorithm.dueling(),
-            ..layout.clone()
-        };
+        let layout = Self::network_layout(&config, layout);
         let device = config.backend.autodiff_device();
         let mut rng = rng_from_seed(seed);
         let online = QNetwork::init(&layout, &mut rng, &device);
@@ -205,6 +231,67 @@ impl Learner {
             updates: 0,
             env_steps: 0,
         }
+    }
+
+    /// The learner a [`Learner::state`] of the same config and layout saved: its next
+    /// update is the one the saved learner would have made.
+    ///
+    /// # Errors
+    /// If the state belongs to another network, memory or algorithm.
+    pub fn restore(
+        config: LearnerConfig,
+        layout: &NetworkLayout,
+        state: LearnerState,
+    ) -> Result<Self, StateError> {
+        let layout = Self::network_layout(&config, layout);
+        let device = config.backend.autodiff_device();
+        let network = |bytes: Vec<u8>, device: &Device, which: &str| {
+            QNetwork::from_bytes(&layout, bytes, device)
+                .map_err(|e| StateError(format!("the {which} network does not fit the config: {e}")))
+        };
+        let online = network(state.online, &device, "online")?;
+        let target = network(state.target, &device.clone().inner(), "target")?;
+        let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(state.optimizer))
+            .map_err(|e| StateError(format!("the optimiser state is unreadable: {e}")))?;
+        state
+            .replay
+            .check(config.memory_size, layout.inputs, config.algorithm.prioritized())
+            .map_err(StateError)?;
+        Ok(Self {
+            optimizer: AdamConfig::new().init().load_record(record),
+            config,
+            device,
+            online: Some(online),
+            target,
+            replay: state.replay,
+            batch: SampledBatch::default(),
+            rng: state.rng,
+            updates: state.updates,
+            env_steps: state.env_steps,
+        })
+    }
+
+    /// Everything needed to [`Learner::restore`] this learner.
+    ///
+    /// # Errors
+    /// If burn cannot serialise a network or the optimiser.
+    pub fn state(&self) -> Result<LearnerState, StateError> {
+        let record = |network: &QNetwork| network.to_bytes().map_err(|e| StateError(e.to_string()));
+        let optimizer = self.optimizer.to_record().into_bytes().map_err(|e| StateError(e.to_string()))?;
+        Ok(LearnerState {
+            online: record(self.online())?,
+            target: record(&self.target)?,
+            optimizer: optimizer.to_vec(),
+            replay: self.replay.clone(),
+            rng: self.rng.clone(),
+            updates: self.updates,
+            env_steps: self.env_steps,
+        })
+    }
+
+    /// `layout` with the config's hidden layers and duelling.
+    fn network_layout(config: &LearnerConfig, layout: &NetworkLayout) -> NetworkLayout {
+        NetworkLayout { hidden: config.hidden.clone(), dueling: config.algorithm.dueling(), ..layout.clone() }
     }
 
     /// The online network.
@@ -410,6 +497,42 @@ mod tests {
         };
         assert_eq!(run(3), run(3));
         assert_ne!(run(3), run(4));
+    }
+
+    /// A restored learner makes the same updates the saved one goes on to make: the
+    /// networks, Adam's moments, the memory (with its priorities) and the generator all
+    /// came back.
+    #[test]
+    fn a_restored_learner_continues_exactly() {
+        for algorithm in [Algorithm::Dqn, Algorithm::Per] {
+            let mut original = Learner::new(config(algorithm), &layout(), 6);
+            original.observe(&transitions());
+            for _ in 0..4 {
+                original.update().unwrap();
+            }
+            let bytes = postcard::to_allocvec(&original.state().unwrap()).unwrap();
+            let state: LearnerState = postcard::from_bytes(&bytes).unwrap();
+            assert_eq!((state.updates(), state.env_steps()), (4, 16));
+            let mut restored = Learner::restore(config(algorithm), &layout(), state).unwrap();
+            for _ in 0..4 {
+                assert_eq!(restored.update().unwrap(), original.update().unwrap(), "{algorithm:?}");
+            }
+            assert_eq!(restored.online().parameters(), original.online().parameters());
+            assert_eq!(target_parameters(&restored), target_parameters(&original));
+        }
+    }
+
+    #[test]
+    fn a_state_of_another_config_is_refused() {
+        let state = || Learner::new(config(Algorithm::Ddqn), &layout(), 1).state().unwrap();
+        let refusal = |c: LearnerConfig| Learner::restore(c, &layout(), state()).err().unwrap().to_string();
+        let mut wider = config(Algorithm::Ddqn);
+        wider.hidden = vec![9];
+        assert!(refusal(wider).contains("online network does not fit"));
+        let mut larger = config(Algorithm::Ddqn);
+        larger.memory_size = 65;
+        assert!(refusal(larger).contains("the config asks for 65"), "{}", refusal(config(Algorithm::Ddqn)));
+        assert!(refusal(config(Algorithm::Per)).contains("asks for PER"));
     }
 
     #[test]

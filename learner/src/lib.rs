@@ -23,8 +23,8 @@ mod network;
 mod replay;
 
 pub use learner::{
-    Algorithm, Backend, Learner, LearnerConfig, Loss, NumericalError, UpdateStats, bootstrap_target,
-    elementwise_loss,
+    Algorithm, Backend, Learner, LearnerConfig, LearnerState, Loss, NumericalError, StateError, UpdateStats,
+    bootstrap_target, elementwise_loss,
 };
 pub use network::QNetwork;
 pub use replay::{Prioritized, Replay, SampledBatch, SumTree};

@@ -3,11 +3,12 @@
 
 use protocol::TransitionBatch;
 use rand::RngExt;
+use serde::{Deserialize, Serialize};
 
 use envs::EnvRng;
 
 /// Transitions in flat arrays, overwritten oldest first once full.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 struct Storage {
     capacity: usize,
     observation_len: usize,
@@ -32,6 +33,26 @@ impl Storage {
             actions: vec![0; capacity],
             rewards: vec![0.0; capacity],
             bootstrap: vec![0.0; capacity],
+        }
+    }
+
+    /// Whether arrays read back from a file fit together and the shape asked for.
+    fn check(&self, capacity: usize, observation_len: usize) -> Result<(), String> {
+        let rows = capacity * observation_len;
+        let consistent = self.observations.len() == rows
+            && self.next_observations.len() == rows
+            && [self.actions.len(), self.rewards.len(), self.bootstrap.len()] == [capacity; 3]
+            && self.len <= capacity
+            && self.next < capacity.max(1);
+        if (self.capacity, self.observation_len) != (capacity, observation_len) {
+            Err(format!(
+                "a memory of {} transitions of {} values, the config asks for {capacity} of {observation_len}",
+                self.capacity, self.observation_len
+            ))
+        } else if !consistent {
+            Err("the replay memory's arrays do not fit together".to_owned())
+        } else {
+            Ok(())
         }
     }
 
@@ -99,7 +120,7 @@ impl SampledBatch {
 }
 
 /// A binary tree of sums over `leaves` priorities (rounded up to a power of two).
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SumTree {
     leaves: usize,
     nodes: Vec<f64>,
@@ -150,7 +171,7 @@ impl SumTree {
 }
 
 /// Proportional prioritisation: P(i) = p_i^τ / Σ p^τ with p = |δ| + ε.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Prioritized {
     tree: SumTree,
     /// Sampling exponent τ.
@@ -168,8 +189,9 @@ impl Prioritized {
     }
 }
 
-/// The two replay memories, over the same storage.
-#[derive(Clone, Debug)]
+/// The two replay memories, over the same storage. They serialise whole, for
+/// checkpoints that resume a run with the memory it had.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Replay {
     storage: Storage,
     prioritized: Option<Prioritized>,
@@ -197,6 +219,28 @@ impl Replay {
     /// True when empty.
     pub fn is_empty(&self) -> bool {
         self.storage.len == 0
+    }
+
+    /// Whether a memory read back from a file is one of `capacity` transitions of
+    /// `observation_len` values, prioritised or not as asked, with arrays that fit.
+    ///
+    /// # Errors
+    /// What does not fit, in words.
+    pub fn check(&self, capacity: usize, observation_len: usize, prioritized: bool) -> Result<(), String> {
+        self.storage.check(capacity, observation_len)?;
+        match &self.prioritized {
+            None if prioritized => Err("a uniform replay memory, the config asks for PER".to_owned()),
+            Some(_) if !prioritized => {
+                Err("a prioritised replay memory, the config asks for uniform".to_owned())
+            }
+            Some(per)
+                if per.tree.nodes.len() != 2 * capacity.next_power_of_two()
+                    || per.tree.leaves != capacity.next_power_of_two() =>
+            {
+                Err("the priority tree does not fit the memory".to_owned())
+            }
+            _ => Ok(()),
+        }
     }
 
     /// The PER state, when prioritised.
