@@ -105,7 +105,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub single_process: bool,
     /// Go on with the run in this directory from its newest checkpoint, with its
-    /// config.toml (so no other training flag may be given).
+    /// config.toml (so no training flag but --episodes, a new budget, may be given).
     #[arg(long, value_name = "RUN_DIR", conflicts_with_all = TRAINING_FLAGS)]
     pub resume: Option<PathBuf>,
     /// Actor components, each stepping --envs-per-actor env copies [preset: 1].
@@ -197,13 +197,12 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` takes from the run instead.
-const TRAINING_FLAGS: [&str; 27] = [
+const TRAINING_FLAGS: [&str; 26] = [
     "actors",
     "env",
     "scenario",
     "preset",
     "config",
-    "episodes",
     "seed",
     "run_dir",
     "algo",

@@ -286,6 +286,11 @@ impl LearnerLoop {
         self.learner.snapshot(self.version)
     }
 
+    /// Training episodes finished.
+    pub fn episodes(&self) -> u64 {
+        self.episodes
+    }
+
     /// True once the episode budget is spent.
     pub fn done(&self) -> bool {
         self.episodes >= self.config.episodes

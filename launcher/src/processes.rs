@@ -102,7 +102,7 @@ pub fn learner(args: &LearnerProcessArgs) -> anyhow::Result<()> {
         };
         if let Some(reason) = reason {
             let hint = learner.checkpoint()?;
-            bail!("training stopped ({reason}); {hint}");
+            bail!("training stopped at episode {} ({reason}); {hint}", learner.episodes());
         }
         if !pumped.worked {
             link.wait(IDLE_WAIT)?;

@@ -43,9 +43,17 @@ impl RunDir {
         }
         fs::create_dir_all(path).with_context(|| format!("creating the run directory {}", path.display()))?;
         let run = Self { path: path.to_owned() };
-        let text = toml::to_string_pretty(config).context("serialising the config")?;
-        run.write(Self::CONFIG, text.as_bytes())?;
+        run.write_config(config)?;
         Ok(run)
+    }
+
+    /// Writes `config` as the run's effective config.
+    ///
+    /// # Errors
+    /// If it cannot be written.
+    pub fn write_config(&self, config: &TrainConfig) -> anyhow::Result<()> {
+        let text = toml::to_string_pretty(config).context("serialising the config")?;
+        self.write(Self::CONFIG, text.as_bytes())
     }
 
     /// An existing run directory.

@@ -108,10 +108,13 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let (config, spec, run, start) = match &args.resume {
         Some(path) => {
             let run = RunDir::open(path);
-            let config =
-                run.resumable().map_err(|e| UsageError(format!("--resume {}: {e:#}", path.display())))?;
-            let spec =
-                config.validate().map_err(|e| UsageError(format!("--resume {}: {e}", path.display())))?;
+            let usage = |e: String| UsageError(format!("--resume {}: {e}", path.display()));
+            let mut config = run.resumable().map_err(|e| usage(format!("{e:#}")))?;
+            let spec = config.validate().map_err(|e| usage(e.to_string()))?;
+            if let Some(episodes) = args.episodes {
+                config.episodes = episodes;
+                run.write_config(&config)?;
+            }
             (config, spec, run, Start::Resume)
         }
         None => {

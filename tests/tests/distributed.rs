@@ -50,6 +50,40 @@ fn summary(run: &Path) -> Value {
     serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap()
 }
 
+/// The rows of `validation.csv` as (episode, env steps, updates, mean reward as written).
+fn validations(run: &Path) -> Vec<(u64, u64, u64, String)> {
+    let text = std::fs::read_to_string(run.join("validation.csv")).unwrap_or_default();
+    text.lines()
+        .skip(1)
+        .map(|line| {
+            let fields: Vec<&str> = line.split(',').collect();
+            let number = |k: usize| fields[k].parse::<u64>().unwrap();
+            (number(0), number(1), number(2), fields[5].to_owned())
+        })
+        .collect()
+}
+
+/// Every validation came once, in order, one per interval of 10 episodes, with the step
+/// counters growing: no gap, no duplicate.
+fn assert_one_row_per_interval(rows: &[(u64, u64, u64, String)], count: usize) {
+    assert_eq!(rows.len(), count, "{rows:?}");
+    for (k, (episode, ..)) in (1u64..).zip(rows) {
+        assert!((10 * k..10 * (k + 1)).contains(episode), "row {k} at episode {episode}: {rows:?}");
+    }
+    for pair in rows.windows(2) {
+        assert!(pair[0].1 < pair[1].1 && pair[0].2 < pair[1].2, "counters went back: {rows:?}");
+    }
+}
+
+fn started_pid(launcher: &mut Running, marker: &str) -> u32 {
+    launcher.wait_for(LIMIT, |line| line.starts_with(marker).then(|| number_after(line, "(pid ")).flatten())
+}
+
+fn kill(pid: u32) {
+    let killed = std::process::Command::new("kill").args(["-9", &pid.to_string()]).status().unwrap();
+    assert!(killed.success(), "kill -9 {pid}");
+}
+
 #[test]
 fn two_actors_feed_one_learner_and_everything_is_cleaned_up() {
     let dir = tempfile::tempdir().unwrap();
@@ -82,29 +116,69 @@ fn two_actors_feed_one_learner_and_everything_is_cleaned_up() {
     assert!(pids.iter().all(|&pid| !alive(pid)), "{log}");
 }
 
+/// Three SIGKILLs of actors at different points of a run (slot 1 twice): each is
+/// restarted, the learner refuses nothing, and the run completes with every validation.
 #[test]
-fn a_killed_actor_is_restarted_and_the_run_completes() {
+fn killed_actors_are_restarted_and_the_run_completes() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let mut launcher = Running::start(&args(run.to_str().unwrap(), "150"));
-    let victim = launcher.wait_for(LIMIT, |line| {
-        line.starts_with("actor 1 started").then(|| number_after(line, "(pid ")).flatten()
-    });
-    // Mid-run: once the learner has logged a validation.
-    launcher.wait_for(LIMIT, |_| run.join("validation.csv").metadata().ok().filter(|m| m.len() > 200));
-    let killed = std::process::Command::new("kill").args(["-9", &victim.to_string()]).status().unwrap();
-    assert!(killed.success());
+    let mut victims =
+        [started_pid(&mut launcher, "actor 0 started"), started_pid(&mut launcher, "actor 1 started")];
+    // (slot, validations logged before the kill, the incarnation it is restarted as)
+    for (slot, validations_first, incarnation) in [(1, 1, 1), (0, 2, 1), (1, 3, 2)] {
+        launcher.wait_for(LIMIT, |_| (validations(&run).len() >= validations_first).then_some(()));
+        kill(victims[slot]);
+        let restarted =
+            format!("actor {slot} ended with signal 9; restarted it as incarnation {incarnation}");
+        victims[slot] = launcher.wait_for(LIMIT, |line| {
+            line.starts_with(&restarted).then(|| number_after(line, "(pid ")).flatten()
+        });
+    }
     let (status, log) = launcher.finish(LIMIT);
     assert!(status.success(), "{log}");
-    assert!(log.contains("actor 1 ended with signal 9; restarted it as incarnation 1"), "{log}");
     let summary = summary(&run);
-    assert_eq!(summary["actors"][1]["incarnations"], 2, "{summary}");
+    let incarnations = [&summary["actors"][0]["incarnations"], &summary["actors"][1]["incarnations"]];
+    assert_eq!(incarnations, [2, 3], "{summary}");
+    assert_eq!(summary["refused_batches"], 0, "{summary}");
     assert!(summary["episodes"].as_u64().unwrap() >= 150);
+    assert_one_row_per_interval(&validations(&run), 15);
     assert_eq!(transport::shm::run_files(&run_id(&log)), Vec::<std::path::PathBuf>::new());
 }
 
+/// SIGKILL of the learner mid-run: the launcher stops the actors and says how to resume;
+/// `--resume` goes on from the checkpoint, and the log has every validation once.
 #[test]
-fn a_dead_launcher_takes_its_processes_with_it_and_the_next_launch_cleans_up() {
+fn a_killed_learner_ends_the_run_and_resume_completes_it() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut launcher = Running::start(&args(run.to_str().unwrap(), "60"));
+    let learner = started_pid(&mut launcher, "learner started");
+    let actors =
+        [started_pid(&mut launcher, "actor 0 started"), started_pid(&mut launcher, "actor 1 started")];
+    launcher.wait_for(LIMIT, |_| (validations(&run).len() >= 2).then_some(()));
+    kill(learner);
+    let (status, log) = launcher.finish(LIMIT);
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(log.contains("the learner ended with signal 9"), "{log}");
+    assert!(log.contains(&format!("launcher --resume {}", run.display())), "{log}");
+    assert!(actors.iter().all(|&pid| !alive(pid)), "{log}");
+    let before = validations(&run);
+
+    let (status, log) = Running::start(&["--resume", run.to_str().unwrap(), "--quiet"]).finish(LIMIT);
+    assert!(status.success(), "{log}");
+    assert!(log.contains("resuming mountaincar-v1"), "{log}");
+    let after = validations(&run);
+    assert_one_row_per_interval(&after, 6);
+    // The validation the checkpoint was taken for comes again, with the same result.
+    assert_eq!(after[..before.len()], before[..], "{log}");
+    let summary = summary(&run);
+    assert!(summary["episodes"].as_u64().unwrap() >= 60, "{summary}");
+    assert!(run.join("model.bin").exists());
+}
+
+#[test]
+fn a_dead_launcher_takes_its_processes_with_it_and_the_next_launch_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let mut launcher = Running::start(&args(run.to_str().unwrap(), "100000"));
@@ -124,11 +198,48 @@ fn a_dead_launcher_takes_its_processes_with_it_and_the_next_launch_cleans_up() {
         assert!(std::time::Instant::now() < deadline, "processes outlived the launcher: {pids:?}");
         std::thread::sleep(Duration::from_millis(100));
     }
-    assert!(run.join("checkpoint.bin").exists(), "the learner saves its weights when the launcher is gone");
-
+    let stopped_at = launcher
+        .lines()
+        .iter()
+        .find_map(|line| number_after(line, "training stopped at episode "))
+        .expect("the learner says where it stopped");
+    assert!(run.join("checkpoint.bin").exists(), "the learner saves its state when the launcher is gone");
     let run_id = RunId::new(&run_id).unwrap();
-    let next = dir.path().join("next");
-    let (status, log) = Running::start(&args(next.to_str().unwrap(), "2")).finish(LIMIT);
+
+    // The next launch resumes the run, to a budget 20 episodes further.
+    let budget = (stopped_at + 20).to_string();
+    let resume = ["--resume", run.to_str().unwrap(), "--episodes", &budget, "--quiet"];
+    let (status, log) = Running::start(&resume).finish(LIMIT);
     assert!(status.success(), "{log}");
+    assert!(summary(&run)["episodes"].as_u64().unwrap() >= u64::from(stopped_at) + 20);
+    let rows = validations(&run);
+    assert!(rows.windows(2).all(|pair| pair[0].0 < pair[1].0 && pair[0].2 < pair[1].2), "{rows:?}");
     assert_eq!(transport::shm::run_files(&run_id), Vec::<std::path::PathBuf>::new(), "{log}");
+}
+
+/// Every process of a run SIGKILLed at once leaves its shared memory behind; the next
+/// launch (here, the resume) removes it.
+#[test]
+fn the_shared_memory_of_a_run_killed_whole_is_removed_by_the_next_launch() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut launcher = Running::start(&args(run.to_str().unwrap(), "100000"));
+    let run_id = launcher
+        .wait_for(LIMIT, |line| line.strip_prefix("run ").map(|l| l.split(':').next().unwrap().to_owned()));
+    let run_id = RunId::new(&run_id).unwrap();
+    let pids =
+        ["learner started", "actor 0 started", "actor 1 started"].map(|m| started_pid(&mut launcher, m));
+    launcher.wait_for(LIMIT, |_| (!validations(&run).is_empty()).then_some(()));
+    launcher.kill();
+    pids.iter().for_each(|&pid| kill(pid));
+    let left = transport::shm::run_files(&run_id);
+    assert!(!left.is_empty(), "SIGKILLed processes leave their shared memory");
+
+    let budget = (validations(&run).last().unwrap().0 + 20).to_string();
+    let resume = ["--resume", run.to_str().unwrap(), "--episodes", &budget, "--quiet"];
+    let (status, log) = Running::start(&resume).finish(LIMIT);
+    assert!(status.success(), "{log}");
+    assert!(log.contains(&format!("shared-memory files left by crashed run {run_id}")), "{log}");
+    assert_eq!(transport::shm::run_files(&run_id), Vec::<std::path::PathBuf>::new(), "{log}");
+    assert!(left.iter().all(|file| !file.exists()));
 }
