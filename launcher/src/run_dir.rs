@@ -12,6 +12,7 @@ use anyhow::{Context, bail};
 use learner::QNetwork;
 use serde::Serialize;
 
+use crate::UsageError;
 use crate::config::TrainConfig;
 
 /// A run's directory on disk.
@@ -36,14 +37,15 @@ impl RunDir {
     /// into it, so an unwritable place fails before training starts.
     ///
     /// # Errors
-    /// If the directory holds a run already or cannot be written.
+    /// A usage error if the directory holds a run already or cannot be written.
     pub fn create(path: &Path, config: &TrainConfig) -> anyhow::Result<Self> {
+        let refuse = |problem: String| UsageError(format!("--run-dir {}: {problem}", path.display()));
         if path.join(Self::CONFIG).exists() {
-            anyhow::bail!("{} already holds a run; choose another --run-dir", path.display());
+            Err(refuse("it holds a run already; choose another --run-dir, or --resume it".to_owned()))?;
         }
-        fs::create_dir_all(path).with_context(|| format!("creating the run directory {}", path.display()))?;
+        fs::create_dir_all(path).map_err(|e| refuse(format!("cannot create it: {e}")))?;
         let run = Self { path: path.to_owned() };
-        run.write_config(config)?;
+        run.write_config(config).map_err(|e| refuse(format!("cannot write into it: {e:#}")))?;
         Ok(run)
     }
 

@@ -1,5 +1,6 @@
 //! The command line as a user meets it: output formats, and errors with exit code 2.
 
+use std::path::Path;
 use std::process::{Command, Output};
 
 use envs::{Env, EnvId, EnvSpec, MountainCar, MountainCarReward, MountainCarScenario};
@@ -186,10 +187,92 @@ fn the_main_job_trains_and_writes_a_complete_run_directory() {
     );
     assert!(r["control_score"].as_f64().is_some() && r["episodes"] == 5);
 
-    // A second run into the same directory is refused before it starts.
+    // A second run into the same directory is refused before it starts, and so is
+    // resuming a finished run.
     let output = launcher(&["--env", "tempreg-v4.1", "--episodes", "1", "--run-dir", run_arg, "--quiet"]);
-    assert_eq!(output.status.code(), Some(1));
-    assert!(String::from_utf8_lossy(&output.stderr).contains("already holds a run"));
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("it holds a run already"));
+    let output = launcher(&["--resume", run_arg]);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("the run finished"));
+}
+
+/// Every bad value of the main job fails before any work, with exit code 2, a message
+/// naming the field and what it may be, and no run directory left behind.
+#[test]
+fn bad_training_input_fails_before_a_run_directory_exists() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = |name: &str, text: &str| {
+        let path = dir.path().join(name);
+        std::fs::write(&path, text).unwrap();
+        path.to_str().unwrap().to_owned()
+    };
+    let malformed = file("malformed.toml", "learning_rate = = 1\n");
+    let unknown_key = file("unknown.toml", "learning_rat = 0.001\n");
+    let wrong_type = file("type.toml", "[learner]\nbatch_size = \"big\"\n");
+    let bad_value = file("value.toml", "[learner]\ngamma = 1.5\n");
+    let under_a_file = format!("{}/run", file("plain-file", ""));
+    let unfinished = dir.path().join("unfinished");
+    std::fs::create_dir(&unfinished).unwrap();
+    std::fs::write(unfinished.join("config.toml"), "").unwrap();
+    let unfinished = unfinished.to_str().unwrap().to_owned();
+    // A run that never validated has no checkpoint; without its summary it looks unfinished.
+    let no_checkpoint = dir.path().join("no-checkpoint");
+    let no_checkpoint = no_checkpoint.to_str().unwrap().to_owned();
+    let quick =
+        ["--env", "mountaincar-v1", "--episodes", "1", "--validation-episodes", "0", "--single-process"];
+    assert!(launcher(&[&quick[..], &["--quiet", "--run-dir", &no_checkpoint]].concat()).status.success());
+    std::fs::remove_file(Path::new(&no_checkpoint).join("summary.json")).unwrap();
+
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["--env", "cartpole"], "cartpole"),
+        (vec!["--env", "mountaincar-v1", "--scenario", "hot"], "unknown scenario 'hot'"),
+        (vec!["--algo", "sarsa"], "[possible values: dqn, ddqn, dueling, per]"),
+        (vec!["--loss", "l1"], "[possible values: mse, huber]"),
+        (vec!["--actors", "0"], "0 is not in 1..=1024"),
+        (vec!["--episodes", "0"], "0 is not in 1.."),
+        (vec!["--lr", "-1"], "learning_rate must be finite and > 0; the config has -1"),
+        (vec!["--lr", "inf"], "learning_rate must be finite and > 0"),
+        (vec!["--gamma", "1.5"], "gamma must be in [0, 1]"),
+        (vec!["--batch-size", "0"], "batch_size must be at least 1"),
+        (vec!["--batch-size", "600", "--memory-size", "500"], "batch_size must be at most memory_size"),
+        (vec!["--memory-size", "0"], "memory_size must be at least 1"),
+        (vec!["--target-update", "0"], "target_update must be at least 1"),
+        (vec!["--eps-min", "2"], "eps_min must be in [0, eps_start]"),
+        (vec!["--per-tau", "-1"], "per_tau must be finite and >= 0"),
+        (vec!["--per-beta", "2"], "per_beta must be in [0, 1]"),
+        (vec!["--hidden", "0"], "hidden must be widths of at least 1"),
+        (vec!["--replay-ratio", "-1"], "replay_ratio must be finite and >= 0"),
+        (vec!["--sync-every", "0"], "sync_every must be at least 1"),
+        (vec!["--envs-per-actor", "0"], "envs_per_actor must be at least 1"),
+        (vec!["--validation-interval", "0"], "validation_interval must be at least 1"),
+        (vec!["--env", "mountaincar-v1", "--preset", "tempreg-final"], "does not fit"),
+        (vec!["--config", "/nonexistent/config.toml"], "cannot read it"),
+        (vec!["--config", &malformed], "malformed.toml"),
+        (vec!["--config", &unknown_key], "learning_rat"),
+        (vec!["--config", &wrong_type], "batch_size"),
+        (vec!["--config", &bad_value], "gamma must be in [0, 1]; the config has 1.5"),
+        (vec!["--run-dir", &under_a_file], "cannot create it"),
+        (vec!["--resume", "/nonexistent/run"], "--resume /nonexistent/run"),
+        (vec!["--resume", &unfinished], "missing field"),
+        (vec!["--resume", &no_checkpoint], "the run has no checkpoint.bin yet"),
+        (
+            vec!["--resume", &unfinished, "--lr", "0.1"],
+            "'--resume <RUN_DIR>' cannot be used with '--lr <LR>'",
+        ),
+    ];
+    for (k, (args, expected)) in cases.iter().enumerate() {
+        let run = dir.path().join(format!("run-{k}"));
+        let mut args = args.clone();
+        if !args.contains(&"--run-dir") && !args.contains(&"--resume") {
+            args.extend(["--run-dir", run.to_str().unwrap()]);
+        }
+        let output = launcher(&args);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{args:?}: expected '{expected}' in {stderr}");
+        assert!(!run.exists(), "{args:?} created its run directory");
+    }
 }
 
 #[test]
@@ -215,13 +298,6 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
         (&["eval", "--env", "tempreg-v4.1", "--policy", "energy-pump"], "MountainCar policy"),
         (&["eval", "--env", "tempreg-v4.1", "--policy", "greedy"], "greedy"),
         (&["eval", "--env", "tempreg-v4.1", "--policy", "random", "--episodes", "0"], "--episodes"),
-        (&["--env", "tempreg-v4.1", "--scenario", "mirrored"], "unknown scenario 'mirrored'"),
-        (&["--actors", "0"], "--actors"),
-        (&["--lr", "-1"], "learning_rate must be finite and > 0"),
-        (&["--batch-size", "600", "--memory-size", "500"], "batch_size must be at most memory_size"),
-        (&["--algo", "sarsa"], "sarsa"),
-        (&["--env", "mountaincar-v1", "--preset", "tempreg-final"], "does not fit"),
-        (&["--config", "/nonexistent/config.toml"], "cannot read it"),
         (&["eval", "--model", "/nonexistent/run"], "/nonexistent/run"),
         (&["eval", "--env", "tempreg-v4.1"], "--policy"),
         (&["--bogus"], "--bogus"),
