@@ -2,10 +2,13 @@
 //! final model. Files other than the append-only log are written atomically (a
 //! temporary file in the same directory, then a rename), so a crash never leaves a
 //! half-written model behind; the files the program reads back (checkpoint, model) are
-//! sealed with a checksum, so a damaged one is refused rather than half-read.
+//! sealed with a checksum, so a damaged one is refused rather than half-read. A run's
+//! files are its user's alone: the directory it creates is `rwx------`, every file
+//! `rw-------`.
 
 use std::fs::{self, File, OpenOptions};
 use std::io::Write;
+use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
@@ -43,7 +46,11 @@ impl RunDir {
         if path.join(Self::CONFIG).exists() {
             Err(refuse("it holds a run already; choose another --run-dir, or --resume it".to_owned()))?;
         }
-        fs::create_dir_all(path).map_err(|e| refuse(format!("cannot create it: {e}")))?;
+        if !path.exists() {
+            fs::create_dir_all(path).map_err(|e| refuse(format!("cannot create it: {e}")))?;
+            fs::set_permissions(path, fs::Permissions::from_mode(0o700))
+                .map_err(|e| refuse(format!("cannot make it private: {e}")))?;
+        }
         let run = Self { path: path.to_owned() };
         run.write_config(config).map_err(|e| refuse(format!("cannot write into it: {e:#}")))?;
         Ok(run)
@@ -103,15 +110,15 @@ impl RunDir {
     pub fn validation_log<Row: Serialize>(&self, earlier: &[Row]) -> anyhow::Result<csv::Writer<File>> {
         let path = self.path.join(Self::VALIDATION);
         if earlier.is_empty() {
-            return csv::Writer::from_path(&path).with_context(|| format!("creating {}", path.display()));
+            let file = private_file().truncate(true).open(&path);
+            let file = file.with_context(|| format!("creating {}", path.display()))?;
+            return Ok(csv::Writer::from_writer(file));
         }
         let mut text = csv::Writer::from_writer(Vec::new());
         earlier.iter().try_for_each(|row| text.serialize(row)).context("serialising the validation log")?;
         self.write(Self::VALIDATION, &text.into_inner().context("serialising the validation log")?)?;
-        let file = OpenOptions::new()
-            .append(true)
-            .open(&path)
-            .with_context(|| format!("opening {}", path.display()))?;
+        let file =
+            private_file().append(true).open(&path).with_context(|| format!("opening {}", path.display()))?;
         Ok(csv::WriterBuilder::new().has_headers(false).from_writer(file))
     }
 
@@ -160,13 +167,22 @@ impl RunDir {
     pub fn write(&self, name: &str, bytes: &[u8]) -> anyhow::Result<()> {
         let target = self.path.join(name);
         let temporary = self.path.join(format!(".{name}.partial"));
-        let mut file =
-            File::create(&temporary).with_context(|| format!("writing {}", temporary.display()))?;
+        let mut file = private_file()
+            .truncate(true)
+            .open(&temporary)
+            .with_context(|| format!("writing {}", temporary.display()))?;
         file.write_all(bytes)
             .and_then(|()| file.sync_all())
             .with_context(|| format!("writing {}", temporary.display()))?;
         fs::rename(&temporary, &target).with_context(|| format!("renaming into {}", target.display()))
     }
+}
+
+/// Options that create a file readable and writable by its owner only.
+fn private_file() -> OpenOptions {
+    let mut options = OpenOptions::new();
+    options.write(true).create(true).mode(0o600);
+    options
 }
 
 const SEAL_MAGIC: &[u8; 8] = b"RLSHAPE\0";

@@ -80,6 +80,15 @@ impl Running {
         }
     }
 
+    /// Sends the launcher SIGINT, as Ctrl-C would.
+    ///
+    /// # Panics
+    /// If the signal cannot be sent.
+    pub fn interrupt(&self) {
+        let sent = Command::new("kill").args(["-INT", &self.child.id().to_string()]).status();
+        assert!(sent.is_ok_and(|s| s.success()), "kill -INT {}", self.child.id());
+    }
+
     /// Kills the launcher (SIGKILL), as a crash would, and reaps it.
     pub fn kill(&mut self) {
         drop(self.child.kill());
@@ -110,6 +119,16 @@ impl Running {
             drop(reader.join());
         }
         (status, self.lines().join("\n"))
+    }
+}
+
+impl Drop for Running {
+    /// A test that fails while the launcher runs kills it, so nothing outlives the test
+    /// for longer than the heartbeat timeout of its processes.
+    fn drop(&mut self) {
+        if matches!(self.child.try_wait(), Ok(None)) {
+            self.kill();
+        }
     }
 }
 

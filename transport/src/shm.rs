@@ -84,8 +84,9 @@ pub fn run_files(run: &RunId) -> Vec<PathBuf> {
     files_with_prefix(&file_prefix(run))
 }
 
-/// Removes every shared-memory file of `run`; call it only when no process of the run
-/// is alive. Returns how many were removed.
+/// Removes every shared-memory file of `run`, and the node directories that held only
+/// its files; call it only when no process of the run is alive. Returns how many files
+/// were removed.
 ///
 /// # Errors
 /// If a file exists but cannot be removed.
@@ -97,7 +98,30 @@ pub fn remove_run_files(run: &RunId) -> std::io::Result<usize> {
             _ => {}
         }
     }
+    for file in &files {
+        let Some(dir) = file.parent() else { continue };
+        let resource_dir = resource_dirs().iter().any(|root| root == dir || root.join("nodes") == dir);
+        if !resource_dir && std::fs::read_dir(dir).is_ok_and(|mut entries| entries.next().is_none()) {
+            // Another process may have just put a file there; then the directory stays.
+            drop(std::fs::remove_dir(dir));
+        }
+    }
     Ok(files.len())
+}
+
+/// Takes group and others' access away from every file of `run`. iceoryx2 makes its
+/// node counter segment writable by every user, so users of one domain share it; a
+/// run's domain is its own, and its files stay its user's.
+fn make_private(run: &RunId) {
+    use std::os::unix::fs::PermissionsExt;
+    for file in run_files(run) {
+        let Ok(meta) = std::fs::metadata(&file) else { continue };
+        let mode = meta.permissions().mode();
+        if mode & 0o077 != 0 {
+            // The file may be gone (a process of the run just left); then nothing is open.
+            drop(std::fs::set_permissions(&file, std::fs::Permissions::from_mode(mode & 0o700)));
+        }
+    }
 }
 
 /// The runs that have shared-memory files on this host.
@@ -149,6 +173,7 @@ impl ShmLink {
             .config(&config)
             .create::<ipc::Service>()
             .map_err(|e| shm_error("creating the node")(&e))?;
+        make_private(run);
         let slots = actors + SPARE_SLOTS;
         let max_nodes = slots + 8;
 

@@ -1,0 +1,133 @@
+//! A run belongs to the user who started it: another local user can neither read its
+//! files (the weights, the replay memory in the checkpoint) nor read or write its shared
+//! memory (to read weights or inject transitions). And Ctrl-C ends a run cleanly.
+
+use std::os::unix::fs::PermissionsExt;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Duration;
+
+use integration_tests::{Running, alive, number_after};
+use protocol::RunId;
+
+const LIMIT: Duration = Duration::from_secs(240);
+
+/// A local user made for the test and removed after it.
+struct OtherUser {
+    name: String,
+}
+
+impl OtherUser {
+    /// Creates the user, or says on stderr why the test cannot and returns `None`.
+    fn create() -> Option<Self> {
+        let uid = Command::new("id").arg("-u").output().ok()?;
+        if String::from_utf8_lossy(&uid.stdout).trim() != "0" {
+            eprintln!("skipped: creating a second user needs root, and this test does not run as root");
+            return None;
+        }
+        let name = format!("rlprobe{}", std::process::id());
+        match Command::new("useradd")
+            .args(["--no-create-home", "--shell", "/usr/sbin/nologin", &name])
+            .output()
+        {
+            Ok(out) if out.status.success() => Some(Self { name }),
+            Ok(out) => {
+                eprintln!("skipped: useradd failed: {}", String::from_utf8_lossy(&out.stderr).trim());
+                None
+            }
+            Err(e) => {
+                eprintln!("skipped: useradd cannot run: {e}");
+                None
+            }
+        }
+    }
+
+    /// Whether `test -r` / `test -w` (access(2), directories on the way included)
+    /// allows the user `what` on `path`.
+    fn may(&self, what: &str, path: &Path) -> bool {
+        Command::new("runuser")
+            .args(["-u", &self.name, "--", "test", what])
+            .arg(path)
+            .status()
+            .expect("runuser runs")
+            .success()
+    }
+}
+
+impl Drop for OtherUser {
+    fn drop(&mut self) {
+        drop(Command::new("userdel").arg(&self.name).status());
+    }
+}
+
+fn args(run: &str) -> Vec<&str> {
+    vec![
+        "--actors",
+        "2",
+        "--env",
+        "mountaincar-v1",
+        "--episodes",
+        "100000",
+        "--hidden",
+        "16",
+        "--batch-size",
+        "32",
+        "--memory-size",
+        "5000",
+        "--validation-interval",
+        "5",
+        "--validation-episodes",
+        "2",
+        "--quiet",
+        "--run-dir",
+        run,
+    ]
+}
+
+#[test]
+fn another_user_can_neither_read_nor_write_a_run_and_ctrl_c_ends_it_cleanly() {
+    let Some(other) = OtherUser::create() else { return };
+    let dir = tempfile::tempdir().unwrap();
+    // The temporary directory is the test's; the run directory inside is the launcher's.
+    std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+    let run = dir.path().join("run");
+    let mut launcher = Running::start(&args(run.to_str().unwrap()));
+    let run_id = launcher
+        .wait_for(LIMIT, |line| line.strip_prefix("run ").map(|l| l.split(':').next().unwrap().to_owned()));
+    let run_id = RunId::new(&run_id).unwrap();
+    let pids: Vec<u32> = ["learner started", "actor 0 started", "actor 1 started"]
+        .iter()
+        .map(|marker| {
+            launcher.wait_for(LIMIT, |line| {
+                line.starts_with(marker).then(|| number_after(line, "(pid ")).flatten()
+            })
+        })
+        .collect();
+    launcher.wait_for(LIMIT, |_| run.join("checkpoint.bin").exists().then_some(()));
+
+    let shared: Vec<PathBuf> = transport::shm::run_files(&run_id);
+    assert!(shared.len() > 10, "{shared:?}");
+    let files: Vec<PathBuf> = std::fs::read_dir(&run).unwrap().map(|e| e.unwrap().path()).collect();
+    assert!(files.len() >= 3, "{files:?}");
+    assert_eq!(std::fs::metadata(&run).unwrap().permissions().mode() & 0o777, 0o700);
+    assert!(!other.may("-r", &run) && !other.may("-x", &run), "the run directory is open to others");
+    for path in files.iter().chain(&shared) {
+        let Ok(meta) = std::fs::metadata(path) else { continue }; // removed meanwhile
+        assert_eq!(meta.permissions().mode() & 0o077, 0, "{} is open to group or others", path.display());
+        assert!(!other.may("-r", path), "another user may read {}", path.display());
+        assert!(!other.may("-w", path), "another user may write {}", path.display());
+    }
+    // The probe does see what it may: a file of its own making.
+    let own = dir.path().join("open");
+    std::fs::write(&own, "").unwrap();
+    std::fs::set_permissions(&own, std::fs::Permissions::from_mode(0o666)).unwrap();
+    assert!(other.may("-r", &own) && other.may("-w", &own), "the probe user cannot read an open file");
+
+    // Ctrl-C: the learner saves a checkpoint, everything stops, nothing is left.
+    launcher.interrupt();
+    let (status, log) = launcher.finish(LIMIT);
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(log.contains("interrupted;") && log.contains("launcher --resume"), "{log}");
+    assert!(pids.iter().all(|&pid| !alive(pid)), "{log}");
+    assert_eq!(transport::shm::run_files(&run_id), Vec::<PathBuf>::new(), "{log}");
+}
