@@ -291,6 +291,17 @@ impl LearnerLoop {
         self.episodes
     }
 
+    /// The error a run ends with when [`LearnerLoop::pump`] failed with `error`: where it
+    /// stopped, why, and the checkpoint to go on from, which predates the fault (a
+    /// checkpoint is written only between updates, and a failed write leaves the old one).
+    pub fn stopped(&self, error: &anyhow::Error) -> anyhow::Error {
+        anyhow::anyhow!(
+            "training stopped at episode {}: {error:#}; {}",
+            self.episodes,
+            self.run.resume_hint()
+        )
+    }
+
     /// True once the episode budget is spent.
     pub fn done(&self) -> bool {
         self.episodes >= self.config.episodes
@@ -429,8 +440,7 @@ impl LearnerLoop {
 
     fn update(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
         self.learner.set_progress(self.episodes as f64 / self.config.episodes as f64);
-        // The checkpoint on disk predates the fault: it is the last good state.
-        self.learner.update().map_err(|fault| anyhow::anyhow!("{fault}; {}", self.run.resume_hint()))?;
+        self.learner.update()?;
         if self.learner.updates().is_multiple_of(self.config.sync_every) {
             self.version += 1;
             link.send(&Message::Weights(self.learner.snapshot(self.version)))?;
@@ -796,7 +806,7 @@ pub(crate) mod tests {
             actor.send(&Message::Transitions(batch)).unwrap();
             learner.pump(&mut link).err()
         });
-        let message = fault.expect("the loss diverges").to_string();
+        let message = learner.stopped(&fault.expect("the loss diverges")).to_string();
         assert!(message.contains("training stopped"), "{message}");
         assert!(message.contains("checkpoint.bin") && message.contains("--resume"), "{message}");
         assert_eq!(std::fs::read(run.path().join(RunDir::CHECKPOINT)).unwrap(), checkpoint);

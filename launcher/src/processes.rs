@@ -94,7 +94,7 @@ pub fn learner(args: &LearnerProcessArgs) -> anyhow::Result<()> {
     learner.announce(&mut link)?;
     let mut watchdog = Watchdog::new();
     while !learner.done() {
-        let pumped = learner.pump(&mut link)?;
+        let pumped = learner.pump(&mut link).map_err(|e| learner.stopped(&e))?;
         let reason = if pumped.stop {
             Some("the launcher said stop".to_owned())
         } else {

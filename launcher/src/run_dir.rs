@@ -167,14 +167,19 @@ impl RunDir {
     pub fn write(&self, name: &str, bytes: &[u8]) -> anyhow::Result<()> {
         let target = self.path.join(name);
         let temporary = self.path.join(format!(".{name}.partial"));
-        let mut file = private_file()
+        let written = private_file()
             .truncate(true)
             .open(&temporary)
-            .with_context(|| format!("writing {}", temporary.display()))?;
-        file.write_all(bytes)
-            .and_then(|()| file.sync_all())
-            .with_context(|| format!("writing {}", temporary.display()))?;
-        fs::rename(&temporary, &target).with_context(|| format!("renaming into {}", target.display()))
+            .and_then(|mut file| file.write_all(bytes).and_then(|()| file.sync_all()))
+            .with_context(|| format!("writing {}", temporary.display()))
+            .and_then(|()| {
+                fs::rename(&temporary, &target).with_context(|| format!("renaming into {}", target.display()))
+            });
+        if written.is_err() {
+            // The old file stays whole; the partial one would only take space.
+            drop(fs::remove_file(&temporary));
+        }
+        written
     }
 }
 

@@ -64,7 +64,7 @@ pub fn train(
             actor.flush(link)?;
             actor.report(link)?;
         }
-        learner.pump(&mut learner_link)?;
+        learner.pump(&mut learner_link).map_err(|e| learner.stopped(&e))?;
         while let Some(message) = watch.receive()? {
             if let Message::Status(status) = message {
                 progress.update(&status);
