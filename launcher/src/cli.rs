@@ -27,6 +27,9 @@ pub enum Command {
     Rollout(RolloutArgs),
     /// Evaluate a fixed policy and print the dissertation's metrics.
     Eval(EvalArgs),
+    /// Run an experiment file: a grid of configurations × seeds, their curves across
+    /// seeds, and greedy tests of the representative agents (resumable).
+    Experiment(ExperimentArgs),
     /// The learner process of a distributed run (started by the launcher).
     #[command(hide = true)]
     LearnerProcess(LearnerProcessArgs),
@@ -77,6 +80,7 @@ impl Command {
         match self {
             Self::Rollout(_) => "rollout",
             Self::Eval(_) => "eval",
+            Self::Experiment(_) => "experiment",
             Self::LearnerProcess(_) => "learner-process",
             Self::ActorProcess(_) => "actor-process",
         }
@@ -225,6 +229,29 @@ const TRAINING_FLAGS: [&str; 26] = [
     "validation_interval",
     "validation_episodes",
 ];
+
+/// `launcher experiment`.
+#[derive(Debug, Args)]
+pub struct ExperimentArgs {
+    /// The experiment file (TOML; those of the dissertation are in `experiments/`).
+    pub file: PathBuf,
+    /// Directory that holds each experiment's directory.
+    #[arg(long, default_value = "runs/experiments")]
+    pub out: PathBuf,
+    /// Runs at once [default: the number of cores].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=256))]
+    pub jobs: Option<u64>,
+    /// Seeds per configuration, overriding the file's [file default: 5].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100))]
+    pub seeds: Option<u64>,
+    /// The same pipeline at a tiny budget (10 episodes, an eighth of the network width,
+    /// at most 2 seeds and 20 test episodes), into NAME-quick.
+    #[arg(long)]
+    pub quick: bool,
+    /// No progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
 
 /// `launcher rollout`.
 #[derive(Debug, Args)]

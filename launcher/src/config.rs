@@ -33,6 +33,16 @@ impl Preset {
         }
     }
 
+    /// The name used on the command line and in configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::MountaincarBase => "mountaincar-base",
+            Self::MountaincarFinal => "mountaincar-final",
+            Self::TempregBase => "tempreg-base",
+            Self::TempregFinal => "tempreg-final",
+        }
+    }
+
     fn family(self) -> Family {
         match self {
             Self::MountaincarBase | Self::MountaincarFinal => Family::MountainCar,
@@ -145,34 +155,43 @@ impl TrainConfig {
     /// # Errors
     /// A usage error naming the problem.
     pub fn from_args(args: &RunArgs) -> anyhow::Result<(Self, EnvSpec)> {
-        let file = args.config.as_deref().map(read_table).transpose()?;
-        let from_file =
-            |key: &str| file.as_ref().and_then(|t| t.get(key)).map(|v| v.clone().try_into::<String>());
-        let env = match (args.env, from_file("env")) {
-            (Some(env), _) => env,
-            (None, Some(name)) => name
-                .ok()
-                .and_then(|n| n.parse().ok())
-                .ok_or_else(|| file_error(args, "env: not an env id"))?,
-            (None, None) => EnvId::TempRegV41,
-        };
-        let preset = match (args.preset, from_file("preset")) {
-            (Some(preset), _) => preset,
-            (None, Some(name)) => name
-                .ok()
-                .and_then(|n| <Preset as clap::ValueEnum>::from_str(&n, false).ok())
-                .ok_or_else(|| file_error(args, "preset: not a preset name"))?,
-            (None, None) => Preset::final_for(env),
-        };
-        let mut config = Self::preset(preset, env);
-        if let Some(table) = file {
-            config = config.overlay(table).map_err(|e| file_error(args, &e))?;
+        let mut table = args.config.as_deref().map(read_table).transpose()?.unwrap_or_default();
+        if let Some(env) = args.env {
+            table.insert("env".to_owned(), env.name().into());
         }
-        config.env = env;
-        config.preset = preset;
+        if let Some(preset) = args.preset {
+            table.insert("preset".to_owned(), preset.name().into());
+        }
+        let mut config = Self::from_table(table).map_err(|e| file_error(args, &e))?;
         config.apply_flags(args);
         let spec = config.validate()?;
         Ok((config, spec))
+    }
+
+    /// The config a table of config keys describes: its `preset` (or the final one of
+    /// its `env`, tempreg-v4.1 by default) with the table's keys over it. Not yet
+    /// validated.
+    ///
+    /// # Errors
+    /// A key that is unknown or of the wrong type, an unknown env or preset, in words.
+    pub fn from_table(table: toml::Table) -> Result<Self, String> {
+        let named = |key: &str| table.get(key).map(|v| v.as_str().map(str::to_owned));
+        let env = match named("env") {
+            Some(name) => {
+                name.and_then(|n| n.parse::<EnvId>().ok()).ok_or_else(|| "env: not an env id".to_owned())?
+            }
+            None => EnvId::TempRegV41,
+        };
+        let preset = match named("preset") {
+            Some(name) => name
+                .and_then(|n| <Preset as clap::ValueEnum>::from_str(&n, false).ok())
+                .ok_or_else(|| "preset: not a preset name".to_owned())?,
+            None => Preset::final_for(env),
+        };
+        let mut config = Self::preset(preset, env).overlay(table)?;
+        config.env = env;
+        config.preset = preset;
+        Ok(config)
     }
 
     /// This config with the keys of `overlay` replacing its own.
@@ -283,7 +302,7 @@ fn file_error(args: &RunArgs, problem: &str) -> UsageError {
 }
 
 /// Recursively replaces the keys of `base` by those of `overlay`.
-fn merge(base: &mut toml::Table, overlay: toml::Table) {
+pub fn merge(base: &mut toml::Table, overlay: toml::Table) {
     for (key, value) in overlay {
         match (base.get_mut(&key), value) {
             (Some(toml::Value::Table(inner)), toml::Value::Table(over)) => merge(inner, over),
@@ -324,6 +343,12 @@ mod tests {
         );
         for preset in [Preset::MountaincarBase, Preset::MountaincarFinal] {
             TrainConfig::preset(preset, EnvId::MountainCarV1).validate().unwrap();
+        }
+        for preset in
+            [Preset::MountaincarBase, Preset::MountaincarFinal, Preset::TempregBase, Preset::TempregFinal]
+        {
+            let parsed = <Preset as clap::ValueEnum>::from_str(preset.name(), false).unwrap();
+            assert_eq!(parsed, preset, "{} is the name flags and files use", preset.name());
         }
     }
 

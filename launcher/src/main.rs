@@ -10,9 +10,11 @@
 //! with 1.
 
 mod actor_loop;
+mod aggregate;
 mod cli;
 mod config;
 mod eval;
+mod experiment;
 mod learner_loop;
 mod processes;
 mod progress;
@@ -43,6 +45,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Rollout(args)) => rollout::run(&args),
         Some(Command::Eval(args)) => eval::run(&args),
+        Some(Command::Experiment(args)) => experiment::run(&args),
         Some(Command::LearnerProcess(args)) => processes::learner(&args),
         Some(Command::ActorProcess(args)) => processes::actor(&args),
         None => train::run(&cli.run),

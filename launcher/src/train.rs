@@ -4,9 +4,10 @@
 //! under the [`supervisor`].
 
 use std::path::{Path, PathBuf};
+use std::time::{Duration, Instant};
 
 use actor::QFunction;
-use anyhow::Context;
+use anyhow::{Context, bail};
 use envs::{Env, EnvSpec};
 use learner::{Backend, QNetwork};
 use protocol::{Message, NetworkLayout, WeightSnapshot};
@@ -21,6 +22,9 @@ use crate::learner_loop::{LearnerLoop, RunSummary, Start, ValidationMode};
 use crate::progress::Progress;
 use crate::run_dir::{RunDir, read_sealed};
 use crate::supervisor;
+
+/// How often the single-process loop looks for SIGINT and SIGTERM.
+const SIGNAL_CHECK_INTERVAL: Duration = Duration::from_millis(50);
 
 /// The network shape for `spec`: the config's hidden layers and the env's fixed input
 /// scaling, mapping each standard range onto [-1, 1].
@@ -55,7 +59,17 @@ pub fn train(
         .collect::<anyhow::Result<Vec<_>>>()?;
     learner.announce(&mut learner_link)?;
     let mut progress = Progress::new(config, show_progress);
+    transport::shm::termination_requested();
+    let mut last_check = Instant::now();
     while !learner.done() {
+        if last_check.elapsed() >= SIGNAL_CHECK_INTERVAL {
+            last_check = Instant::now();
+            if transport::shm::termination_requested() {
+                let hint = learner.checkpoint()?;
+                progress.finish();
+                bail!("interrupted at episode {}; {hint}", learner.episodes());
+            }
+        }
         for (actor, link) in &mut actors {
             actor.drain(link)?;
             if actor.may_step() {

@@ -1,0 +1,698 @@
+//! `launcher experiment FILE`: a grid of configurations × seeds, each a training run of
+//! its own (this binary as a child process, single-process or distributed), as many at
+//! once as there are cores; then each configuration's validation curve across seeds
+//! (mean ± 1 standard deviation), its representative seed, and greedy tests of the
+//! representative agents on the scenarios the file names.
+//!
+//! Resumable: a finished run or test is never redone, an interrupted run goes on from
+//! its checkpoint (one that stopped before its first checkpoint starts again), so the
+//! same command after a crash, a reboot or Ctrl-C picks up where it stopped.
+//!
+//! The output directory of an experiment `NAME`:
+//!
+//! ```text
+//! NAME/experiment.toml                       the definition as run
+//! NAME/LABEL/seed-S/                         a run directory; seed-S.toml its config, seed-S.log its stderr
+//! NAME/LABEL/curve.csv                       the validation curve across seeds
+//! NAME/LABEL/generalization/seed-R-SCENARIO.json   `eval --json` of the representative agent
+//! NAME/summary.csv, NAME/summary.json        per configuration: seeds, representative, final values
+//! NAME/generalization.csv                    per configuration and scenario: the test's metrics
+//! ```
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use indicatif::{ProgressBar, ProgressStyle};
+use serde::{Deserialize, Serialize};
+
+use crate::UsageError;
+use crate::aggregate::{self, Aggregate, Spread};
+use crate::cli::ExperimentArgs;
+use crate::config::{TrainConfig, merge};
+use crate::run_dir::RunDir;
+
+/// How often the runner looks at its children.
+const POLL_INTERVAL: Duration = Duration::from_millis(100);
+/// Seeds per configuration unless the file says otherwise (SPEC.md).
+const DEFAULT_SEEDS: u64 = 5;
+/// Greedy episodes of a generalisation test unless the file says otherwise (SPEC.md).
+const DEFAULT_TEST_EPISODES: u64 = 1000;
+
+/// An experiment file.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Definition {
+    /// Names the output directory: lowercase letters, digits and dashes.
+    pub name: String,
+    /// What it reproduces, for reports.
+    pub title: String,
+    /// Every configuration runs with seeds 1 to `seeds`.
+    #[serde(default = "default_seeds")]
+    pub seeds: u64,
+    /// Each run in one process, or as a learner and actor processes.
+    #[serde(default)]
+    pub mode: Mode,
+    /// Config keys every configuration starts from, as in a `--config` file.
+    #[serde(default)]
+    pub base: toml::Table,
+    /// Configurations: the base with some keys set.
+    #[serde(default)]
+    pub configs: Vec<ConfigDefinition>,
+    /// One-at-a-time sweeps: a configuration for each value of a key.
+    #[serde(default)]
+    pub sweeps: Vec<Sweep>,
+    /// Greedy tests of each configuration's representative agent.
+    pub generalization: Option<Generalization>,
+}
+
+fn default_seeds() -> u64 {
+    DEFAULT_SEEDS
+}
+
+fn default_test_episodes() -> u64 {
+    DEFAULT_TEST_EPISODES
+}
+
+/// How each run of an experiment trains.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum Mode {
+    /// `--single-process`: one core per run, and a seed fixes the run.
+    #[default]
+    SingleProcess,
+    /// A learner and `actors` actor processes per run.
+    Distributed,
+}
+
+/// A configuration of the grid.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ConfigDefinition {
+    /// Names its directory and its row in the tables.
+    pub label: String,
+    /// Config keys set over the base (dotted keys for the learner's, e.g.
+    /// `learner.algorithm = "dqn"`).
+    #[serde(default)]
+    pub set: toml::Table,
+}
+
+/// A key and the values it takes, one configuration each.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Sweep {
+    /// A config key, dotted for the learner's (`learner.batch_size`).
+    pub key: String,
+    /// Its values.
+    pub values: Vec<toml::Value>,
+}
+
+/// The generalisation tests.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Generalization {
+    /// Scenarios of the configurations' env.
+    pub scenarios: Vec<String>,
+    /// Greedy episodes per test.
+    #[serde(default = "default_test_episodes")]
+    pub episodes: u64,
+}
+
+/// One configuration, resolved.
+#[derive(Clone, Debug)]
+pub struct Configuration {
+    /// Its label.
+    pub label: String,
+    /// Its config, with the seed still to set.
+    pub config: TrainConfig,
+}
+
+impl Definition {
+    /// Reads and checks an experiment file.
+    ///
+    /// # Errors
+    /// A usage error naming the file and the problem.
+    pub fn read(path: &Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| UsageError(format!("{}: cannot read it: {e}", path.display())))?;
+        let definition: Self =
+            toml::from_str(&text).map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
+        let valid_name = !definition.name.is_empty()
+            && definition.name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-');
+        if !valid_name {
+            Err(UsageError(format!(
+                "{}: name '{}' must be lowercase letters, digits and dashes",
+                path.display(),
+                definition.name
+            )))?;
+        }
+        if definition.seeds == 0 {
+            Err(UsageError(format!("{}: seeds must be at least 1", path.display())))?;
+        }
+        Ok(definition)
+    }
+
+    /// The configurations of the grid, each checked as the main job checks its config:
+    /// the explicit ones, then one per sweep value, or the base alone if there are neither.
+    ///
+    /// # Errors
+    /// A configuration that is not a valid config, a repeated or unusable label, a
+    /// scenario its env does not have; each names the configuration.
+    pub fn configurations(&self) -> Result<Vec<Configuration>, String> {
+        let mut grid: Vec<(String, toml::Table)> =
+            self.configs.iter().map(|c| (c.label.clone(), c.set.clone())).collect();
+        for sweep in &self.sweeps {
+            for value in &sweep.values {
+                let shown = match value {
+                    toml::Value::String(s) => s.clone(),
+                    other => other.to_string(),
+                };
+                let leaf = sweep.key.rsplit('.').next().unwrap_or(&sweep.key);
+                grid.push((format!("{leaf}={shown}"), nested(&sweep.key, value.clone())));
+            }
+        }
+        if grid.is_empty() {
+            grid.push(("base".to_owned(), toml::Table::new()));
+        }
+        let mut configurations: Vec<Configuration> = Vec::new();
+        for (label, set) in grid {
+            let usable = !label.is_empty()
+                && label.chars().all(|c| c.is_ascii_alphanumeric() || "-_.=+".contains(c))
+                && !label.starts_with('.');
+            if !usable {
+                return Err(format!("label '{label}' must be letters, digits and - _ . = +"));
+            }
+            if configurations.iter().any(|c| c.label == label) {
+                return Err(format!("label '{label}' names two configurations"));
+            }
+            let mut table = self.base.clone();
+            merge(&mut table, set);
+            let config = TrainConfig::from_table(table).map_err(|e| format!("configuration {label}: {e}"))?;
+            let spec = config.validate().map_err(|e| format!("configuration {label}: {e}"))?;
+            for scenario in self.generalization.iter().flat_map(|g| &g.scenarios) {
+                envs::EnvSpec::new(spec.id, scenario).map_err(|e| format!("configuration {label}: {e}"))?;
+            }
+            configurations.push(Configuration { label, config });
+        }
+        Ok(configurations)
+    }
+}
+
+/// `{a: {b: value}}` for the key `a.b`.
+fn nested(key: &str, value: toml::Value) -> toml::Table {
+    let mut parts = key.rsplit('.');
+    let leaf = parts.next().unwrap_or(key);
+    let mut table = toml::Table::from_iter([(leaf.to_owned(), value)]);
+    for part in parts {
+        table = toml::Table::from_iter([(part.to_owned(), toml::Value::Table(table))]);
+    }
+    table
+}
+
+/// The tiny budget of `--quick`: the same pipeline, an eighth of the network width,
+/// 10 episodes with a validation of 3 episodes every 5.
+fn quick(config: &mut TrainConfig) {
+    config.episodes = 10;
+    config.validation_interval = 5;
+    config.validation_episodes = 3;
+    config.learner.hidden.iter_mut().for_each(|width| *width = (*width / 8).max(4));
+}
+
+/// Where a run stands on disk.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum RunState {
+    Finished,
+    Checkpointed,
+    /// Started, but stopped before its first checkpoint: it starts again.
+    Unfinished,
+    Absent,
+}
+
+fn run_state(dir: &Path) -> RunState {
+    let has = |name: &str| dir.join(name).exists();
+    if has(RunDir::MODEL) && has(RunDir::SUMMARY) {
+        RunState::Finished
+    } else if has(RunDir::CHECKPOINT) {
+        RunState::Checkpointed
+    } else if dir.exists() {
+        RunState::Unfinished
+    } else {
+        RunState::Absent
+    }
+}
+
+/// A child process to run.
+struct Job {
+    what: String,
+    args: Vec<OsString>,
+    log: PathBuf,
+    /// Where stdout goes when the job succeeds (written to a temporary file first).
+    stdout_to: Option<PathBuf>,
+}
+
+struct Running {
+    job: Job,
+    child: Child,
+    started: Instant,
+}
+
+/// Runs `jobs`, `parallel` at a time; returns what failed, each with its log's path.
+///
+/// # Errors
+/// If a child cannot start, or on SIGINT/SIGTERM (forwarded to the children, which save
+/// checkpoints): the finished work stays, and the same command goes on with the rest.
+fn run_jobs(jobs: Vec<Job>, parallel: usize, bar: &ProgressBar) -> anyhow::Result<Vec<String>> {
+    let exe = std::env::current_exe().context("finding the launcher's own executable")?;
+    let mut pending = jobs.into_iter();
+    let mut running: Vec<Running> = Vec::new();
+    let mut failures = Vec::new();
+    loop {
+        if transport::shm::termination_requested() {
+            for r in &running {
+                // A child already gone needs no signal.
+                drop(Command::new("kill").args(["-INT", &r.child.id().to_string()]).status());
+            }
+            for mut r in running {
+                drop(r.child.wait());
+            }
+            bail!("interrupted; the same command goes on from where this one stopped");
+        }
+        while running.len() < parallel {
+            let Some(job) = pending.next() else { break };
+            let log = std::fs::OpenOptions::new()
+                .create(true)
+                .append(true)
+                .open(&job.log)
+                .with_context(|| format!("opening {}", job.log.display()))?;
+            let stdout = match &job.stdout_to {
+                Some(path) => Stdio::from(
+                    std::fs::File::create(partial(path))
+                        .with_context(|| format!("creating {}", path.display()))?,
+                ),
+                None => Stdio::null(),
+            };
+            let child = Command::new(&exe)
+                .args(&job.args)
+                .stdin(Stdio::null())
+                .stdout(stdout)
+                .stderr(log)
+                .spawn()
+                .with_context(|| format!("starting {}", exe.display()))?;
+            say(bar, &format!("started {}", job.what));
+            running.push(Running { job, child, started: Instant::now() });
+        }
+        if running.is_empty() {
+            return Ok(failures);
+        }
+        let mut k = 0;
+        while k < running.len() {
+            let Some(status) = running[k].child.try_wait()? else {
+                k += 1;
+                continue;
+            };
+            let done = running.swap_remove(k);
+            let seconds = done.started.elapsed().as_secs_f64();
+            bar.inc(1);
+            let kept = match &done.job.stdout_to {
+                Some(path) if status.success() => std::fs::rename(partial(path), path)
+                    .with_context(|| format!("keeping {}", path.display())),
+                _ => Ok(()),
+            };
+            if status.success() && kept.is_ok() {
+                say(bar, &format!("finished {} in {seconds:.0} s", done.job.what));
+            } else {
+                let failure = format!("{} ({status}; see {})", done.job.what, done.job.log.display());
+                say(bar, &format!("failed: {failure}"));
+                failures.push(failure);
+            }
+        }
+        std::thread::sleep(POLL_INTERVAL);
+    }
+}
+
+/// Prints a line above the bar, or on stderr when the bar is hidden.
+fn say(bar: &ProgressBar, line: &str) {
+    if bar.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        bar.println(line);
+    }
+}
+
+fn partial(path: &Path) -> PathBuf {
+    let name = path.file_name().map_or_else(Default::default, |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.partial"))
+}
+
+/// The training job of `configuration` with `seed`, or none if that run finished.
+fn training_job(
+    experiment: &Path,
+    configuration: &Configuration,
+    seed: u64,
+    mode: Mode,
+) -> anyhow::Result<Option<Job>> {
+    let dir = experiment.join(&configuration.label);
+    std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+    let run = dir.join(format!("seed-{seed}"));
+    let config_path = dir.join(format!("seed-{seed}.toml"));
+    let config = TrainConfig { seed, ..configuration.config.clone() };
+    let text = toml::to_string_pretty(&config).context("serialising a config")?;
+    match std::fs::read_to_string(&config_path) {
+        Ok(earlier) if earlier != text => Err(UsageError(format!(
+            "{} differs from what the experiment file now says; the runs there are of another \
+             definition: choose another --out, or remove {}",
+            config_path.display(),
+            dir.display()
+        )))?,
+        Ok(_) => {}
+        Err(_) => RunDir::open(&dir).write(&format!("seed-{seed}.toml"), text.as_bytes())?,
+    }
+    let mut args: Vec<OsString> = match run_state(&run) {
+        RunState::Finished => return Ok(None),
+        RunState::Checkpointed => vec!["--resume".into(), run.clone().into()],
+        state => {
+            if state == RunState::Unfinished {
+                // Nothing in it is worth keeping: no checkpoint was written.
+                std::fs::remove_dir_all(&run).with_context(|| format!("removing {}", run.display()))?;
+            }
+            vec!["--config".into(), config_path.into(), "--run-dir".into(), run.clone().into()]
+        }
+    };
+    args.push("--quiet".into());
+    if mode == Mode::SingleProcess {
+        args.push("--single-process".into());
+    }
+    Ok(Some(Job {
+        what: format!("{} seed {seed}", configuration.label),
+        args,
+        log: dir.join(format!("seed-{seed}.log")),
+        stdout_to: None,
+    }))
+}
+
+/// One configuration's result, a row of `summary.csv`.
+#[derive(Clone, Debug, Serialize)]
+struct ConfigurationSummary {
+    label: String,
+    env: String,
+    algorithm: String,
+    aggregate: Aggregate,
+}
+
+/// Runs `launcher experiment`.
+///
+/// # Errors
+/// Usage errors before any work; failed runs after all the others ran.
+pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
+    let mut definition = Definition::read(&args.file)?;
+    if let Some(seeds) = args.seeds {
+        definition.seeds = seeds;
+    }
+    let name = if args.quick { format!("{}-quick", definition.name) } else { definition.name.clone() };
+    if args.quick {
+        definition.seeds = definition.seeds.min(2);
+        if let Some(g) = &mut definition.generalization {
+            g.episodes = g.episodes.min(20);
+        }
+    }
+    let mut configurations =
+        definition.configurations().map_err(|e| UsageError(format!("{}: {e}", args.file.display())))?;
+    if args.quick {
+        configurations.iter_mut().for_each(|c| quick(&mut c.config));
+    }
+    let experiment = args.out.join(&name);
+    std::fs::create_dir_all(&experiment).map_err(|e| {
+        UsageError(format!("--out {}: cannot create {}: {e}", args.out.display(), experiment.display()))
+    })?;
+    let dir = RunDir::open(&experiment);
+    dir.write(
+        "experiment.toml",
+        toml::to_string_pretty(&definition).context("serialising the definition")?.as_bytes(),
+    )?;
+    let parallel =
+        args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, usize::from), |j| j as usize);
+    let seeds: Vec<u64> = (1..=definition.seeds).collect();
+    transport::shm::termination_requested();
+
+    let mut jobs = Vec::new();
+    for configuration in &configurations {
+        for &seed in &seeds {
+            jobs.extend(training_job(&experiment, configuration, seed, definition.mode)?);
+        }
+    }
+    let runs = configurations.len() * seeds.len();
+    eprintln!(
+        "experiment {name}: {} configurations × {} seeds = {runs} runs ({} to do), {parallel} at a time, in {}",
+        configurations.len(),
+        seeds.len(),
+        jobs.len(),
+        experiment.display()
+    );
+    let bar = progress_bar(jobs.len(), args.quiet);
+    let mut failures = run_jobs(jobs, parallel, &bar)?;
+    bar.finish_and_clear();
+
+    let mut summaries = Vec::new();
+    for configuration in &configurations {
+        let dir = experiment.join(&configuration.label);
+        let finished: Vec<(u64, Vec<_>)> = seeds
+            .iter()
+            .filter(|&&seed| run_state(&dir.join(format!("seed-{seed}"))) == RunState::Finished)
+            .map(|&seed| {
+                Ok((
+                    seed,
+                    aggregate::read_validations(&dir.join(format!("seed-{seed}")).join(RunDir::VALIDATION))?,
+                ))
+            })
+            .collect::<anyhow::Result<_>>()?;
+        let result = aggregate::aggregate(&finished);
+        RunDir::open(&dir).write("curve.csv", &aggregate::curve_csv(&result)?)?;
+        summaries.push(ConfigurationSummary {
+            label: configuration.label.clone(),
+            env: configuration.config.env.name().to_owned(),
+            algorithm: configuration.config.learner.algorithm.name().to_owned(),
+            aggregate: result,
+        });
+    }
+
+    if let Some(generalization) = &definition.generalization {
+        let mut tests = Vec::new();
+        for summary in &summaries {
+            let Some(seed) = summary.aggregate.representative else { continue };
+            let dir = experiment.join(&summary.label);
+            std::fs::create_dir_all(dir.join("generalization"))?;
+            for scenario in &generalization.scenarios {
+                let out = dir.join("generalization").join(format!("seed-{seed}-{scenario}.json"));
+                if out.exists() {
+                    continue;
+                }
+                let model: OsString = dir.join(format!("seed-{seed}")).into();
+                let args: Vec<OsString> = vec![
+                    "eval".into(),
+                    "--model".into(),
+                    model,
+                    "--scenario".into(),
+                    scenario.into(),
+                    "--episodes".into(),
+                    generalization.episodes.to_string().into(),
+                    "--threads".into(),
+                    "1".into(),
+                    "--json".into(),
+                ];
+                tests.push(Job {
+                    what: format!("{} seed {seed} on {scenario}", summary.label),
+                    args,
+                    log: dir.join("generalization").join(format!("seed-{seed}-{scenario}.log")),
+                    stdout_to: Some(out),
+                });
+            }
+        }
+        let bar = progress_bar(tests.len(), args.quiet);
+        failures.extend(run_jobs(tests, parallel, &bar)?);
+        bar.finish_and_clear();
+        write_generalization(&experiment, &summaries, generalization)?;
+    }
+    write_summary(&experiment, &definition, &summaries)?;
+    if !failures.is_empty() {
+        bail!("{} of the experiment's jobs failed: {}", failures.len(), failures.join("; "));
+    }
+    println!("{}", experiment.display());
+    Ok(())
+}
+
+fn progress_bar(jobs: usize, quiet: bool) -> ProgressBar {
+    let bar = if quiet { ProgressBar::hidden() } else { ProgressBar::new(jobs as u64) };
+    bar.set_style(
+        ProgressStyle::with_template("{elapsed_precise} [{bar:30}] {pos}/{len} jobs")
+            .expect("the template is valid")
+            .progress_chars("=> "),
+    );
+    bar
+}
+
+/// `summary.json` (everything) and `summary.csv` (per configuration: seeds, the
+/// representative, and each metric's mean and standard deviation at the last point).
+fn write_summary(
+    experiment: &Path,
+    definition: &Definition,
+    summaries: &[ConfigurationSummary],
+) -> anyhow::Result<()> {
+    let dir = RunDir::open(experiment);
+    let json = serde_json::json!({
+        "name": definition.name,
+        "title": definition.title,
+        "configurations": summaries,
+    });
+    dir.write("summary.json", serde_json::to_string_pretty(&json)?.as_bytes())?;
+    let mut out = csv::Writer::from_writer(Vec::new());
+    let mut header: Vec<String> =
+        ["label", "env", "algorithm", "seeds", "representative_seed", "final_episode"]
+            .map(str::to_owned)
+            .to_vec();
+    header.extend(
+        aggregate::METRICS.iter().flat_map(|m| [format!("final_{m}_mean"), format!("final_{m}_std")]),
+    );
+    out.write_record(&header)?;
+    for summary in summaries {
+        let last = summary.aggregate.curve.last();
+        let mut record = vec![
+            summary.label.clone(),
+            summary.env.clone(),
+            summary.algorithm.clone(),
+            summary.aggregate.seeds.len().to_string(),
+            summary.aggregate.representative.map_or_else(String::new, |s| s.to_string()),
+            last.map_or_else(String::new, |p| p.episode.to_string()),
+        ];
+        for name in aggregate::METRICS {
+            let spread: Option<Spread> = last.and_then(|p| aggregate::spread_of(p, name));
+            record.push(spread.map_or_else(String::new, |s| s.mean.to_string()));
+            record.push(spread.and_then(|s| s.std).map_or_else(String::new, |s| s.to_string()));
+        }
+        out.write_record(&record)?;
+    }
+    dir.write("summary.csv", &out.into_inner().context("writing the summary")?)
+}
+
+/// The keys of an `eval --json` object that `generalization.csv` keeps, in its column order.
+const TEST_KEYS: [&str; 14] = [
+    "episodes",
+    "mean_training_reward",
+    "mean_reward",
+    "mean_reward_stderr",
+    "success_rate",
+    "control_score",
+    "control_score_stderr",
+    "preheat_score",
+    "preheat_score_stderr",
+    "heater",
+    "cooler",
+    "window",
+    "energy_per_step",
+    "mean_training_reward_stderr",
+];
+
+/// `generalization.csv`: a row per configuration and scenario from the tests' JSON.
+fn write_generalization(
+    experiment: &Path,
+    summaries: &[ConfigurationSummary],
+    generalization: &Generalization,
+) -> anyhow::Result<()> {
+    let mut out = csv::Writer::from_writer(Vec::new());
+    let mut header = vec!["label".to_owned(), "env".to_owned(), "seed".to_owned(), "scenario".to_owned()];
+    header.extend(TEST_KEYS.map(str::to_owned));
+    out.write_record(&header)?;
+    for summary in summaries {
+        let Some(seed) = summary.aggregate.representative else { continue };
+        for scenario in &generalization.scenarios {
+            let path = experiment
+                .join(&summary.label)
+                .join("generalization")
+                .join(format!("seed-{seed}-{scenario}.json"));
+            let Ok(text) = std::fs::read_to_string(&path) else { continue };
+            let test: serde_json::Value =
+                serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+            let mut record =
+                vec![summary.label.clone(), summary.env.clone(), seed.to_string(), scenario.clone()];
+            record.extend(TEST_KEYS.iter().map(|key| match &test[*key] {
+                serde_json::Value::Null => String::new(),
+                value => value.to_string(),
+            }));
+            out.write_record(&record)?;
+        }
+    }
+    RunDir::open(experiment).write("generalization.csv", &out.into_inner().context("writing the tests")?)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn definition(text: &str) -> Definition {
+        toml::from_str(text).unwrap()
+    }
+
+    #[test]
+    fn configs_and_sweeps_expand_into_checked_configurations() {
+        let d = definition(
+            r#"
+            name = "x"
+            title = "t"
+            base = { env = "mountaincar-v1", preset = "mountaincar-base" }
+            [[configs]]
+            label = "dqn"
+            set = { learner = { algorithm = "dqn" } }
+            [[sweeps]]
+            key = "learner.learning_rate"
+            values = [0.001, 0.0001]
+            [[sweeps]]
+            key = "learner.loss"
+            values = ["huber"]
+            "#,
+        );
+        let grid = d.configurations().unwrap();
+        let labels: Vec<&str> = grid.iter().map(|c| c.label.as_str()).collect();
+        assert_eq!(labels, ["dqn", "learning_rate=0.001", "learning_rate=0.0001", "loss=huber"]);
+        assert_eq!(grid[0].config.learner.algorithm, learner::Algorithm::Dqn);
+        assert_eq!(grid[1].config.learner.learning_rate, 0.001);
+        assert_eq!(grid[1].config.learner.batch_size, 128, "the base preset's value");
+        assert_eq!(grid[3].config.learner.loss, learner::Loss::Huber);
+        assert_eq!(d.seeds, 5);
+    }
+
+    #[test]
+    fn bad_grids_are_refused_naming_the_configuration() {
+        let refusal = |extra: &str| {
+            let text = format!("name = \"x\"\ntitle = \"t\"\nbase = {{ env = \"mountaincar-v1\" }}\n{extra}");
+            definition(&text).configurations().unwrap_err()
+        };
+        assert!(
+            refusal("[[sweeps]]\nkey = \"learner.gamma\"\nvalues = [2.0]")
+                .contains("configuration gamma=2.0: gamma must be in [0, 1]")
+        );
+        assert!(
+            refusal("[[configs]]\nlabel = \"a\"\n[[configs]]\nlabel = \"a\"")
+                .contains("names two configurations")
+        );
+        assert!(refusal("[[configs]]\nlabel = \"a/b\"").contains("must be letters"));
+        assert!(
+            refusal("[[configs]]\nlabel = \"a\"\nset = { learner = { algo = \"dqn\" } }").contains("algo")
+        );
+        assert!(refusal("[generalization]\nscenarios = [\"hot\"]").contains("unknown scenario 'hot'"));
+    }
+
+    #[test]
+    fn run_states_follow_the_files() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        assert_eq!(run_state(&run), RunState::Absent);
+        std::fs::create_dir(&run).unwrap();
+        assert_eq!(run_state(&run), RunState::Unfinished);
+        std::fs::write(run.join(RunDir::CHECKPOINT), "").unwrap();
+        assert_eq!(run_state(&run), RunState::Checkpointed);
+        std::fs::write(run.join(RunDir::MODEL), "").unwrap();
+        std::fs::write(run.join(RunDir::SUMMARY), "").unwrap();
+        assert_eq!(run_state(&run), RunState::Finished);
+    }
+}

@@ -1,0 +1,147 @@
+//! `launcher experiment` end to end on a tiny grid: every number of its tables is the
+//! one its runs logged, aggregated as SPEC.md says, and a second run of the same command
+//! redoes nothing, and finishes what was left unfinished.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+use integration_tests::launcher_binary;
+
+const DEFINITION: &str = r#"
+name = "tiny"
+title = "A tiny grid"
+seeds = 3
+base = { env = "mountaincar-v1", preset = "mountaincar-base", episodes = 6, validation_interval = 3, validation_episodes = 2, learner = { hidden = [8], memory_size = 500, batch_size = 16 } }
+
+[[configs]]
+label = "ddqn"
+
+[[configs]]
+label = "dqn"
+set = { learner = { algorithm = "dqn" } }
+
+[generalization]
+scenarios = ["standard", "steep"]
+episodes = 5
+"#;
+
+fn experiment(file: &Path, out: &Path) -> Output {
+    Command::new(launcher_binary())
+        .args(["experiment", "--quiet", "--jobs", "2", "--out"])
+        .arg(out)
+        .arg(file)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .output()
+        .expect("the launcher runs")
+}
+
+/// Rows of a CSV file as maps from column to text.
+fn table(path: &Path) -> Vec<std::collections::HashMap<String, String>> {
+    let text = std::fs::read_to_string(path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_owned).collect();
+    lines.map(|line| header.iter().cloned().zip(line.split(',').map(str::to_owned)).collect()).collect()
+}
+
+fn number(text: &str) -> f64 {
+    text.parse().unwrap_or_else(|_| panic!("'{text}' is not a number"))
+}
+
+fn mean_and_sample_std(values: &[f64]) -> (f64, f64) {
+    let mean = values.iter().sum::<f64>() / values.len() as f64;
+    let variance = values.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (values.len() - 1) as f64;
+    (mean, variance.sqrt())
+}
+
+fn close(a: f64, b: f64) -> bool {
+    (a - b).abs() <= 1e-9 * (1.0 + a.abs().max(b.abs()))
+}
+
+#[test]
+fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_left() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("tiny.toml");
+    std::fs::write(&file, DEFINITION).unwrap();
+    let out = dir.path().join("out");
+    let output = experiment(&file, &out);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("2 configurations × 3 seeds = 6 runs (6 to do)"), "{stderr}");
+    let root = out.join("tiny");
+    assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), root.to_str().unwrap());
+
+    let summary = table(&root.join("summary.csv"));
+    let tests = table(&root.join("generalization.csv"));
+    assert_eq!(summary.len(), 2);
+    assert_eq!(tests.len(), 4, "two configurations on two scenarios");
+    for (row, label) in summary.iter().zip(["ddqn", "dqn"]) {
+        assert_eq!((row["label"].as_str(), row["seeds"].as_str()), (label, "3"));
+        // The curve is the mean and sample deviation of the seeds' logs, point by point.
+        let logs: Vec<_> =
+            (1..=3).map(|s| table(&root.join(label).join(format!("seed-{s}/validation.csv")))).collect();
+        let curve = table(&root.join(label).join("curve.csv"));
+        assert_eq!(curve.len(), 2, "validations at episodes 3 and 6");
+        for (k, point) in curve.iter().enumerate() {
+            for metric in ["mean_reward", "mcv1_score", "success_rate"] {
+                let values: Vec<f64> = logs.iter().map(|log| number(&log[k][metric])).collect();
+                let (mean, std) = mean_and_sample_std(&values);
+                assert!(close(number(&point[&format!("{metric}_mean")]), mean), "{label} {metric} {k}");
+                assert!(close(number(&point[&format!("{metric}_std")]), std), "{label} {metric} {k}");
+            }
+        }
+        let last = curve.last().unwrap();
+        assert_eq!(row["final_episode"], last["episode"]);
+        assert_eq!(row["final_mean_reward_mean"], last["mean_reward_mean"]);
+        assert_eq!(row["final_success_rate_std"], last["success_rate_std"]);
+        // The representative seed is the one nearest the mean curve.
+        let distance = |log: &Vec<std::collections::HashMap<String, String>>| -> f64 {
+            curve
+                .iter()
+                .zip(log)
+                .map(|(p, r)| (number(&r["mean_reward"]) - number(&p["mean_reward_mean"])).powi(2))
+                .sum()
+        };
+        let nearest =
+            (1..=3).min_by(|&a, &b| distance(&logs[a - 1]).total_cmp(&distance(&logs[b - 1]))).unwrap();
+        assert_eq!(row["representative_seed"], nearest.to_string(), "{label}");
+        // Its tests are those of `eval --json` on its model.
+        for test in tests.iter().filter(|t| t["label"] == label) {
+            assert_eq!(test["seed"], row["representative_seed"]);
+            let json = root
+                .join(label)
+                .join(format!("generalization/seed-{}-{}.json", test["seed"], test["scenario"]));
+            let json: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
+            assert_eq!(number(&test["mean_reward"]), json["mean_reward"].as_f64().unwrap());
+            assert_eq!(test["episodes"], "5");
+        }
+    }
+
+    // Again: nothing to do. Then with one run cut short after its checkpoint: only it runs,
+    // from the checkpoint, and its log has each validation once.
+    let output = experiment(&file, &out);
+    assert!(String::from_utf8_lossy(&output.stderr).contains("(0 to do)"));
+    let cut = root.join("dqn/seed-2");
+    for file in ["model.bin", "summary.json"] {
+        std::fs::remove_file(cut.join(file)).unwrap();
+    }
+    let output = experiment(&file, &out);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("(1 to do)") && stderr.contains("started dqn seed 2"), "{stderr}");
+    assert!(std::fs::read_to_string(root.join("dqn/seed-2.log")).unwrap().contains("resuming"));
+    let episodes: Vec<String> =
+        table(&cut.join("validation.csv")).iter().map(|r| r["episode"].clone()).collect();
+    assert_eq!(episodes, ["3", "6"]);
+
+    // A grid with a bad value is refused before any work.
+    std::fs::write(&file, format!("{DEFINITION}\n[[sweeps]]\nkey = \"learner.gamma\"\nvalues = [1.5]\n"))
+        .unwrap();
+    let other = dir.path().join("other");
+    let output = experiment(&file, &other);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&output.stderr).contains("configuration gamma=1.5: gamma must be in [0, 1]")
+    );
+    assert!(!other.exists());
+}
