@@ -30,6 +30,11 @@ pub enum Command {
     /// Run an experiment file: a grid of configurations × seeds, their curves across
     /// seeds, and greedy tests of the representative agents (resumable).
     Experiment(ExperimentArgs),
+    /// Write the report (Markdown, HTML, figures) of experiment directories.
+    Report(ReportArgs),
+    /// Run every experiment of the dissertation (the files of `experiments/`, built in),
+    /// then write their report (resumable).
+    Reproduce(ReproduceArgs),
     /// The learner process of a distributed run (started by the launcher).
     #[command(hide = true)]
     LearnerProcess(LearnerProcessArgs),
@@ -81,6 +86,8 @@ impl Command {
             Self::Rollout(_) => "rollout",
             Self::Eval(_) => "eval",
             Self::Experiment(_) => "experiment",
+            Self::Report(_) => "report",
+            Self::Reproduce(_) => "reproduce",
             Self::LearnerProcess(_) => "learner-process",
             Self::ActorProcess(_) => "actor-process",
         }
@@ -235,6 +242,32 @@ const TRAINING_FLAGS: [&str; 26] = [
 pub struct ExperimentArgs {
     /// The experiment file (TOML; those of the dissertation are in `experiments/`).
     pub file: PathBuf,
+    /// How to run it.
+    #[command(flatten)]
+    pub options: ExperimentOptions,
+}
+
+/// `launcher reproduce`.
+#[derive(Debug, Args)]
+pub struct ReproduceArgs {
+    /// How to run the experiments.
+    #[command(flatten)]
+    pub options: ExperimentOptions,
+}
+
+/// `launcher report`.
+#[derive(Debug, Args)]
+pub struct ReportArgs {
+    /// An experiment directory, or a directory of them (such as `runs/experiments`).
+    pub dir: PathBuf,
+    /// Where the report goes [default: DIR/report].
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+}
+
+/// How experiments run.
+#[derive(Debug, Args)]
+pub struct ExperimentOptions {
     /// Directory that holds each experiment's directory.
     #[arg(long, default_value = "runs/experiments")]
     pub out: PathBuf,

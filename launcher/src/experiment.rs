@@ -30,7 +30,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::UsageError;
 use crate::aggregate::{self, Aggregate, Spread};
-use crate::cli::ExperimentArgs;
+use crate::cli::{ExperimentArgs, ExperimentOptions, ReportArgs, ReproduceArgs};
 use crate::config::{TrainConfig, merge};
 use crate::run_dir::RunDir;
 
@@ -137,20 +137,24 @@ impl Definition {
     pub fn read(path: &Path) -> anyhow::Result<Self> {
         let text = std::fs::read_to_string(path)
             .map_err(|e| UsageError(format!("{}: cannot read it: {e}", path.display())))?;
-        let definition: Self =
-            toml::from_str(&text).map_err(|e| UsageError(format!("{}: {e}", path.display())))?;
+        Self::parse(&text).map_err(|e| UsageError(format!("{}: {e}", path.display())).into())
+    }
+
+    /// Parses and checks the text of an experiment file, and every configuration of it.
+    ///
+    /// # Errors
+    /// The problem, in words.
+    pub fn parse(text: &str) -> Result<Self, String> {
+        let definition: Self = toml::from_str(text).map_err(|e| e.to_string())?;
         let valid_name = !definition.name.is_empty()
             && definition.name.chars().all(|c| c.is_ascii_lowercase() || c.is_ascii_digit() || c == '-');
         if !valid_name {
-            Err(UsageError(format!(
-                "{}: name '{}' must be lowercase letters, digits and dashes",
-                path.display(),
-                definition.name
-            )))?;
+            return Err(format!("name '{}' must be lowercase letters, digits and dashes", definition.name));
         }
         if definition.seeds == 0 {
-            Err(UsageError(format!("{}: seeds must be at least 1", path.display())))?;
+            return Err("seeds must be at least 1".to_owned());
         }
+        definition.configurations()?;
         Ok(definition)
     }
 
@@ -401,12 +405,81 @@ struct ConfigurationSummary {
     aggregate: Aggregate,
 }
 
+/// The dissertation's experiments, the files of `experiments/`, built into the binary
+/// so `launcher reproduce` runs from anywhere.
+const DISSERTATION: [(&str, &str); 6] = [
+    ("algorithms-mountaincar.toml", include_str!("../../experiments/algorithms-mountaincar.toml")),
+    ("sweeps-mountaincar.toml", include_str!("../../experiments/sweeps-mountaincar.toml")),
+    ("final-mountaincar.toml", include_str!("../../experiments/final-mountaincar.toml")),
+    ("algorithms-tempreg.toml", include_str!("../../experiments/algorithms-tempreg.toml")),
+    ("sweeps-tempreg.toml", include_str!("../../experiments/sweeps-tempreg.toml")),
+    ("final-tempreg.toml", include_str!("../../experiments/final-tempreg.toml")),
+];
+
 /// Runs `launcher experiment`.
 ///
 /// # Errors
 /// Usage errors before any work; failed runs after all the others ran.
 pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
-    let mut definition = Definition::read(&args.file)?;
+    let definition = Definition::read(&args.file)?;
+    let experiment = run_definition(definition, &args.options)?;
+    println!("{}", experiment.display());
+    Ok(())
+}
+
+/// Runs `launcher reproduce`: every experiment of the dissertation, then the report.
+///
+/// # Errors
+/// Usage errors before any work; the experiments that failed, after the report of the rest.
+pub fn reproduce(args: &ReproduceArgs) -> anyhow::Result<()> {
+    let definitions = DISSERTATION
+        .iter()
+        .map(|(file, text)| Definition::parse(text).map_err(|e| anyhow::anyhow!("experiments/{file}: {e}")))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let started = Instant::now();
+    let mut failed = Vec::new();
+    let mut done = Vec::new();
+    for definition in definitions {
+        let name = definition.name.clone();
+        match run_definition(definition, &args.options) {
+            Ok(dir) => done.push(dir),
+            Err(e) => {
+                eprintln!("experiment {name} failed: {e:#}");
+                failed.push(name);
+            }
+        }
+    }
+    let experiments =
+        done.iter().map(|dir| report::Experiment::read(dir)).collect::<anyhow::Result<Vec<_>>>()?;
+    let written = report::write(&experiments, &args.options.out.join("report"))?;
+    eprintln!("reproduced {} experiments in {:.0} s", experiments.len(), started.elapsed().as_secs_f64());
+    if !failed.is_empty() {
+        bail!("experiments that failed: {}; the same command goes on with them", failed.join(", "));
+    }
+    println!("{}", written.markdown.display());
+    Ok(())
+}
+
+/// Runs `launcher report`.
+///
+/// # Errors
+/// If the directory holds no experiment, or a file cannot be read or written.
+pub fn report(args: &ReportArgs) -> anyhow::Result<()> {
+    let dirs = report::find(&args.dir).map_err(|e| UsageError(format!("{e:#}")))?;
+    let experiments =
+        dirs.iter().map(|dir| report::Experiment::read(dir)).collect::<anyhow::Result<Vec<_>>>()?;
+    let out = args.out.clone().unwrap_or_else(|| args.dir.join("report"));
+    let written = report::write(&experiments, &out)?;
+    eprintln!("{} experiments, {} figure files", experiments.len(), written.figures.len());
+    println!("{}", written.markdown.display());
+    Ok(())
+}
+
+/// Runs one experiment; returns its directory.
+///
+/// # Errors
+/// Usage errors before any work; failed runs after all the others ran.
+fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyhow::Result<PathBuf> {
     if let Some(seeds) = args.seeds {
         definition.seeds = seeds;
     }
@@ -417,8 +490,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
             g.episodes = g.episodes.min(20);
         }
     }
-    let mut configurations =
-        definition.configurations().map_err(|e| UsageError(format!("{}: {e}", args.file.display())))?;
+    let mut configurations = definition.configurations().map_err(UsageError)?;
     if args.quick {
         configurations.iter_mut().for_each(|c| quick(&mut c.config));
     }
@@ -518,8 +590,7 @@ pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
     if !failures.is_empty() {
         bail!("{} of the experiment's jobs failed: {}", failures.len(), failures.join("; "));
     }
-    println!("{}", experiment.display());
-    Ok(())
+    Ok(experiment)
 }
 
 fn progress_bar(jobs: usize, quiet: bool) -> ProgressBar {

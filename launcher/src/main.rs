@@ -46,6 +46,8 @@ fn main() -> ExitCode {
         Some(Command::Rollout(args)) => rollout::run(&args),
         Some(Command::Eval(args)) => eval::run(&args),
         Some(Command::Experiment(args)) => experiment::run(&args),
+        Some(Command::Report(args)) => experiment::report(&args),
+        Some(Command::Reproduce(args)) => experiment::reproduce(&args),
         Some(Command::LearnerProcess(args)) => processes::learner(&args),
         Some(Command::ActorProcess(args)) => processes::actor(&args),
         None => train::run(&cli.run),

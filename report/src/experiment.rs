@@ -1,0 +1,130 @@
+//! An experiment directory as `launcher experiment` leaves it, read back from its files:
+//! `summary.json` (name, title), `summary.csv`, each configuration's `curve.csv`,
+//! `generalization.csv` and the tests' JSON.
+
+use std::collections::BTreeMap;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+
+/// A CSV row, column name to text as written.
+pub type Row = BTreeMap<String, String>;
+
+/// One configuration of an experiment.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Configuration {
+    /// Its label.
+    pub label: String,
+    /// Its row of `summary.csv`.
+    pub summary: Row,
+    /// Its `curve.csv`.
+    pub curve: Vec<Row>,
+}
+
+impl Configuration {
+    /// The env id it trained on.
+    pub fn env(&self) -> &str {
+        self.summary.get("env").map_or("", String::as_str)
+    }
+
+    /// Its representative seed, if any seed finished.
+    pub fn representative(&self) -> Option<u64> {
+        self.summary.get("representative_seed").and_then(|s| s.parse().ok())
+    }
+}
+
+/// An experiment's results.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Experiment {
+    /// Its name (its directory's).
+    pub name: String,
+    /// What it reproduces.
+    pub title: String,
+    /// Its directory.
+    pub dir: PathBuf,
+    /// Its configurations, in the file's order.
+    pub configurations: Vec<Configuration>,
+    /// The rows of `generalization.csv` (none without tests).
+    pub tests: Vec<Row>,
+}
+
+impl Experiment {
+    /// Reads an experiment directory.
+    ///
+    /// # Errors
+    /// If a file is missing or malformed; the error names it.
+    pub fn read(dir: &Path) -> anyhow::Result<Self> {
+        let path = dir.join("summary.json");
+        let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        let summary: serde_json::Value =
+            serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+        let text_of = |key: &str| summary[key].as_str().map(str::to_owned);
+        let name = text_of("name").with_context(|| format!("{} has no name", path.display()))?;
+        let configurations = read_csv(&dir.join("summary.csv"))?
+            .into_iter()
+            .map(|summary| {
+                let label = summary.get("label").cloned().unwrap_or_default();
+                let curve = read_csv(&dir.join(&label).join("curve.csv"))?;
+                Ok(Configuration { label, summary, curve })
+            })
+            .collect::<anyhow::Result<_>>()?;
+        let tests_path = dir.join("generalization.csv");
+        let tests = if tests_path.exists() { read_csv(&tests_path)? } else { Vec::new() };
+        Ok(Self {
+            title: text_of("title").unwrap_or_else(|| name.clone()),
+            name,
+            dir: dir.to_owned(),
+            configurations,
+            tests,
+        })
+    }
+
+    /// The JSON of the test of `configuration` on `scenario` (its representative seed's).
+    pub fn test_json(&self, configuration: &Configuration, scenario: &str) -> Option<serde_json::Value> {
+        let seed = configuration.representative()?;
+        let path = self
+            .dir
+            .join(&configuration.label)
+            .join("generalization")
+            .join(format!("seed-{seed}-{scenario}.json"));
+        serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
+    }
+
+    /// The scenarios tested, in the order of the first configuration's tests.
+    pub fn scenarios(&self) -> Vec<String> {
+        let mut scenarios: Vec<String> = Vec::new();
+        for row in &self.tests {
+            if let Some(s) = row.get("scenario").filter(|s| !scenarios.contains(s)) {
+                scenarios.push(s.clone());
+            }
+        }
+        scenarios
+    }
+}
+
+/// The experiment directories under `path`: itself if it is one, else those in it.
+///
+/// # Errors
+/// If `path` cannot be read or holds no experiment.
+pub fn find(path: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    if path.join("summary.json").exists() {
+        return Ok(vec![path.to_owned()]);
+    }
+    let mut found: Vec<PathBuf> = std::fs::read_dir(path)
+        .with_context(|| format!("reading {}", path.display()))?
+        .filter_map(|entry| entry.ok().map(|e| e.path()))
+        .filter(|p| p.join("summary.json").exists())
+        .collect();
+    found.sort();
+    anyhow::ensure!(!found.is_empty(), "{} is no experiment directory and holds none", path.display());
+    Ok(found)
+}
+
+/// A CSV file's rows.
+///
+/// # Errors
+/// If it cannot be read or parsed; the error names it.
+pub fn read_csv(path: &Path) -> anyhow::Result<Vec<Row>> {
+    let mut reader = csv::Reader::from_path(path).with_context(|| format!("reading {}", path.display()))?;
+    reader.deserialize().collect::<Result<_, _>>().with_context(|| format!("parsing {}", path.display()))
+}

@@ -1,0 +1,17 @@
+//! The report: reads experiment directories (what `launcher experiment` writes), draws
+//! their figures and writes one Markdown and one HTML report that sets each of our
+//! numbers beside the dissertation's. It reads files only, never trains or evaluates,
+//! so a report can be made again, or elsewhere, from the directories alone.
+//!
+//! ```text
+//! let experiments = report::find(dir)?.iter().map(|d| report::Experiment::read(d)).collect()?;
+//! report::write(&experiments, &dir.join("report"))?;   // report.md, report.html, figures/
+//! ```
+
+pub mod dissertation;
+mod experiment;
+pub mod figures;
+mod write;
+
+pub use experiment::{Configuration, Experiment, Row, find, read_csv};
+pub use write::{Written, with_spread, write};

@@ -1,0 +1,310 @@
+//! Writes the report of some experiments: `report.md`, `report.html` and `figures/`.
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+
+use crate::dissertation;
+use crate::experiment::{Configuration, Experiment, Row};
+use crate::figures::{self, Bars, Series};
+
+/// What [`write`] wrote.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Written {
+    /// The Markdown report.
+    pub markdown: PathBuf,
+    /// The same as HTML.
+    pub html: PathBuf,
+    /// Every figure file (PNG and SVG).
+    pub figures: Vec<PathBuf>,
+}
+
+/// `mean ± std` as the report prints it: one decimal, or as a percentage with one
+/// decimal for shares; the mean alone where there is no deviation. Empty for no mean.
+pub fn with_spread(mean: Option<f64>, spread: Option<f64>, share: bool) -> String {
+    let scale = if share { 100.0 } else { 1.0 };
+    let unit = if share { "%" } else { "" };
+    match (mean, spread) {
+        (Some(m), Some(s)) => format!("{:.1}{unit} ± {:.1}", m * scale, s * scale),
+        (Some(m), None) => format!("{:.1}{unit}", m * scale),
+        (None, _) => String::new(),
+    }
+}
+
+fn number(row: &Row, key: &str) -> Option<f64> {
+    row.get(key).and_then(|v| v.parse().ok())
+}
+
+fn is_mountaincar(env: &str) -> bool {
+    env.starts_with("mountaincar")
+}
+
+/// Writes the report of `experiments` into `out`.
+///
+/// # Errors
+/// If a figure or file cannot be written.
+pub fn write(experiments: &[Experiment], out: &Path) -> anyhow::Result<Written> {
+    let figure_dir = out.join("figures");
+    std::fs::create_dir_all(&figure_dir).with_context(|| format!("creating {}", figure_dir.display()))?;
+    let mut md = String::from("# Reproduction report\n\n");
+    md.push_str(
+        "Each value is ours: the mean ± 1 standard deviation across seeds for training, the mean ± \
+         standard error over the test episodes for the generalisation tests; the dissertation's \
+         published value stands beside it where it gives one. Figures are PNG here and SVG beside \
+         them; the CSV files they come from are in each experiment's directory.\n\n",
+    );
+    let mut figures_written = Vec::new();
+    for experiment in experiments {
+        section(experiment, &figure_dir, &mut md, &mut figures_written)?;
+    }
+    let markdown = out.join("report.md");
+    std::fs::write(&markdown, &md).with_context(|| format!("writing {}", markdown.display()))?;
+    let html = out.join("report.html");
+    std::fs::write(&html, to_html(&md)).with_context(|| format!("writing {}", html.display()))?;
+    Ok(Written { markdown, html, figures: figures_written })
+}
+
+fn section(
+    experiment: &Experiment,
+    figure_dir: &Path,
+    md: &mut String,
+    figures_written: &mut Vec<PathBuf>,
+) -> anyhow::Result<()> {
+    let name = &experiment.name;
+    let seeds = experiment
+        .configurations
+        .iter()
+        .filter_map(|c| c.summary.get("seeds"))
+        .max()
+        .cloned()
+        .unwrap_or_default();
+    let _ = write!(
+        md,
+        "## {}\n\n`{name}` ({}): {} configurations, {seeds} seeds each.\n\n",
+        experiment.title,
+        experiment.dir.display(),
+        experiment.configurations.len()
+    );
+    // A figure per sweep key (labels `key=value`), one for the rest.
+    let mut groups: Vec<(String, Vec<&Configuration>)> = Vec::new();
+    for c in &experiment.configurations {
+        let key = c.label.split_once('=').map_or("", |(k, _)| k).to_owned();
+        match groups.iter_mut().find(|(k, _)| *k == key) {
+            Some((_, members)) => members.push(c),
+            None => groups.push((key, vec![c])),
+        }
+    }
+    for (key, members) in &groups {
+        let stem_name =
+            if key.is_empty() { format!("{name}-curves") } else { format!("{name}-curves-{key}") };
+        let title =
+            if key.is_empty() { experiment.title.clone() } else { format!("{}: {key}", experiment.title) };
+        let series: Vec<Series> = members
+            .iter()
+            .map(|c| Series {
+                label: c.label.clone(),
+                points: c
+                    .curve
+                    .iter()
+                    .filter_map(|p| {
+                        Some((
+                            number(p, "episode")?,
+                            number(p, "mean_reward_mean")?,
+                            number(p, "mean_reward_std"),
+                        ))
+                    })
+                    .collect(),
+            })
+            .collect();
+        let stem = figure_dir.join(&stem_name);
+        figures::curves(&stem, &title, "validation return (mean of the greedy episodes)", &series)?;
+        figures_written.extend(figures::files(&stem));
+        let _ = writeln!(md, "![{title}](figures/{stem_name}.png)\n");
+    }
+    training_table(experiment, md);
+    if !experiment.tests.is_empty() {
+        tests_section(experiment, figure_dir, md, figures_written)?;
+    }
+    Ok(())
+}
+
+fn training_table(experiment: &Experiment, md: &mut String) {
+    let mountaincar = experiment.configurations.iter().all(|c| is_mountaincar(c.env()));
+    let sweeps = experiment.configurations.iter().any(|c| c.label.contains('='));
+    let metrics: &[(&str, &str, bool)] = if mountaincar {
+        &[
+            ("mean_reward", "validation return", false),
+            ("mcv1_score", "MCV1 score", false),
+            ("success_rate", "success", true),
+        ]
+    } else {
+        &[
+            ("mean_reward", "validation return", false),
+            ("control_score", "control", true),
+            ("preheat_score", "preheating", true),
+        ]
+    };
+    let _ = write!(
+        md,
+        "Training, at the last validation (mean ± std across seeds):\n\n| configuration | env | algorithm | seeds | episode |"
+    );
+    for (_, title, _) in metrics {
+        let _ = write!(md, " {title} |");
+    }
+    md.push_str(" representative seed |");
+    if sweeps {
+        md.push_str(" dissertation's choice |");
+    }
+    md.push('\n');
+    md.push_str(&"|---".repeat(5 + metrics.len() + 1 + usize::from(sweeps)));
+    md.push_str("|\n");
+    for c in &experiment.configurations {
+        let s = &c.summary;
+        let field = |k: &str| s.get(k).cloned().unwrap_or_default();
+        let _ = write!(
+            md,
+            "| {} | {} | {} | {} | {} |",
+            c.label,
+            field("env"),
+            field("algorithm"),
+            field("seeds"),
+            field("final_episode")
+        );
+        for (key, _, share) in metrics {
+            let cell = with_spread(
+                number(s, &format!("final_{key}_mean")),
+                number(s, &format!("final_{key}_std")),
+                *share,
+            );
+            let _ = write!(md, " {cell} |");
+        }
+        let _ = write!(md, " {} |", field("representative_seed"));
+        if sweeps {
+            let family = if is_mountaincar(c.env()) { "mountaincar" } else { "tempreg" };
+            let _ = write!(md, " {} |", if dissertation::chosen(family, &c.label) { "✓" } else { "" });
+        }
+        md.push('\n');
+    }
+    md.push('\n');
+}
+
+fn tests_section(
+    experiment: &Experiment,
+    figure_dir: &Path,
+    md: &mut String,
+    figures_written: &mut Vec<PathBuf>,
+) -> anyhow::Result<()> {
+    let episodes = experiment.tests.first().and_then(|t| t.get("episodes")).cloned().unwrap_or_default();
+    let _ = writeln!(
+        md,
+        "Generalisation: each configuration's representative agent, {episodes} greedy episodes per scenario (± standard error):\n"
+    );
+    let mountaincar = experiment.configurations.iter().all(|c| is_mountaincar(c.env()));
+    if mountaincar {
+        md.push_str(
+            "| configuration | scenario | MCV1 score | success | dissertation |\n|---|---|---|---|---|\n",
+        );
+    } else {
+        md.push_str(
+            "| configuration | scenario | control | preheating | heater | cooler | window | energy per step | dissertation |\n\
+             |---|---|---|---|---|---|---|---|---|\n",
+        );
+    }
+    for t in &experiment.tests {
+        let field = |k: &str| t.get(k).cloned().unwrap_or_default();
+        let published = dissertation::published(&field("env"), &field("scenario")).unwrap_or("");
+        if mountaincar {
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {published} |",
+                field("label"),
+                field("scenario"),
+                with_spread(number(t, "mean_reward"), number(t, "mean_reward_stderr"), false),
+                with_spread(number(t, "success_rate"), None, true),
+            );
+        } else {
+            let share = |k: &str| with_spread(number(t, k), None, true);
+            let _ = writeln!(
+                md,
+                "| {} | {} | {} | {} | {} | {} | {} | {} | {published} |",
+                field("label"),
+                field("scenario"),
+                with_spread(number(t, "control_score"), number(t, "control_score_stderr"), true),
+                with_spread(number(t, "preheat_score"), number(t, "preheat_score_stderr"), true),
+                share("heater"),
+                share("cooler"),
+                share("window"),
+                number(t, "energy_per_step").map_or_else(String::new, |e| format!("{e:.3}")),
+            );
+        }
+    }
+    md.push('\n');
+    if mountaincar {
+        for scenario in experiment.scenarios() {
+            let bars: Vec<Bars> = experiment
+                .configurations
+                .iter()
+                .filter_map(|c| {
+                    let test = experiment.test_json(c, &scenario)?;
+                    let buckets = test["buckets"].as_array()?;
+                    let values = buckets
+                        .iter()
+                        .enumerate()
+                        .map(|(k, b)| {
+                            let low = b["start_low"].as_f64().unwrap_or(f64::NAN);
+                            let high = b["start_high"].as_f64().unwrap_or(f64::NAN);
+                            let mean = b["mean_reward"].as_f64().unwrap_or(f64::NAN);
+                            let error = b["mean_reward_stderr"].as_f64().unwrap_or(0.0);
+                            // The last bucket is closed (SPEC.md's start buckets).
+                            let close = if k + 1 == buckets.len() { ']' } else { ')' };
+                            (format!("[{low:.2}, {high:.2}{close}"), mean, error)
+                        })
+                        .collect();
+                    Some(Bars { label: c.label.clone(), values })
+                })
+                .collect();
+            if bars.is_empty() {
+                continue;
+            }
+            let stem_name = format!("{}-buckets-{scenario}", experiment.name);
+            let title = format!("{}: {scenario}, by start position", experiment.name);
+            let stem = figure_dir.join(&stem_name);
+            figures::bars(&stem, &title, "MCV1 score (minus the steps), ± s.e.", &bars)?;
+            figures_written.extend(figures::files(&stem));
+            let _ = writeln!(md, "![{title}](figures/{stem_name}.png)\n");
+        }
+    }
+    Ok(())
+}
+
+fn to_html(markdown: &str) -> String {
+    let parser = pulldown_cmark::Parser::new_ext(markdown, pulldown_cmark::Options::ENABLE_TABLES);
+    let mut body = String::new();
+    pulldown_cmark::html::push_html(&mut body, parser);
+    format!(
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>Reproduction report</title>\n\
+         <style>body{{font-family:sans-serif;max-width:70em;margin:2em auto;padding:0 1em}}\
+         table{{border-collapse:collapse;margin:1em 0}}td,th{{border:1px solid #ccc;padding:.25em .6em}}\
+         img{{max-width:100%}}</style></head>\n<body>\n{body}</body></html>\n"
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_are_printed_with_one_decimal_and_shares_as_percentages() {
+        assert_eq!(with_spread(Some(-123.456), Some(2.04), false), "-123.5 ± 2.0");
+        assert_eq!(with_spread(Some(0.5213), Some(0.004), true), "52.1% ± 0.4");
+        assert_eq!(with_spread(Some(1.0), None, true), "100.0%");
+        assert_eq!(with_spread(None, Some(1.0), false), "");
+    }
+
+    #[test]
+    fn html_keeps_the_tables() {
+        let html = to_html("| a | b |\n|---|---|\n| 1 | 2 |\n");
+        assert!(html.contains("<table>") && html.contains("<td>2</td>"), "{html}");
+    }
+}

@@ -1,0 +1,103 @@
+//! `launcher reproduce --quick`: the whole pipeline of the dissertation at a tiny budget.
+//! Every table and figure of the report exists and is not empty, and every number of
+//! its tables is the one in the CSV file it comes from.
+
+use std::path::Path;
+use std::process::Command;
+
+use integration_tests::launcher_binary;
+
+/// The report's table line that starts with these cells.
+fn line<'a>(report: &'a str, cells: &[&str]) -> &'a str {
+    let start = format!("| {} |", cells.join(" | "));
+    report.lines().find(|l| l.starts_with(&start)).unwrap_or_else(|| panic!("no line starts with {start}"))
+}
+
+fn number(row: &report::Row, key: &str) -> Option<f64> {
+    row.get(key).and_then(|v| v.parse().ok())
+}
+
+#[test]
+fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path();
+    let output = Command::new(launcher_binary())
+        .args(["reproduce", "--quick", "--quiet", "--out"])
+        .arg(out)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .output()
+        .expect("the launcher runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let markdown = out.join("report/report.md");
+    assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), markdown.to_str().unwrap());
+    let report = std::fs::read_to_string(&markdown).unwrap();
+    let html = std::fs::read_to_string(out.join("report/report.html")).unwrap();
+    assert!(html.contains("<table>"));
+
+    // Every figure the report shows is there, as PNG and SVG.
+    let figures: Vec<&str> =
+        report.lines().filter_map(|l| l.strip_prefix("![")?.split_once("](")?.1.strip_suffix(')')).collect();
+    assert!(
+        figures.len() >= 6 + 7 + 7,
+        "curves of each experiment and sweep, MountainCar buckets: {figures:?}"
+    );
+    for figure in &figures {
+        for file in [figure.to_string(), figure.replace(".png", ".svg")] {
+            let size = std::fs::metadata(out.join("report").join(&file)).map_or(0, |m| m.len());
+            assert!(size > 1000, "{file} is missing or nearly empty");
+        }
+        assert!(html.contains(&format!("src=\"{figure}\"")), "{figure} is not in the HTML");
+    }
+
+    let experiments = report::find(out).unwrap();
+    assert_eq!(experiments.len(), 6);
+    for dir in &experiments {
+        let name = dir.file_name().unwrap().to_string_lossy().into_owned();
+        assert!(name.ends_with("-quick"), "{name}");
+        let summary = report::read_csv(&dir.join("summary.csv")).unwrap();
+        assert!(!summary.is_empty(), "{name}");
+        for row in &summary {
+            let label = &row["label"];
+            let mountaincar = row["env"].starts_with("mountaincar");
+            let text =
+                line(&report, &[label, &row["env"], &row["algorithm"], &row["seeds"], &row["final_episode"]]);
+            let spread = |key: &str, share| {
+                report::with_spread(
+                    number(row, &format!("final_{key}_mean")),
+                    number(row, &format!("final_{key}_std")),
+                    share,
+                )
+            };
+            let expected = if mountaincar {
+                [spread("mean_reward", false), spread("mcv1_score", false), spread("success_rate", true)]
+            } else {
+                [spread("mean_reward", false), spread("control_score", true), spread("preheat_score", true)]
+            };
+            for cell in expected {
+                assert!(
+                    !cell.is_empty() && text.contains(&format!("| {cell} |")),
+                    "{name} {label}: {cell} not in {text}"
+                );
+            }
+            assert!(Path::new(&dir.join(label).join("curve.csv")).exists());
+        }
+        let tests_path = dir.join("generalization.csv");
+        if !tests_path.exists() {
+            continue;
+        }
+        for test in report::read_csv(&tests_path).unwrap() {
+            let text = line(&report, &[&test["label"], &test["scenario"]]);
+            let cell = if test["env"].starts_with("mountaincar") {
+                report::with_spread(number(&test, "mean_reward"), number(&test, "mean_reward_stderr"), false)
+            } else {
+                report::with_spread(
+                    number(&test, "control_score"),
+                    number(&test, "control_score_stderr"),
+                    true,
+                )
+            };
+            assert!(text.contains(&format!("| {cell} |")), "{name}: {cell} not in {text}");
+        }
+    }
+}
