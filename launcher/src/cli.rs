@@ -300,8 +300,15 @@ pub struct RolloutArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Actions to take, comma separated (e.g. 2,0,1).
-    #[arg(long, required = true, value_delimiter = ',', num_args = 1..)]
+    #[arg(long, required_unless_present = "model", conflicts_with = "model", value_delimiter = ',', num_args = 1..)]
     pub actions: Vec<usize>,
+    /// Act greedily with a trained model (a run directory) until the episode ends,
+    /// instead of taking --actions; each line then says its episode.
+    #[arg(long)]
+    pub model: Option<PathBuf>,
+    /// Episodes to play with --model, episode k seeded by --seed + k.
+    #[arg(long, default_value_t = 1, requires = "model", value_parser = clap::value_parser!(u64).range(1..=1000))]
+    pub episodes: u64,
 }
 
 /// `launcher eval`.

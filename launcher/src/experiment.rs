@@ -15,6 +15,7 @@
 //! NAME/LABEL/seed-S/                         a run directory; seed-S.toml its config, seed-S.log its stderr
 //! NAME/LABEL/curve.csv                       the validation curve across seeds
 //! NAME/LABEL/generalization/seed-R-SCENARIO.json   `eval --json` of the representative agent
+//! NAME/LABEL/generalization/seed-R-SCENARIO.episodes.jsonl   six of its greedy episodes (`rollout`)
 //! NAME/summary.csv, NAME/summary.json        per configuration: seeds, representative, final values
 //! NAME/generalization.csv                    per configuration and scenario: the test's metrics
 //! ```
@@ -40,6 +41,8 @@ const POLL_INTERVAL: Duration = Duration::from_millis(100);
 const DEFAULT_SEEDS: u64 = 5;
 /// Greedy episodes of a generalisation test unless the file says otherwise (SPEC.md).
 const DEFAULT_TEST_EPISODES: u64 = 1000;
+/// Sample episodes of each representative agent on each scenario, for the report's grids.
+const SAMPLE_EPISODES: u64 = 6;
 
 /// An experiment file.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -556,11 +559,32 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
             let dir = experiment.join(&summary.label);
             std::fs::create_dir_all(dir.join("generalization"))?;
             for scenario in &generalization.scenarios {
+                let model: OsString = dir.join(format!("seed-{seed}")).into();
+                let samples =
+                    dir.join("generalization").join(format!("seed-{seed}-{scenario}.episodes.jsonl"));
+                if !samples.exists() {
+                    let args: Vec<OsString> = vec![
+                        "rollout".into(),
+                        "--env".into(),
+                        summary.env.clone().into(),
+                        "--scenario".into(),
+                        scenario.into(),
+                        "--model".into(),
+                        model.clone(),
+                        "--episodes".into(),
+                        SAMPLE_EPISODES.to_string().into(),
+                    ];
+                    tests.push(Job {
+                        what: format!("{} seed {seed}: sample episodes on {scenario}", summary.label),
+                        args,
+                        log: dir.join("generalization").join(format!("seed-{seed}-{scenario}.episodes.log")),
+                        stdout_to: Some(samples),
+                    });
+                }
                 let out = dir.join("generalization").join(format!("seed-{seed}-{scenario}.json"));
                 if out.exists() {
                     continue;
                 }
-                let model: OsString = dir.join(format!("seed-{seed}")).into();
                 let args: Vec<OsString> = vec![
                     "eval".into(),
                     "--model".into(),

@@ -1,17 +1,23 @@
 //! `launcher rollout`: one episode from an explicit start, one JSON line per step, so the
-//! dynamics can be checked against any other implementation.
+//! dynamics can be checked against any other implementation; or the greedy episodes of a
+//! trained model, for the report's sample-episode figures.
 
 use std::io::{BufWriter, ErrorKind, Write};
 
+use actor::{Policy, QFunction};
 use anyhow::Context;
 use envs::{AnyEnv, Env};
 use serde::Serialize;
 
 use crate::cli::RolloutArgs;
-use crate::{UsageError, env_spec};
+use crate::run_dir::RunDir;
+use crate::{UsageError, env_spec, train};
 
 #[derive(Serialize)]
 struct Line<'a> {
+    /// Only in greedy rollouts of a model, which may hold several episodes.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    episode: Option<u64>,
     t: usize,
     obs: &'a [f64],
     action: usize,
@@ -39,6 +45,25 @@ pub fn run(args: &RolloutArgs) -> anyhow::Result<()> {
         }
         (_, None) => {}
     }
+    if let Some(dir) = &args.model {
+        let config = RunDir::open(dir)
+            .config()
+            .map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;
+        if config.env.family() != spec.id.family() {
+            return Err(UsageError(format!(
+                "--model {} was trained on {}, not a {} env",
+                dir.display(),
+                config.env,
+                spec.id
+            ))
+            .into());
+        }
+        let q = train::load_model(&dir.join(RunDir::MODEL), &train::network_layout(&spec, &config))?;
+        return match write_greedy(&mut env, q, args.seed, args.episodes, args.start.is_some()) {
+            Err(e) if e.kind() == ErrorKind::BrokenPipe => Ok(()),
+            result => result.context("writing the rollout to stdout"),
+        };
+    }
     let actions = env.action_count();
     if let Some((index, &bad)) = args.actions.iter().enumerate().find(|&(_, &a)| a >= actions) {
         return Err(UsageError(format!(
@@ -63,6 +88,7 @@ fn write_steps(env: &mut AnyEnv, actions: &[usize]) -> std::io::Result<()> {
         let step = env.step(action);
         env.observe_exact(&mut next_obs);
         let line = Line {
+            episode: None,
             t,
             obs: &obs,
             action,
@@ -82,6 +108,51 @@ fn write_steps(env: &mut AnyEnv, actions: &[usize]) -> std::io::Result<()> {
             break;
         }
         std::mem::swap(&mut obs, &mut next_obs);
+    }
+    out.flush()
+}
+
+/// Plays `episodes` greedy episodes of `q`, episode k seeded by `seed + k` (the first
+/// from the start already set when `started`), one line per step.
+fn write_greedy(
+    env: &mut AnyEnv,
+    mut q: QFunction,
+    seed: u64,
+    episodes: u64,
+    started: bool,
+) -> std::io::Result<()> {
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    let mut observation = vec![0.0f32; env.observation_len()];
+    let mut obs = vec![0.0; env.observation_len()];
+    let mut next_obs = obs.clone();
+    for episode in 0..episodes {
+        if episode > 0 || !started {
+            env.reseed(seed + episode);
+            env.reset();
+        }
+        env.observe_exact(&mut obs);
+        for t in 0.. {
+            env.observe(&mut observation);
+            let action = q.act(&observation);
+            let step = env.step(action);
+            env.observe_exact(&mut next_obs);
+            let line = Line {
+                episode: Some(episode),
+                t,
+                obs: &obs,
+                action,
+                reward: step.reward,
+                next_obs: &next_obs,
+                terminated: step.terminated,
+                truncated: step.truncated,
+            };
+            serde_json::to_writer(&mut out, &line)?;
+            out.write_all(b"\n")?;
+            if step.done() {
+                break;
+            }
+            std::mem::swap(&mut obs, &mut next_obs);
+        }
     }
     out.flush()
 }

@@ -187,6 +187,14 @@ fn the_main_job_trains_and_writes_a_complete_run_directory() {
     );
     assert!(r["control_score"].as_f64().is_some() && r["episodes"] == 5);
 
+    // Its greedy episodes, step by step: a day of 288 steps each, ending truncated.
+    let output =
+        launcher(&["rollout", "--env", "tempreg-v4.1", "--model", run_arg, "--episodes", "2", "--seed", "4"]);
+    let steps = stdout_lines(&output);
+    assert_eq!(steps.len(), 2 * 288);
+    assert_eq!((steps[0]["episode"].as_u64(), steps[288]["episode"].as_u64()), (Some(0), Some(1)));
+    assert!(steps[287]["truncated"] == true && steps[575]["t"] == 287);
+
     // A second run into the same directory is refused before it starts, and so is
     // resuming a finished run.
     let output = launcher(&["--env", "tempreg-v4.1", "--episodes", "1", "--run-dir", run_arg, "--quiet"]);

@@ -90,6 +90,36 @@ impl Experiment {
         serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
     }
 
+    /// The sample episodes of `configuration`'s representative agent on `scenario`:
+    /// per episode, the exact observations of its steps (the first's before, then each
+    /// after), as `launcher rollout --model` printed them.
+    pub fn sample_episodes(
+        &self,
+        configuration: &Configuration,
+        scenario: &str,
+    ) -> Option<Vec<Vec<Vec<f64>>>> {
+        let seed = configuration.representative()?;
+        let path = self
+            .dir
+            .join(&configuration.label)
+            .join("generalization")
+            .join(format!("seed-{seed}-{scenario}.episodes.jsonl"));
+        let text = std::fs::read_to_string(path).ok()?;
+        let mut episodes: Vec<Vec<Vec<f64>>> = Vec::new();
+        for line in text.lines() {
+            let step: serde_json::Value = serde_json::from_str(line).ok()?;
+            let values = |key: &str| -> Option<Vec<f64>> {
+                step[key].as_array()?.iter().map(serde_json::Value::as_f64).collect()
+            };
+            let episode = usize::try_from(step["episode"].as_u64()?).ok()?;
+            if episode == episodes.len() {
+                episodes.push(vec![values("obs")?]);
+            }
+            episodes.get_mut(episode)?.push(values("next_obs")?);
+        }
+        Some(episodes)
+    }
+
     /// The scenarios tested, in the order of the first configuration's tests.
     pub fn scenarios(&self) -> Vec<String> {
         let mut scenarios: Vec<String> = Vec::new();

@@ -7,7 +7,7 @@ use anyhow::Context;
 
 use crate::dissertation;
 use crate::experiment::{Configuration, Experiment, Row};
-use crate::figures::{self, Bars, Series};
+use crate::figures::{self, Bars, Panel, Series};
 
 /// What [`write`] wrote.
 #[derive(Clone, Debug, PartialEq)]
@@ -57,6 +57,24 @@ pub fn write(experiments: &[Experiment], out: &Path) -> anyhow::Result<Written> 
     let mut figures_written = Vec::new();
     for experiment in experiments {
         section(experiment, &figure_dir, &mut md, &mut figures_written)?;
+    }
+    if experiments.iter().any(|e| e.configurations.iter().any(|c| is_mountaincar(c.env()))) {
+        let stem = figure_dir.join("mountaincar-terrain");
+        figures::grid(
+            &stem,
+            "The MountainCar scenarios' tracks (Figure A.1)",
+            "position",
+            "height",
+            &terrain(),
+            4,
+        )?;
+        figures_written.extend(figures::files(&stem));
+        md.push_str(concat!(
+            "## The MountainCar tracks\n\n",
+            "Height (the standard track's scale) over the position range of each scenario, ",
+            "with the start range and the goal.\n\n",
+            "![tracks](figures/mountaincar-terrain.png)\n\n",
+        ));
     }
     let markdown = out.join("report.md");
     std::fs::write(&markdown, &md).with_context(|| format!("writing {}", markdown.display()))?;
@@ -240,6 +258,7 @@ fn tests_section(
         }
     }
     md.push('\n');
+    samples_section(experiment, figure_dir, md, figures_written)?;
     if mountaincar {
         for scenario in experiment.scenarios() {
             let bars: Vec<Bars> = experiment
@@ -276,6 +295,86 @@ fn tests_section(
         }
     }
     Ok(())
+}
+
+/// Grids of each representative agent's sample episodes per scenario: the position over
+/// time for MountainCar (Figure A.3), the inside, outside and target temperatures over
+/// the day for the temperature task (Figures B.1 and B.3).
+fn samples_section(
+    experiment: &Experiment,
+    figure_dir: &Path,
+    md: &mut String,
+    figures_written: &mut Vec<PathBuf>,
+) -> anyhow::Result<()> {
+    for c in &experiment.configurations {
+        let mountaincar = is_mountaincar(c.env());
+        for scenario in experiment.scenarios() {
+            let Some(episodes) = experiment.sample_episodes(c, &scenario) else { continue };
+            let panels: Vec<Panel> = episodes
+                .iter()
+                .enumerate()
+                .map(|(k, steps)| {
+                    let over_time = |index: usize, per_step: f64| -> Vec<(f64, f64)> {
+                        steps.iter().enumerate().map(|(t, obs)| (t as f64 * per_step, obs[index])).collect()
+                    };
+                    let lines = if mountaincar {
+                        vec![("position".to_owned(), over_time(0, 1.0))]
+                    } else {
+                        let hours = 5.0 / 60.0;
+                        vec![
+                            ("inside".to_owned(), over_time(0, hours)),
+                            ("outside".to_owned(), over_time(1, hours)),
+                            ("target".to_owned(), over_time(3, hours)),
+                        ]
+                    };
+                    Panel { title: format!("episode {k} ({} steps)", steps.len() - 1), lines }
+                })
+                .collect();
+            let stem_name = format!("{}-episodes-{}-{scenario}", experiment.name, c.label);
+            let title =
+                format!("{} (seed {}) on {scenario}", c.label, c.representative().unwrap_or_default());
+            let stem = figure_dir.join(&stem_name);
+            let (x, y) = if mountaincar { ("step", "position") } else { ("hour", "°C") };
+            figures::grid(&stem, &title, x, y, &panels, 3)?;
+            figures_written.extend(figures::files(&stem));
+            let _ = writeln!(
+                md,
+                "![{title}](figures/{stem_name}.png)
+"
+            );
+        }
+    }
+    Ok(())
+}
+
+/// Each MountainCar scenario's track: the height whose slope the dynamics follow
+/// (gravity · sin 3x, mirrored for the mirrored track), its start range and its goal.
+fn terrain() -> Vec<Panel> {
+    use envs::MountainCarScenario;
+    use envs::mountain_car::Orientation;
+    MountainCarScenario::ALL
+        .iter()
+        .map(|scenario| {
+            let p = scenario.params();
+            let scale = p.gravity / MountainCarScenario::Standard.params().gravity;
+            let height = |x: f64| match p.orientation {
+                Orientation::GoalRight => scale * (3.0 * x).sin(),
+                Orientation::GoalLeft => scale * (3.0 * (1.0 - x)).sin(),
+            };
+            let along = |low: f64, high: f64| -> Vec<(f64, f64)> {
+                (0..=200).map(|k| low + (high - low) * f64::from(k) / 200.0).map(|x| (x, height(x))).collect()
+            };
+            let goal = height(p.goal_position);
+            Panel {
+                title: scenario.name().to_owned(),
+                lines: vec![
+                    ("track".to_owned(), along(p.min_position, p.max_position)),
+                    ("start range".to_owned(), along(p.start_low, p.start_high)),
+                    ("goal".to_owned(), vec![(p.goal_position, goal), (p.goal_position, goal + 0.4)]),
+                ],
+            }
+        })
+        .collect()
 }
 
 fn to_html(markdown: &str) -> String {
