@@ -4,7 +4,7 @@
 
 use std::io::{BufWriter, ErrorKind, Write};
 
-use actor::{Policy, QFunction};
+use actor::Policy;
 use anyhow::Context;
 use envs::{AnyEnv, Env};
 use serde::Serialize;
@@ -58,11 +58,18 @@ pub fn run(args: &RolloutArgs) -> anyhow::Result<()> {
             ))
             .into());
         }
-        let q = train::load_model(&dir.join(RunDir::MODEL), &train::network_layout(&spec, &config))?;
-        return match write_greedy(&mut env, q, args.seed, args.episodes, args.start.is_some()) {
-            Err(e) if e.kind() == ErrorKind::BrokenPipe => Ok(()),
-            result => result.context("writing the rollout to stdout"),
-        };
+        let mut q = train::load_model(&dir.join(RunDir::MODEL), &train::network_layout(&spec, &config))?;
+        let started = args.start.is_some();
+        return to_stdout(|out| {
+            for episode in 0..args.episodes {
+                if episode > 0 || !started {
+                    env.reseed(args.seed + episode);
+                    env.reset();
+                }
+                write_episode(out, &mut env, Some(episode), |_, observation| Some(q.act(observation)))?;
+            }
+            Ok(())
+        });
     }
     let actions = env.action_count();
     if let Some((index, &bad)) = args.actions.iter().enumerate().find(|&(_, &a)| a >= actions) {
@@ -73,22 +80,48 @@ pub fn run(args: &RolloutArgs) -> anyhow::Result<()> {
         ))
         .into());
     }
-    match write_steps(&mut env, &args.actions) {
+    to_stdout(|out| {
+        let taken = write_episode(out, &mut env, None, |t, _| args.actions.get(t).copied())?;
+        if taken < args.actions.len() {
+            out.flush()?;
+            eprintln!(
+                "note: the episode ended at t={}; the {} remaining actions were not taken",
+                taken - 1,
+                args.actions.len() - taken
+            );
+        }
+        Ok(())
+    })
+}
+
+/// Runs `write` on a buffered stdout; a reader that went away early is no error.
+fn to_stdout(write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> anyhow::Result<()> {
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    match write(&mut out).and_then(|()| out.flush()) {
         Err(e) if e.kind() == ErrorKind::BrokenPipe => Ok(()),
         result => result.context("writing the rollout to stdout"),
     }
 }
 
-fn write_steps(env: &mut AnyEnv, actions: &[usize]) -> std::io::Result<()> {
-    let mut out = BufWriter::new(std::io::stdout().lock());
+/// Steps `env` with the actions `choose` gives for (step, observation) until it gives
+/// none or the episode ends, one line per step; returns the steps taken.
+fn write_episode(
+    out: &mut dyn Write,
+    env: &mut AnyEnv,
+    episode: Option<u64>,
+    mut choose: impl FnMut(usize, &[f32]) -> Option<usize>,
+) -> std::io::Result<usize> {
+    let mut observation = vec![0.0f32; env.observation_len()];
     let mut obs = vec![0.0; env.observation_len()];
     let mut next_obs = obs.clone();
     env.observe_exact(&mut obs);
-    for (t, &action) in actions.iter().enumerate() {
+    for t in 0.. {
+        env.observe(&mut observation);
+        let Some(action) = choose(t, &observation) else { return Ok(t) };
         let step = env.step(action);
         env.observe_exact(&mut next_obs);
         let line = Line {
-            episode: None,
+            episode,
             t,
             obs: &obs,
             action,
@@ -97,62 +130,12 @@ fn write_steps(env: &mut AnyEnv, actions: &[usize]) -> std::io::Result<()> {
             terminated: step.terminated,
             truncated: step.truncated,
         };
-        serde_json::to_writer(&mut out, &line)?;
+        serde_json::to_writer(&mut *out, &line)?;
         out.write_all(b"\n")?;
-        if step.done() && t + 1 < actions.len() {
-            out.flush()?;
-            eprintln!(
-                "note: the episode ended at t={t}; the {} remaining actions were not taken",
-                actions.len() - t - 1
-            );
-            break;
+        if step.done() {
+            return Ok(t + 1);
         }
         std::mem::swap(&mut obs, &mut next_obs);
     }
-    out.flush()
-}
-
-/// Plays `episodes` greedy episodes of `q`, episode k seeded by `seed + k` (the first
-/// from the start already set when `started`), one line per step.
-fn write_greedy(
-    env: &mut AnyEnv,
-    mut q: QFunction,
-    seed: u64,
-    episodes: u64,
-    started: bool,
-) -> std::io::Result<()> {
-    let mut out = BufWriter::new(std::io::stdout().lock());
-    let mut observation = vec![0.0f32; env.observation_len()];
-    let mut obs = vec![0.0; env.observation_len()];
-    let mut next_obs = obs.clone();
-    for episode in 0..episodes {
-        if episode > 0 || !started {
-            env.reseed(seed + episode);
-            env.reset();
-        }
-        env.observe_exact(&mut obs);
-        for t in 0.. {
-            env.observe(&mut observation);
-            let action = q.act(&observation);
-            let step = env.step(action);
-            env.observe_exact(&mut next_obs);
-            let line = Line {
-                episode: Some(episode),
-                t,
-                obs: &obs,
-                action,
-                reward: step.reward,
-                next_obs: &next_obs,
-                terminated: step.terminated,
-                truncated: step.truncated,
-            };
-            serde_json::to_writer(&mut out, &line)?;
-            out.write_all(b"\n")?;
-            if step.done() {
-                break;
-            }
-            std::mem::swap(&mut obs, &mut next_obs);
-        }
-    }
-    out.flush()
+    unreachable!("the loop returns")
 }

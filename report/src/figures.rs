@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Once;
 
 use plotters::coord::Shift;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 
 /// One line of a learning-curve figure: (episode, mean, standard deviation) per point.
@@ -93,6 +94,40 @@ fn span(values: impl Iterator<Item = f64>) -> std::ops::Range<f64> {
     low - margin..high + margin
 }
 
+type Chart<'a, DB> = ChartContext<'a, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>;
+
+/// A chart of the figure's whole area with a caption and room for axis labels.
+fn wide_chart<'a, DB: DrawingBackend>(
+    root: &'a DrawingArea<DB, Shift>,
+    title: &str,
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+) -> anyhow::Result<Chart<'a, DB>> {
+    ChartBuilder::on(root)
+        .caption(title, ("sans-serif", 22))
+        .margin(12)
+        .x_label_area_size(44)
+        .y_label_area_size(64)
+        .build_cartesian_2d(x, y)
+        .map_err(plot_error)
+}
+
+/// The legend of the labelled series, on a light box.
+fn legend<'a, DB: DrawingBackend + 'a>(
+    chart: &mut Chart<'a, DB>,
+    position: SeriesLabelPosition,
+    size: u32,
+) -> anyhow::Result<()> {
+    chart
+        .configure_series_labels()
+        .position(position)
+        .label_font(("sans-serif", size))
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(plot_error)
+}
+
 /// Learning curves: each series' mean with a shaded band of ±1 standard deviation.
 ///
 /// # Errors
@@ -103,13 +138,7 @@ pub fn curves(stem: &Path, title: &str, y_label: &str, series: &[Series]) -> any
         s.points.iter().flat_map(|&(_, m, sd)| [m - sd.unwrap_or(0.0), m + sd.unwrap_or(0.0)])
     }));
     png_and_svg!(stem, WIDE, |root: &DrawingArea<_, Shift>| -> anyhow::Result<()> {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(44)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x.clone(), y.clone())
-            .map_err(plot_error)?;
+        let mut chart = wide_chart(root, title, x.clone(), y.clone())?;
         chart
             .configure_mesh()
             .x_desc("training episode")
@@ -131,14 +160,7 @@ pub fn curves(stem: &Path, title: &str, y_label: &str, series: &[Series]) -> any
                 .label(s.label.as_str())
                 .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
         }
-        chart
-            .configure_series_labels()
-            .position(SeriesLabelPosition::LowerRight)
-            .label_font(("sans-serif", 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(plot_error)
+        legend(&mut chart, SeriesLabelPosition::LowerRight, 14)
     })
 }
 
@@ -153,13 +175,7 @@ pub fn bars(stem: &Path, title: &str, y_label: &str, bars: &[Bars]) -> anyhow::R
     let x = -0.5..categories.len() as f64 - 0.5;
     let offset = |k: usize| (k as f64 - (bars.len() as f64 - 1.0) / 2.0) * 0.15;
     png_and_svg!(stem, WIDE, |root: &DrawingArea<_, Shift>| -> anyhow::Result<()> {
-        let mut chart = ChartBuilder::on(root)
-            .caption(title, ("sans-serif", 22))
-            .margin(12)
-            .x_label_area_size(44)
-            .y_label_area_size(64)
-            .build_cartesian_2d(x.clone(), y.clone())
-            .map_err(plot_error)?;
+        let mut chart = wide_chart(root, title, x.clone(), y.clone())?;
         let name = |v: &f64| {
             let k = v.round();
             if (v - k).abs() < 1e-6 && k >= 0.0 {
@@ -198,13 +214,7 @@ pub fn bars(stem: &Path, title: &str, y_label: &str, bars: &[Bars]) -> anyhow::R
                 )
                 .map_err(plot_error)?;
         }
-        chart
-            .configure_series_labels()
-            .label_font(("sans-serif", 14))
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(plot_error)
+        legend(&mut chart, SeriesLabelPosition::UpperRight, 14)
     })
 }
 
@@ -256,13 +266,7 @@ pub fn grid(
                 }
             }
             if panel.lines.len() > 1 {
-                chart
-                    .configure_series_labels()
-                    .label_font(("sans-serif", 10))
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(plot_error)?;
+                legend(&mut chart, SeriesLabelPosition::UpperRight, 10)?;
             }
         }
         Ok(())

@@ -132,6 +132,60 @@ impl Drop for Running {
     }
 }
 
+/// The arguments of a small, fast MountainCar run into `run`: `episodes` episodes, a
+/// 16-unit network, validations of `validation[1]` episodes every `validation[0]`;
+/// callers add the mode (`--actors 2`, `--single-process`) and anything else.
+pub fn small_run<'a>(run: &'a str, episodes: &'a str, validation: [&'a str; 2]) -> Vec<&'a str> {
+    vec![
+        "--env",
+        "mountaincar-v1",
+        "--episodes",
+        episodes,
+        "--hidden",
+        "16",
+        "--batch-size",
+        "32",
+        "--memory-size",
+        "5000",
+        "--validation-interval",
+        validation[0],
+        "--validation-episodes",
+        validation[1],
+        "--quiet",
+        "--run-dir",
+        run,
+    ]
+}
+
+impl Running {
+    /// The pid in the first line that starts with `marker`, as in "learner started (pid 42)".
+    ///
+    /// # Panics
+    /// As [`Running::wait_for`].
+    pub fn started_pid(&mut self, limit: Duration, marker: &str) -> u32 {
+        self.wait_for(limit, |line| line.starts_with(marker).then(|| number_after(line, "(pid ")).flatten())
+    }
+
+    /// The run id the launcher names in its "run ID: ..." line.
+    ///
+    /// # Panics
+    /// As [`Running::wait_for`].
+    pub fn run_id(&mut self, limit: Duration) -> String {
+        self.wait_for(limit, |line| {
+            line.strip_prefix("run ").map(|l| l.split(':').next().unwrap_or(l).to_owned())
+        })
+    }
+}
+
+/// Sends SIGKILL to `pid`.
+///
+/// # Panics
+/// If the signal cannot be sent.
+pub fn kill(pid: u32) {
+    let killed = Command::new("kill").args(["-9", &pid.to_string()]).status();
+    assert!(killed.is_ok_and(|s| s.success()), "kill -9 {pid}");
+}
+
 /// The number after `marker` in `line`, e.g. the pid in "actor 1 started (pid 42)".
 pub fn number_after(line: &str, marker: &str) -> Option<u32> {
     let rest = &line[line.find(marker)? + marker.len()..];

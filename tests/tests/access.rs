@@ -7,7 +7,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use integration_tests::{Running, alive, number_after};
+use integration_tests::{Running, alive, small_run};
 use protocol::RunId;
 
 const LIMIT: Duration = Duration::from_secs(240);
@@ -60,30 +60,6 @@ impl Drop for OtherUser {
     }
 }
 
-fn args(run: &str) -> Vec<&str> {
-    vec![
-        "--actors",
-        "2",
-        "--env",
-        "mountaincar-v1",
-        "--episodes",
-        "100000",
-        "--hidden",
-        "16",
-        "--batch-size",
-        "32",
-        "--memory-size",
-        "5000",
-        "--validation-interval",
-        "5",
-        "--validation-episodes",
-        "2",
-        "--quiet",
-        "--run-dir",
-        run,
-    ]
-}
-
 #[test]
 fn another_user_can_neither_read_nor_write_a_run_and_ctrl_c_ends_it_cleanly() {
     let Some(other) = OtherUser::create() else { return };
@@ -91,18 +67,12 @@ fn another_user_can_neither_read_nor_write_a_run_and_ctrl_c_ends_it_cleanly() {
     // The temporary directory is the test's; the run directory inside is the launcher's.
     std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
     let run = dir.path().join("run");
-    let mut launcher = Running::start(&args(run.to_str().unwrap()));
-    let run_id = launcher
-        .wait_for(LIMIT, |line| line.strip_prefix("run ").map(|l| l.split(':').next().unwrap().to_owned()));
-    let run_id = RunId::new(&run_id).unwrap();
-    let pids: Vec<u32> = ["learner started", "actor 0 started", "actor 1 started"]
-        .iter()
-        .map(|marker| {
-            launcher.wait_for(LIMIT, |line| {
-                line.starts_with(marker).then(|| number_after(line, "(pid ")).flatten()
-            })
-        })
-        .collect();
+    let mut args = vec!["--actors", "2"];
+    args.extend(small_run(run.to_str().unwrap(), "100000", ["5", "2"]));
+    let mut launcher = Running::start(&args);
+    let run_id = RunId::new(&launcher.run_id(LIMIT)).unwrap();
+    let pids =
+        ["learner started", "actor 0 started", "actor 1 started"].map(|m| launcher.started_pid(LIMIT, m));
     launcher.wait_for(LIMIT, |_| run.join("checkpoint.bin").exists().then_some(()));
 
     let shared: Vec<PathBuf> = transport::shm::run_files(&run_id);

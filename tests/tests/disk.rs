@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use integration_tests::{Running, number_after};
+use integration_tests::{Running, number_after, small_run};
 
 const LIMIT: Duration = Duration::from_secs(120);
 
@@ -69,26 +69,9 @@ fn a_full_disk_stops_training_and_the_run_resumes_when_there_is_room() {
     let Some(disk) = SmallDisk::mount("2m") else { return };
     let run = disk.path.join("run");
     let run_arg = run.to_str().unwrap();
-    let mut launcher = Running::start(&[
-        "--single-process",
-        "--env",
-        "mountaincar-v1",
-        "--episodes",
-        "100000",
-        "--hidden",
-        "16",
-        "--batch-size",
-        "32",
-        "--memory-size",
-        "5000",
-        "--validation-interval",
-        "5",
-        "--validation-episodes",
-        "2",
-        "--quiet",
-        "--run-dir",
-        run_arg,
-    ]);
+    let mut args = vec!["--single-process"];
+    args.extend(small_run(run_arg, "100000", ["5", "2"]));
+    let mut launcher = Running::start(&args);
     launcher.wait_for(LIMIT, |_| (rows(&run).len() >= 2).then_some(()));
     let filler = disk.fill();
     let (status, log) = launcher.finish(LIMIT);

@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use integration_tests::{Running, alive, number_after};
+use integration_tests::{Running, alive, kill, number_after, small_run};
 use protocol::RunId;
 use serde_json::Value;
 
@@ -12,29 +12,9 @@ const LIMIT: Duration = Duration::from_secs(240);
 
 /// A small, fast MountainCar run of `episodes` episodes with two actors.
 fn args<'a>(run: &'a str, episodes: &'a str) -> Vec<&'a str> {
-    vec![
-        "--actors",
-        "2",
-        "--env",
-        "mountaincar-v1",
-        "--episodes",
-        episodes,
-        "--seed",
-        "5",
-        "--hidden",
-        "16",
-        "--batch-size",
-        "32",
-        "--memory-size",
-        "5000",
-        "--validation-interval",
-        "10",
-        "--validation-episodes",
-        "5",
-        "--quiet",
-        "--run-dir",
-        run,
-    ]
+    let mut args = vec!["--actors", "2", "--seed", "5"];
+    args.extend(small_run(run, episodes, ["10", "5"]));
+    args
 }
 
 fn run_id(log: &str) -> RunId {
@@ -73,15 +53,6 @@ fn assert_one_row_per_interval(rows: &[(u64, u64, u64, String)], count: usize) {
     for pair in rows.windows(2) {
         assert!(pair[0].1 < pair[1].1 && pair[0].2 < pair[1].2, "counters went back: {rows:?}");
     }
-}
-
-fn started_pid(launcher: &mut Running, marker: &str) -> u32 {
-    launcher.wait_for(LIMIT, |line| line.starts_with(marker).then(|| number_after(line, "(pid ")).flatten())
-}
-
-fn kill(pid: u32) {
-    let killed = std::process::Command::new("kill").args(["-9", &pid.to_string()]).status().unwrap();
-    assert!(killed.success(), "kill -9 {pid}");
 }
 
 #[test]
@@ -124,7 +95,7 @@ fn killed_actors_are_restarted_and_the_run_completes() {
     let run = dir.path().join("run");
     let mut launcher = Running::start(&args(run.to_str().unwrap(), "150"));
     let mut victims =
-        [started_pid(&mut launcher, "actor 0 started"), started_pid(&mut launcher, "actor 1 started")];
+        [launcher.started_pid(LIMIT, "actor 0 started"), launcher.started_pid(LIMIT, "actor 1 started")];
     // (slot, validations logged before the kill, the incarnation it is restarted as)
     for (slot, validations_first, incarnation) in [(1, 1, 1), (0, 2, 1), (1, 3, 2)] {
         launcher.wait_for(LIMIT, |_| (validations(&run).len() >= validations_first).then_some(()));
@@ -153,9 +124,9 @@ fn a_killed_learner_ends_the_run_and_resume_completes_it() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let mut launcher = Running::start(&args(run.to_str().unwrap(), "60"));
-    let learner = started_pid(&mut launcher, "learner started");
+    let learner = launcher.started_pid(LIMIT, "learner started");
     let actors =
-        [started_pid(&mut launcher, "actor 0 started"), started_pid(&mut launcher, "actor 1 started")];
+        [launcher.started_pid(LIMIT, "actor 0 started"), launcher.started_pid(LIMIT, "actor 1 started")];
     launcher.wait_for(LIMIT, |_| (validations(&run).len() >= 2).then_some(()));
     kill(learner);
     let (status, log) = launcher.finish(LIMIT);
@@ -182,16 +153,9 @@ fn a_dead_launcher_takes_its_processes_with_it_and_the_next_launch_resumes() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let mut launcher = Running::start(&args(run.to_str().unwrap(), "100000"));
-    let run_id = launcher
-        .wait_for(LIMIT, |line| line.strip_prefix("run ").map(|l| l.split(':').next().unwrap().to_owned()));
-    let pids: Vec<u32> = ["actor 0 started", "actor 1 started", "learner started"]
-        .iter()
-        .map(|marker| {
-            launcher.wait_for(LIMIT, |line| {
-                line.starts_with(marker).then(|| number_after(line, "(pid ")).flatten()
-            })
-        })
-        .collect();
+    let run_id = launcher.run_id(LIMIT);
+    let pids =
+        ["actor 0 started", "actor 1 started", "learner started"].map(|m| launcher.started_pid(LIMIT, m));
     launcher.kill();
     let deadline = std::time::Instant::now() + Duration::from_secs(30);
     while pids.iter().any(|&pid| alive(pid)) {
@@ -224,11 +188,10 @@ fn the_shared_memory_of_a_run_killed_whole_is_removed_by_the_next_launch() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let mut launcher = Running::start(&args(run.to_str().unwrap(), "100000"));
-    let run_id = launcher
-        .wait_for(LIMIT, |line| line.strip_prefix("run ").map(|l| l.split(':').next().unwrap().to_owned()));
+    let run_id = launcher.run_id(LIMIT);
     let run_id = RunId::new(&run_id).unwrap();
     let pids =
-        ["learner started", "actor 0 started", "actor 1 started"].map(|m| started_pid(&mut launcher, m));
+        ["learner started", "actor 0 started", "actor 1 started"].map(|m| launcher.started_pid(LIMIT, m));
     launcher.wait_for(LIMIT, |_| (!validations(&run).is_empty()).then_some(()));
     launcher.kill();
     pids.iter().for_each(|&pid| kill(pid));
