@@ -51,7 +51,7 @@ pub fn write(experiments: &[Experiment], out: &Path) -> anyhow::Result<Written> 
     md.push_str(
         "Each value is ours: the mean ± 1 standard deviation across seeds for training, the mean ± \
          standard error over the test episodes for the generalisation tests; the dissertation's \
-         published value stands beside it where it gives one. Figures are PNG here and SVG beside \
+         published value stands beside it where it gives one. Figures are SVG here and PNG beside \
          them; the CSV files they come from are in each experiment's directory.\n\n",
     );
     let mut figures_written = Vec::new();
@@ -73,7 +73,7 @@ pub fn write(experiments: &[Experiment], out: &Path) -> anyhow::Result<Written> 
             "## The MountainCar tracks\n\n",
             "Height (the standard track's scale) over the position range of each scenario, ",
             "with the start range and the goal.\n\n",
-            "![tracks](figures/mountaincar-terrain.png)\n\n",
+            "![tracks](figures/mountaincar-terrain.svg)\n\n",
         ));
     }
     let markdown = out.join("report.md");
@@ -138,7 +138,7 @@ fn section(
         let stem = figure_dir.join(&stem_name);
         figures::curves(&stem, &title, "validation return (mean of the greedy episodes)", &series)?;
         figures_written.extend(figures::files(&stem));
-        let _ = writeln!(md, "![{title}](figures/{stem_name}.png)\n");
+        let _ = writeln!(md, "![{title}](figures/{stem_name}.svg)\n");
     }
     training_table(experiment, md);
     if !experiment.tests.is_empty() {
@@ -291,7 +291,7 @@ fn tests_section(
             let stem = figure_dir.join(&stem_name);
             figures::bars(&stem, &title, "MCV1 score (minus the steps), ± s.e.", &bars)?;
             figures_written.extend(figures::files(&stem));
-            let _ = writeln!(md, "![{title}](figures/{stem_name}.png)\n");
+            let _ = writeln!(md, "![{title}](figures/{stem_name}.svg)\n");
         }
     }
     Ok(())
@@ -337,11 +337,7 @@ fn samples_section(
             let (x, y) = if mountaincar { ("step", "position") } else { ("hour", "°C") };
             figures::grid(&stem, &title, x, y, &panels, 3)?;
             figures_written.extend(figures::files(&stem));
-            let _ = writeln!(
-                md,
-                "![{title}](figures/{stem_name}.png)
-"
-            );
+            let _ = writeln!(md, "![{title}](figures/{stem_name}.svg)\n");
         }
     }
     Ok(())

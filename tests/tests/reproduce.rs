@@ -43,7 +43,7 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
         "curves of each experiment and sweep, MountainCar buckets: {figures:?}"
     );
     for figure in &figures {
-        for file in [figure.to_string(), figure.replace(".png", ".svg")] {
+        for file in [figure.to_string(), figure.replace(".svg", ".png")] {
             let size = std::fs::metadata(out.join("report").join(&file)).map_or(0, |m| m.len());
             assert!(size > 1000, "{file} is missing or nearly empty");
         }
