@@ -33,7 +33,7 @@ use crate::UsageError;
 use crate::aggregate::{self, Aggregate, Spread};
 use crate::cli::{ExperimentArgs, ExperimentOptions, ReportArgs, ReproduceArgs};
 use crate::config::{TrainConfig, merge};
-use crate::run_dir::RunDir;
+use crate::run_dir::{RunDir, private_file};
 
 /// How often the runner looks at its children.
 const POLL_INTERVAL: Duration = Duration::from_millis(100);
@@ -271,31 +271,46 @@ struct Running {
 /// If a child cannot start, or on SIGINT/SIGTERM (forwarded to the children, which save
 /// checkpoints): the finished work stays, and the same command goes on with the rest.
 fn run_jobs(jobs: Vec<Job>, parallel: usize, bar: &ProgressBar) -> anyhow::Result<Vec<String>> {
+    let mut running: Vec<Running> = Vec::new();
+    let outcome = drive(jobs, parallel, bar, &mut running);
+    if outcome.is_err() {
+        // Whatever stopped the runner stops the runs too (each saves a checkpoint), so
+        // no run goes on unwatched while the next invocation starts it again.
+        for r in &running {
+            // A child already gone needs no signal.
+            drop(Command::new("kill").args(["-INT", &r.child.id().to_string()]).status());
+        }
+        for mut r in running {
+            drop(r.child.wait());
+        }
+    }
+    outcome
+}
+
+fn drive(
+    jobs: Vec<Job>,
+    parallel: usize,
+    bar: &ProgressBar,
+    running: &mut Vec<Running>,
+) -> anyhow::Result<Vec<String>> {
     let exe = std::env::current_exe().context("finding the launcher's own executable")?;
     let mut pending = jobs.into_iter();
-    let mut running: Vec<Running> = Vec::new();
     let mut failures = Vec::new();
     loop {
         if transport::shm::termination_requested() {
-            for r in &running {
-                // A child already gone needs no signal.
-                drop(Command::new("kill").args(["-INT", &r.child.id().to_string()]).status());
-            }
-            for mut r in running {
-                drop(r.child.wait());
-            }
             bail!("interrupted; the same command goes on from where this one stopped");
         }
         while running.len() < parallel {
             let Some(job) = pending.next() else { break };
-            let log = std::fs::OpenOptions::new()
-                .create(true)
+            let log = private_file()
                 .append(true)
                 .open(&job.log)
                 .with_context(|| format!("opening {}", job.log.display()))?;
             let stdout = match &job.stdout_to {
                 Some(path) => Stdio::from(
-                    std::fs::File::create(partial(path))
+                    private_file()
+                        .truncate(true)
+                        .open(partial(path))
                         .with_context(|| format!("creating {}", path.display()))?,
                 ),
                 None => Stdio::null(),
@@ -501,6 +516,24 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
     std::fs::create_dir_all(&experiment).map_err(|e| {
         UsageError(format!("--out {}: cannot create {}: {e}", args.out.display(), experiment.display()))
     })?;
+    // Held until this invocation ends: two runners on one directory would train the same
+    // runs twice over each other's files.
+    let lock =
+        private_file().open(experiment.join(".lock")).context("creating the experiment's lock file")?;
+    if lock.try_lock().is_err() {
+        Err(UsageError(format!("another `launcher experiment` is running in {}", experiment.display())))?;
+    }
+    if let Ok(text) = std::fs::read_to_string(experiment.join("experiment.toml")) {
+        let earlier: Definition =
+            toml::from_str(&text).context("reading the experiment's earlier definition")?;
+        if (earlier.mode, &earlier.generalization) != (definition.mode, &definition.generalization) {
+            Err(UsageError(format!(
+                "{} was made by a definition with another mode or other tests; choose another --out, \
+                 or remove it",
+                experiment.display()
+            )))?;
+        }
+    }
     let dir = RunDir::open(&experiment);
     dir.write(
         "experiment.toml",

@@ -184,6 +184,8 @@ pub struct LearnerLoop {
     log: csv::Writer<File>,
     validations: Vec<ValidationRow>,
     started: Instant,
+    /// Training seconds before this loop began (those of the runs it resumes).
+    earlier_seconds: f64,
     last_status: Instant,
     last_heartbeat: Instant,
     inputs: usize,
@@ -260,9 +262,8 @@ impl LearnerLoop {
             pending: None,
             log: run.validation_log(&saved.validations)?,
             validations: saved.validations,
-            started: Instant::now()
-                .checked_sub(Duration::from_secs_f64(saved.wall_seconds))
-                .unwrap_or_else(Instant::now),
+            started: Instant::now(),
+            earlier_seconds: saved.wall_seconds,
             last_status: Instant::now(),
             last_heartbeat: Instant::now(),
             inputs: layout.inputs,
@@ -284,6 +285,11 @@ impl LearnerLoop {
     /// The initial weights, for actors built beside the learner.
     pub fn snapshot(&self) -> WeightSnapshot {
         self.learner.snapshot(self.version)
+    }
+
+    /// Seconds of training so far, across resumes.
+    fn wall_seconds(&self) -> f64 {
+        self.earlier_seconds + self.started.elapsed().as_secs_f64()
     }
 
     /// Training episodes finished.
@@ -480,7 +486,7 @@ impl LearnerLoop {
             env_steps: self.learner.env_steps(),
             updates: self.learner.updates(),
             epsilon: epsilon_at(&self.config, self.learner.env_steps()),
-            wall_seconds: self.started.elapsed().as_secs_f64(),
+            wall_seconds: self.wall_seconds(),
             mean_reward: f64::NAN,
             mean_reward_stderr: None,
             mcv1_score: None,
@@ -543,7 +549,7 @@ impl LearnerLoop {
         self.summary.env_steps = self.learner.env_steps();
         self.summary.updates = self.learner.updates();
         self.summary.weights_published = self.version + 1;
-        self.summary.wall_seconds = self.started.elapsed().as_secs_f64();
+        self.summary.wall_seconds = self.wall_seconds();
         self.summary.last_validation = self.validations.last().cloned();
         let json = serde_json::to_string_pretty(&self.summary).context("serialising the summary")?;
         self.run.write(RunDir::SUMMARY, json.as_bytes())?;
@@ -572,7 +578,7 @@ impl LearnerLoop {
                 next_validation: self.next_validation,
                 validations: self.validations.clone(),
                 summary: self.summary.clone(),
-                wall_seconds: self.started.elapsed().as_secs_f64(),
+                wall_seconds: self.wall_seconds(),
             },
         };
         let bytes = postcard::to_allocvec(&checkpoint).context("serialising the checkpoint")?;

@@ -8,7 +8,7 @@
 
 use std::fs::{self, File, OpenOptions};
 use std::io::Write;
-use std::os::unix::fs::{OpenOptionsExt, PermissionsExt};
+use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 
 use anyhow::{Context, bail};
@@ -47,9 +47,12 @@ impl RunDir {
             Err(refuse("it holds a run already; choose another --run-dir, or --resume it".to_owned()))?;
         }
         if !path.exists() {
-            fs::create_dir_all(path).map_err(|e| refuse(format!("cannot create it: {e}")))?;
-            fs::set_permissions(path, fs::Permissions::from_mode(0o700))
-                .map_err(|e| refuse(format!("cannot make it private: {e}")))?;
+            // Created private, so there is no moment when others may look in.
+            fs::DirBuilder::new()
+                .recursive(true)
+                .mode(0o700)
+                .create(path)
+                .map_err(|e| refuse(format!("cannot create it: {e}")))?;
         }
         let run = Self { path: path.to_owned() };
         run.write_config(config).map_err(|e| refuse(format!("cannot write into it: {e:#}")))?;
@@ -184,7 +187,7 @@ impl RunDir {
 }
 
 /// Options that create a file readable and writable by its owner only.
-fn private_file() -> OpenOptions {
+pub fn private_file() -> OpenOptions {
     let mut options = OpenOptions::new();
     options.write(true).create(true).mode(0o600);
     options

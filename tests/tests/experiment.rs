@@ -134,6 +134,19 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
         table(&cut.join("validation.csv")).iter().map(|r| r["episode"].clone()).collect();
     assert_eq!(episodes, ["3", "6"]);
 
+    // A second runner on the same directory is refused while the first holds it, and so
+    // is a definition whose tests changed.
+    let lock = std::fs::File::open(root.join(".lock")).unwrap();
+    lock.lock().unwrap();
+    let output = experiment(&file, &out);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("another `launcher experiment` is running"));
+    drop(lock);
+    std::fs::write(&file, DEFINITION.replace("episodes = 5", "episodes = 6")).unwrap();
+    let output = experiment(&file, &out);
+    assert_eq!(output.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("another mode or other tests"));
+
     // A grid with a bad value is refused before any work.
     std::fs::write(&file, format!("{DEFINITION}\n[[sweeps]]\nkey = \"learner.gamma\"\nvalues = [1.5]\n"))
         .unwrap();
