@@ -202,6 +202,10 @@ pub struct RunArgs {
     /// Greedy episodes per validation, 0 for none [default: 100].
     #[arg(long)]
     pub validation_episodes: Option<u64>,
+    /// Threads of each validation with --single-process (the result does not depend on
+    /// it) [default: all cores].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    pub validation_threads: Option<u64>,
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,

@@ -374,6 +374,7 @@ fn training_job(
     configuration: &Configuration,
     seed: u64,
     mode: Mode,
+    validation_threads: usize,
 ) -> anyhow::Result<Option<Job>> {
     let dir = experiment.join(&configuration.label);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
@@ -404,7 +405,12 @@ fn training_job(
     };
     args.push("--quiet".into());
     if mode == Mode::SingleProcess {
-        args.push("--single-process".into());
+        // Runs side by side share the cores at validation points too.
+        args.extend([
+            "--single-process".into(),
+            "--validation-threads".into(),
+            validation_threads.to_string().into(),
+        ]);
     }
     Ok(Some(Job {
         what: format!("{} seed {seed}", configuration.label),
@@ -542,12 +548,14 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
     let parallel =
         args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, usize::from), |j| j as usize);
     let seeds: Vec<u64> = (1..=definition.seeds).collect();
+    let cores = std::thread::available_parallelism().map_or(1, usize::from);
+    let validation_threads = (cores / parallel).max(1);
     transport::shm::termination_requested();
 
     let mut jobs = Vec::new();
     for configuration in &configurations {
         for &seed in &seeds {
-            jobs.extend(training_job(&experiment, configuration, seed, definition.mode)?);
+            jobs.extend(training_job(&experiment, configuration, seed, definition.mode, validation_threads)?);
         }
     }
     let runs = configurations.len() * seeds.len();

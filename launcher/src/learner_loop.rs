@@ -169,6 +169,8 @@ pub struct LearnerLoop {
     run: RunDir,
     learner: Learner,
     mode: ValidationMode,
+    /// Threads of an inline validation.
+    validation_threads: usize,
     version: u64,
     episodes: u64,
     owed_updates: f64,
@@ -249,6 +251,7 @@ impl LearnerLoop {
             run: run.clone(),
             learner,
             mode,
+            validation_threads: std::thread::available_parallelism().map_or(1, usize::from),
             version: saved.weights_version,
             episodes: saved.episodes,
             owed_updates: saved.owed_updates,
@@ -269,6 +272,13 @@ impl LearnerLoop {
             inputs: layout.inputs,
             actions: layout.actions,
         })
+    }
+
+    /// Runs inline validations with `threads` threads instead of one per core (the
+    /// result is the same: each validation episode has its own seed).
+    pub fn with_validation_threads(mut self, threads: usize) -> Self {
+        self.validation_threads = threads.max(1);
+        self
     }
 
     /// Publishes the initial weights and status, which actors wait for, and starts a
@@ -504,7 +514,7 @@ impl LearnerLoop {
             drop(sender.send(evaluate(&spec, || q.clone(), episodes, seed, workers)));
         };
         match self.mode {
-            ValidationMode::Inline => work(std::thread::available_parallelism().map_or(1, usize::from)),
+            ValidationMode::Inline => work(self.validation_threads),
             ValidationMode::Background => drop(std::thread::spawn(move || work(1))),
         }
         self.pending = Some(Pending { row, result });

@@ -48,11 +48,15 @@ pub fn train(
     config: &TrainConfig,
     run: &RunDir,
     start: Start,
+    validation_threads: Option<usize>,
     show_progress: bool,
 ) -> anyhow::Result<RunSummary> {
     let hub = LocalHub::new(config.actors);
     let (mut learner_link, mut watch) = (hub.link(Role::Learner), hub.link(Role::Supervisor));
     let mut learner = LearnerLoop::new(spec, config, run, ValidationMode::Inline, start)?;
+    if let Some(threads) = validation_threads {
+        learner = learner.with_validation_threads(threads);
+    }
     let initial = learner.snapshot();
     let mut actors = (0..config.actors)
         .map(|slot| Ok((ActorLoop::new(spec, config, slot, 0, &initial)?, hub.link(Role::Actor(slot)))))
@@ -152,7 +156,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         run.path().display()
     );
     let summary = if args.single_process {
-        train(&spec, &config, &run, start, !args.quiet)?
+        train(&spec, &config, &run, start, args.validation_threads.map(|t| t as usize), !args.quiet)?
     } else {
         supervisor::supervise(&config, &run, start, !args.quiet)?
     };
