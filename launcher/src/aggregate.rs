@@ -113,6 +113,14 @@ pub fn spread_of(point: &CurvePoint, name: &str) -> Option<Spread> {
     point.metrics.iter().find(|(m, _)| *m == name).map(|(_, s)| *s)
 }
 
+/// A spread as two CSV cells, mean and standard deviation, empty where unknown.
+pub fn cells(spread: Option<Spread>) -> [String; 2] {
+    [
+        spread.map_or_else(String::new, |s| s.mean.to_string()),
+        spread.and_then(|s| s.std).map_or_else(String::new, |s| s.to_string()),
+    ]
+}
+
 /// Reads a run's `validation.csv`.
 ///
 /// # Errors
@@ -134,9 +142,7 @@ pub fn curve_csv(aggregate: &Aggregate) -> anyhow::Result<Vec<u8>> {
     for point in &aggregate.curve {
         let mut record = vec![point.episode.to_string(), aggregate.seeds.len().to_string()];
         for name in &names {
-            let spread = spread_of(point, name);
-            record.push(spread.map_or_else(String::new, |s| s.mean.to_string()));
-            record.push(spread.and_then(|s| s.std).map_or_else(String::new, |s| s.to_string()));
+            record.extend(cells(spread_of(point, name)));
         }
         out.write_record(&record)?;
     }

@@ -30,7 +30,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
 use crate::UsageError;
-use crate::aggregate::{self, Aggregate, Spread};
+use crate::aggregate::{self, Aggregate};
 use crate::cli::{ExperimentArgs, ExperimentOptions, ReportArgs, ReproduceArgs};
 use crate::config::{TrainConfig, merge};
 use crate::run_dir::{RunDir, private_file};
@@ -702,9 +702,7 @@ fn write_summary(
             last.map_or_else(String::new, |p| p.episode.to_string()),
         ];
         for name in aggregate::METRICS {
-            let spread: Option<Spread> = last.and_then(|p| aggregate::spread_of(p, name));
-            record.push(spread.map_or_else(String::new, |s| s.mean.to_string()));
-            record.push(spread.and_then(|s| s.std).map_or_else(String::new, |s| s.to_string()));
+            record.extend(aggregate::cells(last.and_then(|p| aggregate::spread_of(p, name))));
         }
         out.write_record(&record)?;
     }
