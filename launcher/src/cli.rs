@@ -150,8 +150,8 @@ pub struct RunArgs {
     /// Regression loss.
     #[arg(long, value_parser = PossibleValuesParser::new(["mse", "huber"]))]
     pub loss: Option<String>,
-    /// Tensor backend of the learner.
-    #[arg(long, value_parser = PossibleValuesParser::new(["flex", "ndarray"]))]
+    /// What computes the learner's networks: its own fused passes, or burn on Flex or NdArray.
+    #[arg(long, value_parser = PossibleValuesParser::new(["fused", "flex", "ndarray"]))]
     pub backend: Option<String>,
     /// Adam's learning rate.
     #[arg(long, allow_hyphen_values = true)]

@@ -143,7 +143,7 @@ impl TrainConfig {
                 per_tau: 0.7,
                 per_beta: 0.5,
                 hidden: if mountaincar { vec![256] } else { vec![128, 128] },
-                backend: Backend::Flex,
+                backend: Backend::Fused,
             },
         }
     }

@@ -553,7 +553,7 @@ impl LearnerLoop {
     /// If a file cannot be written or the link fails.
     pub fn finish(mut self, link: &mut dyn Link) -> anyhow::Result<RunSummary> {
         self.collect_validation(true)?;
-        self.run.write_model(RunDir::MODEL, self.learner.online())?;
+        self.run.write_model(RunDir::MODEL, &self.learner.model())?;
         self.merge_rejected(link.rejected());
         self.summary.episodes = self.episodes;
         self.summary.env_steps = self.learner.env_steps();

@@ -43,7 +43,7 @@ fn learner(
 fn updates(c: &mut Criterion) {
     let mut group = c.benchmark_group("ddqn_update");
     group.sample_size(30);
-    for backend in [Backend::Flex, Backend::Ndarray] {
+    for backend in [Backend::Fused, Backend::Flex, Backend::Ndarray] {
         for (name, inputs, hidden, actions, batch) in [
             ("2-256-3/batch-512", 2, vec![256], 3, 512),
             ("9-128-128-8/batch-256", 9, vec![128, 128], 8, 256),

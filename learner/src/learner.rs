@@ -1,15 +1,15 @@
 //! The learner: replay memory, online and target networks, Adam, and the update step
 //! that the four algorithms share.
 
-use burn::module::Module;
-use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
-use burn::tensor::{Bytes, Device, Int, Tensor, TensorData};
+use burn::tensor::Device;
 use envs::{EnvRng, rng_from_seed};
 use protocol::{NetworkLayout, TransitionBatch, WeightSnapshot};
 use serde::{Deserialize, Serialize};
 
-use crate::network::QNetwork;
+use crate::fused::FusedTrainer;
+use crate::network::{QNetwork, initial_parameters};
 use crate::replay::{Replay, SampledBatch};
+use crate::trainer::{BurnTrainer, Trainer};
 
 /// The algorithms of chapter 2. Duelling and PER are built on DDQN, as in the dissertation.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -60,29 +60,28 @@ pub enum Loss {
     Huber,
 }
 
-/// The CPU backend the learner's tensors run on.
+/// What computes the networks' forward and backward passes and Adam's step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// burn's Flex backend.
+    /// The learner's own passes (hand-derived gradients, one flat parameter vector,
+    /// matrix products by gemm), checked against burn's autodiff in the tests.
+    Fused,
+    /// burn's autodiff on its Flex backend.
     Flex,
-    /// burn's NdArray backend (deprecated in burn 0.22).
+    /// burn's autodiff on its NdArray backend (deprecated in burn 0.22).
     Ndarray,
 }
 
 impl Backend {
-    /// The backend's device, for inference.
+    /// The burn device networks of this backend are read and evaluated on: the fused
+    /// trainer keeps its model files in burn's format and reads them with Flex.
     pub fn device(self) -> Device {
         match self {
-            Self::Flex => Device::flex(),
+            Self::Fused | Self::Flex => Device::flex(),
             #[allow(deprecated)]
             Self::Ndarray => Device::ndarray(),
         }
-    }
-
-    /// The backend's device with autodiff, for training.
-    pub fn autodiff_device(self) -> Device {
-        self.device().autodiff()
     }
 }
 
@@ -131,33 +130,27 @@ pub struct NumericalError {
     pub update: u64,
 }
 
-/// The regression target `r + γ · bootstrap · V(s')`, where bootstrap is 0 after a
-/// terminal transition, and the next state's value is where the algorithms differ:
-pub fn bootstrap_target(
-    algorithm: Algorithm,
-    gamma: f64,
-    rewards: Tensor<2>,
-    bootstrap: Tensor<2>,
-    next_q_target: Tensor<2>,
-    next_q_online: Tensor<2>,
-) -> Tensor<2> {
-    let next_value = if algorithm.double() {
-        next_q_target.gather(1, next_q_online.argmax(1)) // DDQN: online network picks, target rates
+/// The value of the next state in the regression target `r + γ · bootstrap · V(s')`
+/// (bootstrap is 0 after a terminal transition), which is where the algorithms differ.
+pub fn next_state_value(algorithm: Algorithm, next_q_target: &[f32], next_q_online: &[f32]) -> f32 {
+    if algorithm.double() {
+        next_q_target[first_max(next_q_online)] // DDQN: the online network picks, the target rates
     } else {
-        next_q_target.max_dim(1) // DQN: target network picks and rates
-    };
-    rewards + bootstrap * next_value * gamma
+        next_q_target[first_max(next_q_target)] // DQN: the target network picks and rates
+    }
 }
 
-/// The per-transition loss of TD errors `td`.
-pub fn elementwise_loss(loss: Loss, td: Tensor<2>) -> Tensor<2> {
+/// The index of the largest value, the first of equals.
+fn first_max(values: &[f32]) -> usize {
+    (1..values.len()).fold(0, |best, a| if values[a] > values[best] { a } else { best })
+}
+
+/// The loss of one TD error `td` and its derivative with respect to `td`.
+pub fn loss_and_slope(loss: Loss, td: f32) -> (f32, f32) {
     match loss {
-        Loss::Mse => td.square(),
-        Loss::Huber => {
-            let quadratic = td.clone().abs().clamp_max(1.0);
-            let linear = td.abs() - quadratic.clone();
-            quadratic.square() * 0.5 + linear
-        }
+        Loss::Mse => (td * td, 2.0 * td),
+        Loss::Huber if td.abs() <= 1.0 => (0.5 * td * td, td),
+        Loss::Huber => (td.abs() - 0.5, td.signum()),
     }
 }
 
@@ -167,6 +160,7 @@ pub fn elementwise_loss(loss: Loss, td: Tensor<2>) -> Tensor<2> {
 pub struct LearnerState {
     online: Vec<u8>,
     target: Vec<u8>,
+    /// In the trainer's encoding: burn's Adam record, or the fused trainer's moments.
     optimizer: Vec<u8>,
     replay: Replay,
     rng: EnvRng,
@@ -194,12 +188,12 @@ pub struct StateError(String);
 /// Replay, networks and optimiser; [`Learner::update`] is the whole algorithm.
 pub struct Learner {
     config: LearnerConfig,
-    device: Device,
-    online: Option<QNetwork>,
-    target: QNetwork,
-    optimizer: ModuleOptimizer,
+    layout: NetworkLayout,
+    trainer: Box<dyn Trainer>,
     replay: Replay,
     batch: SampledBatch,
+    errors: Vec<f32>,
+    slopes: Vec<f32>,
     rng: EnvRng,
     updates: u64,
     env_steps: u64,
@@ -210,26 +204,40 @@ impl Learner {
     /// config overrides), with weights and sampling drawn from `seed`.
     pub fn new(config: LearnerConfig, layout: &NetworkLayout, seed: u64) -> Self {
         let layout = Self::network_layout(&config, layout);
-        let device = config.backend.autodiff_device();
         let mut rng = rng_from_seed(seed);
-        let online = QNetwork::init(&layout, &mut rng, &device);
-        let target = online.valid();
+        let parameters = initial_parameters(&layout, &mut rng);
+        let trainer: Box<dyn Trainer> = match config.backend {
+            Backend::Fused => Box::new(FusedTrainer::new(&layout, parameters, config.batch_size)),
+            burn => Box::new(BurnTrainer::new(&layout, &parameters, burn.device().autodiff())),
+        };
         let replay = if config.algorithm.prioritized() {
             Replay::prioritized(config.memory_size, layout.inputs, config.per_tau, config.per_beta)
         } else {
             Replay::uniform(config.memory_size, layout.inputs)
         };
+        Self::assemble(config, layout, trainer, replay, rng, 0, 0)
+    }
+
+    fn assemble(
+        config: LearnerConfig,
+        layout: NetworkLayout,
+        trainer: Box<dyn Trainer>,
+        replay: Replay,
+        rng: EnvRng,
+        updates: u64,
+        env_steps: u64,
+    ) -> Self {
         Self {
-            optimizer: AdamConfig::new().init(),
+            errors: vec![0.0; config.batch_size],
+            slopes: vec![0.0; config.batch_size],
             config,
-            device,
-            online: Some(online),
-            target,
+            layout,
+            trainer,
             replay,
             batch: SampledBatch::default(),
             rng,
-            updates: 0,
-            env_steps: 0,
+            updates,
+            env_steps,
         }
     }
 
@@ -244,44 +252,48 @@ impl Learner {
         state: LearnerState,
     ) -> Result<Self, StateError> {
         let layout = Self::network_layout(&config, layout);
-        let device = config.backend.autodiff_device();
-        let network = |bytes: Vec<u8>, device: &Device, which: &str| {
-            QNetwork::from_bytes(&layout, bytes, device)
-                .map_err(|e| StateError(format!("the {which} network does not fit the config: {e}")))
+        let trainer: Box<dyn Trainer> = match config.backend {
+            Backend::Fused => {
+                let parameters = |bytes: Vec<u8>, which: &str| {
+                    QNetwork::from_bytes(&layout, bytes, &Device::flex())
+                        .map(|network| network.parameters())
+                        .map_err(|e| StateError(format!("the {which} network does not fit the config: {e}")))
+                };
+                let online = parameters(state.online, "online")?;
+                let target = parameters(state.target, "target")?;
+                Box::new(
+                    FusedTrainer::restore(&layout, online, target, &state.optimizer, config.batch_size)
+                        .map_err(StateError)?,
+                )
+            }
+            burn => Box::new(
+                BurnTrainer::restore(
+                    &layout,
+                    state.online,
+                    state.target,
+                    state.optimizer,
+                    burn.device().autodiff(),
+                )
+                .map_err(StateError)?,
+            ),
         };
-        let online = network(state.online, &device, "online")?;
-        let target = network(state.target, &device.clone().inner(), "target")?;
-        let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(state.optimizer))
-            .map_err(|e| StateError(format!("the optimiser state is unreadable: {e}")))?;
         state
             .replay
             .check(config.memory_size, layout.inputs, config.algorithm.prioritized())
             .map_err(StateError)?;
-        Ok(Self {
-            optimizer: AdamConfig::new().init().load_record(record),
-            config,
-            device,
-            online: Some(online),
-            target,
-            replay: state.replay,
-            batch: SampledBatch::default(),
-            rng: state.rng,
-            updates: state.updates,
-            env_steps: state.env_steps,
-        })
+        Ok(Self::assemble(config, layout, trainer, state.replay, state.rng, state.updates, state.env_steps))
     }
 
     /// Everything needed to [`Learner::restore`] this learner.
     ///
     /// # Errors
-    /// If burn cannot serialise a network or the optimiser.
+    /// If a network or the optimiser cannot be serialised.
     pub fn state(&self) -> Result<LearnerState, StateError> {
-        let record = |network: &QNetwork| network.to_bytes().map_err(|e| StateError(e.to_string()));
-        let optimizer = self.optimizer.to_record().into_bytes().map_err(|e| StateError(e.to_string()))?;
+        let [online, target] = self.trainer.records(&self.layout).map_err(StateError)?;
         Ok(LearnerState {
-            online: record(self.online())?,
-            target: record(&self.target)?,
-            optimizer: optimizer.to_vec(),
+            online,
+            target,
+            optimizer: self.trainer.optimizer_state().map_err(StateError)?,
             replay: self.replay.clone(),
             rng: self.rng.clone(),
             updates: self.updates,
@@ -294,9 +306,13 @@ impl Learner {
         NetworkLayout { hidden: config.hidden.clone(), dueling: config.algorithm.dueling(), ..layout.clone() }
     }
 
-    /// The online network.
-    pub fn online(&self) -> &QNetwork {
-        self.online.as_ref().expect("the online network is only taken during an update")
+    /// The online network as a burn module (for model files and evaluation).
+    pub fn model(&self) -> QNetwork {
+        QNetwork::from_parameters(
+            &self.layout,
+            &self.trainer.online_parameters(),
+            &self.config.backend.device(),
+        )
     }
 
     /// Gradient steps made.
@@ -333,64 +349,50 @@ impl Learner {
     /// # Errors
     /// If the loss is not finite; the networks are left as they were before the step.
     pub fn update(&mut self) -> Result<UpdateStats, NumericalError> {
-        let n = self.config.batch_size;
+        let (n, actions) = (self.config.batch_size, self.layout.actions);
+        let (algorithm, gamma) = (self.config.algorithm, self.config.gamma as f32);
         self.replay.sample(n, &mut self.rng, &mut self.batch);
-        let online = self.online.take().expect("the online network is present between updates");
         let b = &self.batch;
-        let inputs = online.layout().inputs;
-        let inner = self.device.clone().inner();
-        let matrix = |v: &[f32], cols: usize, device: &Device| {
-            Tensor::<2>::from_data(TensorData::new(v.to_vec(), [v.len() / cols, cols]), device)
-        };
-        let observations = matrix(&b.observations, inputs, &self.device);
-        let next_observations = matrix(&b.next_observations, inputs, &inner);
-        let actions = Tensor::<2, Int>::from_data(TensorData::new(b.actions.clone(), [n, 1]), &self.device);
-
-        // One forward pass over s and s' together: the s half is trained, the s' half
-        // only picks DDQN's next action (DQN ignores it).
-        let q = online.forward(Tensor::cat(vec![observations, next_observations.clone().autodiff()], 0));
-        let q_taken = q.clone().slice(0..n).gather(1, actions);
-        let next_q_target = self.target.forward(next_observations);
-        let next_q_online = q.slice(n..2 * n).inner();
-        let target = bootstrap_target(
-            self.config.algorithm,
-            self.config.gamma,
-            matrix(&b.rewards, 1, &inner),
-            matrix(&b.bootstrap, 1, &inner),
-            next_q_target,
-            next_q_online,
-        );
-        let td = q_taken - target;
-        let elementwise = elementwise_loss(self.config.loss, td.clone());
-        let loss = (elementwise * matrix(&b.weights, 1, &inner)).mean();
-        let loss_value = loss.clone().inner().into_scalar::<f32>();
-        if !loss_value.is_finite() {
-            self.online = Some(online);
-            return Err(NumericalError { loss: loss_value, update: self.updates });
+        let q = self.trainer.evaluate(b, algorithm.double());
+        fn row(values: &[f32], width: usize, i: usize) -> &[f32] {
+            &values[i * width..(i + 1) * width]
+        }
+        let mut loss = 0.0;
+        for i in 0..n {
+            // DQN's evaluation has no Q_online(s') rows; next_state_value ignores them.
+            let next_online = if algorithm.double() { row(q.online, actions, n + i) } else { &[] };
+            let next_value = next_state_value(algorithm, row(q.next_target, actions, i), next_online);
+            let target = b.rewards[i] + gamma * b.bootstrap[i] * next_value;
+            let taken = usize::try_from(b.actions[i]).expect("actions are indices");
+            let td = row(q.online, actions, i)[taken] - target;
+            let (value, slope) = loss_and_slope(self.config.loss, td);
+            loss += b.weights[i] * value;
+            self.errors[i] = td;
+            self.slopes[i] = b.weights[i] * slope / n as f32;
+        }
+        let loss = loss / n as f32;
+        if !loss.is_finite() {
+            return Err(NumericalError { loss, update: self.updates });
         }
         if self.replay.prioritization().is_some() {
-            let errors: Vec<f32> = td.inner().into_data().iter::<f32>().collect();
-            self.replay.update_priorities(&self.batch.indices, &errors);
+            self.replay.update_priorities(&self.batch.indices, &self.errors);
         }
-        let gradients = GradientsParams::from_grads(loss.backward(), &online);
-        let online = self.optimizer.step(self.config.learning_rate, online, gradients);
+        self.trainer.descend(&self.batch.actions, &self.slopes, self.config.learning_rate);
         self.updates += 1;
         if self.updates.is_multiple_of(self.config.target_update) {
-            self.target = online.valid();
+            self.trainer.copy_target();
         }
-        self.online = Some(online);
-        Ok(UpdateStats { loss: loss_value })
+        Ok(UpdateStats { loss })
     }
 
     /// The online weights for the actors.
     pub fn snapshot(&self, version: u64) -> WeightSnapshot {
-        let online = self.online();
         WeightSnapshot {
             version,
             learner_updates: self.updates,
             env_steps: self.env_steps,
-            layout: online.layout().clone(),
-            parameters: online.parameters(),
+            layout: self.layout.clone(),
+            parameters: self.trainer.online_parameters(),
         }
     }
 }
@@ -399,39 +401,36 @@ impl Learner {
 mod tests {
     use super::*;
 
-    fn tensor(rows: &[&[f32]]) -> Tensor<2> {
-        let cols = rows[0].len();
-        let values: Vec<f32> = rows.iter().flat_map(|r| r.iter().copied()).collect();
-        Tensor::from_data(TensorData::new(values, [rows.len(), cols]), &Device::flex())
-    }
-
-    fn values(t: Tensor<2>) -> Vec<f32> {
-        t.into_data().iter::<f32>().collect()
-    }
-
     #[test]
-    fn dqn_and_ddqn_targets_on_a_hand_made_batch() {
-        let next_q_target = || tensor(&[&[1.0, 5.0, 2.0], &[4.0, 0.0, 3.0]]);
-        let next_q_online = || tensor(&[&[0.0, 1.0, 9.0], &[7.0, 8.0, 6.0]]);
-        let rewards = || tensor(&[&[1.0], &[2.0]]);
-        // The second transition terminated: no bootstrap.
-        let bootstrap = || tensor(&[&[1.0], &[0.0]]);
-        let target =
-            |a| values(bootstrap_target(a, 0.5, rewards(), bootstrap(), next_q_target(), next_q_online()));
+    fn dqn_and_ddqn_next_values_on_hand_made_q() {
+        let next_q_target = [1.0, 5.0, 2.0];
+        let next_q_online = [0.0, 1.0, 9.0];
         // DQN: the target network's max, 5.
-        assert_eq!(target(Algorithm::Dqn), [1.0 + 0.5 * 5.0, 2.0]);
+        assert_eq!(next_state_value(Algorithm::Dqn, &next_q_target, &next_q_online), 5.0);
         // DDQN: the online network picks action 2, which the target network rates 2.
         for double in [Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per] {
-            assert_eq!(target(double), [1.0 + 0.5 * 2.0, 2.0]);
+            assert_eq!(next_state_value(double, &next_q_target, &next_q_online), 2.0);
         }
+        // Ties go to the first action.
+        assert_eq!(next_state_value(Algorithm::Ddqn, &next_q_target, &[3.0, 3.0, 1.0]), 1.0);
     }
 
     #[test]
-    fn losses_on_hand_made_errors() {
-        let td = || tensor(&[&[0.5], &[-2.0]]);
-        assert_eq!(values(elementwise_loss(Loss::Mse, td())), [0.25, 4.0]);
-        // Huber: quadratic within 1, linear beyond.
-        assert_eq!(values(elementwise_loss(Loss::Huber, td())), [0.125, 1.5]);
+    fn losses_and_slopes_on_hand_made_errors() {
+        assert_eq!(loss_and_slope(Loss::Mse, 0.5), (0.25, 1.0));
+        assert_eq!(loss_and_slope(Loss::Mse, -2.0), (4.0, -4.0));
+        // Huber: quadratic within 1, linear beyond, continuous at 1.
+        assert_eq!(loss_and_slope(Loss::Huber, 0.5), (0.125, 0.5));
+        assert_eq!(loss_and_slope(Loss::Huber, -2.0), (1.5, -1.0));
+        assert_eq!(loss_and_slope(Loss::Huber, 1.0), (0.5, 1.0));
+        // Each slope is the loss's derivative.
+        for loss in [Loss::Mse, Loss::Huber] {
+            for td in [-3.0f32, -0.7, 0.2, 1.6] {
+                let h = 1e-3;
+                let numeric = (loss_and_slope(loss, td + h).0 - loss_and_slope(loss, td - h).0) / (2.0 * h);
+                assert!((numeric - loss_and_slope(loss, td).1).abs() < 1e-2, "{loss:?} at {td}");
+            }
+        }
     }
 
     fn config(algorithm: Algorithm) -> LearnerConfig {
@@ -446,8 +445,14 @@ mod tests {
             per_tau: 0.7,
             per_beta: 0.5,
             hidden: vec![8],
-            backend: Backend::Flex,
+            backend: Backend::Fused,
         }
+    }
+
+    const BACKENDS: [Backend; 2] = [Backend::Fused, Backend::Flex];
+
+    fn on(backend: Backend, algorithm: Algorithm) -> LearnerConfig {
+        LearnerConfig { backend, ..config(algorithm) }
     }
 
     fn layout() -> NetworkLayout {
@@ -464,20 +469,59 @@ mod tests {
     }
 
     fn target_parameters(learner: &Learner) -> Vec<f32> {
-        learner.target.parameters()
+        learner.trainer.target_parameters()
+    }
+
+    fn online_parameters(learner: &Learner) -> Vec<f32> {
+        learner.trainer.online_parameters()
+    }
+
+    /// The fused trainer makes burn's updates: the same losses and, after several Adam
+    /// steps, the same parameters to rounding, for every algorithm and loss (Duelling
+    /// exercises the two-stream backward pass, PER the importance weights), with layers of
+    /// each of the fused trainer's three shapes (2 → 20 few inputs, 20 → 18 gemm, 18 → 3
+    /// and everything of the 8, 6 network few outputs).
+    #[test]
+    fn fused_and_burn_trainers_make_the_same_updates() {
+        let cases = [Algorithm::Dqn, Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per]
+            .into_iter()
+            .flat_map(|algorithm| [Loss::Mse, Loss::Huber].map(|loss| (algorithm, loss)))
+            .flat_map(|(algorithm, loss)| [vec![8, 6], vec![20, 18]].map(|hidden| (algorithm, loss, hidden)));
+        for (algorithm, loss, hidden) in cases {
+            {
+                let mut learners = [Backend::Fused, Backend::Flex].map(|backend| {
+                    let config = LearnerConfig { loss, hidden: hidden.clone(), ..on(backend, algorithm) };
+                    let mut learner = Learner::new(config, &layout(), 9);
+                    learner.observe(&transitions());
+                    learner
+                });
+                for update in 0..6 {
+                    let [fused, burn] = learners.each_mut().map(|l| l.update().unwrap().loss);
+                    let case = format!("{algorithm:?} {loss:?} {hidden:?} update {update}");
+                    assert!((fused - burn).abs() <= 1e-5 * burn.abs().max(1.0), "{case}: {fused} vs {burn}");
+                }
+                let [fused, burn] = learners.each_ref().map(online_parameters);
+                let largest = fused.iter().zip(&burn).map(|(f, b)| (f - b).abs()).fold(0.0, f32::max);
+                assert!(largest < 1e-5, "{algorithm:?} {loss:?} {hidden:?}: parameters differ by {largest}");
+                assert_eq!(learners[0].model().parameters(), fused, "the model holds the trained parameters");
+            }
+        }
     }
 
     #[test]
     fn the_target_network_is_a_hard_copy_every_n_updates() {
-        for algorithm in [Algorithm::Dqn, Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per] {
-            let mut learner = Learner::new(config(algorithm), &layout(), 1);
+        for (algorithm, backend) in [Algorithm::Dqn, Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per]
+            .into_iter()
+            .zip(BACKENDS.iter().cycle())
+        {
+            let mut learner = Learner::new(on(*backend, algorithm), &layout(), 1);
             learner.observe(&transitions());
             assert!(learner.ready());
             let initial = target_parameters(&learner);
-            assert_eq!(initial, learner.online().parameters());
+            assert_eq!(initial, online_parameters(&learner));
             for update in 1..=3 {
                 learner.update().unwrap();
-                let online = learner.online().parameters();
+                let online = online_parameters(&learner);
                 assert_ne!(online, initial, "{algorithm:?} update {update} changed nothing");
                 if update < 3 {
                     assert_eq!(target_parameters(&learner), initial, "{algorithm:?} copied early");
@@ -504,8 +548,11 @@ mod tests {
     /// came back.
     #[test]
     fn a_restored_learner_continues_exactly() {
-        for algorithm in [Algorithm::Dqn, Algorithm::Per] {
-            let mut original = Learner::new(config(algorithm), &layout(), 6);
+        for (algorithm, backend) in
+            [Algorithm::Dqn, Algorithm::Per].into_iter().flat_map(|a| BACKENDS.map(|b| (a, b)))
+        {
+            let config = || on(backend, algorithm);
+            let mut original = Learner::new(config(), &layout(), 6);
             original.observe(&transitions());
             for _ in 0..4 {
                 original.update().unwrap();
@@ -513,11 +560,15 @@ mod tests {
             let bytes = postcard::to_allocvec(&original.state().unwrap()).unwrap();
             let state: LearnerState = postcard::from_bytes(&bytes).unwrap();
             assert_eq!((state.updates(), state.env_steps()), (4, 16));
-            let mut restored = Learner::restore(config(algorithm), &layout(), state).unwrap();
+            let mut restored = Learner::restore(config(), &layout(), state).unwrap();
             for _ in 0..4 {
-                assert_eq!(restored.update().unwrap(), original.update().unwrap(), "{algorithm:?}");
+                assert_eq!(
+                    restored.update().unwrap(),
+                    original.update().unwrap(),
+                    "{algorithm:?} {backend:?}"
+                );
             }
-            assert_eq!(restored.online().parameters(), original.online().parameters());
+            assert_eq!(online_parameters(&restored), online_parameters(&original));
             assert_eq!(target_parameters(&restored), target_parameters(&original));
         }
     }
@@ -533,6 +584,12 @@ mod tests {
         larger.memory_size = 65;
         assert!(refusal(larger).contains("the config asks for 65"), "{}", refusal(config(Algorithm::Ddqn)));
         assert!(refusal(config(Algorithm::Per)).contains("asks for PER"));
+        // One trainer's optimiser state is no other's.
+        let burn_state = Learner::new(on(Backend::Flex, Algorithm::Ddqn), &layout(), 1).state().unwrap();
+        let error = Learner::restore(config(Algorithm::Ddqn), &layout(), burn_state).err().unwrap();
+        assert!(error.to_string().contains("Adam state"), "{error}");
+        let error = Learner::restore(on(Backend::Flex, Algorithm::Ddqn), &layout(), state()).err().unwrap();
+        assert!(error.to_string().contains("optimiser state is unreadable"), "{error}");
     }
 
     #[test]

@@ -16,15 +16,24 @@
 //! the target network), whether the network duels, and whether replay is prioritised
 //! (which adds importance weights to the loss and feeds TD errors back as priorities).
 //! The two lines that differ between DQN and DDQN stand side by side in
-//! [`bootstrap_target`], which [`Learner::update`] calls.
+//! [`next_state_value`], which [`Learner::update`] calls.
+//!
+//! Design decision: the update computes targets, the loss and its slopes itself, from
+//! plain Q-values; what computes those Q-values and steps down the slopes is a trainer
+//! behind one small trait, chosen by [`Backend`]: the fused trainer (the learner's own
+//! forward and backward passes, the fast default) or burn's autodiff on Flex or NdArray
+//! (the reference the fused one is tested against).
 
+mod fused;
 mod learner;
+mod matmul;
 mod network;
 mod replay;
+mod trainer;
 
 pub use learner::{
     Algorithm, Backend, Learner, LearnerConfig, LearnerState, Loss, NumericalError, StateError, UpdateStats,
-    bootstrap_target, elementwise_loss,
+    loss_and_slope, next_state_value,
 };
-pub use network::QNetwork;
+pub use network::{QNetwork, initial_parameters};
 pub use replay::{Prioritized, Replay, SampledBatch, SumTree};

@@ -11,6 +11,17 @@ use envs::EnvRng;
 use protocol::NetworkLayout;
 use rand::RngExt;
 
+/// PyTorch's default initialisation (weights and biases uniform in ±1/√fan_in), flat in
+/// the order of [`NetworkLayout`], drawn from `rng` so a seed fixes it whatever else runs.
+pub fn initial_parameters(layout: &NetworkLayout, rng: &mut EnvRng) -> Vec<f32> {
+    let mut parameters = Vec::with_capacity(layout.parameter_count());
+    for (inputs, outputs) in layout.linear_layers() {
+        let bound = 1.0 / (inputs as f32).sqrt();
+        parameters.extend((0..inputs * outputs + outputs).map(|_| rng.random_range(-bound..bound)));
+    }
+    parameters
+}
+
 /// A Q-network: `layers` in the parameter order of [`NetworkLayout`], applied to
 /// `(x - offset) * scale`.
 #[derive(Module, Debug)]
@@ -25,15 +36,9 @@ pub struct QNetwork {
 }
 
 impl QNetwork {
-    /// A network with PyTorch's default initialisation (weights and biases uniform in
-    /// ±1/√fan_in), drawn from `rng` so a seed fixes it whatever else runs.
+    /// A network with [`initial_parameters`].
     pub fn init(layout: &NetworkLayout, rng: &mut EnvRng, device: &Device) -> Self {
-        let mut parameters = Vec::with_capacity(layout.parameter_count());
-        for (inputs, outputs) in layout.linear_layers() {
-            let bound = 1.0 / (inputs as f32).sqrt();
-            parameters.extend((0..inputs * outputs + outputs).map(|_| rng.random_range(-bound..bound)));
-        }
-        Self::from_parameters(layout, &parameters, device)
+        Self::from_parameters(layout, &initial_parameters(layout, rng), device)
     }
 
     /// The network whose flat parameters (in the order of [`NetworkLayout`]) are `parameters`.

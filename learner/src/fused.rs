@@ -1,0 +1,562 @@
+//! The fused trainer: the Q-network's forward pass, its backward pass derived by hand,
+//! and Adam, over one flat parameter vector and buffers allocated once. A gradient step
+//! is a dozen matrix products and a few loops over contiguous memory, where burn's
+//! autodiff issues a few hundred tensor operations, each with its own allocation and
+//! dispatch. The tests check it against burn's autodiff, update for update.
+
+use protocol::NetworkLayout;
+use serde::{Deserialize, Serialize};
+
+use crate::matmul::{Matrix, multiply};
+use crate::replay::SampledBatch;
+use crate::trainer::{Evaluation, Trainer};
+
+/// A layer with at most this many outputs (actions) or inputs (observation values) is
+/// computed row by row: gemm's packing and microkernels waste most of their work on a
+/// dimension of 2 or 3.
+const NARROW: usize = 16;
+
+/// How a layer's products are computed.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Shape {
+    /// Few outputs: dot products with output-major (transposed) weights.
+    NarrowOutput,
+    /// Few inputs: one scaled weight row added per input.
+    NarrowInput,
+    /// gemm.
+    Wide,
+}
+
+/// One linear layer: where its parameters are in the flat vector, what it reads.
+#[derive(Clone, Copy, Debug)]
+struct Layer {
+    inputs: usize,
+    outputs: usize,
+    /// Offset of the `inputs × outputs` weights (row-major, as burn's `Linear`); the bias
+    /// follows them.
+    offset: usize,
+    /// The layer whose output this one reads; `None` for the scaled observation.
+    source: Option<usize>,
+    /// Whether a ReLU follows: every layer but a stream's last.
+    relu: bool,
+    shape: Shape,
+}
+
+impl Layer {
+    fn weights<'a>(&self, parameters: &'a [f32]) -> &'a [f32] {
+        &parameters[self.offset..self.offset + self.inputs * self.outputs]
+    }
+
+    fn bias<'a>(&self, parameters: &'a [f32]) -> &'a [f32] {
+        let start = self.offset + self.inputs * self.outputs;
+        &parameters[start..start + self.outputs]
+    }
+}
+
+/// The network of a [`NetworkLayout`] as a graph of layers in parameter order, each
+/// reading an earlier one, so a reverse walk meets every layer after all its readers.
+#[derive(Clone, Debug)]
+struct Graph {
+    layers: Vec<Layer>,
+    inputs: usize,
+    actions: usize,
+    /// The layers giving V and A of a duelling network; a plain network's Q is its last layer.
+    dueling: Option<(usize, usize)>,
+    input_offset: Vec<f32>,
+    input_scale: Vec<f32>,
+    arch: pulp::Arch,
+}
+
+/// The outputs of every layer for up to `capacity` rows, and Q when it is computed from two.
+#[derive(Clone, Debug)]
+struct Pass {
+    outputs: Vec<Vec<f32>>,
+    q: Vec<f32>,
+    /// The weights of narrow-output layers, output-major.
+    transposed: Vec<Vec<f32>>,
+}
+
+impl Graph {
+    fn new(layout: &NetworkLayout) -> Self {
+        let depth = layout.hidden.len();
+        let shapes = layout.linear_layers();
+        let last = shapes.len() - 1;
+        let mut offset = 0;
+        let layers = shapes
+            .iter()
+            .enumerate()
+            .map(|(l, &(inputs, outputs))| {
+                let source = match l {
+                    0 => None,
+                    // The advantage stream reads the shared layer, as the value stream does.
+                    l if layout.dueling && l == 1 + depth => Some(0),
+                    l => Some(l - 1),
+                };
+                let relu = l != last && !(layout.dueling && l == depth);
+                let shape = if outputs <= NARROW {
+                    Shape::NarrowOutput
+                } else if inputs <= NARROW {
+                    Shape::NarrowInput
+                } else {
+                    Shape::Wide
+                };
+                let layer = Layer { inputs, outputs, offset, source, relu, shape };
+                offset += inputs * outputs + outputs;
+                layer
+            })
+            .collect();
+        Self {
+            layers,
+            inputs: layout.inputs,
+            actions: layout.actions,
+            dueling: layout.dueling.then_some((depth, last)),
+            input_offset: layout.input_offset.clone(),
+            input_scale: layout.input_scale.clone(),
+            arch: pulp::Arch::new(),
+        }
+    }
+
+    fn pass(&self, capacity: usize) -> Pass {
+        Pass {
+            outputs: self.layers.iter().map(|layer| vec![0.0; capacity * layer.outputs]).collect(),
+            q: vec![0.0; if self.dueling.is_some() { capacity * self.actions } else { 0 }],
+            transposed: self
+                .layers
+                .iter()
+                .map(|layer| {
+                    vec![
+                        0.0;
+                        if layer.shape == Shape::NarrowOutput { layer.inputs * layer.outputs } else { 0 }
+                    ]
+                })
+                .collect(),
+        }
+    }
+
+    /// Writes `(observation - offset) * scale`, row by row, into `out`.
+    fn scale(&self, observations: &[f32], out: &mut [f32]) {
+        for (row, scaled) in observations.chunks_exact(self.inputs).zip(out.chunks_exact_mut(self.inputs)) {
+            for (k, (x, s)) in row.iter().zip(scaled.iter_mut()).enumerate() {
+                *s = (x - self.input_offset[k]) * self.input_scale[k];
+            }
+        }
+    }
+
+    /// Every layer's output for the first `rows` rows of `input` (scaled observations).
+    fn forward(&self, parameters: &[f32], input: &[f32], rows: usize, pass: &mut Pass) {
+        self.arch.dispatch(Forward { graph: self, parameters, input, rows, pass });
+    }
+
+    #[inline(always)]
+    fn forward_body(&self, parameters: &[f32], input: &[f32], rows: usize, pass: &mut Pass) {
+        {
+            {
+                for (l, layer) in self.layers.iter().enumerate() {
+                    let (done, rest) = pass.outputs.split_at_mut(l);
+                    let y = &mut rest[0][..rows * layer.outputs];
+                    let x = match layer.source {
+                        None => &input[..rows * layer.inputs],
+                        Some(s) => &done[s][..rows * layer.inputs],
+                    };
+                    let (weights, bias) = (layer.weights(parameters), layer.bias(parameters));
+                    let (outputs, inputs) = (layer.outputs, layer.inputs);
+                    match layer.shape {
+                        Shape::NarrowOutput => {
+                            let transposed = &mut pass.transposed[l];
+                            transpose(weights, inputs, outputs, transposed);
+                            for (y, x) in y.chunks_exact_mut(outputs).zip(x.chunks_exact(inputs)) {
+                                for ((y, w), b) in y.iter_mut().zip(transposed.chunks_exact(inputs)).zip(bias)
+                                {
+                                    *y = b + dot(x, w);
+                                }
+                            }
+                        }
+                        Shape::NarrowInput => {
+                            for (y, x) in y.chunks_exact_mut(outputs).zip(x.chunks_exact(inputs)) {
+                                y.copy_from_slice(bias);
+                                for (&x, w) in x.iter().zip(weights.chunks_exact(outputs)) {
+                                    axpy(y, x, w);
+                                }
+                            }
+                        }
+                        Shape::Wide => {
+                            for row in y.chunks_exact_mut(outputs) {
+                                row.copy_from_slice(bias);
+                            }
+                            let weights = Matrix::rows(weights, inputs, outputs);
+                            multiply(y, Matrix::rows(x, rows, inputs), weights, true);
+                        }
+                    }
+                    if layer.relu {
+                        y.iter_mut().for_each(|v| *v = v.max(0.0));
+                    }
+                }
+                if let Some((value, advantage)) = self.dueling {
+                    let a = self.actions;
+                    let rows_of = |l: usize| {
+                        pass.outputs[l][..rows * self.layers[l].outputs].chunks_exact(self.layers[l].outputs)
+                    };
+                    let streams = rows_of(value).zip(rows_of(advantage));
+                    for (q, (v, adv)) in pass.q[..rows * a].chunks_exact_mut(a).zip(streams) {
+                        let mean = adv.iter().sum::<f32>() / a as f32;
+                        for (q, adv) in q.iter_mut().zip(adv) {
+                            *q = v[0] + adv - mean;
+                        }
+                    }
+                }
+            }
+        }
+    }
+
+    /// Q-values `[rows × actions]` of the last forward pass.
+    fn q<'a>(&self, pass: &'a Pass, rows: usize) -> &'a [f32] {
+        match self.dueling {
+            Some(_) => &pass.q[..rows * self.actions],
+            None => &pass.outputs[self.layers.len() - 1][..rows * self.actions],
+        }
+    }
+
+    /// Writes into `deltas` the derivative of the loss with respect to the network's
+    /// output layers, given `slopes[i]` = dL/dQ(s_i, a_i) (Q of other actions does not
+    /// enter the loss).
+    #[inline(always)]
+    fn seed_output_deltas(&self, actions: &[i64], slopes: &[f32], deltas: &mut [Vec<f32>]) {
+        let (a, n) = (self.actions, slopes.len());
+        let taken = |i: usize| usize::try_from(actions[i]).expect("actions are indices");
+        match self.dueling {
+            None => {
+                let out = &mut deltas[self.layers.len() - 1][..n * a];
+                out.fill(0.0);
+                for (i, &slope) in slopes.iter().enumerate() {
+                    out[i * a + taken(i)] = slope;
+                }
+            }
+            // Q = V + A - mean(A): dV = Σ_a dQ, dA = dQ - mean(dQ).
+            Some((value, advantage)) => {
+                deltas[value][..n].copy_from_slice(slopes);
+                let out = &mut deltas[advantage][..n * a];
+                for (i, (row, &slope)) in out.chunks_exact_mut(a).zip(slopes).enumerate() {
+                    row.fill(-slope / a as f32);
+                    row[taken(i)] += slope;
+                }
+            }
+        }
+    }
+
+    /// The gradient of the loss with respect to every parameter, from the first `rows`
+    /// rows of the last forward pass and the output deltas of [`Graph::seed_output_deltas`].
+    #[inline(always)]
+    fn backward(&self, backward: Backward<'_>, rows: usize, gradient: &mut [f32]) {
+        let Backward { parameters, input, pass, deltas, written, scratch } = backward;
+        written.fill(false);
+        match self.dueling {
+            Some((value, advantage)) => (written[value], written[advantage]) = (true, true),
+            None => written[self.layers.len() - 1] = true,
+        }
+        {
+            {
+                for (l, layer) in self.layers.iter().enumerate().rev() {
+                    debug_assert!(written[l], "layer {l} feeds the output");
+                    let (before, rest) = deltas.split_at_mut(l);
+                    let delta = &mut rest[0][..rows * layer.outputs];
+                    // Every reader of this layer has added its part: dL/dy becomes dL/d(pre-ReLU).
+                    if layer.relu {
+                        for (d, y) in delta.iter_mut().zip(&pass.outputs[l]) {
+                            *d = if *y > 0.0 { *d } else { 0.0 };
+                        }
+                    }
+                    let x = match layer.source {
+                        None => &input[..rows * layer.inputs],
+                        Some(s) => &pass.outputs[s][..rows * layer.inputs],
+                    };
+                    let (inputs, outputs) = (layer.inputs, layer.outputs);
+                    let (weight_gradient, rest) = gradient[layer.offset..].split_at_mut(inputs * outputs);
+                    let deltas_by_row = delta.chunks_exact(outputs);
+                    match layer.shape {
+                        Shape::NarrowOutput => {
+                            // Output-major sums over rows; a zero delta (the actions not taken) adds nothing.
+                            let sums = &mut scratch[..inputs * outputs];
+                            sums.fill(0.0);
+                            for (d, x) in deltas_by_row.clone().zip(x.chunks_exact(inputs)) {
+                                for (&d, sum) in d.iter().zip(sums.chunks_exact_mut(inputs)) {
+                                    if d != 0.0 {
+                                        axpy(sum, d, x);
+                                    }
+                                }
+                            }
+                            transpose(sums, outputs, inputs, weight_gradient);
+                        }
+                        Shape::NarrowInput => {
+                            weight_gradient.fill(0.0);
+                            for (d, x) in deltas_by_row.clone().zip(x.chunks_exact(inputs)) {
+                                for (&x, g) in x.iter().zip(weight_gradient.chunks_exact_mut(outputs)) {
+                                    axpy(g, x, d);
+                                }
+                            }
+                        }
+                        Shape::Wide => {
+                            let delta = Matrix::rows(delta, rows, outputs);
+                            multiply(weight_gradient, Matrix::rows(x, rows, inputs).t(), delta, false);
+                        }
+                    }
+                    let bias_gradient = &mut rest[..outputs];
+                    bias_gradient.fill(0.0);
+                    for d in deltas_by_row.clone() {
+                        axpy(bias_gradient, 1.0, d);
+                    }
+                    let Some(s) = layer.source else { continue };
+                    let input_delta = &mut before[s][..rows * inputs];
+                    if layer.shape == Shape::NarrowOutput {
+                        if !written[s] {
+                            input_delta.fill(0.0);
+                        }
+                        let transposed = &pass.transposed[l];
+                        for (dx, d) in input_delta.chunks_exact_mut(inputs).zip(deltas_by_row) {
+                            for (&d, w) in d.iter().zip(transposed.chunks_exact(inputs)) {
+                                if d != 0.0 {
+                                    axpy(dx, d, w);
+                                }
+                            }
+                        }
+                    } else {
+                        let weights = Matrix::rows(layer.weights(parameters), inputs, outputs);
+                        multiply(input_delta, Matrix::rows(delta, rows, outputs), weights.t(), written[s]);
+                    }
+                    written[s] = true;
+                }
+            }
+        }
+    }
+}
+
+/// A forward pass compiled for the machine's vector instructions (AVX2 and FMA where
+/// present): pulp runs `with_simd` inside a function with those target features, and
+/// everything it calls is `#[inline(always)]` so the loops are compiled there.
+struct Forward<'a> {
+    graph: &'a Graph,
+    parameters: &'a [f32],
+    input: &'a [f32],
+    rows: usize,
+    pass: &'a mut Pass,
+}
+
+impl pulp::WithSimd for Forward<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        self.graph.forward_body(self.parameters, self.input, self.rows, self.pass);
+    }
+}
+
+/// A backward pass and Adam's step, compiled as [`Forward`] is.
+struct Descend<'a> {
+    trainer: &'a mut FusedTrainer,
+    actions: &'a [i64],
+    slopes: &'a [f32],
+    learning_rate: f32,
+}
+
+impl pulp::WithSimd for Descend<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _: S) {
+        let Self { trainer: t, actions, slopes, learning_rate } = self;
+        t.graph.seed_output_deltas(actions, slopes, &mut t.deltas);
+        let backward = Backward {
+            parameters: &t.online,
+            input: &t.input,
+            pass: &t.online_pass,
+            deltas: &mut t.deltas,
+            written: &mut t.written,
+            scratch: &mut t.scratch,
+        };
+        t.graph.backward(backward, slopes.len(), &mut t.gradient);
+        t.adam.step(&mut t.online, &t.gradient, learning_rate);
+    }
+}
+
+/// `y += a · x`.
+#[inline(always)]
+fn axpy(y: &mut [f32], a: f32, x: &[f32]) {
+    y.iter_mut().zip(x).for_each(|(y, x)| *y += a * x);
+}
+
+/// `a · b` with eight partial sums, which the compiler turns into vector instructions.
+#[inline(always)]
+fn dot(a: &[f32], b: &[f32]) -> f32 {
+    const LANES: usize = 8;
+    let mut partial = [0.0f32; LANES];
+    let (a_chunks, b_chunks) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
+    let tail: f32 = a_chunks.remainder().iter().zip(b_chunks.remainder()).map(|(x, y)| x * y).sum();
+    for (x, y) in a_chunks.zip(b_chunks) {
+        for k in 0..LANES {
+            partial[k] += x[k] * y[k];
+        }
+    }
+    partial.iter().sum::<f32>() + tail
+}
+
+/// Writes the transpose of the row-major `rows × cols` matrix `from` into `to`.
+#[inline(always)]
+fn transpose(from: &[f32], rows: usize, cols: usize, to: &mut [f32]) {
+    for (i, row) in from[..rows * cols].chunks_exact(cols).enumerate() {
+        for (j, &v) in row.iter().enumerate() {
+            to[j * rows + i] = v;
+        }
+    }
+}
+
+/// What a backward pass reads, and the scratch it writes.
+struct Backward<'a> {
+    parameters: &'a [f32],
+    input: &'a [f32],
+    pass: &'a Pass,
+    deltas: &'a mut [Vec<f32>],
+    written: &'a mut [bool],
+    /// Room for one layer's weights.
+    scratch: &'a mut [f32],
+}
+
+/// burn's `AdamConfig` defaults, which its backends train with.
+const BETA_1: f32 = 0.9;
+const BETA_2: f32 = 0.999;
+const EPSILON: f32 = 1e-5;
+
+/// Adam's moments, updated with burn's arithmetic (its bias correction folded into the
+/// step size, ε scaled by the second moment's correction).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+struct Adam {
+    time: i32,
+    first_moment: Vec<f32>,
+    second_moment: Vec<f32>,
+}
+
+impl Adam {
+    fn new(parameters: usize) -> Self {
+        Self { time: 0, first_moment: vec![0.0; parameters], second_moment: vec![0.0; parameters] }
+    }
+
+    #[inline(always)]
+    fn step(&mut self, parameters: &mut [f32], gradient: &[f32], learning_rate: f32) {
+        self.time += 1;
+        let correction_2 = (1.0 - BETA_2.powi(self.time)).sqrt();
+        let step = learning_rate * correction_2 / (1.0 - BETA_1.powi(self.time));
+        let epsilon = EPSILON * correction_2;
+        let moments = self.first_moment.iter_mut().zip(self.second_moment.iter_mut());
+        for ((p, g), (m, v)) in parameters.iter_mut().zip(gradient).zip(moments) {
+            *m = *m * BETA_1 + g * (1.0 - BETA_1);
+            *v = *v * BETA_2 + g * g * (1.0 - BETA_2);
+            *p -= step * *m / (v.sqrt() + epsilon);
+        }
+    }
+}
+
+/// Online and target parameters, Adam, and the buffers of one batch size.
+pub(crate) struct FusedTrainer {
+    graph: Graph,
+    online: Vec<f32>,
+    target: Vec<f32>,
+    gradient: Vec<f32>,
+    adam: Adam,
+    /// Scaled s, then scaled s', `2 × batch` rows.
+    input: Vec<f32>,
+    online_pass: Pass,
+    target_pass: Pass,
+    deltas: Vec<Vec<f32>>,
+    written: Vec<bool>,
+    scratch: Vec<f32>,
+}
+
+impl FusedTrainer {
+    /// A trainer whose online and target networks both start at `parameters`.
+    pub(crate) fn new(layout: &NetworkLayout, parameters: Vec<f32>, batch_size: usize) -> Self {
+        let adam = Adam::new(parameters.len());
+        Self::with_state(layout, parameters.clone(), parameters, adam, batch_size)
+    }
+
+    /// A trainer resumed from its parameters and the bytes of [`Trainer::optimizer_state`].
+    pub(crate) fn restore(
+        layout: &NetworkLayout,
+        online: Vec<f32>,
+        target: Vec<f32>,
+        optimizer: &[u8],
+        batch_size: usize,
+    ) -> Result<Self, String> {
+        let adam: Adam =
+            postcard::from_bytes(optimizer).map_err(|e| format!("unreadable Adam state: {e}"))?;
+        if adam.first_moment.len() != online.len() || adam.second_moment.len() != online.len() {
+            return Err(format!(
+                "Adam state for {} parameters, the network has {}",
+                adam.first_moment.len(),
+                online.len()
+            ));
+        }
+        Ok(Self::with_state(layout, online, target, adam, batch_size))
+    }
+
+    fn with_state(
+        layout: &NetworkLayout,
+        online: Vec<f32>,
+        target: Vec<f32>,
+        adam: Adam,
+        batch_size: usize,
+    ) -> Self {
+        let graph = Graph::new(layout);
+        Self {
+            gradient: vec![0.0; online.len()],
+            input: vec![0.0; 2 * batch_size * graph.inputs],
+            online_pass: graph.pass(2 * batch_size),
+            target_pass: graph.pass(batch_size),
+            deltas: graph.layers.iter().map(|layer| vec![0.0; batch_size * layer.outputs]).collect(),
+            written: vec![false; graph.layers.len()],
+            scratch: vec![
+                0.0;
+                graph.layers.iter().map(|layer| layer.inputs * layer.outputs).max().unwrap_or(0)
+            ],
+            graph,
+            online,
+            target,
+            adam,
+        }
+    }
+}
+
+impl Trainer for FusedTrainer {
+    fn evaluate(&mut self, batch: &SampledBatch, double: bool) -> Evaluation<'_> {
+        let (n, inputs) = (batch.len(), self.graph.inputs);
+        let (current, next) = self.input.split_at_mut(n * inputs);
+        self.graph.scale(&batch.observations, current);
+        self.graph.scale(&batch.next_observations, &mut next[..n * inputs]);
+        // s and s' stacked: one pass gives Q(s) to train and DDQN's Q_online(s').
+        let rows = if double { 2 * n } else { n };
+        self.graph.forward(&self.online, &self.input, rows, &mut self.online_pass);
+        self.graph.forward(&self.target, &self.input[n * inputs..], n, &mut self.target_pass);
+        Evaluation {
+            online: self.graph.q(&self.online_pass, rows),
+            next_target: self.graph.q(&self.target_pass, n),
+        }
+    }
+
+    fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64) {
+        let arch = self.graph.arch;
+        arch.dispatch(Descend { trainer: self, actions, slopes, learning_rate: learning_rate as f32 });
+    }
+
+    fn copy_target(&mut self) {
+        self.target.copy_from_slice(&self.online);
+    }
+
+    fn online_parameters(&self) -> Vec<f32> {
+        self.online.clone()
+    }
+
+    fn target_parameters(&self) -> Vec<f32> {
+        self.target.clone()
+    }
+
+    fn optimizer_state(&self) -> Result<Vec<u8>, String> {
+        postcard::to_allocvec(&self.adam).map_err(|e| e.to_string())
+    }
+}

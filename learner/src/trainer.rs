@@ -1,0 +1,160 @@
+//! What a gradient step needs from the networks, whoever computes them: Q-values of a
+//! sampled batch, then one Adam step down given slopes. [`BurnTrainer`] does it with burn's
+//! autodiff on Flex or NdArray; [`crate::fused::FusedTrainer`] by hand. The algorithm
+//! itself (targets, loss, priorities, target copies) is [`crate::Learner::update`]'s,
+//! shared by both.
+
+use burn::module::Module;
+use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord};
+use burn::tensor::{Bytes, Device, Int, Tensor, TensorData};
+use protocol::NetworkLayout;
+
+use crate::network::QNetwork;
+use crate::replay::SampledBatch;
+
+/// Q-values of one sampled batch of `n` transitions, row-major `[rows × actions]`.
+pub(crate) struct Evaluation<'a> {
+    /// The online network's Q of s, followed (when asked for) by its Q of s'.
+    pub(crate) online: &'a [f32],
+    /// The target network's Q of s'.
+    pub(crate) next_target: &'a [f32],
+}
+
+/// The networks and their optimiser.
+pub(crate) trait Trainer: Send {
+    /// Q-values for the batch; `double` adds the online network's Q of s' (DDQN's picker).
+    fn evaluate(&mut self, batch: &SampledBatch, double: bool) -> Evaluation<'_>;
+    /// One Adam step on the loss whose derivative with respect to `Q(s_i, actions[i])` of
+    /// the last [`Trainer::evaluate`] is `slopes[i]`.
+    fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64);
+    /// The hard copy of the online network into the target network.
+    fn copy_target(&mut self);
+    /// Flat parameters in the order of [`NetworkLayout`].
+    fn online_parameters(&self) -> Vec<f32>;
+    /// See [`Trainer::online_parameters`].
+    fn target_parameters(&self) -> Vec<f32>;
+    /// The optimiser's state in the trainer's own encoding.
+    fn optimizer_state(&self) -> Result<Vec<u8>, String>;
+    /// Burn records of the online and the target network (a model file's format).
+    fn records(&self, layout: &NetworkLayout) -> Result<[Vec<u8>; 2], String> {
+        let bytes = |parameters: Vec<f32>| {
+            QNetwork::from_parameters(layout, &parameters, &Device::flex())
+                .to_bytes()
+                .map_err(|e| e.to_string())
+        };
+        Ok([bytes(self.online_parameters())?, bytes(self.target_parameters())?])
+    }
+}
+
+/// burn's modules, autodiff and Adam.
+pub(crate) struct BurnTrainer {
+    device: Device,
+    online: Option<QNetwork>,
+    target: QNetwork,
+    optimizer: ModuleOptimizer,
+    /// The online Q of the last evaluation, with its autodiff graph.
+    pending: Option<Tensor<2>>,
+    online_q: Vec<f32>,
+    next_target_q: Vec<f32>,
+}
+
+impl BurnTrainer {
+    /// Both networks at `parameters`, on `device` (an autodiff device).
+    pub(crate) fn new(layout: &NetworkLayout, parameters: &[f32], device: Device) -> Self {
+        let online = QNetwork::from_parameters(layout, parameters, &device);
+        let target = online.valid();
+        Self::with_state(device, online, target, AdamConfig::new().init())
+    }
+
+    /// A trainer resumed from burn records of both networks and of Adam.
+    pub(crate) fn restore(
+        layout: &NetworkLayout,
+        online: Vec<u8>,
+        target: Vec<u8>,
+        optimizer: Vec<u8>,
+        device: Device,
+    ) -> Result<Self, String> {
+        let network = |bytes: Vec<u8>, device: &Device, which: &str| {
+            QNetwork::from_bytes(layout, bytes, device)
+                .map_err(|e| format!("the {which} network does not fit the config: {e}"))
+        };
+        let online = network(online, &device, "online")?;
+        let target = network(target, &device.clone().inner(), "target")?;
+        let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(optimizer))
+            .map_err(|e| format!("the optimiser state is unreadable: {e}"))?;
+        Ok(Self::with_state(device, online, target, AdamConfig::new().init().load_record(record)))
+    }
+
+    fn with_state(device: Device, online: QNetwork, target: QNetwork, optimizer: ModuleOptimizer) -> Self {
+        Self {
+            device,
+            online: Some(online),
+            target,
+            optimizer,
+            pending: None,
+            online_q: Vec::new(),
+            next_target_q: Vec::new(),
+        }
+    }
+
+    fn online(&self) -> &QNetwork {
+        self.online.as_ref().expect("the online network is only taken during a step")
+    }
+}
+
+impl Trainer for BurnTrainer {
+    fn evaluate(&mut self, batch: &SampledBatch, double: bool) -> Evaluation<'_> {
+        let inputs = self.online().layout().inputs;
+        let inner = self.device.clone().inner();
+        let matrix = |v: &[f32], device: &Device| {
+            Tensor::<2>::from_data(TensorData::new(v.to_vec(), [v.len() / inputs, inputs]), device)
+        };
+        let observations = matrix(&batch.observations, &self.device);
+        let next_observations = matrix(&batch.next_observations, &inner);
+        let rows = if double {
+            Tensor::cat(vec![observations, next_observations.clone().autodiff()], 0)
+        } else {
+            observations
+        };
+        let q = self.online().forward(rows);
+        self.online_q = q.clone().inner().into_data().iter::<f32>().collect();
+        self.next_target_q = self.target.forward(next_observations).into_data().iter::<f32>().collect();
+        self.pending = Some(q);
+        Evaluation { online: &self.online_q, next_target: &self.next_target_q }
+    }
+
+    fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64) {
+        let q = self.pending.take().expect("descend follows evaluate");
+        let n = slopes.len();
+        let actions = Tensor::<2, Int>::from_data(TensorData::new(actions.to_vec(), [n, 1]), &self.device);
+        let slopes =
+            Tensor::<2>::from_data(TensorData::new(slopes.to_vec(), [n, 1]), &self.device.clone().inner());
+        // Σ slopes_i · Q(s_i, a_i) has the loss's gradient: autodiff only runs the network.
+        let surrogate = (q.slice(0..n).gather(1, actions) * slopes.autodiff()).sum();
+        let online = self.online.take().expect("the online network is present between steps");
+        let gradients = GradientsParams::from_grads(surrogate.backward(), &online);
+        self.online = Some(self.optimizer.step(learning_rate, online, gradients));
+    }
+
+    fn copy_target(&mut self) {
+        self.target = self.online().valid();
+    }
+
+    fn online_parameters(&self) -> Vec<f32> {
+        self.online().parameters()
+    }
+
+    fn target_parameters(&self) -> Vec<f32> {
+        self.target.parameters()
+    }
+
+    fn optimizer_state(&self) -> Result<Vec<u8>, String> {
+        Ok(self.optimizer.to_record().into_bytes().map_err(|e| e.to_string())?.to_vec())
+    }
+
+    /// The modules' own records, whose parameter ids Adam's record refers to.
+    fn records(&self, _layout: &NetworkLayout) -> Result<[Vec<u8>; 2], String> {
+        let bytes = |network: &QNetwork| network.to_bytes().map_err(|e| e.to_string());
+        Ok([bytes(self.online())?, bytes(&self.target)?])
+    }
+}
