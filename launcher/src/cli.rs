@@ -35,6 +35,9 @@ pub enum Command {
     /// Run every experiment of the dissertation (the files of `experiments/`, built in),
     /// then write their report (resumable).
     Reproduce(ReproduceArgs),
+    /// Time the system stages (whole training runs, single-process and distributed),
+    /// repeated, as a table and JSON.
+    Bench(BenchArgs),
     /// The learner process of a distributed run (started by the launcher).
     #[command(hide = true)]
     LearnerProcess(LearnerProcessArgs),
@@ -88,6 +91,7 @@ impl Command {
             Self::Experiment(_) => "experiment",
             Self::Report(_) => "report",
             Self::Reproduce(_) => "reproduce",
+            Self::Bench(_) => "bench",
             Self::LearnerProcess(_) => "learner-process",
             Self::ActorProcess(_) => "actor-process",
         }
@@ -257,6 +261,20 @@ pub struct ReproduceArgs {
     /// How to run the experiments.
     #[command(flatten)]
     pub options: ExperimentOptions,
+}
+
+/// `launcher bench`.
+#[derive(Debug, Args)]
+pub struct BenchArgs {
+    /// Tiny budgets (a few seconds in all): checks that every stage runs, measures nothing.
+    #[arg(long)]
+    pub quick: bool,
+    /// Runs per stage [default: 3, or 1 with --quick].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=20))]
+    pub repeats: Option<u64>,
+    /// Also write the results as JSON to this file.
+    #[arg(long)]
+    pub json: Option<PathBuf>,
 }
 
 /// `launcher report`.

@@ -2,8 +2,8 @@
 //! trains an agent (a learner and actor processes under a supervisor, or everything in
 //! one thread with `--single-process`), `eval` evaluates fixed policies and trained
 //! models, `rollout` prints exact trajectories; the hidden `learner-process` and
-//! `actor-process` subcommands are the distributed run's processes. Experiments and
-//! benchmarks plug in here as they land.
+//! `actor-process` subcommands are the distributed run's processes; `experiment`,
+//! `report` and `reproduce` run the dissertation's comparisons, `bench` times the system.
 //!
 //! Design decision: bad input is a usage error with exit code 2, printed the way clap
 //! prints its own, and it is caught before any work starts; failures while working exit
@@ -11,6 +11,7 @@
 
 mod actor_loop;
 mod aggregate;
+mod bench;
 mod cli;
 mod config;
 mod eval;
@@ -48,6 +49,7 @@ fn main() -> ExitCode {
         Some(Command::Experiment(args)) => experiment::run(&args),
         Some(Command::Report(args)) => experiment::report(&args),
         Some(Command::Reproduce(args)) => experiment::reproduce(&args),
+        Some(Command::Bench(args)) => bench::run(&args),
         Some(Command::LearnerProcess(args)) => processes::learner(&args),
         Some(Command::ActorProcess(args)) => processes::actor(&args),
         None => train::run(&cli.run),

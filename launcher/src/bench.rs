@@ -1,0 +1,259 @@
+//! `launcher bench`: the system stages, each a whole training run of this binary
+//! (single-process or distributed) timed from its own `summary.json`, repeated, with the
+//! median and range, the machine and the revision, as a table and JSON. The micro stages
+//! (env step, update, greedy action, transport) are criterion benches of their crates.
+
+use std::path::Path;
+use std::process::Command;
+
+use anyhow::{Context, bail};
+use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
+use serde::{Deserialize, Serialize};
+
+use crate::UsageError;
+use crate::cli::BenchArgs;
+
+/// The env steps the end-to-end target is stated for (PyTorch peer: 785 s here).
+const TARGET_ENV_STEPS: f64 = 300_000.0;
+
+/// One system stage: a training command and what its runs are judged by.
+struct Stage {
+    name: &'static str,
+    /// Flags after `launcher` at the full and the quick budget.
+    args: fn(quick: bool) -> Vec<&'static str>,
+    target: &'static str,
+}
+
+const STAGES: [Stage; 4] = [
+    Stage {
+        name: "MCV1 final preset, single process, replay ratio 1",
+        args: |quick| {
+            let episodes = if quick { "10" } else { "1500" };
+            vec!["--single-process", "--env", "mountaincar-v1", "--episodes", episodes]
+        },
+        target: "≤ 157 s per 300k env steps (1/5 of PyTorch's 785 s)",
+    },
+    Stage {
+        name: "MCV1 final preset, 2 actors, replay ratio 1",
+        args: |quick| {
+            let episodes = if quick { "10" } else { "1500" };
+            vec!["--actors", "2", "--env", "mountaincar-v1", "--episodes", episodes]
+        },
+        target: "as the single process",
+    },
+    Stage {
+        name: "replay ratio 0, 1 actor × 64 envs",
+        args: |quick| {
+            let episodes = if quick { "200" } else { "20000" };
+            vec![
+                "--actors",
+                "1",
+                "--env",
+                "mountaincar-v1",
+                "--replay-ratio",
+                "0",
+                "--envs-per-actor",
+                "64",
+                "--episodes",
+                episodes,
+            ]
+        },
+        target: "≥ 1 M env steps/s",
+    },
+    Stage {
+        name: "replay ratio 0, 2 actors × 64 envs",
+        args: |quick| {
+            let episodes = if quick { "200" } else { "20000" };
+            vec![
+                "--actors",
+                "2",
+                "--env",
+                "mountaincar-v1",
+                "--replay-ratio",
+                "0",
+                "--envs-per-actor",
+                "64",
+                "--episodes",
+                episodes,
+            ]
+        },
+        target: "≥ 1 M env steps/s",
+    },
+];
+
+/// What one run's `summary.json` says.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+struct Run {
+    env_steps: u64,
+    updates: u64,
+    wall_seconds: f64,
+}
+
+/// Median and range of one quantity over a stage's runs.
+#[derive(Clone, Copy, Debug, Serialize)]
+struct Spread {
+    median: f64,
+    min: f64,
+    max: f64,
+}
+
+impl Spread {
+    fn of(mut values: Vec<f64>) -> Self {
+        values.sort_by(f64::total_cmp);
+        let n = values.len();
+        let median = if n % 2 == 1 { values[n / 2] } else { (values[n / 2 - 1] + values[n / 2]) / 2.0 };
+        Self { median, min: values[0], max: values[n - 1] }
+    }
+}
+
+#[derive(Debug, Serialize)]
+struct StageResult {
+    name: &'static str,
+    command: String,
+    target: &'static str,
+    runs: Vec<Run>,
+    env_steps_per_second: Spread,
+    updates_per_second: Spread,
+    seconds_per_300k_env_steps: Spread,
+}
+
+#[derive(Debug, Serialize)]
+struct Machine {
+    cores: usize,
+    cpu: String,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    revision: String,
+    machine: Machine,
+    quick: bool,
+    repeats: u64,
+    stages: Vec<StageResult>,
+}
+
+/// Runs every stage `repeats` times, prints the table and writes the JSON.
+///
+/// # Errors
+/// A usage error for a JSON path that cannot be written (found before any run); a
+/// failed run, naming its stage and what it printed.
+pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+    let repeats = args.repeats.unwrap_or(if args.quick { 1 } else { 3 });
+    if let Some(path) = &args.json {
+        std::fs::write(path, b"")
+            .map_err(|e| UsageError(format!("--json {}: cannot write there: {e}", path.display())))?;
+    }
+    let exe = std::env::current_exe().context("finding the launcher's own executable")?;
+    let scratch =
+        tempfile::Builder::new().prefix("launcher-bench-").tempdir().context("making a scratch directory")?;
+    let mut stages = Vec::new();
+    for (k, stage) in STAGES.iter().enumerate() {
+        let flags = (stage.args)(args.quick);
+        let mut runs = Vec::new();
+        for repeat in 0..repeats {
+            eprintln!("bench: {} (run {} of {repeats})", stage.name, repeat + 1);
+            let dir = scratch.path().join(format!("stage-{k}-run-{repeat}"));
+            runs.push(train(&exe, &flags, &dir).with_context(|| format!("stage {:?}", stage.name))?);
+        }
+        let rate = |count: fn(&Run) -> u64| {
+            Spread::of(runs.iter().map(|r| count(r) as f64 / r.wall_seconds).collect())
+        };
+        stages.push(StageResult {
+            name: stage.name,
+            command: format!("launcher {} --validation-episodes 0", flags.join(" ")),
+            target: stage.target,
+            env_steps_per_second: rate(|r| r.env_steps),
+            updates_per_second: rate(|r| r.updates),
+            seconds_per_300k_env_steps: Spread::of(
+                runs.iter().map(|r| r.wall_seconds * TARGET_ENV_STEPS / r.env_steps as f64).collect(),
+            ),
+            runs,
+        });
+    }
+    let report = Report { revision: revision(), machine: machine(), quick: args.quick, repeats, stages };
+    print_table(&report);
+    if let Some(path) = &args.json {
+        let json = serde_json::to_string_pretty(&report).context("serialising the results")?;
+        std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))?;
+    }
+    Ok(())
+}
+
+/// One training run with validation off, read back from its `summary.json`.
+fn train(exe: &Path, flags: &[&str], dir: &Path) -> anyhow::Result<Run> {
+    let output = Command::new(exe)
+        .args(flags)
+        .args(["--validation-episodes", "0", "--quiet", "--run-dir"])
+        .arg(dir)
+        .output()
+        .context("starting the launcher")?;
+    if !output.status.success() {
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        bail!("the run failed ({}): {}", output.status, stderr.trim());
+    }
+    let summary =
+        std::fs::read_to_string(dir.join("summary.json")).context("reading the run's summary.json")?;
+    let run: Run = serde_json::from_str(&summary).context("reading the run's summary.json")?;
+    std::fs::remove_dir_all(dir).with_context(|| format!("removing {}", dir.display()))?;
+    Ok(run)
+}
+
+/// The checkout's revision, as `git describe` gives it, or why there is none.
+fn revision() -> String {
+    let git = Command::new("git").args(["describe", "--always", "--dirty"]).output();
+    match git {
+        Ok(out) if out.status.success() => String::from_utf8_lossy(&out.stdout).trim().to_owned(),
+        _ => "unknown (not run in a git checkout)".to_owned(),
+    }
+}
+
+fn machine() -> Machine {
+    let cpu = std::fs::read_to_string("/proc/cpuinfo")
+        .ok()
+        .and_then(|info| {
+            let line = info.lines().find(|l| l.starts_with("model name"))?;
+            Some(line.split_once(':')?.1.trim().to_owned())
+        })
+        .unwrap_or_else(|| "unknown".to_owned());
+    Machine { cores: std::thread::available_parallelism().map_or(1, usize::from), cpu }
+}
+
+fn print_table(report: &Report) {
+    let Machine { cores, cpu } = &report.machine;
+    let budget = if report.quick { "quick budget" } else { "full budget" };
+    println!(
+        "revision {}, {cores} cores ({cpu}), {budget}, runs per stage: {}",
+        report.revision, report.repeats
+    );
+    let mut table = Table::new();
+    table.load_style(UTF8_FULL_CONDENSED);
+    table.set_header(["stage", "env steps/s", "updates/s", "s per 300k env steps", "target"]);
+    let cell = |s: Spread, digits: usize| {
+        let unit = |v: f64| if v >= 1e5 { format!("{:.2} M", v / 1e6) } else { format!("{v:.digits$}") };
+        format!("{} ({}–{})", unit(s.median), unit(s.min), unit(s.max))
+    };
+    for stage in &report.stages {
+        table.add_row(vec![
+            stage.name.to_owned(),
+            cell(stage.env_steps_per_second, 0),
+            cell(stage.updates_per_second, 0),
+            cell(stage.seconds_per_300k_env_steps, 1),
+            stage.target.to_owned(),
+        ]);
+    }
+    println!("{table}");
+    println!("median (range) over the runs; each run's time is its learner's wall time from summary.json");
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn spreads_of_odd_and_even_counts() {
+        let s = Spread::of(vec![3.0, 1.0, 2.0]);
+        assert_eq!((s.median, s.min, s.max), (2.0, 1.0, 3.0));
+        let s = Spread::of(vec![4.0, 1.0, 2.0, 3.0]);
+        assert_eq!((s.median, s.min, s.max), (2.5, 1.0, 4.0));
+    }
+}

@@ -1,0 +1,58 @@
+//! `launcher bench --quick`: every system stage runs and its JSON holds what the table
+//! shows. Timings are never checked here; the benchmark's numbers live in the README.
+
+use std::process::Command;
+
+use integration_tests::launcher_binary;
+use serde_json::Value;
+
+#[test]
+fn the_quick_bench_runs_every_stage_and_writes_its_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let json = dir.path().join("bench.json");
+    let output = Command::new(launcher_binary())
+        .args(["bench", "--quick", "--json"])
+        .arg(&json)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .output()
+        .expect("the launcher runs");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&output.stderr));
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["quick"], true);
+    assert!(report["machine"]["cores"].as_u64().unwrap() >= 1);
+    assert!(!report["revision"].as_str().unwrap().is_empty());
+    let stages = report["stages"].as_array().unwrap();
+    assert_eq!(stages.len(), 4);
+    for stage in stages {
+        let name = stage["name"].as_str().unwrap();
+        assert!(stdout.contains(name), "the table lacks {name}");
+        let runs = stage["runs"].as_array().unwrap();
+        assert_eq!(runs.len(), 1, "{name}");
+        let run = &runs[0];
+        let (steps, wall) = (run["env_steps"].as_f64().unwrap(), run["wall_seconds"].as_f64().unwrap());
+        assert!(steps > 0.0 && wall > 0.0, "{name}: {run}");
+        // One run: its rate is the median and the whole range.
+        let rate = &stage["env_steps_per_second"];
+        assert_eq!(rate["median"].as_f64().unwrap(), steps / wall, "{name}");
+        assert_eq!(rate["min"], rate["median"]);
+        assert_eq!(rate["max"], rate["median"]);
+        let per_target = stage["seconds_per_300k_env_steps"]["median"].as_f64().unwrap();
+        assert!((per_target - wall * 300_000.0 / steps).abs() < 1e-9 * per_target, "{name}");
+    }
+    // Replay ratio 1 stages make updates; replay ratio 0 ones let the actors run free.
+    assert!(stages[0]["runs"][0]["updates"].as_u64().unwrap() > 0);
+    assert!(stdout.contains("revision"));
+}
+
+#[test]
+fn a_json_path_that_cannot_be_written_is_refused_before_any_run() {
+    let output = Command::new(launcher_binary())
+        .args(["bench", "--quick", "--json", "/nonexistent-dir/bench.json"])
+        .output()
+        .expect("the launcher runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--json /nonexistent-dir/bench.json: cannot write there"), "{stderr}");
+    assert!(!stderr.contains("bench: "), "a run started: {stderr}");
+}
