@@ -140,7 +140,10 @@ struct Report {
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let repeats = args.repeats.unwrap_or(if args.quick { 1 } else { 3 });
     if let Some(path) = &args.json {
-        std::fs::write(path, b"")
+        // A file made and removed beside it: the path's directory takes files, and an
+        // earlier result there stays whole until this run has a new one.
+        let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
+        tempfile::NamedTempFile::new_in(dir)
             .map_err(|e| UsageError(format!("--json {}: cannot write there: {e}", path.display())))?;
     }
     let exe = std::env::current_exe().context("finding the launcher's own executable")?;
@@ -198,9 +201,11 @@ fn train(exe: &Path, flags: &[&str], dir: &Path) -> anyhow::Result<Run> {
     Ok(run)
 }
 
-/// The checkout's revision, as `git describe` gives it, or why there is none.
+/// The revision of the checkout this binary was built from, as `git describe` gives it
+/// now, or why there is none.
 fn revision() -> String {
-    let git = Command::new("git").args(["describe", "--always", "--dirty"]).output();
+    let checkout = Path::new(env!("CARGO_MANIFEST_DIR"));
+    let git = Command::new("git").arg("-C").arg(checkout).args(["describe", "--always", "--dirty"]).output();
     match git {
         Ok(out) if out.status.success() => String::from_utf8_lossy(&out.stdout).trim().to_owned(),
         _ => "unknown (not run in a git checkout)".to_owned(),

@@ -149,60 +149,56 @@ impl Graph {
 
     #[inline(always)]
     fn forward_body(&self, parameters: &[f32], input: &[f32], rows: usize, pass: &mut Pass) {
-        {
-            {
-                for (l, layer) in self.layers.iter().enumerate() {
-                    let (done, rest) = pass.outputs.split_at_mut(l);
-                    let y = &mut rest[0][..rows * layer.outputs];
-                    let x = match layer.source {
-                        None => &input[..rows * layer.inputs],
-                        Some(s) => &done[s][..rows * layer.inputs],
-                    };
-                    let (weights, bias) = (layer.weights(parameters), layer.bias(parameters));
-                    let (outputs, inputs) = (layer.outputs, layer.inputs);
-                    match layer.shape {
-                        Shape::NarrowOutput => {
-                            let transposed = &mut pass.transposed[l];
-                            transpose(weights, inputs, outputs, transposed);
-                            for (y, x) in y.chunks_exact_mut(outputs).zip(x.chunks_exact(inputs)) {
-                                for ((y, w), b) in y.iter_mut().zip(transposed.chunks_exact(inputs)).zip(bias)
-                                {
-                                    *y = b + dot(x, w);
-                                }
-                            }
+        for (l, layer) in self.layers.iter().enumerate() {
+            let (done, rest) = pass.outputs.split_at_mut(l);
+            let y = &mut rest[0][..rows * layer.outputs];
+            let x = match layer.source {
+                None => &input[..rows * layer.inputs],
+                Some(s) => &done[s][..rows * layer.inputs],
+            };
+            let (weights, bias) = (layer.weights(parameters), layer.bias(parameters));
+            let (outputs, inputs) = (layer.outputs, layer.inputs);
+            match layer.shape {
+                Shape::NarrowOutput => {
+                    let transposed = &mut pass.transposed[l];
+                    transpose(weights, inputs, outputs, transposed);
+                    for (y, x) in y.chunks_exact_mut(outputs).zip(x.chunks_exact(inputs)) {
+                        for ((y, w), b) in y.iter_mut().zip(transposed.chunks_exact(inputs)).zip(bias) {
+                            *y = b + dot(x, w);
                         }
-                        Shape::NarrowInput => {
-                            for (y, x) in y.chunks_exact_mut(outputs).zip(x.chunks_exact(inputs)) {
-                                y.copy_from_slice(bias);
-                                for (&x, w) in x.iter().zip(weights.chunks_exact(outputs)) {
-                                    axpy(y, x, w);
-                                }
-                            }
-                        }
-                        Shape::Wide => {
-                            for row in y.chunks_exact_mut(outputs) {
-                                row.copy_from_slice(bias);
-                            }
-                            let weights = Matrix::rows(weights, inputs, outputs);
-                            multiply(y, Matrix::rows(x, rows, inputs), weights, true);
-                        }
-                    }
-                    if layer.relu {
-                        y.iter_mut().for_each(|v| *v = v.max(0.0));
                     }
                 }
-                if let Some((value, advantage)) = self.dueling {
-                    let a = self.actions;
-                    let rows_of = |l: usize| {
-                        pass.outputs[l][..rows * self.layers[l].outputs].chunks_exact(self.layers[l].outputs)
-                    };
-                    let streams = rows_of(value).zip(rows_of(advantage));
-                    for (q, (v, adv)) in pass.q[..rows * a].chunks_exact_mut(a).zip(streams) {
-                        let mean = adv.iter().sum::<f32>() / a as f32;
-                        for (q, adv) in q.iter_mut().zip(adv) {
-                            *q = v[0] + adv - mean;
+                Shape::NarrowInput => {
+                    for (y, x) in y.chunks_exact_mut(outputs).zip(x.chunks_exact(inputs)) {
+                        y.copy_from_slice(bias);
+                        for (&x, w) in x.iter().zip(weights.chunks_exact(outputs)) {
+                            axpy(y, x, w);
                         }
                     }
+                }
+                Shape::Wide => {
+                    for row in y.chunks_exact_mut(outputs) {
+                        row.copy_from_slice(bias);
+                    }
+                    let weights = Matrix::rows(weights, inputs, outputs);
+                    multiply(y, Matrix::rows(x, rows, inputs), weights, true);
+                }
+            }
+            if layer.relu {
+                // Not `max`, which turns NaN into 0 and would hide a diverged network.
+                y.iter_mut().for_each(|v| *v = if *v < 0.0 { 0.0 } else { *v });
+            }
+        }
+        if let Some((value, advantage)) = self.dueling {
+            let a = self.actions;
+            let rows_of = |l: usize| {
+                pass.outputs[l][..rows * self.layers[l].outputs].chunks_exact(self.layers[l].outputs)
+            };
+            let streams = rows_of(value).zip(rows_of(advantage));
+            for (q, (v, adv)) in pass.q[..rows * a].chunks_exact_mut(a).zip(streams) {
+                let mean = adv.iter().sum::<f32>() / a as f32;
+                for (q, adv) in q.iter_mut().zip(adv) {
+                    *q = v[0] + adv - mean;
                 }
             }
         }
@@ -253,78 +249,74 @@ impl Graph {
             Some((value, advantage)) => (written[value], written[advantage]) = (true, true),
             None => written[self.layers.len() - 1] = true,
         }
-        {
-            {
-                for (l, layer) in self.layers.iter().enumerate().rev() {
-                    debug_assert!(written[l], "layer {l} feeds the output");
-                    let (before, rest) = deltas.split_at_mut(l);
-                    let delta = &mut rest[0][..rows * layer.outputs];
-                    // Every reader of this layer has added its part: dL/dy becomes dL/d(pre-ReLU).
-                    if layer.relu {
-                        for (d, y) in delta.iter_mut().zip(&pass.outputs[l]) {
-                            *d = if *y > 0.0 { *d } else { 0.0 };
-                        }
-                    }
-                    let x = match layer.source {
-                        None => &input[..rows * layer.inputs],
-                        Some(s) => &pass.outputs[s][..rows * layer.inputs],
-                    };
-                    let (inputs, outputs) = (layer.inputs, layer.outputs);
-                    let (weight_gradient, rest) = gradient[layer.offset..].split_at_mut(inputs * outputs);
-                    let deltas_by_row = delta.chunks_exact(outputs);
-                    match layer.shape {
-                        Shape::NarrowOutput => {
-                            // Output-major sums over rows; a zero delta (the actions not taken) adds nothing.
-                            let sums = &mut scratch[..inputs * outputs];
-                            sums.fill(0.0);
-                            for (d, x) in deltas_by_row.clone().zip(x.chunks_exact(inputs)) {
-                                for (&d, sum) in d.iter().zip(sums.chunks_exact_mut(inputs)) {
-                                    if d != 0.0 {
-                                        axpy(sum, d, x);
-                                    }
-                                }
-                            }
-                            transpose(sums, outputs, inputs, weight_gradient);
-                        }
-                        Shape::NarrowInput => {
-                            weight_gradient.fill(0.0);
-                            for (d, x) in deltas_by_row.clone().zip(x.chunks_exact(inputs)) {
-                                for (&x, g) in x.iter().zip(weight_gradient.chunks_exact_mut(outputs)) {
-                                    axpy(g, x, d);
-                                }
-                            }
-                        }
-                        Shape::Wide => {
-                            let delta = Matrix::rows(delta, rows, outputs);
-                            multiply(weight_gradient, Matrix::rows(x, rows, inputs).t(), delta, false);
-                        }
-                    }
-                    let bias_gradient = &mut rest[..outputs];
-                    bias_gradient.fill(0.0);
-                    for d in deltas_by_row.clone() {
-                        axpy(bias_gradient, 1.0, d);
-                    }
-                    let Some(s) = layer.source else { continue };
-                    let input_delta = &mut before[s][..rows * inputs];
-                    if layer.shape == Shape::NarrowOutput {
-                        if !written[s] {
-                            input_delta.fill(0.0);
-                        }
-                        let transposed = &pass.transposed[l];
-                        for (dx, d) in input_delta.chunks_exact_mut(inputs).zip(deltas_by_row) {
-                            for (&d, w) in d.iter().zip(transposed.chunks_exact(inputs)) {
-                                if d != 0.0 {
-                                    axpy(dx, d, w);
-                                }
-                            }
-                        }
-                    } else {
-                        let weights = Matrix::rows(layer.weights(parameters), inputs, outputs);
-                        multiply(input_delta, Matrix::rows(delta, rows, outputs), weights.t(), written[s]);
-                    }
-                    written[s] = true;
+        for (l, layer) in self.layers.iter().enumerate().rev() {
+            debug_assert!(written[l], "layer {l} feeds the output");
+            let (before, rest) = deltas.split_at_mut(l);
+            let delta = &mut rest[0][..rows * layer.outputs];
+            // Every reader of this layer has added its part: dL/dy becomes dL/d(pre-ReLU).
+            if layer.relu {
+                for (d, y) in delta.iter_mut().zip(&pass.outputs[l]) {
+                    *d = if *y > 0.0 { *d } else { 0.0 };
                 }
             }
+            let x = match layer.source {
+                None => &input[..rows * layer.inputs],
+                Some(s) => &pass.outputs[s][..rows * layer.inputs],
+            };
+            let (inputs, outputs) = (layer.inputs, layer.outputs);
+            let (weight_gradient, rest) = gradient[layer.offset..].split_at_mut(inputs * outputs);
+            let deltas_by_row = delta.chunks_exact(outputs);
+            match layer.shape {
+                Shape::NarrowOutput => {
+                    // Output-major sums over rows; a zero delta (the actions not taken) adds nothing.
+                    let sums = &mut scratch[..inputs * outputs];
+                    sums.fill(0.0);
+                    for (d, x) in deltas_by_row.clone().zip(x.chunks_exact(inputs)) {
+                        for (&d, sum) in d.iter().zip(sums.chunks_exact_mut(inputs)) {
+                            if d != 0.0 {
+                                axpy(sum, d, x);
+                            }
+                        }
+                    }
+                    transpose(sums, outputs, inputs, weight_gradient);
+                }
+                Shape::NarrowInput => {
+                    weight_gradient.fill(0.0);
+                    for (d, x) in deltas_by_row.clone().zip(x.chunks_exact(inputs)) {
+                        for (&x, g) in x.iter().zip(weight_gradient.chunks_exact_mut(outputs)) {
+                            axpy(g, x, d);
+                        }
+                    }
+                }
+                Shape::Wide => {
+                    let delta = Matrix::rows(delta, rows, outputs);
+                    multiply(weight_gradient, Matrix::rows(x, rows, inputs).t(), delta, false);
+                }
+            }
+            let bias_gradient = &mut rest[..outputs];
+            bias_gradient.fill(0.0);
+            for d in deltas_by_row.clone() {
+                axpy(bias_gradient, 1.0, d);
+            }
+            let Some(s) = layer.source else { continue };
+            let input_delta = &mut before[s][..rows * inputs];
+            if layer.shape == Shape::NarrowOutput {
+                if !written[s] {
+                    input_delta.fill(0.0);
+                }
+                let transposed = &pass.transposed[l];
+                for (dx, d) in input_delta.chunks_exact_mut(inputs).zip(deltas_by_row) {
+                    for (&d, w) in d.iter().zip(transposed.chunks_exact(inputs)) {
+                        if d != 0.0 {
+                            axpy(dx, d, w);
+                        }
+                    }
+                }
+            } else {
+                let weights = Matrix::rows(layer.weights(parameters), inputs, outputs);
+                multiply(input_delta, Matrix::rows(delta, rows, outputs), weights.t(), written[s]);
+            }
+            written[s] = true;
         }
     }
 }
@@ -442,13 +434,14 @@ impl Adam {
     fn step(&mut self, parameters: &mut [f32], gradient: &[f32], learning_rate: f32) {
         self.time += 1;
         let correction_2 = (1.0 - BETA_2.powi(self.time)).sqrt();
-        let step = learning_rate * correction_2 / (1.0 - BETA_1.powi(self.time));
+        let factor = correction_2 / (1.0 - BETA_1.powi(self.time));
         let epsilon = EPSILON * correction_2;
         let moments = self.first_moment.iter_mut().zip(self.second_moment.iter_mut());
         for ((p, g), (m, v)) in parameters.iter_mut().zip(gradient).zip(moments) {
             *m = *m * BETA_1 + g * (1.0 - BETA_1);
             *v = *v * BETA_2 + g * g * (1.0 - BETA_2);
-            *p -= step * *m / (v.sqrt() + epsilon);
+            // burn's order of operations, so the two trainers round alike.
+            *p -= *m * factor / (v.sqrt() + epsilon) * learning_rate;
         }
     }
 }
@@ -467,6 +460,8 @@ pub(crate) struct FusedTrainer {
     deltas: Vec<Vec<f32>>,
     written: Vec<bool>,
     scratch: Vec<f32>,
+    /// Set by `evaluate`, taken by `descend`: its passes are for this batch.
+    evaluated: bool,
 }
 
 impl FusedTrainer {
@@ -515,6 +510,7 @@ impl FusedTrainer {
                 0.0;
                 graph.layers.iter().map(|layer| layer.inputs * layer.outputs).max().unwrap_or(0)
             ],
+            evaluated: false,
             graph,
             online,
             target,
@@ -533,6 +529,7 @@ impl Trainer for FusedTrainer {
         let rows = if double { 2 * n } else { n };
         self.graph.forward(&self.online, &self.input, rows, &mut self.online_pass);
         self.graph.forward(&self.target, &self.input[n * inputs..], n, &mut self.target_pass);
+        self.evaluated = true;
         Evaluation {
             online: self.graph.q(&self.online_pass, rows),
             next_target: self.graph.q(&self.target_pass, n),
@@ -540,6 +537,7 @@ impl Trainer for FusedTrainer {
     }
 
     fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64) {
+        assert!(std::mem::take(&mut self.evaluated), "descend follows evaluate");
         let arch = self.graph.arch;
         arch.dispatch(Descend { trainer: self, actions, slopes, learning_rate: learning_rate as f32 });
     }
@@ -558,5 +556,25 @@ impl Trainer for FusedTrainer {
 
     fn optimizer_state(&self) -> Result<Vec<u8>, String> {
         postcard::to_allocvec(&self.adam).map_err(|e| e.to_string())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A diverged weight shows in Q (and so in the loss, which stops training): the ReLU
+    /// passes NaN on instead of clipping it to 0.
+    #[test]
+    fn a_nan_weight_reaches_the_q_values() {
+        let layout = NetworkLayout::scaled(&[(-1.0, 1.0); 2], vec![4], 3, false);
+        let graph = Graph::new(&layout);
+        let mut parameters = vec![0.1; layout.parameter_count()];
+        let mut pass = graph.pass(1);
+        graph.forward(&parameters, &[0.5, 0.5], 1, &mut pass);
+        assert!(graph.q(&pass, 1).iter().all(|q| q.is_finite()));
+        parameters[0] = f32::NAN;
+        graph.forward(&parameters, &[0.5, 0.5], 1, &mut pass);
+        assert!(graph.q(&pass, 1).iter().all(|q| q.is_nan()));
     }
 }

@@ -476,35 +476,74 @@ mod tests {
         learner.trainer.online_parameters()
     }
 
-    /// The fused trainer makes burn's updates: the same losses and, after several Adam
-    /// steps, the same parameters to rounding, for every algorithm and loss (Duelling
-    /// exercises the two-stream backward pass, PER the importance weights), with layers of
-    /// each of the fused trainer's three shapes (2 → 20 few inputs, 20 → 18 gemm, 18 → 3
-    /// and everything of the 8, 6 network few outputs).
+    /// `count` transitions of `inputs` observation values spread over `actions` actions.
+    fn spread_transitions(inputs: usize, actions: usize, count: usize) -> TransitionBatch {
+        let mut batch = TransitionBatch::new(0, inputs);
+        for k in 0..count {
+            let x = |j: usize| ((k * 7 + j * 3) % 17) as f32 / 8.5 - 1.0;
+            let observation: Vec<f32> = (0..inputs).map(x).collect();
+            let next: Vec<f32> = (0..inputs).map(|j| x(j + 1)).collect();
+            batch.push(&observation, (k % actions) as u8, x(0), &next, k % 5 == 0);
+        }
+        batch
+    }
+
+    /// Six updates by a fused and a burn learner from the same start: the same losses and
+    /// parameters to rounding.
+    fn assert_same_updates(config: LearnerConfig, layout: &NetworkLayout, batch: &TransitionBatch) {
+        let case = format!(
+            "{:?} {:?} {:?} batch {}",
+            config.algorithm, config.loss, config.hidden, config.batch_size
+        );
+        let mut learners = [Backend::Fused, Backend::Flex].map(|backend| {
+            let mut learner = Learner::new(LearnerConfig { backend, ..config.clone() }, layout, 9);
+            learner.observe(batch);
+            learner
+        });
+        for update in 0..6 {
+            let [fused, burn] = learners.each_mut().map(|l| l.update().unwrap().loss);
+            assert!(
+                (fused - burn).abs() <= 1e-5 * burn.abs().max(1.0),
+                "{case} update {update}: {fused} vs {burn}"
+            );
+        }
+        let [fused, burn] = learners.each_ref().map(online_parameters);
+        let largest = fused.iter().zip(&burn).map(|(f, b)| (f - b).abs()).fold(0.0, f32::max);
+        assert!(largest < 1e-5, "{case}: parameters differ by {largest}");
+        assert_eq!(learners[0].model().parameters(), fused, "{case}: the model holds the trained parameters");
+    }
+
+    /// The fused trainer makes burn's updates: the same losses and, after six Adam steps,
+    /// the same parameters to rounding, for every algorithm and loss (Duelling exercises
+    /// the two-stream backward pass, PER the importance weights), through every path of
+    /// the three layer shapes: few outputs (8 → 6, 18 → 3), few inputs first (2 → 20) and
+    /// reading another layer (8 → 32), gemm inside (20 → 18), first (20 inputs) and last
+    /// (18 actions), a duelling network of depth 1 and 2, and the temperature task's sizes.
+    /// The loss and its slopes are one piece of code for both trainers, checked on its own
+    /// in `losses_and_slopes_on_hand_made_errors`.
     #[test]
     fn fused_and_burn_trainers_make_the_same_updates() {
-        let cases = [Algorithm::Dqn, Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per]
-            .into_iter()
-            .flat_map(|algorithm| [Loss::Mse, Loss::Huber].map(|loss| (algorithm, loss)))
-            .flat_map(|(algorithm, loss)| [vec![8, 6], vec![20, 18]].map(|hidden| (algorithm, loss, hidden)));
-        for (algorithm, loss, hidden) in cases {
-            {
-                let mut learners = [Backend::Fused, Backend::Flex].map(|backend| {
-                    let config = LearnerConfig { loss, hidden: hidden.clone(), ..on(backend, algorithm) };
-                    let mut learner = Learner::new(config, &layout(), 9);
-                    learner.observe(&transitions());
-                    learner
-                });
-                for update in 0..6 {
-                    let [fused, burn] = learners.each_mut().map(|l| l.update().unwrap().loss);
-                    let case = format!("{algorithm:?} {loss:?} {hidden:?} update {update}");
-                    assert!((fused - burn).abs() <= 1e-5 * burn.abs().max(1.0), "{case}: {fused} vs {burn}");
+        let algorithms = [Algorithm::Dqn, Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per];
+        for algorithm in algorithms {
+            for loss in [Loss::Mse, Loss::Huber] {
+                for hidden in [vec![8, 6], vec![20, 18], vec![8, 32], vec![20]] {
+                    assert_same_updates(
+                        LearnerConfig { loss, hidden, ..config(algorithm) },
+                        &layout(),
+                        &transitions(),
+                    );
                 }
-                let [fused, burn] = learners.each_ref().map(online_parameters);
-                let largest = fused.iter().zip(&burn).map(|(f, b)| (f - b).abs()).fold(0.0, f32::max);
-                assert!(largest < 1e-5, "{algorithm:?} {loss:?} {hidden:?}: parameters differ by {largest}");
-                assert_eq!(learners[0].model().parameters(), fused, "the model holds the trained parameters");
             }
+            let wide = NetworkLayout::scaled(&[(-1.0, 1.0); 20], vec![24], 18, false);
+            let wide_config = LearnerConfig { hidden: vec![24], ..config(algorithm) };
+            assert_same_updates(wide_config, &wide, &spread_transitions(20, 18, 32));
+            let tempreg = NetworkLayout::scaled(&[(-1.0, 1.0); 9], vec![128, 128], 8, false);
+            let sizes = LearnerConfig { batch_size: 128, memory_size: 512, ..config(algorithm) };
+            assert_same_updates(
+                LearnerConfig { hidden: vec![128, 128], ..sizes },
+                &tempreg,
+                &spread_transitions(9, 8, 512),
+            );
         }
     }
 
@@ -548,8 +587,9 @@ mod tests {
     /// came back.
     #[test]
     fn a_restored_learner_continues_exactly() {
-        for (algorithm, backend) in
-            [Algorithm::Dqn, Algorithm::Per].into_iter().flat_map(|a| BACKENDS.map(|b| (a, b)))
+        for (algorithm, backend) in [Algorithm::Dqn, Algorithm::Dueling, Algorithm::Per]
+            .into_iter()
+            .flat_map(|a| BACKENDS.map(|b| (a, b)))
         {
             let config = || on(backend, algorithm);
             let mut original = Learner::new(config(), &layout(), 6);

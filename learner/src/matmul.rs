@@ -31,9 +31,12 @@ impl<'a> Matrix<'a> {
     }
 
     fn fits(&self) -> bool {
-        self.rows == 0
-            || self.cols == 0
-            || (self.rows - 1) * self.row_stride + (self.cols - 1) * self.col_stride < self.data.len()
+        if self.rows == 0 || self.cols == 0 {
+            return true;
+        }
+        let last =
+            (self.rows - 1).checked_mul(self.row_stride).zip((self.cols - 1).checked_mul(self.col_stride));
+        last.and_then(|(a, b)| a.checked_add(b)).is_some_and(|last| last < self.data.len())
     }
 }
 
@@ -44,7 +47,7 @@ impl<'a> Matrix<'a> {
 /// If the shapes do not match or a view reaches past its slice.
 pub(crate) fn multiply(out: &mut [f32], a: Matrix<'_>, b: Matrix<'_>, accumulate: bool) {
     assert_eq!(a.cols, b.rows, "inner dimensions of a product");
-    assert_eq!(out.len(), a.rows * b.cols, "size of a product's output");
+    assert_eq!(Some(out.len()), a.rows.checked_mul(b.cols), "size of a product's output");
     assert!(a.fits() && b.fits(), "a matrix view reaches past its data");
     let stride = |s: usize| isize::try_from(s).expect("a stride fits isize");
     // SAFETY: the asserts above keep every element gemm reads (a, b) or writes (out,
