@@ -16,67 +16,46 @@ use crate::cli::BenchArgs;
 /// The env steps the end-to-end target is stated for (PyTorch peer: 785 s here).
 const TARGET_ENV_STEPS: f64 = 300_000.0;
 
-/// One system stage: a training command and what its runs are judged by.
+/// One system stage: a MountainCar training command and what its runs are judged by.
 struct Stage {
     name: &'static str,
-    /// Flags after `launcher` at the full and the quick budget.
-    args: fn(quick: bool) -> Vec<&'static str>,
+    /// Flags after `launcher`, besides the env and the episodes.
+    flags: &'static [&'static str],
+    /// Episodes at the full and at the quick budget.
+    episodes: [&'static str; 2],
     target: &'static str,
+}
+
+impl Stage {
+    fn args(&self, quick: bool) -> Vec<&'static str> {
+        let episodes = self.episodes[usize::from(quick)];
+        [self.flags, &["--env", "mountaincar-v1", "--episodes", episodes]].concat()
+    }
 }
 
 const STAGES: [Stage; 4] = [
     Stage {
         name: "MCV1 final preset, single process, replay ratio 1",
-        args: |quick| {
-            let episodes = if quick { "10" } else { "1500" };
-            vec!["--single-process", "--env", "mountaincar-v1", "--episodes", episodes]
-        },
+        flags: &["--single-process"],
+        episodes: ["1500", "10"],
         target: "≤ 157 s per 300k env steps (1/5 of PyTorch's 785 s)",
     },
     Stage {
         name: "MCV1 final preset, 2 actors, replay ratio 1",
-        args: |quick| {
-            let episodes = if quick { "10" } else { "1500" };
-            vec!["--actors", "2", "--env", "mountaincar-v1", "--episodes", episodes]
-        },
+        flags: &["--actors", "2"],
+        episodes: ["1500", "10"],
         target: "as the single process",
     },
     Stage {
         name: "replay ratio 0, 1 actor × 64 envs",
-        args: |quick| {
-            let episodes = if quick { "200" } else { "20000" };
-            vec![
-                "--actors",
-                "1",
-                "--env",
-                "mountaincar-v1",
-                "--replay-ratio",
-                "0",
-                "--envs-per-actor",
-                "64",
-                "--episodes",
-                episodes,
-            ]
-        },
+        flags: &["--actors", "1", "--replay-ratio", "0", "--envs-per-actor", "64"],
+        episodes: ["20000", "200"],
         target: "≥ 1 M env steps/s",
     },
     Stage {
         name: "replay ratio 0, 2 actors × 64 envs",
-        args: |quick| {
-            let episodes = if quick { "200" } else { "20000" };
-            vec![
-                "--actors",
-                "2",
-                "--env",
-                "mountaincar-v1",
-                "--replay-ratio",
-                "0",
-                "--envs-per-actor",
-                "64",
-                "--episodes",
-                episodes,
-            ]
-        },
+        flags: &["--actors", "2", "--replay-ratio", "0", "--envs-per-actor", "64"],
+        episodes: ["20000", "200"],
         target: "≥ 1 M env steps/s",
     },
 ];
@@ -151,7 +130,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         tempfile::Builder::new().prefix("launcher-bench-").tempdir().context("making a scratch directory")?;
     let mut stages = Vec::new();
     for (k, stage) in STAGES.iter().enumerate() {
-        let flags = (stage.args)(args.quick);
+        let flags = stage.args(args.quick);
         let mut runs = Vec::new();
         for repeat in 0..repeats {
             eprintln!("bench: {} (run {} of {repeats})", stage.name, repeat + 1);
