@@ -10,6 +10,8 @@ use anyhow::{Context, bail};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 use serde::{Deserialize, Serialize};
 
+use report::figures::Bars;
+
 use crate::UsageError;
 use crate::cli::BenchArgs;
 
@@ -18,47 +20,77 @@ const TARGET_ENV_STEPS: f64 = 300_000.0;
 
 /// One system stage: a MountainCar training command and what its runs are judged by.
 struct Stage {
-    name: &'static str,
+    name: String,
     /// Flags after `launcher`, besides the env and the episodes.
-    flags: &'static [&'static str],
+    flags: Vec<String>,
     /// Episodes at the full and at the quick budget.
-    episodes: [&'static str; 2],
+    episodes: [u32; 2],
     target: &'static str,
 }
 
 impl Stage {
-    fn args(&self, quick: bool) -> Vec<&'static str> {
-        let episodes = self.episodes[usize::from(quick)];
-        [self.flags, &["--env", "mountaincar-v1", "--episodes", episodes]].concat()
+    fn new(name: impl Into<String>, flags: &[&str], episodes: [u32; 2], target: &'static str) -> Self {
+        let flags = flags.iter().map(|&f| f.to_owned()).collect();
+        Self { name: name.into(), flags, episodes, target }
+    }
+
+    fn args(&self, quick: bool) -> Vec<String> {
+        let episodes = self.episodes[usize::from(quick)].to_string();
+        let common = ["--env", "mountaincar-v1", "--episodes", &episodes].map(str::to_owned);
+        [self.flags.as_slice(), &common].concat()
     }
 }
 
-const STAGES: [Stage; 4] = [
-    Stage {
-        name: "MCV1 final preset, single process, replay ratio 1",
-        flags: &["--single-process"],
-        episodes: ["1500", "10"],
-        target: "≤ 157 s per 300k env steps (1/5 of PyTorch's 785 s)",
-    },
-    Stage {
-        name: "MCV1 final preset, 2 actors, replay ratio 1",
-        flags: &["--actors", "2"],
-        episodes: ["1500", "10"],
-        target: "as the single process",
-    },
-    Stage {
-        name: "replay ratio 0, 1 actor × 64 envs",
-        flags: &["--actors", "1", "--replay-ratio", "0", "--envs-per-actor", "64"],
-        episodes: ["20000", "200"],
-        target: "≥ 1 M env steps/s",
-    },
-    Stage {
-        name: "replay ratio 0, 2 actors × 64 envs",
-        flags: &["--actors", "2", "--replay-ratio", "0", "--envs-per-actor", "64"],
-        episodes: ["20000", "200"],
-        target: "≥ 1 M env steps/s",
-    },
-];
+/// The end-to-end stages.
+fn system_stages() -> Vec<Stage> {
+    let free = "≥ 1 M env steps/s";
+    vec![
+        Stage::new(
+            "MCV1 final preset, single process, replay ratio 1",
+            &["--single-process"],
+            [1500, 10],
+            "≤ 157 s per 300k env steps (1/5 of PyTorch's 785 s)",
+        ),
+        Stage::new(
+            "MCV1 final preset, 2 actors, replay ratio 1",
+            &["--actors", "2"],
+            [1500, 10],
+            "as the single process",
+        ),
+        Stage::new(
+            "replay ratio 0, 1 actor × 64 envs",
+            &["--actors", "1", "--replay-ratio", "0", "--envs-per-actor", "64"],
+            [20_000, 200],
+            free,
+        ),
+        Stage::new(
+            "replay ratio 0, 2 actors × 64 envs",
+            &["--actors", "2", "--replay-ratio", "0", "--envs-per-actor", "64"],
+            [20_000, 200],
+            free,
+        ),
+    ]
+}
+
+/// Actors and envs per actor of the scaling grid.
+const SCALING_ACTORS: [usize; 3] = [1, 2, 4];
+const SCALING_ENVS: [usize; 3] = [1, 8, 64];
+
+/// Replay ratio 0 over the grid of actors × envs per actor, in that order.
+fn scaling_stages() -> Vec<Stage> {
+    let mut stages = Vec::new();
+    for actors in SCALING_ACTORS {
+        for envs in SCALING_ENVS {
+            let (a, e) = (actors.to_string(), envs.to_string());
+            let flags = ["--actors", &a, "--replay-ratio", "0", "--envs-per-actor", &e];
+            // Each run long enough to see the rate and not minutes: fewer episodes where fewer envs run.
+            let episodes = if envs == 1 { [2_000, 20] } else { [20_000, 200] };
+            let name = format!("replay ratio 0, {} × {}", counted(actors, "actor"), counted(envs, "env"));
+            stages.push(Stage::new(name, &flags, episodes, "–"));
+        }
+    }
+    stages
+}
 
 /// What one run's `summary.json` says.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
@@ -87,7 +119,7 @@ impl Spread {
 
 #[derive(Debug, Serialize)]
 struct StageResult {
-    name: &'static str,
+    name: String,
     command: String,
     target: &'static str,
     runs: Vec<Run>,
@@ -107,6 +139,8 @@ struct Report {
     revision: String,
     machine: Machine,
     quick: bool,
+    /// The scaling grid rather than the system stages.
+    scaling: bool,
     repeats: u64,
     stages: Vec<StageResult>,
 }
@@ -119,17 +153,20 @@ struct Report {
 pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     let repeats = args.repeats.unwrap_or(if args.quick { 1 } else { 3 });
     if let Some(path) = &args.json {
-        // A file made and removed beside it: the path's directory takes files, and an
-        // earlier result there stays whole until this run has a new one.
         let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
-        tempfile::NamedTempFile::new_in(dir)
-            .map_err(|e| UsageError(format!("--json {}: cannot write there: {e}", path.display())))?;
+        check_writable("--json", path, dir)?;
+    }
+    if let Some(dir) = &args.figures {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| UsageError(format!("--figures {}: cannot make it: {e}", dir.display())))?;
+        check_writable("--figures", dir, dir)?;
     }
     let exe = std::env::current_exe().context("finding the launcher's own executable")?;
     let scratch =
         tempfile::Builder::new().prefix("launcher-bench-").tempdir().context("making a scratch directory")?;
+    let plan = if args.scaling { scaling_stages() } else { system_stages() };
     let mut stages = Vec::new();
-    for (k, stage) in STAGES.iter().enumerate() {
+    for (k, stage) in plan.into_iter().enumerate() {
         let flags = stage.args(args.quick);
         let mut runs = Vec::new();
         for repeat in 0..repeats {
@@ -141,7 +178,7 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             Spread::of(runs.iter().map(|r| count(r) as f64 / r.wall_seconds).collect())
         };
         stages.push(StageResult {
-            name: stage.name,
+            name: stage.name.clone(),
             command: format!("launcher {} --validation-episodes 0", flags.join(" ")),
             target: stage.target,
             env_steps_per_second: rate(|r| r.env_steps),
@@ -152,8 +189,20 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             runs,
         });
     }
-    let report = Report { revision: revision(), machine: machine(), quick: args.quick, repeats, stages };
+    let report = Report {
+        revision: revision(),
+        machine: machine(),
+        quick: args.quick,
+        scaling: args.scaling,
+        repeats,
+        stages,
+    };
     print_table(&report);
+    if let Some(dir) = &args.figures {
+        let stem = dir.join("scaling-actors-envs");
+        scaling_figure(&report, &stem)?;
+        println!("figure: {}", report::figures::files(&stem).map(|f| f.display().to_string()).join(", "));
+    }
     if let Some(path) = &args.json {
         let json = serde_json::to_string_pretty(&report).context("serialising the results")?;
         std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))?;
@@ -161,8 +210,16 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// A file made and removed in `dir`: it takes files, found before any run, and an earlier
+/// result there stays whole until this run has a new one.
+fn check_writable(flag: &str, path: &Path, dir: &Path) -> Result<(), UsageError> {
+    tempfile::NamedTempFile::new_in(dir)
+        .map(drop)
+        .map_err(|e| UsageError(format!("{flag} {}: cannot write there: {e}", path.display())))
+}
+
 /// One training run with validation off, read back from its `summary.json`.
-fn train(exe: &Path, flags: &[&str], dir: &Path) -> anyhow::Result<Run> {
+fn train(exe: &Path, flags: &[String], dir: &Path) -> anyhow::Result<Run> {
     let output = Command::new(exe)
         .args(flags)
         .args(["--validation-episodes", "0", "--quiet", "--run-dir"])
@@ -205,8 +262,9 @@ fn machine() -> Machine {
 fn print_table(report: &Report) {
     let Machine { cores, cpu } = &report.machine;
     let budget = if report.quick { "quick budget" } else { "full budget" };
+    let plan = if report.scaling { "the scaling grid" } else { "the system stages" };
     println!(
-        "revision {}, {cores} cores ({cpu}), {budget}, runs per stage: {}",
+        "revision {}, {cores} cores ({cpu}), {plan}, {budget}, runs per stage: {}",
         report.revision, report.repeats
     );
     let mut table = Table::new();
@@ -227,6 +285,32 @@ fn print_table(report: &Report) {
     }
     println!("{table}");
     println!("median (range) over the runs; each run's time is its learner's wall time from summary.json");
+}
+
+/// "1 actor", "4 actors".
+fn counted(n: usize, thing: &str) -> String {
+    format!("{n} {thing}{}", if n == 1 { "" } else { "s" })
+}
+
+/// Env steps/s of the scaling grid: one series per actor count over envs per actor.
+fn scaling_figure(report: &Report, stem: &Path) -> anyhow::Result<()> {
+    let series: Vec<Bars> = SCALING_ACTORS
+        .iter()
+        .zip(report.stages.chunks_exact(SCALING_ENVS.len()))
+        .map(|(actors, row)| Bars {
+            label: counted(*actors, "actor"),
+            values: SCALING_ENVS
+                .iter()
+                .zip(row)
+                .map(|(envs, stage)| {
+                    let s = stage.env_steps_per_second;
+                    (envs.to_string(), s.min / 1e6, s.median / 1e6, s.max / 1e6)
+                })
+                .collect(),
+        })
+        .collect();
+    let title = format!("MountainCar at replay ratio 0, {} ({})", report.machine.cpu, report.revision);
+    report::figures::bars(stem, &title, "envs per actor", "M env steps/s (median, range)", &series)
 }
 
 #[cfg(test)]

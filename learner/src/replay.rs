@@ -147,9 +147,13 @@ impl SumTree {
     pub fn set(&mut self, index: usize, priority: f64) {
         let mut node = self.leaves + index;
         self.nodes[node] = priority;
+        // The new sum rides up in a register: each level reads only the sibling, so no
+        // level waits for the store of the one below (the same sums: addition commutes).
+        let mut sum = priority;
         while node > 1 {
+            sum += self.nodes[node ^ 1];
             node /= 2;
-            self.nodes[node] = self.nodes[2 * node] + self.nodes[2 * node + 1];
+            self.nodes[node] = sum;
         }
     }
 
@@ -362,6 +366,44 @@ mod tests {
         assert_eq!(tree.find(10.0), 3);
         tree.set(1, 0.5);
         assert_eq!(tree.total(), 8.5);
+    }
+
+    /// Nine levels, with empty stretches: every draw lands where a cumulative scan
+    /// of the priorities puts it, and the end of the mass on the last non-empty leaf.
+    #[test]
+    fn a_deep_sum_tree_finds_what_a_linear_scan_finds() {
+        let capacity = 300;
+        let mut tree = SumTree::new(capacity);
+        let mut rng = rng_from_seed(7);
+        let mut priorities = vec![0.0; capacity];
+        for round in 0..3 {
+            for (i, p) in priorities.iter_mut().enumerate() {
+                // Runs of eight and single leaves left empty, changing per round.
+                *p =
+                    if (i / 8 + round) % 5 == 0 || i % 7 == round { 0.0 } else { rng.random_range(0.1..2.0) };
+                tree.set(i, *p);
+            }
+            let total: f64 = priorities.iter().sum();
+            assert!((tree.total() - total).abs() < 1e-9 * total);
+            let scan = |mass: f64| {
+                let mut cumulative = 0.0;
+                let last = priorities.iter().rposition(|&p| p > 0.0).unwrap();
+                priorities
+                    .iter()
+                    .position(|&p| {
+                        cumulative += p;
+                        p > 0.0 && mass < cumulative
+                    })
+                    .unwrap_or(last)
+            };
+            for k in 0..2000 {
+                let mass = total * f64::from(k) / 2000.0 + rng.random_range(0.0..total / 2000.0);
+                let found = tree.find(mass);
+                assert_eq!(found, scan(mass), "mass {mass}");
+            }
+            assert_eq!(tree.find(total), priorities.iter().rposition(|&p| p > 0.0).unwrap());
+            assert_eq!(tree.find(total * 2.0), priorities.iter().rposition(|&p| p > 0.0).unwrap());
+        }
     }
 
     /// Sampling frequencies follow p^τ / Σ p^τ (fixed seed, 200k draws).

@@ -18,13 +18,13 @@ pub struct Series {
     pub points: Vec<(f64, f64, Option<f64>)>,
 }
 
-/// One configuration's values per category, with error bars: (category, mean, error).
+/// One configuration's values per category, with error bars: (category, low, value, high).
 #[derive(Clone, Debug, PartialEq)]
 pub struct Bars {
     /// Legend text.
     pub label: String,
-    /// Category name, mean and the half-height of its error bar.
-    pub values: Vec<(String, f64, f64)>,
+    /// Category name, the error bar's bottom, the value marked, the error bar's top.
+    pub values: Vec<(String, f64, f64, f64)>,
 }
 
 /// One small chart of a grid: lines over a shared x axis.
@@ -164,14 +164,14 @@ pub fn curves(stem: &Path, title: &str, y_label: &str, series: &[Series]) -> any
     })
 }
 
-/// Means with error bars per category, the configurations side by side in each.
+/// Values with error bars per category, the configurations side by side in each.
 ///
 /// # Errors
 /// If a file cannot be written.
-pub fn bars(stem: &Path, title: &str, y_label: &str, bars: &[Bars]) -> anyhow::Result<()> {
+pub fn bars(stem: &Path, title: &str, x_label: &str, y_label: &str, bars: &[Bars]) -> anyhow::Result<()> {
     let categories: Vec<String> =
         bars.first().map_or_else(Vec::new, |b| b.values.iter().map(|v| v.0.clone()).collect());
-    let y = span(bars.iter().flat_map(|b| b.values.iter().flat_map(|&(_, m, e)| [m - e, m + e])));
+    let y = span(bars.iter().flat_map(|b| b.values.iter().flat_map(|&(_, low, _, high)| [low, high])));
     let x = -0.5..categories.len() as f64 - 0.5;
     let offset = |k: usize| (k as f64 - (bars.len() as f64 - 1.0) / 2.0) * 0.15;
     png_and_svg!(stem, WIDE, |root: &DrawingArea<_, Shift>| -> anyhow::Result<()> {
@@ -188,7 +188,7 @@ pub fn bars(stem: &Path, title: &str, y_label: &str, bars: &[Bars]) -> anyhow::R
             .configure_mesh()
             .x_labels(categories.len() * 2 + 1)
             .x_label_formatter(&name)
-            .x_desc("start position")
+            .x_desc(x_label)
             .y_desc(y_label)
             .label_style(("sans-serif", 14))
             .draw()
@@ -197,11 +197,9 @@ pub fn bars(stem: &Path, title: &str, y_label: &str, bars: &[Bars]) -> anyhow::R
             let color = Palette99::pick(k).to_rgba();
             let at = |j: usize| j as f64 + offset(k);
             chart
-                .draw_series(
-                    b.values.iter().enumerate().map(|(j, &(_, m, e))| {
-                        ErrorBar::new_vertical(at(j), m - e, m, m + e, color.filled(), 8)
-                    }),
-                )
+                .draw_series(b.values.iter().enumerate().map(|(j, &(_, low, m, high))| {
+                    ErrorBar::new_vertical(at(j), low, m, high, color.filled(), 8)
+                }))
                 .map_err(plot_error)?
                 .label(b.label.as_str())
                 .legend(move |(x, y)| Circle::new((x + 10, y), 4, color.filled()));
@@ -210,7 +208,7 @@ pub fn bars(stem: &Path, title: &str, y_label: &str, bars: &[Bars]) -> anyhow::R
                     b.values
                         .iter()
                         .enumerate()
-                        .map(|(j, &(_, m, _))| Circle::new((at(j), m), 4, color.filled())),
+                        .map(|(j, &(_, _, m, _))| Circle::new((at(j), m), 4, color.filled())),
                 )
                 .map_err(plot_error)?;
         }
@@ -288,11 +286,16 @@ mod tests {
             Series { label: "b".into(), points: vec![(50.0, -190.0, None), (100.0, -120.0, None)] },
         ];
         curves(&dir.path().join("curves"), "Curves", "reward", &series).unwrap();
-        let values =
-            |m| vec![("[-0.6, -0.55)".to_owned(), m, 2.0), ("[-0.55, -0.5)".to_owned(), m + 5.0, 1.0)];
+        let values = |m| {
+            vec![
+                ("[-0.6, -0.55)".to_owned(), m - 2.0, m, m + 2.0),
+                ("[-0.55, -0.5)".to_owned(), m, m + 5.0, m + 6.0),
+            ]
+        };
         bars(
             &dir.path().join("bars"),
             "Bars",
+            "start position",
             "steps",
             &[Bars { label: "a".into(), values: values(-120.0) }],
         )

@@ -277,7 +277,7 @@ fn tests_section(
                             let error = b["mean_reward_stderr"].as_f64().unwrap_or(0.0);
                             // The last bucket is closed (SPEC.md's start buckets).
                             let close = if k + 1 == buckets.len() { ']' } else { ')' };
-                            (format!("[{low:.2}, {high:.2}{close}"), mean, error)
+                            (format!("[{low:.2}, {high:.2}{close}"), mean - error, mean, mean + error)
                         })
                         .collect();
                     Some(Bars { label: c.label.clone(), values })
@@ -289,7 +289,7 @@ fn tests_section(
             let stem_name = format!("{}-buckets-{scenario}", experiment.name);
             let title = format!("{}: {scenario}, by start position", experiment.name);
             let stem = figure_dir.join(&stem_name);
-            figures::bars(&stem, &title, "MCV1 score (minus the steps), ± s.e.", &bars)?;
+            figures::bars(&stem, &title, "start position", "MCV1 score (minus the steps), ± s.e.", &bars)?;
             figures_written.extend(figures::files(&stem));
             let _ = writeln!(md, "![{title}](figures/{stem_name}.svg)\n");
         }

@@ -56,3 +56,52 @@ fn a_json_path_that_cannot_be_written_is_refused_before_any_run() {
     assert!(stderr.contains("--json /nonexistent-dir/bench.json: cannot write there"), "{stderr}");
     assert!(!stderr.contains("bench: "), "a run started: {stderr}");
 }
+
+#[test]
+fn the_quick_scaling_grid_runs_every_cell_and_draws_its_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let (json, figures) = (dir.path().join("scaling.json"), dir.path().join("figures"));
+    let output = Command::new(launcher_binary())
+        .args(["bench", "--scaling", "--quick", "--json"])
+        .arg(&json)
+        .arg("--figures")
+        .arg(&figures)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .output()
+        .expect("the launcher runs");
+    let stdout = String::from_utf8_lossy(&output.stdout);
+    assert!(output.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&output.stderr));
+    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    assert_eq!(report["scaling"], true);
+    let names: Vec<&str> =
+        report["stages"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
+    let mut expected = Vec::new();
+    for actors in ["1 actor", "2 actors", "4 actors"] {
+        for envs in ["1 env", "8 envs", "64 envs"] {
+            expected.push(format!("replay ratio 0, {actors} × {envs}"));
+        }
+    }
+    assert_eq!(names, expected);
+    for stage in report["stages"].as_array().unwrap() {
+        assert!(stage["command"].as_str().unwrap().contains("--replay-ratio 0"), "{stage}");
+        assert!(stage["env_steps_per_second"]["median"].as_f64().unwrap() > 0.0, "{stage}");
+    }
+    for extension in ["png", "svg"] {
+        let figure = figures.join(format!("scaling-actors-envs.{extension}"));
+        let size = std::fs::metadata(&figure).map_or(0, |m| m.len());
+        assert!(size > 1000, "{} has {size} bytes", figure.display());
+    }
+    let svg = std::fs::read_to_string(figures.join("scaling-actors-envs.svg")).unwrap();
+    assert!(svg.contains("envs per actor") && svg.contains("4 actors"));
+}
+
+#[test]
+fn figures_without_the_scaling_grid_are_refused() {
+    let output = Command::new(launcher_binary())
+        .args(["bench", "--quick", "--figures", "somewhere"])
+        .output()
+        .expect("the launcher runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--scaling"), "{stderr}");
+}
