@@ -4,7 +4,8 @@ Measures, on one thread, the same stages as `cargo bench -p learner --bench upda
 `cargo bench -p actor --bench greedy`: a DDQN update (sample a batch from a replay of
 20,000 random transitions, online forward over s, online and target forwards over s',
 gather, MSE, backward, Adam at 5e-4) for 2-256-3 at batch 512 and 9-128-128-8 at batch
-256, and greedy actions for one observation and for 64 taken one after another. Then it
+256, and greedy actions for one observation and for 64 (one batched forward here; 64
+calls one after another in ours, as its actor makes them). Then it
 reads criterion's medians from the project's `target/criterion` (run those two benches
 first) and prints both with their ratio.
 
@@ -79,13 +80,14 @@ def ddqn_update(inputs, hidden, actions, batch_size, rng):
 
 
 def greedy(inputs, hidden, actions, batch):
+    """One forward over `batch` observations and their argmax, as PyTorch is best used
+    (this project's actor instead acts on its envs' observations one after another)."""
     q = network(inputs, hidden, actions)
-    observations = [torch.linspace(-0.3, 0.3, inputs) + 0.01 * env for env in range(batch)]
+    observations = torch.linspace(-0.3, 0.3, inputs) + 0.01 * torch.arange(batch).unsqueeze(1)
 
     def step():
         with torch.no_grad():
-            for observation in observations:
-                int(q(observation).argmax())
+            q(observations).argmax(dim=1).tolist()
 
     return step
 

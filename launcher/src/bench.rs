@@ -3,7 +3,7 @@
 //! median and range, the machine and the revision, as a table and JSON. The micro stages
 //! (env step, update, greedy action, transport) are criterion benches of their crates.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{Context, bail};
@@ -60,13 +60,13 @@ fn system_stages() -> Vec<Stage> {
         Stage::new(
             "replay ratio 0, 1 actor × 64 envs",
             &["--actors", "1", "--replay-ratio", "0", "--envs-per-actor", "64"],
-            [20_000, 200],
+            [100_000, 200],
             free,
         ),
         Stage::new(
             "replay ratio 0, 2 actors × 64 envs",
             &["--actors", "2", "--replay-ratio", "0", "--envs-per-actor", "64"],
-            [20_000, 200],
+            [100_000, 200],
             free,
         ),
     ]
@@ -84,7 +84,7 @@ fn scaling_stages() -> Vec<Stage> {
             let (a, e) = (actors.to_string(), envs.to_string());
             let flags = ["--actors", &a, "--replay-ratio", "0", "--envs-per-actor", &e];
             // Each run long enough to see the rate and not minutes: fewer episodes where fewer envs run.
-            let episodes = if envs == 1 { [2_000, 20] } else { [20_000, 200] };
+            let episodes = if envs == 1 { [10_000, 20] } else { [100_000, 200] };
             let name = format!("replay ratio 0, {} × {}", counted(actors, "actor"), counted(envs, "env"));
             stages.push(Stage::new(name, &flags, episodes, "–"));
         }
@@ -199,9 +199,8 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
     };
     print_table(&report);
     if let Some(dir) = &args.figures {
-        let stem = dir.join("scaling-actors-envs");
-        scaling_figure(&report, &stem)?;
-        println!("figure: {}", report::figures::files(&stem).map(|f| f.display().to_string()).join(", "));
+        let files = scaling_figures(&report, &dir.join("scaling-actors-envs"))?;
+        println!("figures: {}", files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "));
     }
     if let Some(path) = &args.json {
         let json = serde_json::to_string_pretty(&report).context("serialising the results")?;
@@ -292,25 +291,49 @@ fn counted(n: usize, thing: &str) -> String {
     format!("{n} {thing}{}", if n == 1 { "" } else { "s" })
 }
 
-/// Env steps/s of the scaling grid: one series per actor count over envs per actor.
-fn scaling_figure(report: &Report, stem: &Path) -> anyhow::Result<()> {
-    let series: Vec<Bars> = SCALING_ACTORS
-        .iter()
-        .zip(report.stages.chunks_exact(SCALING_ENVS.len()))
-        .map(|(actors, row)| Bars {
-            label: counted(*actors, "actor"),
-            values: SCALING_ENVS
-                .iter()
-                .zip(row)
-                .map(|(envs, stage)| {
-                    let s = stage.env_steps_per_second;
-                    (envs.to_string(), s.min / 1e6, s.median / 1e6, s.max / 1e6)
-                })
-                .collect(),
-        })
-        .collect();
-    let title = format!("MountainCar at replay ratio 0, {} ({})", report.machine.cpu, report.revision);
-    report::figures::bars(stem, &title, "envs per actor", "M env steps/s (median, range)", &series)
+/// The scaling grid drawn twice, env steps/s and updates/s (`STEM.{png,svg}` and
+/// `STEM-updates.{png,svg}`): one series per actor count over envs per actor.
+fn scaling_figures(report: &Report, stem: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let series = |rate: fn(&StageResult) -> Spread| -> Vec<Bars> {
+        SCALING_ACTORS
+            .iter()
+            .zip(report.stages.chunks_exact(SCALING_ENVS.len()))
+            .map(|(&actors, row)| Bars {
+                label: counted(actors, "actor"),
+                values: SCALING_ENVS
+                    .iter()
+                    .zip(row)
+                    .map(|(envs, stage)| {
+                        let s = rate(stage);
+                        (envs.to_string(), s.min, s.median, s.max)
+                    })
+                    .collect(),
+            })
+            .collect()
+    };
+    let mut updates_stem = stem.as_os_str().to_owned();
+    updates_stem.push("-updates");
+    let updates_stem = PathBuf::from(updates_stem);
+    let machine = format!("{} ({})", report.machine.cpu, report.revision);
+    let in_millions = |stage: &StageResult| {
+        let s = stage.env_steps_per_second;
+        Spread { median: s.median / 1e6, min: s.min / 1e6, max: s.max / 1e6 }
+    };
+    report::figures::bars(
+        stem,
+        &format!("MountainCar env steps at replay ratio 0, {machine}"),
+        "envs per actor",
+        "M env steps/s (median, range)",
+        &series(in_millions),
+    )?;
+    report::figures::bars(
+        &updates_stem,
+        &format!("The learner's updates meanwhile, {machine}"),
+        "envs per actor",
+        "updates/s (median, range)",
+        &series(|stage| stage.updates_per_second),
+    )?;
+    Ok([stem, updates_stem.as_path()].into_iter().flat_map(report::figures::files).collect())
 }
 
 #[cfg(test)]

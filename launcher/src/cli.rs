@@ -279,8 +279,8 @@ pub struct BenchArgs {
     /// envs per actor.
     #[arg(long)]
     pub scaling: bool,
-    /// With --scaling, also draw env steps/s over the grid as
-    /// `DIR/scaling-actors-envs.{png,svg}`.
+    /// With --scaling, also draw env steps/s and updates/s over the grid as
+    /// `DIR/scaling-actors-envs.{png,svg}` and `DIR/scaling-actors-envs-updates.{png,svg}`.
     #[arg(long, value_name = "DIR", requires = "scaling")]
     pub figures: Option<PathBuf>,
 }

@@ -436,12 +436,16 @@ impl Adam {
         let correction_2 = (1.0 - BETA_2.powi(self.time)).sqrt();
         let factor = correction_2 / (1.0 - BETA_1.powi(self.time));
         let epsilon = EPSILON * correction_2;
-        let moments = self.first_moment.iter_mut().zip(self.second_moment.iter_mut());
-        for ((p, g), (m, v)) in parameters.iter_mut().zip(gradient).zip(moments) {
-            *m = *m * BETA_1 + g * (1.0 - BETA_1);
-            *v = *v * BETA_2 + g * g * (1.0 - BETA_2);
+        let n = parameters.len();
+        let (m, v) = (&mut self.first_moment[..n], &mut self.second_moment[..n]);
+        let g = &gradient[..n];
+        // Indexing over slices of one length, which the compiler vectorises (square root
+        // and division included); the four-way zip of iterators it left scalar.
+        for i in 0..n {
+            m[i] = m[i] * BETA_1 + g[i] * (1.0 - BETA_1);
+            v[i] = v[i] * BETA_2 + g[i] * g[i] * (1.0 - BETA_2);
             // burn's order of operations, so the two trainers round alike.
-            *p -= *m * factor / (v.sqrt() + epsilon) * learning_rate;
+            parameters[i] -= m[i] * factor / (v[i].sqrt() + epsilon) * learning_rate;
         }
     }
 }

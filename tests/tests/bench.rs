@@ -86,13 +86,15 @@ fn the_quick_scaling_grid_runs_every_cell_and_draws_its_figure() {
         assert!(stage["command"].as_str().unwrap().contains("--replay-ratio 0"), "{stage}");
         assert!(stage["env_steps_per_second"]["median"].as_f64().unwrap() > 0.0, "{stage}");
     }
-    for extension in ["png", "svg"] {
-        let figure = figures.join(format!("scaling-actors-envs.{extension}"));
+    for name in ["scaling-actors-envs.png", "scaling-actors-envs.svg", "scaling-actors-envs-updates.svg"] {
+        let figure = figures.join(name);
         let size = std::fs::metadata(&figure).map_or(0, |m| m.len());
         assert!(size > 1000, "{} has {size} bytes", figure.display());
     }
     let svg = std::fs::read_to_string(figures.join("scaling-actors-envs.svg")).unwrap();
     assert!(svg.contains("envs per actor") && svg.contains("4 actors"));
+    let svg = std::fs::read_to_string(figures.join("scaling-actors-envs-updates.svg")).unwrap();
+    assert!(svg.contains("updates/s"));
 }
 
 #[test]
