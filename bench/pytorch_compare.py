@@ -3,10 +3,10 @@
 Measures, on one thread, the same stages as `cargo bench -p learner --bench update` and
 `cargo bench -p actor --bench greedy`: a DDQN update (sample a batch from a replay of
 20,000 random transitions, online forward over s, online and target forwards over s',
-gather, MSE, backward, Adam at 5e-4) for 2-256-3 at batch 512 and 9-128-128-8 at batch
+gather, MSE, backward, Adam at 5e-4, the target copied every 1000 updates) for 2-256-3 at batch 512 and 9-128-128-8 at batch
 256, and greedy actions for one observation and for 64 (one batched forward here; 64
 calls one after another in ours, as its actor makes them). Then it
-reads criterion's medians from the project's `target/criterion` (run those two benches
+reads criterion's estimates from the project's `target/criterion` (run those two benches
 first) and prints both with their ratio.
 
     pip install torch numpy
@@ -31,6 +31,7 @@ from torch import nn
 REPLAY = 20_000
 GAMMA = 0.99
 LEARNING_RATE = 5e-4
+TARGET_UPDATE = 1000
 
 
 def network(inputs, hidden, actions):
@@ -64,17 +65,24 @@ def ddqn_update(inputs, hidden, actions, batch_size, rng):
     reward = torch.full((REPLAY,), -1.0)
     not_done = torch.from_numpy((rng.random(REPLAY) >= 0.01).astype(np.float32))
 
+    updates = 0
+
     def step():
+        nonlocal updates
         index = torch.randint(0, REPLAY, (batch_size,))
         with torch.no_grad():
-            best = online(next_obs[index]).argmax(dim=1, keepdim=True)
-            next_value = target(next_obs[index]).gather(1, best).squeeze(1)
+            s_next = next_obs[index]
+            best = online(s_next).argmax(dim=1, keepdim=True)
+            next_value = target(s_next).gather(1, best).squeeze(1)
             y = reward[index] + GAMMA * not_done[index] * next_value
         q = online(obs[index]).gather(1, action[index].unsqueeze(1)).squeeze(1)
         loss = nn.functional.mse_loss(q, y)
         optimizer.zero_grad(set_to_none=True)
         loss.backward()
         optimizer.step()
+        updates += 1
+        if updates % TARGET_UPDATE == 0:
+            target.load_state_dict(online.state_dict())
 
     return step
 
@@ -104,14 +112,19 @@ STAGES = [
      lambda rng: greedy(2, [256], 3, 64), 50),
     ("greedy action 9-128-128-8, batch 1", "greedy_action/9-128-128-8_batch-1",
      lambda rng: greedy(9, [128, 128], 8, 1), 2000),
+    ("greedy action 9-128-128-8, batch 64", "greedy_action/9-128-128-8_batch-64",
+     lambda rng: greedy(9, [128, 128], 8, 64), 200),
 ]
 
 
-def criterion_median_seconds(root, name):
+def criterion_seconds(root, name):
+    """Criterion's estimate as its report prints it: the slope of its linear sampling,
+    else the mean."""
     estimates = root / name / "new" / "estimates.json"
     if not estimates.is_file():
         return None
-    return json.loads(estimates.read_text())["median"]["point_estimate"] * 1e-9
+    estimates = json.loads(estimates.read_text())
+    return (estimates.get("slope") or estimates["mean"])["point_estimate"] * 1e-9
 
 
 def microseconds(seconds):
@@ -132,13 +145,13 @@ def main():
     rows = []
     for stage, criterion_name, make_step, per_repeat in STAGES:
         pytorch = median_seconds(make_step(rng), args.repeats, per_repeat)
-        ours = criterion_median_seconds(args.criterion, criterion_name)
+        ours = criterion_seconds(args.criterion, criterion_name)
         rows.append({"stage": stage, "pytorch_seconds": pytorch, "ours_seconds": ours,
                      "speedup": None if ours is None else pytorch / ours})
         print(f"measured {stage}", file=sys.stderr)
 
-    print(f"PyTorch {torch.__version__}, 1 thread; ours: criterion medians from {args.criterion}")
-    print(f"| stage | PyTorch | ours | PyTorch / ours |\n|---|---|---|---|")
+    print(f"PyTorch {torch.__version__}, 1 thread; ours: criterion's estimates from {args.criterion}")
+    print("| stage | PyTorch | ours | PyTorch / ours |\n|---|---|---|---|")
     for row in rows:
         ratio = "–" if row["speedup"] is None else f"{row['speedup']:.1f}×"
         print(f"| {row['stage']} | {microseconds(row['pytorch_seconds'])} | "

@@ -25,13 +25,27 @@ struct Stage {
     flags: Vec<String>,
     /// Episodes at the full and at the quick budget.
     episodes: [u32; 2],
-    target: &'static str,
+    target: Option<&'static str>,
+    /// Whether its time is set against the end-to-end target's 300k env steps.
+    timed_per_300k: bool,
+    grid: Option<Cell>,
+}
+
+/// Where a stage of the scaling grid sits in it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+struct Cell {
+    actors: usize,
+    envs_per_actor: usize,
 }
 
 impl Stage {
-    fn new(name: impl Into<String>, flags: &[&str], episodes: [u32; 2], target: &'static str) -> Self {
+    fn new(name: impl Into<String>, flags: &[&str], episodes: [u32; 2]) -> Self {
         let flags = flags.iter().map(|&f| f.to_owned()).collect();
-        Self { name: name.into(), flags, episodes, target }
+        Self { name: name.into(), flags, episodes, target: None, timed_per_300k: false, grid: None }
+    }
+
+    fn target(self, target: &'static str) -> Self {
+        Self { target: Some(target), ..self }
     }
 
     fn args(&self, quick: bool) -> Vec<String> {
@@ -44,31 +58,32 @@ impl Stage {
 /// The end-to-end stages.
 fn system_stages() -> Vec<Stage> {
     let free = "≥ 1 M env steps/s";
+    let timed = |stage: Stage| Stage { timed_per_300k: true, ..stage };
     vec![
-        Stage::new(
-            "MCV1 final preset, single process, replay ratio 1",
-            &["--single-process"],
-            [1500, 10],
-            "≤ 157 s per 300k env steps (1/5 of PyTorch's 785 s)",
+        timed(
+            Stage::new(
+                "MCV1 final preset, single process, replay ratio 1",
+                &["--single-process"],
+                [1500, 10],
+            )
+            .target("≤ 157 s per 300k env steps (1/5 of PyTorch's 785 s)"),
         ),
-        Stage::new(
-            "MCV1 final preset, 2 actors, replay ratio 1",
-            &["--actors", "2"],
-            [1500, 10],
-            "as the single process",
+        timed(
+            Stage::new("MCV1 final preset, 2 actors, replay ratio 1", &["--actors", "2"], [1500, 10])
+                .target("as the single process"),
         ),
         Stage::new(
             "replay ratio 0, 1 actor × 64 envs",
             &["--actors", "1", "--replay-ratio", "0", "--envs-per-actor", "64"],
             [100_000, 200],
-            free,
-        ),
+        )
+        .target(free),
         Stage::new(
             "replay ratio 0, 2 actors × 64 envs",
             &["--actors", "2", "--replay-ratio", "0", "--envs-per-actor", "64"],
             [100_000, 200],
-            free,
-        ),
+        )
+        .target(free),
     ]
 }
 
@@ -76,17 +91,18 @@ fn system_stages() -> Vec<Stage> {
 const SCALING_ACTORS: [usize; 3] = [1, 2, 4];
 const SCALING_ENVS: [usize; 3] = [1, 8, 64];
 
-/// Replay ratio 0 over the grid of actors × envs per actor, in that order.
+/// Replay ratio 0 over the grid of actors × envs per actor.
 fn scaling_stages() -> Vec<Stage> {
     let mut stages = Vec::new();
     for actors in SCALING_ACTORS {
         for envs in SCALING_ENVS {
             let (a, e) = (actors.to_string(), envs.to_string());
             let flags = ["--actors", &a, "--replay-ratio", "0", "--envs-per-actor", &e];
-            // Each run long enough to see the rate and not minutes: fewer episodes where fewer envs run.
-            let episodes = if envs == 1 { [10_000, 20] } else { [100_000, 200] };
+            // ≈ 20 M env steps: runs of several seconds, so start-up weighs little.
+            let episodes = [100_000, 200];
             let name = format!("replay ratio 0, {} × {}", counted(actors, "actor"), counted(envs, "env"));
-            stages.push(Stage::new(name, &flags, episodes, "–"));
+            let grid = Some(Cell { actors, envs_per_actor: envs });
+            stages.push(Stage { grid, ..Stage::new(name, &flags, episodes) });
         }
     }
     stages
@@ -121,11 +137,14 @@ impl Spread {
 struct StageResult {
     name: String,
     command: String,
-    target: &'static str,
+    target: Option<&'static str>,
+    /// Its place in the scaling grid.
+    grid: Option<Cell>,
     runs: Vec<Run>,
     env_steps_per_second: Spread,
     updates_per_second: Spread,
-    seconds_per_300k_env_steps: Spread,
+    /// For the stages set against the end-to-end target.
+    seconds_per_300k_env_steps: Option<Spread>,
 }
 
 #[derive(Debug, Serialize)]
@@ -181,11 +200,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             name: stage.name.clone(),
             command: format!("launcher {} --validation-episodes 0", flags.join(" ")),
             target: stage.target,
+            grid: stage.grid,
             env_steps_per_second: rate(|r| r.env_steps),
             updates_per_second: rate(|r| r.updates),
-            seconds_per_300k_env_steps: Spread::of(
-                runs.iter().map(|r| r.wall_seconds * TARGET_ENV_STEPS / r.env_steps as f64).collect(),
-            ),
+            seconds_per_300k_env_steps: stage.timed_per_300k.then(|| {
+                Spread::of(
+                    runs.iter().map(|r| r.wall_seconds * TARGET_ENV_STEPS / r.env_steps as f64).collect(),
+                )
+            }),
             runs,
         });
     }
@@ -198,13 +220,14 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         stages,
     };
     print_table(&report);
-    if let Some(dir) = &args.figures {
-        let files = scaling_figures(&report, &dir.join("scaling-actors-envs"))?;
-        println!("figures: {}", files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "));
-    }
+    // The results first: a figure that cannot be drawn must not lose them.
     if let Some(path) = &args.json {
         let json = serde_json::to_string_pretty(&report).context("serialising the results")?;
         std::fs::write(path, json).with_context(|| format!("writing {}", path.display()))?;
+    }
+    if let Some(dir) = &args.figures {
+        let files = scaling_figures(&report, dir)?;
+        println!("figures: {}", files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "));
     }
     Ok(())
 }
@@ -278,8 +301,8 @@ fn print_table(report: &Report) {
             stage.name.to_owned(),
             cell(stage.env_steps_per_second, 0),
             cell(stage.updates_per_second, 0),
-            cell(stage.seconds_per_300k_env_steps, 1),
-            stage.target.to_owned(),
+            stage.seconds_per_300k_env_steps.map_or_else(|| "–".to_owned(), |s| cell(s, 1)),
+            stage.target.unwrap_or("–").to_owned(),
         ]);
     }
     println!("{table}");
@@ -291,49 +314,45 @@ fn counted(n: usize, thing: &str) -> String {
     format!("{n} {thing}{}", if n == 1 { "" } else { "s" })
 }
 
-/// The scaling grid drawn twice, env steps/s and updates/s (`STEM.{png,svg}` and
-/// `STEM-updates.{png,svg}`): one series per actor count over envs per actor.
-fn scaling_figures(report: &Report, stem: &Path) -> anyhow::Result<Vec<PathBuf>> {
-    let series = |rate: fn(&StageResult) -> Spread| -> Vec<Bars> {
+/// The scaling grid drawn twice, as `DIR/scaling-actors-envs.{png,svg}` (env steps/s)
+/// and `DIR/scaling-actors-envs-updates.{png,svg}`: one series per actor count over envs
+/// per actor.
+fn scaling_figures(report: &Report, dir: &Path) -> anyhow::Result<Vec<PathBuf>> {
+    let series = |rate: &dyn Fn(&StageResult) -> Spread| -> anyhow::Result<Vec<Bars>> {
         SCALING_ACTORS
             .iter()
-            .zip(report.stages.chunks_exact(SCALING_ENVS.len()))
-            .map(|(&actors, row)| Bars {
-                label: counted(actors, "actor"),
-                values: SCALING_ENVS
-                    .iter()
-                    .zip(row)
-                    .map(|(envs, stage)| {
-                        let s = rate(stage);
-                        (envs.to_string(), s.min, s.median, s.max)
-                    })
-                    .collect(),
+            .map(|&actors| {
+                let values = SCALING_ENVS.iter().map(|&envs_per_actor| {
+                    let cell = Cell { actors, envs_per_actor };
+                    let stage = report.stages.iter().find(|s| s.grid == Some(cell));
+                    let s = rate(stage.with_context(|| format!("no result for {cell:?}"))?);
+                    Ok((envs_per_actor.to_string(), s.min, s.median, s.max))
+                });
+                Ok(Bars { label: counted(actors, "actor"), values: values.collect::<anyhow::Result<_>>()? })
             })
             .collect()
     };
-    let mut updates_stem = stem.as_os_str().to_owned();
-    updates_stem.push("-updates");
-    let updates_stem = PathBuf::from(updates_stem);
     let machine = format!("{} ({})", report.machine.cpu, report.revision);
     let in_millions = |stage: &StageResult| {
         let s = stage.env_steps_per_second;
         Spread { median: s.median / 1e6, min: s.min / 1e6, max: s.max / 1e6 }
     };
+    let (steps, updates) = (dir.join("scaling-actors-envs"), dir.join("scaling-actors-envs-updates"));
     report::figures::bars(
-        stem,
+        &steps,
         &format!("MountainCar env steps at replay ratio 0, {machine}"),
         "envs per actor",
         "M env steps/s (median, range)",
-        &series(in_millions),
+        &series(&in_millions)?,
     )?;
     report::figures::bars(
-        &updates_stem,
+        &updates,
         &format!("The learner's updates meanwhile, {machine}"),
         "envs per actor",
         "updates/s (median, range)",
-        &series(|stage| stage.updates_per_second),
+        &series(&|stage| stage.updates_per_second)?,
     )?;
-    Ok([stem, updates_stem.as_path()].into_iter().flat_map(report::figures::files).collect())
+    Ok([steps, updates].iter().flat_map(|stem| report::figures::files(stem)).collect())
 }
 
 #[cfg(test)]

@@ -275,12 +275,11 @@ pub struct BenchArgs {
     /// Also write the results as JSON to this file.
     #[arg(long)]
     pub json: Option<PathBuf>,
-    /// Instead of the system stages, replay ratio 0 with 1, 2 and 4 actors × 1, 8 and 64
-    /// envs per actor.
+    /// Instead of the system stages, replay ratio 0 over a grid of actor counts × envs per
+    /// actor.
     #[arg(long)]
     pub scaling: bool,
-    /// With --scaling, also draw env steps/s and updates/s over the grid as
-    /// `DIR/scaling-actors-envs.{png,svg}` and `DIR/scaling-actors-envs-updates.{png,svg}`.
+    /// With --scaling, also draw env steps/s and updates/s over the grid in DIR (PNG and SVG).
     #[arg(long, value_name = "DIR", requires = "scaling")]
     pub figures: Option<PathBuf>,
 }

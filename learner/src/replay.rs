@@ -385,9 +385,9 @@ mod tests {
             }
             let total: f64 = priorities.iter().sum();
             assert!((tree.total() - total).abs() < 1e-9 * total);
+            let last = priorities.iter().rposition(|&p| p > 0.0).unwrap();
             let scan = |mass: f64| {
                 let mut cumulative = 0.0;
-                let last = priorities.iter().rposition(|&p| p > 0.0).unwrap();
                 priorities
                     .iter()
                     .position(|&p| {
@@ -401,8 +401,21 @@ mod tests {
                 let found = tree.find(mass);
                 assert_eq!(found, scan(mass), "mass {mass}");
             }
-            assert_eq!(tree.find(total), priorities.iter().rposition(|&p| p > 0.0).unwrap());
-            assert_eq!(tree.find(total * 2.0), priorities.iter().rposition(|&p| p > 0.0).unwrap());
+            assert_eq!(tree.find(total), last);
+            assert_eq!(tree.find(total * 2.0), last);
+        }
+    }
+
+    /// Each inner node is exactly the sum of its two children after any order of sets.
+    #[test]
+    fn every_sum_tree_node_is_the_sum_of_its_children() {
+        let mut tree = SumTree::new(100);
+        let mut rng = rng_from_seed(11);
+        for _ in 0..1000 {
+            tree.set(rng.random_range(0..100), rng.random_range(0.0..3.0));
+        }
+        for node in 1..tree.leaves {
+            assert_eq!(tree.nodes[node], tree.nodes[2 * node] + tree.nodes[2 * node + 1], "node {node}");
         }
     }
 

@@ -1,5 +1,6 @@
-//! `launcher bench --quick`: every system stage runs and its JSON holds what the table
-//! shows. Timings are never checked here; the benchmark's numbers live in the README.
+//! `launcher bench --quick` and `--scaling --quick`: every stage runs, the JSON holds what
+//! the table shows, the scaling figures are drawn, and bad output paths are refused before
+//! any run. Timings are never checked here; the benchmark's numbers live in the README.
 
 use std::process::Command;
 
@@ -37,8 +38,14 @@ fn the_quick_bench_runs_every_stage_and_writes_its_json() {
         assert_eq!(rate["median"].as_f64().unwrap(), steps / wall, "{name}");
         assert_eq!(rate["min"], rate["median"]);
         assert_eq!(rate["max"], rate["median"]);
-        let per_target = stage["seconds_per_300k_env_steps"]["median"].as_f64().unwrap();
-        assert!((per_target - wall * 300_000.0 / steps).abs() < 1e-9 * per_target, "{name}");
+        // Only the replay-ratio-1 stages are set against the 300k-env-step target.
+        match stage["seconds_per_300k_env_steps"]["median"].as_f64() {
+            Some(per_target) => {
+                assert!(name.contains("replay ratio 1"), "{name}");
+                assert!((per_target - wall * 300_000.0 / steps).abs() < 1e-9 * per_target, "{name}");
+            }
+            None => assert!(name.contains("replay ratio 0"), "{name}"),
+        }
     }
     // Replay ratio 1 stages make updates; replay ratio 0 ones let the actors run free.
     assert!(stages[0]["runs"][0]["updates"].as_u64().unwrap() > 0);
@@ -82,11 +89,23 @@ fn the_quick_scaling_grid_runs_every_cell_and_draws_its_figure() {
         }
     }
     assert_eq!(names, expected);
-    for stage in report["stages"].as_array().unwrap() {
-        assert!(stage["command"].as_str().unwrap().contains("--replay-ratio 0"), "{stage}");
+    for (k, stage) in report["stages"].as_array().unwrap().iter().enumerate() {
+        let (actors, envs) = ([1, 2, 4][k / 3], [1, 8, 64][k % 3]);
+        assert_eq!(stage["grid"]["actors"], actors);
+        assert_eq!(stage["grid"]["envs_per_actor"], envs);
+        let command = stage["command"].as_str().unwrap();
+        assert!(
+            command.contains(&format!("--actors {actors} --replay-ratio 0 --envs-per-actor {envs} ")),
+            "{command}"
+        );
         assert!(stage["env_steps_per_second"]["median"].as_f64().unwrap() > 0.0, "{stage}");
     }
-    for name in ["scaling-actors-envs.png", "scaling-actors-envs.svg", "scaling-actors-envs-updates.svg"] {
+    for name in [
+        "scaling-actors-envs.png",
+        "scaling-actors-envs.svg",
+        "scaling-actors-envs-updates.png",
+        "scaling-actors-envs-updates.svg",
+    ] {
         let figure = figures.join(name);
         let size = std::fs::metadata(&figure).map_or(0, |m| m.len());
         assert!(size > 1000, "{} has {size} bytes", figure.display());
@@ -106,4 +125,20 @@ fn figures_without_the_scaling_grid_are_refused() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert_eq!(output.status.code(), Some(2), "{stderr}");
     assert!(stderr.contains("--scaling"), "{stderr}");
+}
+
+#[test]
+fn a_figures_directory_that_cannot_be_written_is_refused_before_any_run() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("a-file");
+    std::fs::write(&file, "not a directory").unwrap();
+    let output = Command::new(launcher_binary())
+        .args(["bench", "--scaling", "--quick", "--figures"])
+        .arg(&file)
+        .output()
+        .expect("the launcher runs");
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains(&format!("--figures {}: cannot make it", file.display())), "{stderr}");
+    assert!(!stderr.contains("bench: "), "a run started: {stderr}");
 }
