@@ -2,24 +2,43 @@
 //! the table shows, the scaling figures are drawn, and bad output paths are refused before
 //! any run. Timings are never checked here; the benchmark's numbers live in the README.
 
+use std::ffi::OsStr;
+use std::path::Path;
 use std::process::Command;
 
 use integration_tests::launcher_binary;
 use serde_json::Value;
 
-#[test]
-fn the_quick_bench_runs_every_stage_and_writes_its_json() {
-    let dir = tempfile::tempdir().unwrap();
-    let json = dir.path().join("bench.json");
+/// Runs `launcher bench ARGS --json JSON`, which must succeed: its table and its JSON.
+fn bench(args: &[&OsStr], json: &Path) -> (String, Value) {
     let output = Command::new(launcher_binary())
-        .args(["bench", "--quick", "--json"])
-        .arg(&json)
+        .arg("bench")
+        .args(args)
+        .arg("--json")
+        .arg(json)
         .env("IOX2_LOG_LEVEL", "Error")
         .output()
         .expect("the launcher runs");
-    let stdout = String::from_utf8_lossy(&output.stdout);
+    let stdout = String::from_utf8_lossy(&output.stdout).into_owned();
     assert!(output.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&output.stderr));
-    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let report = serde_json::from_str(&std::fs::read_to_string(json).unwrap()).unwrap();
+    (stdout, report)
+}
+
+/// Runs `launcher bench ARGS`, which must be refused as a usage error before any run
+/// starts: what it printed.
+fn refused(args: &[&OsStr]) -> String {
+    let output = Command::new(launcher_binary()).arg("bench").args(args).output().expect("the launcher runs");
+    let stderr = String::from_utf8_lossy(&output.stderr).into_owned();
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(!stderr.contains("bench: "), "a run started: {stderr}");
+    stderr
+}
+
+#[test]
+fn the_quick_bench_runs_every_stage_and_writes_its_json() {
+    let dir = tempfile::tempdir().unwrap();
+    let (stdout, report) = bench(&["--quick".as_ref()], &dir.path().join("bench.json"));
     assert_eq!(report["quick"], true);
     assert!(report["machine"]["cores"].as_u64().unwrap() >= 1);
     assert!(!report["revision"].as_str().unwrap().is_empty());
@@ -54,31 +73,16 @@ fn the_quick_bench_runs_every_stage_and_writes_its_json() {
 
 #[test]
 fn a_json_path_that_cannot_be_written_is_refused_before_any_run() {
-    let output = Command::new(launcher_binary())
-        .args(["bench", "--quick", "--json", "/nonexistent-dir/bench.json"])
-        .output()
-        .expect("the launcher runs");
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    let stderr = refused(&["--quick", "--json", "/nonexistent-dir/bench.json"].map(OsStr::new));
     assert!(stderr.contains("--json /nonexistent-dir/bench.json: cannot write there"), "{stderr}");
-    assert!(!stderr.contains("bench: "), "a run started: {stderr}");
 }
 
 #[test]
 fn the_quick_scaling_grid_runs_every_cell_and_draws_its_figure() {
     let dir = tempfile::tempdir().unwrap();
-    let (json, figures) = (dir.path().join("scaling.json"), dir.path().join("figures"));
-    let output = Command::new(launcher_binary())
-        .args(["bench", "--scaling", "--quick", "--json"])
-        .arg(&json)
-        .arg("--figures")
-        .arg(&figures)
-        .env("IOX2_LOG_LEVEL", "Error")
-        .output()
-        .expect("the launcher runs");
-    let stdout = String::from_utf8_lossy(&output.stdout);
-    assert!(output.status.success(), "{stdout}\n{}", String::from_utf8_lossy(&output.stderr));
-    let report: Value = serde_json::from_str(&std::fs::read_to_string(&json).unwrap()).unwrap();
+    let figures = dir.path().join("figures");
+    let args = ["--scaling".as_ref(), "--quick".as_ref(), "--figures".as_ref(), figures.as_os_str()];
+    let (_, report) = bench(&args, &dir.path().join("scaling.json"));
     assert_eq!(report["scaling"], true);
     let names: Vec<&str> =
         report["stages"].as_array().unwrap().iter().map(|s| s["name"].as_str().unwrap()).collect();
@@ -118,12 +122,7 @@ fn the_quick_scaling_grid_runs_every_cell_and_draws_its_figure() {
 
 #[test]
 fn figures_without_the_scaling_grid_are_refused() {
-    let output = Command::new(launcher_binary())
-        .args(["bench", "--quick", "--figures", "somewhere"])
-        .output()
-        .expect("the launcher runs");
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    let stderr = refused(&["--quick", "--figures", "somewhere"].map(OsStr::new));
     assert!(stderr.contains("--scaling"), "{stderr}");
 }
 
@@ -132,13 +131,6 @@ fn a_figures_directory_that_cannot_be_written_is_refused_before_any_run() {
     let dir = tempfile::tempdir().unwrap();
     let file = dir.path().join("a-file");
     std::fs::write(&file, "not a directory").unwrap();
-    let output = Command::new(launcher_binary())
-        .args(["bench", "--scaling", "--quick", "--figures"])
-        .arg(&file)
-        .output()
-        .expect("the launcher runs");
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    let stderr = refused(&["--scaling".as_ref(), "--quick".as_ref(), "--figures".as_ref(), file.as_os_str()]);
     assert!(stderr.contains(&format!("--figures {}: cannot make it", file.display())), "{stderr}");
-    assert!(!stderr.contains("bench: "), "a run started: {stderr}");
 }
