@@ -1,5 +1,6 @@
 //! Greedy actions from a weight snapshot: the actor's per-step inference cost, for one
-//! observation and for the 64 an actor with `--envs-per-actor 64` acts on each step.
+//! observation and for the 64 an actor with `--envs-per-actor 64` acts on each step (in one
+//! batched call, as the actor makes it, and one observation after another for comparison).
 
 use actor::QFunction;
 use criterion::{Criterion, criterion_group, criterion_main};
@@ -22,11 +23,13 @@ fn greedy(c: &mut Criterion) {
         let mut q = q_function(inputs, hidden, actions);
         let observation: Vec<f32> = (0..inputs).map(|i| i as f32 * 0.1 - 0.3).collect();
         group.bench_function(format!("{name}/batch-1"), |b| b.iter(|| q.greedy(black_box(&observation))));
-        let observations: Vec<Vec<f32>> = (0..64)
-            .map(|env| (0..inputs).map(|i| (env * inputs + i) as f32 * 0.01 - 0.3).collect())
-            .collect();
+        let observations: Vec<f32> = (0..64 * inputs).map(|i| i as f32 * 0.01 - 0.3).collect();
+        let mut actions = vec![0; 64];
         group.bench_function(format!("{name}/batch-64"), |b| {
-            b.iter(|| observations.iter().map(|o| q.greedy(black_box(o))).sum::<usize>())
+            b.iter(|| q.greedy_rows(black_box(&observations), &mut actions))
+        });
+        group.bench_function(format!("{name}/64-one-by-one"), |b| {
+            b.iter(|| observations.chunks_exact(inputs).map(|o| q.greedy(black_box(o))).sum::<usize>())
         });
     }
     group.finish();

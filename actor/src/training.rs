@@ -34,6 +34,12 @@ pub struct TrainingActor {
     observations: Vec<f32>,
     next_observation: Vec<f32>,
     returns: Vec<f64>,
+    /// This step's action of each env.
+    actions: Vec<usize>,
+    /// The envs that act greedily this step, their observations end to end, their actions.
+    greedy_envs: Vec<usize>,
+    greedy_observations: Vec<f32>,
+    greedy_actions: Vec<usize>,
     q: QFunction,
     weights_version: u64,
     rng: EnvRng,
@@ -70,6 +76,10 @@ impl TrainingActor {
         }
         Ok(Self {
             returns: vec![0.0; copies],
+            actions: vec![0; copies],
+            greedy_envs: Vec::with_capacity(copies),
+            greedy_observations: Vec::with_capacity(copies * observation_len),
+            greedy_actions: Vec::with_capacity(copies),
             next_observation: vec![0.0; observation_len],
             q: QFunction::new(weights)?,
             weights_version: weights.version,
@@ -115,13 +125,27 @@ impl TrainingActor {
     pub fn step(&mut self, epsilon: f64, batch: &mut TransitionBatch) {
         let n = self.next_observation.len();
         self.env_steps += self.envs.len() as u64;
+        // Every env's exploration draw comes first, in env order, so the random stream is
+        // the same however the greedy actions are computed; those are computed together,
+        // one matrix product per layer for all the envs that act greedily.
+        self.greedy_envs.clear();
+        self.greedy_observations.clear();
+        for (k, action) in self.actions.iter_mut().enumerate() {
+            if self.rng.random_bool(epsilon) {
+                *action = self.rng.random_range(0..self.q.actions());
+            } else {
+                self.greedy_envs.push(k);
+                self.greedy_observations.extend_from_slice(&self.observations[k * n..(k + 1) * n]);
+            }
+        }
+        self.greedy_actions.resize(self.greedy_envs.len(), 0);
+        self.q.greedy_rows(&self.greedy_observations, &mut self.greedy_actions);
+        for (&k, &action) in self.greedy_envs.iter().zip(&self.greedy_actions) {
+            self.actions[k] = action;
+        }
         for (k, env) in self.envs.iter_mut().enumerate() {
             let observation = &mut self.observations[k * n..(k + 1) * n];
-            let action = if self.rng.random_bool(epsilon) {
-                self.rng.random_range(0..self.q.actions())
-            } else {
-                self.q.greedy(observation)
-            };
+            let action = self.actions[k];
             let step = env.step(action);
             env.observe(&mut self.next_observation);
             batch.push(
@@ -156,5 +180,43 @@ mod tests {
         assert!((s.value(50) - 0.525).abs() < 1e-12);
         assert_eq!(s.value(100), 0.05);
         assert_eq!(s.value(10_000), 0.05);
+    }
+
+    /// 64 env copies act in one batched call; each greedy env must take the action the
+    /// Q-function gives its observation alone, and exploration must leave the rest random.
+    #[test]
+    fn batched_greedy_actions_are_each_observations_own() {
+        let spec = EnvSpec::new(envs::EnvId::TempRegV41, "standard").unwrap();
+        let layout = protocol::NetworkLayout::scaled(
+            &envs::Family::TempReg.observation_ranges(),
+            vec![128, 128],
+            8,
+            false,
+        );
+        let parameters =
+            (0..layout.parameter_count()).map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
+        let weights = WeightSnapshot { version: 3, learner_updates: 0, env_steps: 0, layout, parameters };
+        let mut actor = TrainingActor::new(&spec, 0, 64, 7, &weights).unwrap();
+        let mut alone = QFunction::new(&weights).unwrap();
+        for (epsilon, greedy_share) in [(0.0, 1.0), (0.5, 0.5)] {
+            let mut batch = TransitionBatch::new(0, actor.observation_len());
+            for _ in 0..20 {
+                actor.step(epsilon, &mut batch);
+            }
+            let n = actor.observation_len();
+            let matching = batch
+                .observations
+                .chunks_exact(n)
+                .zip(&batch.actions)
+                .filter(|&(observation, &action)| alone.greedy(observation) == usize::from(action))
+                .count();
+            let share = matching as f64 / batch.len() as f64;
+            // Random actions match the greedy one an eighth of the time.
+            let expected = greedy_share + (1.0 - greedy_share) / 8.0;
+            assert!(
+                (share - expected).abs() < 0.05,
+                "ε {epsilon}: {share:.3} of actions greedy, expected {expected:.3}"
+            );
+        }
     }
 }

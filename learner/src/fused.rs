@@ -4,10 +4,10 @@
 //! autodiff issues a few hundred tensor operations, each with its own allocation and
 //! dispatch. The tests check it against burn's autodiff, update for update.
 
+use kernels::{Matrix, dot, multiply};
 use protocol::NetworkLayout;
 use serde::{Deserialize, Serialize};
 
-use crate::matmul::{Matrix, multiply};
 use crate::replay::SampledBatch;
 use crate::trainer::{Evaluation, Trainer};
 
@@ -373,21 +373,6 @@ impl pulp::WithSimd for Descend<'_> {
 #[inline(always)]
 fn axpy(y: &mut [f32], a: f32, x: &[f32]) {
     y.iter_mut().zip(x).for_each(|(y, x)| *y += a * x);
-}
-
-/// `a · b` with eight partial sums, which the compiler turns into vector instructions.
-#[inline(always)]
-fn dot(a: &[f32], b: &[f32]) -> f32 {
-    const LANES: usize = 8;
-    let mut partial = [0.0f32; LANES];
-    let (a_chunks, b_chunks) = (a.chunks_exact(LANES), b.chunks_exact(LANES));
-    let tail: f32 = a_chunks.remainder().iter().zip(b_chunks.remainder()).map(|(x, y)| x * y).sum();
-    for (x, y) in a_chunks.zip(b_chunks) {
-        for k in 0..LANES {
-            partial[k] += x[k] * y[k];
-        }
-    }
-    partial.iter().sum::<f32>() + tail
 }
 
 /// Writes the transpose of the row-major `rows × cols` matrix `from` into `to`.

@@ -26,7 +26,6 @@
 
 mod fused;
 mod learner;
-mod matmul;
 mod network;
 mod replay;
 mod trainer;

@@ -1,5 +1,6 @@
 //! The actor's plain-Rust Q-function and the learner's burn network give the same
-//! Q-values from the same weights.
+//! Q-values from the same weights, one observation at a time and in batches (row by row
+//! below `GEMM_ROWS` observations, gemm's products from there on).
 
 use actor::QFunction;
 use envs::{Family, rng_from_seed};
@@ -43,17 +44,32 @@ fn plain_rust_inference_matches_burn() {
                 })
                 .collect();
             let expected = network.q_values(&observations);
+            let close = |got: &[f32], from_row: usize, what: &str| {
+                for (i, (g, e)) in got.iter().zip(&expected[from_row * layout.actions..]).enumerate() {
+                    let (r, a) = (from_row + i / layout.actions, i % layout.actions);
+                    assert!(
+                        (g - e).abs() <= 1e-4 * (1.0 + e.abs()),
+                        "case {k} {backend:?} {what} row {r} action {a}: {g} vs {e}"
+                    );
+                }
+            };
             let mut got = vec![0.0; layout.actions];
             for r in 0..rows {
                 q.q_values(&observations[r * layout.inputs..(r + 1) * layout.inputs], &mut got);
-                for a in 0..layout.actions {
-                    let e = expected[r * layout.actions + a];
-                    assert!(
-                        (got[a] - e).abs() <= 1e-4 * (1.0 + e.abs()),
-                        "case {k} {backend:?} row {r} action {a}: {} vs {e}",
-                        got[a]
-                    );
-                }
+                close(&got, r, "one at a time");
+            }
+            // Batches of 3 (row by row) and of 61 (gemm), the second after the first so
+            // the buffers grow between calls.
+            let split = 3 * layout.inputs;
+            close(&q.q_values_batch(&observations[..split]).to_vec(), 0, "batch of 3");
+            close(&q.q_values_batch(&observations[split..]).to_vec(), 3, "batch of 61");
+            let all = q.q_values_batch(&observations).to_vec();
+            let mut actions = vec![usize::MAX; rows];
+            q.greedy_rows(&observations, &mut actions);
+            for (r, (action, values)) in actions.iter().zip(all.chunks_exact(layout.actions)).enumerate() {
+                let best = values.iter().copied().fold(f32::MIN, f32::max);
+                assert_eq!(values[*action], best, "case {k} {backend:?} row {r}: greedy is not the argmax");
+                assert_eq!(values.iter().position(|&v| v == best), Some(*action), "the first of equals");
             }
         }
     }

@@ -5,7 +5,7 @@
 /// A `rows × cols` matrix in a slice, element `(i, j)` at `i * row_stride + j * col_stride`:
 /// a row-major matrix and its transpose are views of the same slice.
 #[derive(Clone, Copy, Debug)]
-pub(crate) struct Matrix<'a> {
+pub struct Matrix<'a> {
     data: &'a [f32],
     rows: usize,
     cols: usize,
@@ -15,12 +15,12 @@ pub(crate) struct Matrix<'a> {
 
 impl<'a> Matrix<'a> {
     /// The first `rows × cols` elements of `data`, row by row.
-    pub(crate) fn rows(data: &'a [f32], rows: usize, cols: usize) -> Self {
+    pub fn rows(data: &'a [f32], rows: usize, cols: usize) -> Self {
         Self { data, rows, cols, row_stride: cols, col_stride: 1 }
     }
 
     /// The transpose, without moving a number.
-    pub(crate) fn t(self) -> Self {
+    pub fn t(self) -> Self {
         Self {
             rows: self.cols,
             cols: self.rows,
@@ -45,7 +45,7 @@ impl<'a> Matrix<'a> {
 ///
 /// # Panics
 /// If the shapes do not match or a view reaches past its slice.
-pub(crate) fn multiply(out: &mut [f32], a: Matrix<'_>, b: Matrix<'_>, accumulate: bool) {
+pub fn multiply(out: &mut [f32], a: Matrix<'_>, b: Matrix<'_>, accumulate: bool) {
     assert_eq!(a.cols, b.rows, "inner dimensions of a product");
     assert_eq!(Some(out.len()), a.rows.checked_mul(b.cols), "size of a product's output");
     assert!(a.fits() && b.fits(), "a matrix view reaches past its data");
