@@ -494,7 +494,11 @@ pub fn report(args: &ReportArgs) -> anyhow::Result<()> {
         dirs.iter().map(|dir| report::Experiment::read(dir)).collect::<anyhow::Result<Vec<_>>>()?;
     let out = args.out.clone().unwrap_or_else(|| args.dir.join("report"));
     let written = report::write(&experiments, &out)?;
-    eprintln!("{} experiments, {} figure files", experiments.len(), written.figures.len());
+    eprintln!(
+        "{}, {}",
+        report::counted(experiments.len(), "experiment"),
+        report::counted(written.figures.len(), "figure file")
+    );
     println!("{}", written.markdown.display());
     Ok(())
 }

@@ -11,16 +11,24 @@ use serde::{Deserialize, Serialize};
 use crate::replay::SampledBatch;
 use crate::trainer::{Evaluation, Trainer};
 
-/// A layer with at most this many outputs (actions) or inputs (observation values) is
-/// computed row by row: gemm's packing and microkernels waste most of their work on a
-/// dimension of 2 or 3.
+/// A layer with at most this many outputs (actions) takes its backward pass row by row,
+/// skipping the zero slopes of the actions not taken.
 const NARROW: usize = 16;
+/// A layer with at most this many inputs (observation values) is computed row by row:
+/// gemm's packing and microkernels waste most of their work on a dimension of 2 or 3.
+/// Measured here, the temperature task's 9 inputs go faster through gemm.
+const NARROW_INPUTS: usize = 4;
+/// gemm's AVX-512 microkernel makes six output columns at a time; a layer with fewer
+/// outputs wastes half of it or more, so its forward pass takes dot products instead.
+/// Measured here: 3 outputs (MountainCar) faster as dot products, 8 faster through gemm.
+const GEMM_COLUMNS: usize = 6;
 
 /// How a layer's products are computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Shape {
-    /// Few outputs: dot products with output-major (transposed) weights.
-    NarrowOutput,
+    /// Few outputs: the backward pass row by row; the forward pass through gemm or as
+    /// dot products with output-major (transposed) weights.
+    NarrowOutput { gemm_forward: bool },
     /// Few inputs: one scaled weight row added per input.
     NarrowInput,
     /// gemm.
@@ -94,8 +102,8 @@ impl Graph {
                 };
                 let relu = l != last && !(layout.dueling && l == depth);
                 let shape = if outputs <= NARROW {
-                    Shape::NarrowOutput
-                } else if inputs <= NARROW {
+                    Shape::NarrowOutput { gemm_forward: outputs >= GEMM_COLUMNS && inputs > NARROW_INPUTS }
+                } else if inputs <= NARROW_INPUTS {
                     Shape::NarrowInput
                 } else {
                     Shape::Wide
@@ -126,7 +134,11 @@ impl Graph {
                 .map(|layer| {
                     vec![
                         0.0;
-                        if layer.shape == Shape::NarrowOutput { layer.inputs * layer.outputs } else { 0 }
+                        if matches!(layer.shape, Shape::NarrowOutput { .. }) {
+                            layer.inputs * layer.outputs
+                        } else {
+                            0
+                        }
                     ]
                 })
                 .collect(),
@@ -158,12 +170,15 @@ impl Graph {
             };
             let (weights, bias) = (layer.weights(parameters), layer.bias(parameters));
             let (outputs, inputs) = (layer.outputs, layer.inputs);
+            if let Shape::NarrowOutput { .. } = layer.shape {
+                // The dot products below and the backward pass read the weights output-major.
+                transpose(weights, inputs, outputs, &mut pass.transposed[l]);
+            }
             match layer.shape {
-                Shape::NarrowOutput => {
-                    let transposed = &mut pass.transposed[l];
-                    transpose(weights, inputs, outputs, transposed);
+                Shape::NarrowOutput { gemm_forward: false } => {
                     for (y, x) in y.chunks_exact_mut(outputs).zip(x.chunks_exact(inputs)) {
-                        for ((y, w), b) in y.iter_mut().zip(transposed.chunks_exact(inputs)).zip(bias) {
+                        for ((y, w), b) in y.iter_mut().zip(pass.transposed[l].chunks_exact(inputs)).zip(bias)
+                        {
                             *y = b + dot(x, w);
                         }
                     }
@@ -176,7 +191,7 @@ impl Graph {
                         }
                     }
                 }
-                Shape::Wide => {
+                Shape::Wide | Shape::NarrowOutput { gemm_forward: true } => {
                     for row in y.chunks_exact_mut(outputs) {
                         row.copy_from_slice(bias);
                     }
@@ -267,7 +282,7 @@ impl Graph {
             let (weight_gradient, rest) = gradient[layer.offset..].split_at_mut(inputs * outputs);
             let deltas_by_row = delta.chunks_exact(outputs);
             match layer.shape {
-                Shape::NarrowOutput => {
+                Shape::NarrowOutput { .. } => {
                     // Output-major sums over rows; a zero delta (the actions not taken) adds nothing.
                     let sums = &mut scratch[..inputs * outputs];
                     sums.fill(0.0);
@@ -300,7 +315,7 @@ impl Graph {
             }
             let Some(s) = layer.source else { continue };
             let input_delta = &mut before[s][..rows * inputs];
-            if layer.shape == Shape::NarrowOutput {
+            if matches!(layer.shape, Shape::NarrowOutput { .. }) {
                 if !written[s] {
                     input_delta.fill(0.0);
                 }
@@ -427,12 +442,22 @@ impl Adam {
         // Indexing over slices of one length, which the compiler vectorises (square root
         // and division included); the four-way zip of iterators it left scalar.
         for i in 0..n {
-            m[i] = m[i] * BETA_1 + g[i] * (1.0 - BETA_1);
-            v[i] = v[i] * BETA_2 + g[i] * g[i] * (1.0 - BETA_2);
+            m[i] = flush_subnormal(m[i] * BETA_1 + g[i] * (1.0 - BETA_1));
+            v[i] = flush_subnormal(v[i] * BETA_2 + g[i] * g[i] * (1.0 - BETA_2));
             // burn's order of operations, so the two trainers round alike.
             parameters[i] -= m[i] * factor / (v[i].sqrt() + epsilon) * learning_rate;
         }
     }
+}
+
+/// Zero for a value below f32's normal range. The moments of a parameter whose gradient
+/// stays zero (a dead ReLU's weights) decay by β each step into subnormal numbers, and on
+/// x86 every operation on one costs a microcode assist of about a hundred cycles: measured
+/// here, they made Adam's step a third of the 9-128-128-8 update (about 250 µs of 750).
+/// The step such a moment would make is below any weight's precision.
+#[inline(always)]
+fn flush_subnormal(x: f32) -> f32 {
+    if x.abs() < f32::MIN_POSITIVE { 0.0 } else { x }
 }
 
 /// Online and target parameters, Adam, and the buffers of one batch size.
@@ -565,5 +590,26 @@ mod tests {
         parameters[0] = f32::NAN;
         graph.forward(&parameters, &[0.5, 0.5], 1, &mut pass);
         assert!(graph.q(&pass, 1).iter().all(|q| q.is_nan()));
+    }
+
+    /// A parameter whose gradient stays zero: its moments decay to exactly zero, never
+    /// through subnormal numbers, and its weight stops moving; moments in f32's normal
+    /// range decay by β as before.
+    #[test]
+    fn adam_moments_never_go_subnormal() {
+        let mut adam = Adam::new(2);
+        adam.first_moment = vec![1.05 * f32::MIN_POSITIVE, 1.0];
+        adam.second_moment = vec![1.0001 * f32::MIN_POSITIVE, 1.0];
+        let mut parameters = vec![0.5, 0.5];
+        adam.step(&mut parameters, &[0.0, 0.0], 1e-3);
+        assert_eq!(adam.first_moment, [0.0, BETA_1]);
+        assert_eq!(adam.second_moment, [0.0, BETA_2]);
+        assert_eq!(parameters[0], 0.5, "a zero moment makes no step");
+        for _ in 0..10_000 {
+            adam.step(&mut parameters, &[0.0, 0.0], 1e-3);
+            let moments = adam.first_moment.iter().chain(&adam.second_moment);
+            assert!(moments.clone().all(|m| !m.is_subnormal()), "{moments:?}");
+        }
+        assert_eq!(adam.first_moment[1], 0.0, "0.9^10001 is far below the normal range");
     }
 }

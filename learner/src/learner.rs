@@ -516,9 +516,10 @@ mod tests {
     /// The fused trainer makes burn's updates: the same losses and, after six Adam steps,
     /// the same parameters to rounding, for every algorithm and loss (Duelling exercises
     /// the two-stream backward pass, PER the importance weights), through every path of
-    /// the three layer shapes: few outputs (8 → 6, 18 → 3), few inputs first (2 → 20) and
-    /// reading another layer (8 → 32), gemm inside (20 → 18), first (20 inputs) and last
-    /// (18 actions), a duelling network of depth 1 and 2, and the temperature task's sizes.
+    /// the three layer shapes: few outputs, forward by gemm (8 → 6) and by dot products
+    /// (18 → 3), few inputs first (2 → 20) and reading another layer (4 → 32), gemm inside
+    /// (20 → 18), first (20 inputs) and last (18 actions), a duelling network of depth 1
+    /// and 2, and the temperature task's sizes (9 → 128 by gemm, 128 → 8 forward by gemm).
     /// The loss and its slopes are one piece of code for both trainers, checked on its own
     /// in `losses_and_slopes_on_hand_made_errors`.
     #[test]
@@ -526,7 +527,7 @@ mod tests {
         let algorithms = [Algorithm::Dqn, Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per];
         for algorithm in algorithms {
             for loss in [Loss::Mse, Loss::Huber] {
-                for hidden in [vec![8, 6], vec![20, 18], vec![8, 32], vec![20]] {
+                for hidden in [vec![8, 6], vec![20, 18], vec![4, 32], vec![20]] {
                     assert_same_updates(
                         LearnerConfig { loss, hidden, ..config(algorithm) },
                         &layout(),

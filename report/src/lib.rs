@@ -14,4 +14,4 @@ pub mod figures;
 mod write;
 
 pub use experiment::{Configuration, Experiment, Row, find, read_csv};
-pub use write::{Written, with_spread, write};
+pub use write::{Written, counted, with_spread, write};

@@ -93,16 +93,16 @@ fn section(
     let seeds = experiment
         .configurations
         .iter()
-        .filter_map(|c| c.summary.get("seeds"))
+        .filter_map(|c| c.summary.get("seeds")?.parse::<usize>().ok())
         .max()
-        .cloned()
-        .unwrap_or_default();
+        .unwrap_or(0);
     let _ = write!(
         md,
-        "## {}\n\n`{name}` ({}): {} configurations, {seeds} seeds each.\n\n",
+        "## {}\n\n`{name}` ({}): {}, {} each.\n\n",
         experiment.title,
         experiment.dir.display(),
-        experiment.configurations.len()
+        counted(experiment.configurations.len(), "configuration"),
+        counted(seeds, "seed"),
     );
     // A figure per sweep key (labels `key=value`), one for the rest.
     let mut groups: Vec<(String, Vec<&Configuration>)> = Vec::new();
@@ -385,6 +385,11 @@ fn to_html(markdown: &str) -> String {
     )
 }
 
+/// "1 seed", "5 seeds".
+pub fn counted(count: usize, noun: &str) -> String {
+    format!("{count} {noun}{}", if count == 1 { "" } else { "s" })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -395,6 +400,13 @@ mod tests {
         assert_eq!(with_spread(Some(0.5213), Some(0.004), true), "52.1% ± 0.4");
         assert_eq!(with_spread(Some(1.0), None, true), "100.0%");
         assert_eq!(with_spread(None, Some(1.0), false), "");
+    }
+
+    #[test]
+    fn counts_agree_with_their_nouns() {
+        assert_eq!(counted(1, "configuration"), "1 configuration");
+        assert_eq!(counted(31, "configuration"), "31 configurations");
+        assert_eq!(counted(0, "seed"), "0 seeds");
     }
 
     #[test]
