@@ -130,6 +130,17 @@ pub struct Configuration {
     pub label: String,
     /// Its config, with the seed still to set.
     pub config: TrainConfig,
+    /// The configuration whose directory holds its runs: its own label, or that of the
+    /// first configuration with the same config (a sweep's value that is the base
+    /// preset's), whose runs it shares, as a seed fixes a run.
+    pub runs_in: String,
+}
+
+impl Configuration {
+    /// Whether it shares another configuration's runs instead of making its own.
+    pub fn shares_runs(&self) -> bool {
+        self.runs_in != self.label
+    }
 }
 
 impl Definition {
@@ -201,7 +212,11 @@ impl Definition {
             for scenario in self.generalization.iter().flat_map(|g| &g.scenarios) {
                 envs::EnvSpec::new(spec.id, scenario).map_err(|e| format!("configuration {label}: {e}"))?;
             }
-            configurations.push(Configuration { label, config });
+            let runs_in = configurations
+                .iter()
+                .find(|c| c.config == config)
+                .map_or_else(|| label.clone(), |c| c.runs_in.clone());
+            configurations.push(Configuration { label, config, runs_in });
         }
         Ok(configurations)
     }
@@ -424,6 +439,9 @@ fn training_job(
 #[derive(Clone, Debug, Serialize)]
 struct ConfigurationSummary {
     label: String,
+    /// Where its runs are: see [`Configuration::runs_in`].
+    #[serde(skip)]
+    runs_in: String,
     env: String,
     algorithm: String,
     aggregate: Aggregate,
@@ -557,16 +575,24 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
     transport::shm::termination_requested();
 
     let mut jobs = Vec::new();
-    for configuration in &configurations {
+    for configuration in configurations.iter().filter(|c| !c.shares_runs()) {
         for &seed in &seeds {
             jobs.extend(training_job(&experiment, configuration, seed, definition.mode, validation_threads)?);
         }
     }
-    let runs = configurations.len() * seeds.len();
+    let sharing = configurations.iter().filter(|c| c.shares_runs()).count();
+    let runs = (configurations.len() - sharing) * seeds.len();
+    let shared = match sharing {
+        0 => String::new(),
+        n => format!(
+            ", {} with the config of an earlier one and its runs",
+            report::counted(n, "configuration")
+        ),
+    };
     eprintln!(
-        "experiment {name}: {} configurations × {} seeds = {runs} runs ({} to do), {parallel} at a time, in {}",
-        configurations.len(),
-        seeds.len(),
+        "experiment {name}: {} × {}{shared} = {runs} runs ({} to do), {parallel} at a time, in {}",
+        report::counted(configurations.len(), "configuration"),
+        report::counted(seeds.len(), "seed"),
         jobs.len(),
         experiment.display()
     );
@@ -576,21 +602,24 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
 
     let mut summaries = Vec::new();
     for configuration in &configurations {
-        let dir = experiment.join(&configuration.label);
+        let runs = experiment.join(&configuration.runs_in);
         let finished: Vec<(u64, Vec<_>)> = seeds
             .iter()
-            .filter(|&&seed| run_state(&dir.join(format!("seed-{seed}"))) == RunState::Finished)
+            .filter(|&&seed| run_state(&runs.join(format!("seed-{seed}"))) == RunState::Finished)
             .map(|&seed| {
                 Ok((
                     seed,
-                    aggregate::read_validations(&dir.join(format!("seed-{seed}")).join(RunDir::VALIDATION))?,
+                    aggregate::read_validations(&runs.join(format!("seed-{seed}")).join(RunDir::VALIDATION))?,
                 ))
             })
             .collect::<anyhow::Result<_>>()?;
         let result = aggregate::aggregate(&finished);
+        let dir = experiment.join(&configuration.label);
+        std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
         RunDir::open(&dir).write("curve.csv", &aggregate::curve_csv(&result)?)?;
         summaries.push(ConfigurationSummary {
             label: configuration.label.clone(),
+            runs_in: configuration.runs_in.clone(),
             env: configuration.config.env.name().to_owned(),
             algorithm: configuration.config.learner.algorithm.name().to_owned(),
             aggregate: result,
@@ -604,7 +633,7 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
             let dir = experiment.join(&summary.label);
             std::fs::create_dir_all(dir.join("generalization"))?;
             for scenario in &generalization.scenarios {
-                let model: OsString = dir.join(format!("seed-{seed}")).into();
+                let model: OsString = experiment.join(&summary.runs_in).join(format!("seed-{seed}")).into();
                 let samples =
                     dir.join("generalization").join(format!("seed-{seed}-{scenario}.episodes.jsonl"));
                 if !samples.exists() {
@@ -797,6 +826,42 @@ mod tests {
         assert_eq!(grid[1].config.learner.batch_size, 128, "the base preset's value");
         assert_eq!(grid[3].config.learner.loss, learner::Loss::Huber);
         assert_eq!(d.seeds, 5);
+    }
+
+    /// The base preset's value in every sweep is one config: its first configuration
+    /// makes the runs, the others share them.
+    #[test]
+    fn configurations_with_one_config_share_the_first_ones_runs() {
+        let d = definition(
+            r#"
+            name = "x"
+            title = "t"
+            base = { env = "mountaincar-v1", preset = "mountaincar-base" }
+            [[sweeps]]
+            key = "learner.loss"
+            values = ["huber", "mse"]
+            [[sweeps]]
+            key = "learner.batch_size"
+            values = [64, 128]
+            [[sweeps]]
+            key = "learner.learning_rate"
+            values = [0.0005]
+            "#,
+        );
+        let grid = d.configurations().unwrap();
+        let runs_in: Vec<(&str, &str)> =
+            grid.iter().map(|c| (c.label.as_str(), c.runs_in.as_str())).collect();
+        assert_eq!(
+            runs_in,
+            [
+                ("loss=huber", "loss=huber"),
+                ("loss=mse", "loss=mse"),
+                ("batch_size=64", "batch_size=64"),
+                ("batch_size=128", "loss=mse"),
+                ("learning_rate=0.0005", "loss=mse"),
+            ]
+        );
+        assert_eq!(grid.iter().filter(|c| c.shares_runs()).count(), 2);
     }
 
     #[test]

@@ -158,3 +158,46 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
     );
     assert!(!other.exists());
 }
+
+/// A sweep's value that is the base's is one config with the base configuration: it makes
+/// no runs of its own and reports the curve and summary of the runs it shares.
+#[test]
+fn a_configuration_with_an_earlier_ones_config_shares_its_runs() {
+    let dir = tempfile::tempdir().unwrap();
+    let file = dir.path().join("shared.toml");
+    let definition = r#"
+name = "shared"
+title = "Shared runs"
+seeds = 2
+base = { env = "mountaincar-v1", preset = "mountaincar-base", episodes = 6, validation_interval = 3, validation_episodes = 2, learner = { hidden = [8], memory_size = 500, batch_size = 16 } }
+
+[[configs]]
+label = "base"
+
+[[sweeps]]
+key = "learner.batch_size"
+values = [16, 8]
+"#;
+    std::fs::write(&file, definition).unwrap();
+    let out = dir.path().join("out");
+    let output = experiment(&file, &out);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(
+        stderr.contains("3 configurations × 2 seeds, 1 configuration with the config of an earlier one and its runs = 4 runs (4 to do)"),
+        "{stderr}"
+    );
+    let experiment_dir = out.join("shared");
+    let shared = experiment_dir.join("batch_size=16");
+    assert!(!shared.join("seed-1").exists() && !shared.join("seed-1.toml").exists(), "it made no runs");
+    let curve = |label: &str| std::fs::read_to_string(experiment_dir.join(label).join("curve.csv")).unwrap();
+    assert_eq!(curve("batch_size=16"), curve("base"));
+    assert_ne!(curve("batch_size=8"), curve("base"));
+    let rows = table(&experiment_dir.join("summary.csv"));
+    let row = |label: &str| {
+        let mut row = rows.iter().find(|r| r["label"] == label).unwrap_or_else(|| panic!("{label}")).clone();
+        row.remove("label");
+        row
+    };
+    assert_eq!(row("batch_size=16"), row("base"));
+}

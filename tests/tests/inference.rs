@@ -61,8 +61,8 @@ fn plain_rust_inference_matches_burn() {
             // Batches of 3 (row by row) and of 61 (gemm), the second after the first so
             // the buffers grow between calls.
             let split = 3 * layout.inputs;
-            close(&q.q_values_batch(&observations[..split]).to_vec(), 0, "batch of 3");
-            close(&q.q_values_batch(&observations[split..]).to_vec(), 3, "batch of 61");
+            close(q.q_values_batch(&observations[..split]), 0, "batch of 3");
+            close(q.q_values_batch(&observations[split..]), 3, "batch of 61");
             let all = q.q_values_batch(&observations).to_vec();
             let mut actions = vec![usize::MAX; rows];
             q.greedy_rows(&observations, &mut actions);
