@@ -602,14 +602,16 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
 
     let mut summaries = Vec::new();
     for configuration in &configurations {
-        let runs = experiment.join(&configuration.runs_in);
+        let runs_dir = experiment.join(&configuration.runs_in);
         let finished: Vec<(u64, Vec<_>)> = seeds
             .iter()
-            .filter(|&&seed| run_state(&runs.join(format!("seed-{seed}"))) == RunState::Finished)
+            .filter(|&&seed| run_state(&runs_dir.join(format!("seed-{seed}"))) == RunState::Finished)
             .map(|&seed| {
                 Ok((
                     seed,
-                    aggregate::read_validations(&runs.join(format!("seed-{seed}")).join(RunDir::VALIDATION))?,
+                    aggregate::read_validations(
+                        &runs_dir.join(format!("seed-{seed}")).join(RunDir::VALIDATION),
+                    )?,
                 ))
             })
             .collect::<anyhow::Result<_>>()?;
