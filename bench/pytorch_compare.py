@@ -4,8 +4,8 @@ Measures, on one thread, the same stages as `cargo bench -p learner --bench upda
 `cargo bench -p actor --bench greedy`: a DDQN update (sample a batch from a replay of
 20,000 random transitions, online forward over s, online and target forwards over s',
 gather, MSE, backward, Adam at 5e-4, the target copied every 1000 updates) for 2-256-3 at batch 512 and 9-128-128-8 at batch
-256, and greedy actions for one observation and for 64 (one batched forward here; 64
-calls one after another in ours, as its actor makes them). Then it
+256, and greedy actions for one observation and for 64 (one batched forward in both, as
+each actor makes it). Then it
 reads criterion's estimates from the project's `target/criterion` (run those two benches
 first) and prints both with their ratio.
 

@@ -105,6 +105,8 @@ pub struct SampledBatch {
     pub bootstrap: Vec<f32>,
     /// Importance-sampling weights (all 1 for uniform replay).
     pub weights: Vec<f32>,
+    /// The draws of prioritised sampling, kept to reuse their room.
+    masses: Vec<f64>,
 }
 
 impl SampledBatch {
@@ -119,58 +121,152 @@ impl SampledBatch {
     }
 }
 
-/// A binary tree of sums over `leaves` priorities (rounded up to a power of two).
+/// Priorities in blocks of [`BLOCK`], under a binary tree of the blocks' sums.
+///
+/// A sample's descent ends in one block, read from start to end (two cache lines)
+/// where a tree over single priorities would take its last four levels from four
+/// places in memory, each a miss once the memory outgrows the cache.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SumTree {
-    leaves: usize,
-    nodes: Vec<f64>,
+    priorities: Vec<f64>,
+    /// Leaves of the tree over blocks (block count rounded up to a power of two).
+    block_leaves: usize,
+    /// Node 1 is the root, node `k` has children `2k` and `2k + 1`, and node
+    /// `block_leaves + b` is the sum of block `b`, added from its start.
+    sums: Vec<f64>,
+    /// Nodes whose sums a batch of sets has changed, one level at a time; empty
+    /// between calls.
+    #[serde(skip)]
+    stale: Vec<usize>,
 }
+
+/// Priorities per block of the sum-tree.
+pub const BLOCK: usize = 16;
 
 impl SumTree {
     /// A tree of zeros with room for `capacity` priorities.
     pub fn new(capacity: usize) -> Self {
-        let leaves = capacity.next_power_of_two();
-        Self { leaves, nodes: vec![0.0; 2 * leaves] }
+        let (blocks, block_leaves) = Self::shape(capacity);
+        Self {
+            priorities: vec![0.0; blocks * BLOCK],
+            block_leaves,
+            sums: vec![0.0; 2 * block_leaves],
+            stale: Vec::new(),
+        }
+    }
+
+    /// Blocks, and leaves of the tree over them, for `capacity` priorities.
+    fn shape(capacity: usize) -> (usize, usize) {
+        let blocks = capacity.div_ceil(BLOCK).max(1);
+        (blocks, blocks.next_power_of_two())
+    }
+
+    /// Whether this tree's arrays are those of `SumTree::new(capacity)`.
+    pub fn fits(&self, capacity: usize) -> bool {
+        let (blocks, block_leaves) = Self::shape(capacity);
+        (self.priorities.len(), self.block_leaves, self.sums.len())
+            == (blocks * BLOCK, block_leaves, 2 * block_leaves)
     }
 
     /// Sum of all priorities.
     pub fn total(&self) -> f64 {
-        self.nodes[1]
+        self.sums[1]
     }
 
     /// Priority at `index`.
     pub fn get(&self, index: usize) -> f64 {
-        self.nodes[self.leaves + index]
+        self.priorities[index]
     }
 
-    /// Sets the priority at `index` and the sums above it.
-    pub fn set(&mut self, index: usize, priority: f64) {
-        let mut node = self.leaves + index;
-        self.nodes[node] = priority;
-        // The new sum rides up in a register: each level reads only the sibling, so no
-        // level waits for the store of the one below (the same sums: addition commutes).
-        let mut sum = priority;
-        while node > 1 {
-            sum += self.nodes[node ^ 1];
-            node /= 2;
-            self.nodes[node] = sum;
+    fn block(&self, block: usize) -> &[f64] {
+        &self.priorities[block * BLOCK..(block + 1) * BLOCK]
+    }
+
+    /// Sets each `(index, priority)` in order (a later one for the same index wins),
+    /// then recomputes each sum above them once, level by level: a batch of sorted
+    /// indices, such as a stratified sample's, shares the upper levels of its paths.
+    pub fn set_many(&mut self, priorities: impl IntoIterator<Item = (usize, f64)>) {
+        let mut stale = std::mem::take(&mut self.stale);
+        for (index, priority) in priorities {
+            self.priorities[index] = priority;
+            let node = self.block_leaves + index / BLOCK;
+            if stale.last() != Some(&node) {
+                stale.push(node);
+            }
         }
+        for &node in &stale {
+            self.sums[node] = self.block(node - self.block_leaves).iter().sum();
+        }
+        // All stale nodes are on one level, so the level of the root holds only the root.
+        while let Some(&first) = stale.first()
+            && first > 1
+        {
+            stale.iter_mut().for_each(|node| *node /= 2);
+            stale.dedup();
+            for &node in &stale {
+                self.sums[node] = self.sums[2 * node] + self.sums[2 * node + 1];
+            }
+        }
+        stale.clear();
+        self.stale = stale;
     }
 
     /// The index whose cumulative range holds `mass` in `[0, total)`. Never returns a
     /// leaf of zero priority, even when rounding puts `mass` at the very end.
-    pub fn find(&self, mut mass: f64) -> usize {
+    pub fn find(&self, mass: f64) -> usize {
+        let (block, mass) = self.descend(mass);
+        self.scan(block, mass)
+    }
+
+    /// [`SumTree::find`] for each of `masses` (overwritten) into `indices`, in two
+    /// passes: every descent first, while the small tree over the blocks stays in
+    /// cache, then every block, whose reads from memory overlap as no scan waits for
+    /// another.
+    pub fn find_many(&self, masses: &mut [f64], indices: &mut Vec<usize>) {
+        indices.clear();
+        for mass in masses.iter_mut() {
+            let (block, rest) = self.descend(*mass);
+            indices.push(block);
+            *mass = rest;
+        }
+        for (index, &mass) in indices.iter_mut().zip(masses.iter()) {
+            *index = self.scan(*index, mass);
+        }
+    }
+
+    /// The block whose range holds `mass`, and the mass left within it.
+    fn descend(&self, mut mass: f64) -> (usize, f64) {
         let mut node = 1;
-        while node < self.leaves {
+        while node < self.block_leaves {
             let left = 2 * node;
-            if mass < self.nodes[left] || self.nodes[left + 1] <= 0.0 {
+            if mass < self.sums[left] || self.sums[left + 1] <= 0.0 {
                 node = left;
             } else {
-                mass -= self.nodes[left];
+                mass -= self.sums[left];
                 node = left + 1;
             }
         }
-        node - self.leaves
+        (node - self.block_leaves, mass)
+    }
+
+    /// The index in `block` whose range holds `mass`, the mass left by the descent.
+    fn scan(&self, block: usize, mass: f64) -> usize {
+        let priorities = self.block(block);
+        // The block's sum was added in this order, so a mass under it stops in the block:
+        // at the first priority whose running sum exceeds it, the count of those that do
+        // not. Counted without branches, so scans of different blocks overlap.
+        let mut cumulative = 0.0;
+        let mut passed = 0;
+        for &priority in priorities {
+            cumulative += priority;
+            passed += usize::from(cumulative <= mass);
+        }
+        let offset = if passed < BLOCK {
+            passed
+        } else {
+            priorities.iter().rposition(|&priority| priority > 0.0).unwrap_or(0)
+        };
+        block * BLOCK + offset
     }
 }
 
@@ -237,10 +333,7 @@ impl Replay {
             Some(_) if !prioritized => {
                 Err("a prioritised replay memory, the config asks for uniform".to_owned())
             }
-            Some(per)
-                if per.tree.nodes.len() != 2 * capacity.next_power_of_two()
-                    || per.tree.leaves != capacity.next_power_of_two() =>
-            {
+            Some(per) if !per.tree.fits(capacity) => {
                 Err("the priority tree does not fit the memory".to_owned())
             }
             _ => Ok(()),
@@ -254,11 +347,15 @@ impl Replay {
 
     /// Stores every transition of `batch`; new ones get the current maximum priority.
     pub fn insert(&mut self, batch: &TransitionBatch) {
-        for k in 0..batch.len() {
-            let slot = self.storage.insert(batch, k);
-            if let Some(per) = &mut self.prioritized {
-                per.tree.set(slot, per.max_priority.powf(per.exponent));
+        let storage = &mut self.storage;
+        match &mut self.prioritized {
+            Some(per) => {
+                let priority = per.max_priority.powf(per.exponent);
+                per.tree.set_many((0..batch.len()).map(|k| (storage.insert(batch, k), priority)));
             }
+            None => (0..batch.len()).for_each(|k| {
+                storage.insert(batch, k);
+            }),
         }
     }
 
@@ -281,16 +378,16 @@ impl Replay {
                 let total = per.tree.total();
                 let segment = total / size as f64;
                 let n = self.storage.len as f64;
-                let mut largest = 0.0f64;
-                for j in 0..size {
-                    let mass = ((j as f64 + rng.random::<f64>()) * segment).min(total);
-                    let index = per.tree.find(mass);
-                    let weight = (n * per.tree.get(index) / total).powf(-per.beta);
-                    largest = largest.max(weight);
-                    out.indices.push(index);
-                    out.weights.push(weight as f32);
-                }
-                let largest = largest as f32;
+                out.masses.clear();
+                out.masses.extend((0..size).map(|j| ((j as f64 + rng.random::<f64>()) * segment).min(total)));
+                per.tree.find_many(&mut out.masses, &mut out.indices);
+                // In f32, the weights' precision: f64's pow took a quarter of the time.
+                out.weights.extend(
+                    out.indices
+                        .iter()
+                        .map(|&index| ((n * per.tree.get(index) / total) as f32).powf(-per.beta as f32)),
+                );
+                let largest = out.weights.iter().fold(0.0f32, |largest, &w| largest.max(w));
                 out.weights.iter_mut().for_each(|w| *w /= largest);
             }
         }
@@ -300,11 +397,14 @@ impl Replay {
     /// Sets the priorities of sampled slots from their TD errors; uniform replay ignores it.
     pub fn update_priorities(&mut self, indices: &[usize], td_errors: &[f32]) {
         if let Some(per) = &mut self.prioritized {
-            for (&index, &delta) in indices.iter().zip(td_errors) {
-                let priority = f64::from(delta.abs()) + per.epsilon;
-                per.max_priority = per.max_priority.max(priority);
-                per.tree.set(index, priority.powf(per.exponent));
-            }
+            let (epsilon, exponent) = (per.epsilon, per.exponent);
+            let mut max_priority = per.max_priority;
+            per.tree.set_many(indices.iter().zip(td_errors).map(|(&index, &delta)| {
+                let priority = f64::from(delta.abs()) + epsilon;
+                max_priority = max_priority.max(priority);
+                (index, f64::from((priority as f32).powf(exponent as f32)))
+            }));
+            per.max_priority = max_priority;
         }
     }
 }
@@ -355,7 +455,7 @@ mod tests {
     fn sum_tree_sums_and_finds() {
         let mut tree = SumTree::new(5);
         for (i, p) in [1.0, 2.0, 3.0, 4.0, 0.0].into_iter().enumerate() {
-            tree.set(i, p);
+            tree.set_many([(i, p)]);
         }
         assert_eq!(tree.total(), 10.0);
         assert_eq!(
@@ -364,25 +464,29 @@ mod tests {
         );
         // Rounding at the very end never lands on an empty leaf.
         assert_eq!(tree.find(10.0), 3);
-        tree.set(1, 0.5);
+        tree.set_many([(1, 0.5)]);
         assert_eq!(tree.total(), 8.5);
     }
 
-    /// Nine levels, with empty stretches: every draw lands where a cumulative scan
-    /// of the priorities puts it, and the end of the mass on the last non-empty leaf.
+    /// Eight levels over 188 blocks, with empty stretches within and across blocks:
+    /// every draw lands where a cumulative scan of the priorities puts it, one at a
+    /// time or as a batch, and the end of the mass on the last non-empty leaf.
     #[test]
     fn a_deep_sum_tree_finds_what_a_linear_scan_finds() {
-        let capacity = 300;
+        let capacity = 3000;
         let mut tree = SumTree::new(capacity);
         let mut rng = rng_from_seed(7);
         let mut priorities = vec![0.0; capacity];
         for round in 0..3 {
             for (i, p) in priorities.iter_mut().enumerate() {
-                // Runs of eight and single leaves left empty, changing per round.
-                *p =
-                    if (i / 8 + round) % 5 == 0 || i % 7 == round { 0.0 } else { rng.random_range(0.1..2.0) };
-                tree.set(i, *p);
+                // Runs of 40 and single leaves left empty, changing per round.
+                *p = if (i / 40 + round) % 5 == 0 || i % 7 == round {
+                    0.0
+                } else {
+                    rng.random_range(0.1..2.0)
+                };
             }
+            tree.set_many(priorities.iter().copied().enumerate());
             let total: f64 = priorities.iter().sum();
             assert!((tree.total() - total).abs() < 1e-9 * total);
             let last = priorities.iter().rposition(|&p| p > 0.0).unwrap();
@@ -396,27 +500,51 @@ mod tests {
                     })
                     .unwrap_or(last)
             };
-            for k in 0..2000 {
-                let mass = total * f64::from(k) / 2000.0 + rng.random_range(0.0..total / 2000.0);
-                let found = tree.find(mass);
-                assert_eq!(found, scan(mass), "mass {mass}");
-            }
+            let mut masses: Vec<f64> = (0..2000)
+                .map(|k| total * f64::from(k) / 2000.0 + rng.random_range(0.0..total / 2000.0))
+                .collect();
+            let expected: Vec<usize> = masses.iter().map(|&mass| scan(mass)).collect();
+            assert_eq!(masses.iter().map(|&mass| tree.find(mass)).collect::<Vec<_>>(), expected);
+            let mut found = Vec::new();
+            tree.find_many(&mut masses, &mut found);
+            assert_eq!(found, expected);
             assert_eq!(tree.find(total), last);
             assert_eq!(tree.find(total * 2.0), last);
         }
     }
 
-    /// Each inner node is exactly the sum of its two children after any order of sets.
+    /// Each inner node is exactly the sum of its two children after batches of sets in
+    /// any order, sorted or not, with repeated indices (the last one wins).
     #[test]
     fn every_sum_tree_node_is_the_sum_of_its_children() {
         let mut tree = SumTree::new(100);
+        let mut priorities = [0.0; 100];
         let mut rng = rng_from_seed(11);
-        for _ in 0..1000 {
-            tree.set(rng.random_range(0..100), rng.random_range(0.0..3.0));
+        for round in 0..200 {
+            let mut batch: Vec<(usize, f64)> =
+                (0..round % 9).map(|_| (rng.random_range(0..100), rng.random_range(0.0..3.0))).collect();
+            if round % 2 == 0 {
+                batch.sort_by_key(|&(index, _)| index);
+            }
+            batch.iter().for_each(|&(index, p)| priorities[index] = p);
+            tree.set_many(batch);
+            for node in 1..tree.block_leaves {
+                assert_eq!(tree.sums[node], tree.sums[2 * node] + tree.sums[2 * node + 1], "node {node}");
+            }
+            for block in 0..tree.block_leaves {
+                let sum =
+                    tree.priorities.get(block * BLOCK..(block + 1) * BLOCK).map_or(0.0, |b| b.iter().sum());
+                assert_eq!(tree.sums[tree.block_leaves + block], sum, "block {block}");
+            }
+            assert!(priorities.iter().enumerate().all(|(i, &p)| tree.get(i) == p));
         }
-        for node in 1..tree.leaves {
-            assert_eq!(tree.nodes[node], tree.nodes[2 * node] + tree.nodes[2 * node + 1], "node {node}");
-        }
+    }
+
+    #[test]
+    fn a_tree_of_one_leaf_is_its_own_total() {
+        let mut tree = SumTree::new(1);
+        tree.set_many([(0, 2.0), (0, 3.0)]);
+        assert_eq!((tree.total(), tree.find(1.0)), (3.0, 0));
     }
 
     /// Sampling frequencies follow p^τ / Σ p^τ (fixed seed, 200k draws).
