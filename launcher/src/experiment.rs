@@ -447,6 +447,13 @@ struct ConfigurationSummary {
     aggregate: Aggregate,
 }
 
+impl ConfigurationSummary {
+    /// See [`Configuration::shares_runs`].
+    fn shares_runs(&self) -> bool {
+        self.runs_in != self.label
+    }
+}
+
 /// The dissertation's experiments, the files of `experiments/`, built into the binary
 /// so `launcher reproduce` runs from anywhere.
 const DISSERTATION: [(&str, &str); 6] = [
@@ -630,7 +637,9 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
 
     if let Some(generalization) = &definition.generalization {
         let mut tests = Vec::new();
-        for summary in &summaries {
+        // A configuration that shares another's runs shares its representative agent
+        // too, and gets copies of that agent's tests once they have run.
+        for summary in summaries.iter().filter(|s| !s.shares_runs()) {
             let Some(seed) = summary.aggregate.representative else { continue };
             let dir = experiment.join(&summary.label);
             std::fs::create_dir_all(dir.join("generalization"))?;
@@ -684,6 +693,23 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
         let bar = progress_bar(tests.len(), args.quiet);
         failures.extend(run_jobs(tests, parallel, &bar)?);
         bar.finish_and_clear();
+        for summary in summaries.iter().filter(|s| s.shares_runs()) {
+            let Some(seed) = summary.aggregate.representative else { continue };
+            let from = experiment.join(&summary.runs_in).join("generalization");
+            let to = experiment.join(&summary.label).join("generalization");
+            std::fs::create_dir_all(&to).with_context(|| format!("creating {}", to.display()))?;
+            for scenario in &generalization.scenarios {
+                for file in
+                    [format!("seed-{seed}-{scenario}.json"), format!("seed-{seed}-{scenario}.episodes.jsonl")]
+                {
+                    if from.join(&file).exists() {
+                        std::fs::copy(from.join(&file), to.join(&file)).with_context(|| {
+                            format!("copying {} into {}", from.join(&file).display(), to.display())
+                        })?;
+                    }
+                }
+            }
+        }
         write_generalization(&experiment, &summaries, generalization)?;
     }
     write_summary(&experiment, &definition, &summaries)?;

@@ -177,6 +177,10 @@ label = "base"
 [[sweeps]]
 key = "learner.batch_size"
 values = [16, 8]
+
+[generalization]
+scenarios = ["steep"]
+episodes = 5
 "#;
     std::fs::write(&file, definition).unwrap();
     let out = dir.path().join("out");
@@ -194,10 +198,33 @@ values = [16, 8]
     assert_eq!(curve("batch_size=16"), curve("base"));
     assert_ne!(curve("batch_size=8"), curve("base"));
     let rows = table(&experiment_dir.join("summary.csv"));
-    let row = |label: &str| {
-        let mut row = rows.iter().find(|r| r["label"] == label).unwrap_or_else(|| panic!("{label}")).clone();
-        row.remove("label");
-        row
-    };
+    let row = |label: &str| without_label(&rows, label);
     assert_eq!(row("batch_size=16"), row("base"));
+    // Its tests are the shared agent's, copied, not run again.
+    let seed = row("base")["representative_seed"].clone();
+    let test = |label: &str, file: &str| {
+        std::fs::read_to_string(
+            experiment_dir.join(label).join("generalization").join(format!("seed-{seed}-steep{file}")),
+        )
+        .unwrap_or_else(|e| panic!("{label} {file}: {e}"))
+    };
+    for file in [".json", ".episodes.jsonl"] {
+        assert_eq!(test("batch_size=16", file), test("base", file));
+    }
+    let log = |label: &str| {
+        experiment_dir.join(label).join("generalization").join(format!("seed-{seed}-steep.log"))
+    };
+    assert!(log("base").exists() && !log("batch_size=16").exists(), "the test ran for base only");
+    let tests = table(&experiment_dir.join("generalization.csv"));
+    assert_eq!(without_label(&tests, "batch_size=16"), without_label(&tests, "base"));
+}
+
+/// The row of `rows` labelled `label`, without its label.
+fn without_label(
+    rows: &[std::collections::HashMap<String, String>],
+    label: &str,
+) -> std::collections::HashMap<String, String> {
+    let mut row = rows.iter().find(|r| r["label"] == label).unwrap_or_else(|| panic!("{label}")).clone();
+    row.remove("label");
+    row
 }
