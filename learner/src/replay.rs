@@ -123,9 +123,9 @@ impl SampledBatch {
 
 /// Priorities in blocks of [`BLOCK`], under a binary tree of the blocks' sums.
 ///
-/// A sample's descent ends in one block, read from start to end (two cache lines)
-/// where a tree over single priorities would take its last four levels from four
-/// places in memory, each a miss once the memory outgrows the cache.
+/// A sample's descent ends in one block, read from start to end (two cache lines),
+/// where a tree over single priorities would read its last four levels from four
+/// places in memory (measured: 100k memory −10%, 1M −19%; README).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SumTree {
     priorities: Vec<f64>,
@@ -220,8 +220,7 @@ impl SumTree {
 
     /// [`SumTree::find`] for each of `masses` (overwritten) into `indices`, in two
     /// passes: every descent first, while the small tree over the blocks stays in
-    /// cache, then every block, whose reads from memory overlap as no scan waits for
-    /// another.
+    /// cache, then every block, so that no block's read waits behind a descent.
     pub fn find_many(&self, masses: &mut [f64], indices: &mut Vec<usize>) {
         indices.clear();
         for mass in masses.iter_mut() {
