@@ -8,7 +8,7 @@ use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
-use protocol::{Control, Message, RunId};
+use protocol::{Control, LearnerStatus, Message, RunId};
 use transport::shm::{self, ShmLink};
 use transport::{Link, Role};
 
@@ -172,6 +172,7 @@ fn watch(
     }
     let mut last_heartbeat: Option<Instant> = None;
     let mut finished = false;
+    let mut heard = vec![None; actors.len()];
     let learner_status = loop {
         if last_heartbeat.is_none_or(|t| t.elapsed() >= HEARTBEAT_INTERVAL) {
             link.send(&Message::Control(Control::Heartbeat))?;
@@ -180,6 +181,7 @@ fn watch(
         while let Some(message) = link.receive()? {
             if let Message::Status(status) = message {
                 finished |= status.finished;
+                announce_first_transitions(&status, &mut heard, progress);
                 progress.update(&status);
             }
         }
@@ -220,6 +222,21 @@ fn watch(
     let path = processes.run.path().join(RunDir::SUMMARY);
     let text = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
     serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+}
+
+/// Says when the learner has taken the first transitions of an actor incarnation (for a
+/// restarted actor, the moment its restart is complete); `heard` holds, per slot, the
+/// newest incarnation announced.
+fn announce_first_transitions(status: &LearnerStatus, heard: &mut [Option<u32>], progress: &Progress) {
+    for (slot, (credit, heard)) in status.consumed.iter().zip(heard).enumerate() {
+        if credit.transitions > 0 && *heard != Some(credit.incarnation) {
+            *heard = Some(credit.incarnation);
+            progress.println(&format!(
+                "actor {slot} incarnation {}: the learner takes its transitions",
+                credit.incarnation
+            ));
+        }
+    }
 }
 
 /// Tells every process to stop and waits for them, killing those that do not.

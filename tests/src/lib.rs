@@ -182,8 +182,33 @@ impl Running {
 /// # Panics
 /// If the signal cannot be sent.
 pub fn kill(pid: u32) {
-    let killed = Command::new("kill").args(["-9", &pid.to_string()]).status();
-    assert!(killed.is_ok_and(|s| s.success()), "kill -9 {pid}");
+    signal(pid, "-9");
+}
+
+/// A process stopped with SIGSTOP; it goes on (SIGCONT) when this is dropped, so a failing
+/// test leaves no stopped process behind.
+pub struct Paused(u32);
+
+impl Paused {
+    /// Stops `pid` until the returned guard is dropped.
+    ///
+    /// # Panics
+    /// If the signal cannot be sent.
+    pub fn pause(pid: u32) -> Self {
+        signal(pid, "-STOP");
+        Self(pid)
+    }
+}
+
+impl Drop for Paused {
+    fn drop(&mut self) {
+        signal(self.0, "-CONT");
+    }
+}
+
+fn signal(pid: u32, signal: &str) {
+    let sent = Command::new("kill").args([signal, &pid.to_string()]).status();
+    assert!(sent.is_ok_and(|s| s.success()), "kill {signal} {pid}");
 }
 
 /// The number after `marker` in `line`, e.g. the pid in "actor 1 started (pid 42)".

@@ -4,7 +4,7 @@
 use std::path::Path;
 use std::time::Duration;
 
-use integration_tests::{Running, alive, kill, number_after, small_run};
+use integration_tests::{Paused, Running, alive, kill, number_after, small_run};
 use protocol::RunId;
 use serde_json::Value;
 
@@ -88,7 +88,8 @@ fn two_actors_feed_one_learner_and_everything_is_cleaned_up() {
 }
 
 /// Three SIGKILLs of actors at different points of a run (slot 1 twice): each is
-/// restarted, the learner refuses nothing, and the run completes with every validation.
+/// restarted, the learner takes the new incarnation's transitions and refuses nothing,
+/// and the run completes with every validation.
 #[test]
 fn killed_actors_are_restarted_and_the_run_completes() {
     let dir = tempfile::tempdir().unwrap();
@@ -99,12 +100,18 @@ fn killed_actors_are_restarted_and_the_run_completes() {
     // (slot, validations logged before the kill, the incarnation it is restarted as)
     for (slot, validations_first, incarnation) in [(1, 1, 1), (0, 2, 1), (1, 3, 2)] {
         launcher.wait_for(LIMIT, |_| (validations(&run).len() >= validations_first).then_some(()));
+        // With the other actor stopped the run cannot end before the learner hears the
+        // restarted one, however slowly it starts.
+        let other = Paused::pause(victims[1 - slot]);
         kill(victims[slot]);
         let restarted =
             format!("actor {slot} ended with signal 9; restarted it as incarnation {incarnation}");
         victims[slot] = launcher.wait_for(LIMIT, |line| {
             line.starts_with(&restarted).then(|| number_after(line, "(pid ")).flatten()
         });
+        let heard = format!("actor {slot} incarnation {incarnation}: the learner takes its transitions");
+        launcher.wait_for(LIMIT, |line| (line == heard).then_some(()));
+        drop(other);
     }
     let (status, log) = launcher.finish(LIMIT);
     assert!(status.success(), "{log}");
