@@ -645,8 +645,7 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
             std::fs::create_dir_all(dir.join("generalization"))?;
             for scenario in &generalization.scenarios {
                 let model: OsString = experiment.join(&summary.runs_in).join(format!("seed-{seed}")).into();
-                let samples =
-                    dir.join("generalization").join(format!("seed-{seed}-{scenario}.episodes.jsonl"));
+                let samples = dir.join("generalization").join(test_file(seed, scenario, "episodes.jsonl"));
                 if !samples.exists() {
                     let args: Vec<OsString> = vec![
                         "rollout".into(),
@@ -662,11 +661,11 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
                     tests.push(Job {
                         what: format!("{} seed {seed}: sample episodes on {scenario}", summary.label),
                         args,
-                        log: dir.join("generalization").join(format!("seed-{seed}-{scenario}.episodes.log")),
+                        log: dir.join("generalization").join(test_file(seed, scenario, "episodes.log")),
                         stdout_to: Some(samples),
                     });
                 }
-                let out = dir.join("generalization").join(format!("seed-{seed}-{scenario}.json"));
+                let out = dir.join("generalization").join(test_file(seed, scenario, "json"));
                 if out.exists() {
                     continue;
                 }
@@ -685,7 +684,7 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
                 tests.push(Job {
                     what: format!("{} seed {seed} on {scenario}", summary.label),
                     args,
-                    log: dir.join("generalization").join(format!("seed-{seed}-{scenario}.log")),
+                    log: dir.join("generalization").join(test_file(seed, scenario, "log")),
                     stdout_to: Some(out),
                 });
             }
@@ -699,9 +698,7 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
             let to = experiment.join(&summary.label).join("generalization");
             std::fs::create_dir_all(&to).with_context(|| format!("creating {}", to.display()))?;
             for scenario in &generalization.scenarios {
-                for file in
-                    [format!("seed-{seed}-{scenario}.json"), format!("seed-{seed}-{scenario}.episodes.jsonl")]
-                {
+                for file in [test_file(seed, scenario, "json"), test_file(seed, scenario, "episodes.jsonl")] {
                     if from.join(&file).exists() {
                         std::fs::copy(from.join(&file), to.join(&file)).with_context(|| {
                             format!("copying {} into {}", from.join(&file).display(), to.display())
@@ -788,6 +785,12 @@ const TEST_KEYS: [&str; 14] = [
     "mean_training_reward_stderr",
 ];
 
+/// The name of a representative agent's test file on `scenario`, e.g.
+/// `seed-3-steep.json`; `kind` is the extension (`json`, `log`, `episodes.jsonl`, ...).
+fn test_file(seed: u64, scenario: &str, kind: &str) -> String {
+    format!("seed-{seed}-{scenario}.{kind}")
+}
+
 /// `generalization.csv`: a row per configuration and scenario from the tests' JSON.
 fn write_generalization(
     experiment: &Path,
@@ -804,7 +807,7 @@ fn write_generalization(
             let path = experiment
                 .join(&summary.label)
                 .join("generalization")
-                .join(format!("seed-{seed}-{scenario}.json"));
+                .join(test_file(seed, scenario, "json"));
             let Ok(text) = std::fs::read_to_string(&path) else { continue };
             let test: serde_json::Value =
                 serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
