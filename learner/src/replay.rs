@@ -214,17 +214,31 @@ impl SumTree {
     /// The index whose cumulative range holds `mass` in `[0, total)`. Never returns a
     /// leaf of zero priority, even when rounding puts `mass` at the very end.
     pub fn find(&self, mass: f64) -> usize {
-        let (block, mass) = self.descend(mass);
+        let (block, mass) = self.descend(1, mass);
         self.scan(block, mass)
     }
 
-    /// [`SumTree::find`] for each of `masses` (overwritten) into `indices`, in two
-    /// passes: every descent first, while the small tree over the blocks stays in
-    /// cache, then every block, so that no block's read waits behind a descent.
+    /// [`SumTree::find`] for each of `masses`, which ascend (a stratified sample's
+    /// do), into `indices`; the masses are overwritten. One walk along the level with
+    /// about as many nodes as masses puts each mass in its node there, so the descents
+    /// start below the upper levels, whose branches they mispredict; every block is
+    /// scanned after every descent, so that no block's read waits behind a descent.
     pub fn find_many(&self, masses: &mut [f64], indices: &mut Vec<usize>) {
         indices.clear();
+        let level = masses.len().next_power_of_two().min(self.block_leaves);
+        let (mut node, mut before) = (level, 0.0);
         for mass in masses.iter_mut() {
-            let (block, rest) = self.descend(*mass);
+            debug_assert!(before <= *mass, "masses ascend");
+            while node + 1 < 2 * level && before + self.sums[node] <= *mass {
+                before += self.sums[node];
+                node += 1;
+            }
+            // A mass at the end (rounding) goes back to the last node with priority.
+            while self.sums[node] <= 0.0 && node > level {
+                node -= 1;
+                before -= self.sums[node];
+            }
+            let (block, rest) = self.descend(node, *mass - before);
             indices.push(block);
             *mass = rest;
         }
@@ -233,9 +247,9 @@ impl SumTree {
         }
     }
 
-    /// The block whose range holds `mass`, and the mass left within it.
-    fn descend(&self, mut mass: f64) -> (usize, f64) {
-        let mut node = 1;
+    /// The block under `node` whose range holds `mass` (counted from the node's
+    /// start), and the mass left within it.
+    fn descend(&self, mut node: usize, mut mass: f64) -> (usize, f64) {
         while node < self.block_leaves {
             let left = 2 * node;
             if mass < self.sums[left] || self.sums[left + 1] <= 0.0 {
@@ -280,12 +294,49 @@ pub struct Prioritized {
     /// Added to |δ| so no transition becomes unsampleable.
     pub epsilon: f64,
     max_priority: f64,
+    /// The new priorities of an update, raised to τ before they go into the tree;
+    /// empty between calls.
+    #[serde(skip)]
+    powered: Vec<f32>,
 }
 
 impl Prioritized {
     fn new(capacity: usize, exponent: f64, beta: f64) -> Self {
-        Self { tree: SumTree::new(capacity), exponent, beta, epsilon: 1e-6, max_priority: 1.0 }
+        Self {
+            tree: SumTree::new(capacity),
+            exponent,
+            beta,
+            epsilon: 1e-6,
+            max_priority: 1.0,
+            powered: Vec::new(),
+        }
     }
+}
+
+/// `x^y` for a positive normal `x` and a result in f32's normal range, as
+/// 2^(y·log₂x) with short series for log₂ and 2^f: within 4e-6 of the exact value,
+/// relatively, for the weights' and priorities' range (tested), and in arithmetic a
+/// loop can vectorise, where libm's `powf`, a call per value, was a fifth of PER's
+/// sample and update at 100k (docs/perf/per-profile-100k-blocks.txt).
+fn pow(x: f32, y: f32) -> f32 {
+    // Adding 1.5·2^23 leaves no bits for a fraction: rounds to the nearest integer
+    // without a call.
+    const ROUND: f32 = 12_582_912.0;
+    let bits = x.to_bits();
+    let mantissa = f32::from_bits((bits & 0x007f_ffff) | 0x3f80_0000);
+    // The mantissa in [√½, √2), where the series in t = (m-1)/(m+1) is shortest.
+    let high = mantissa > std::f32::consts::SQRT_2;
+    let mantissa = if high { 0.5 * mantissa } else { mantissa };
+    let exponent = ((bits >> 23) & 0xff) as i32 - 127 + i32::from(high);
+    let t = (mantissa - 1.0) / (mantissa + 1.0);
+    let t2 = t * t;
+    let ln_mantissa = 2.0 * t * (1.0 + t2 * (1.0 / 3.0 + t2 * (1.0 / 5.0 + t2 * (1.0 / 7.0 + t2 / 9.0))));
+    let z = (y * (exponent as f32 + ln_mantissa * std::f32::consts::LOG2_E)).clamp(-126.0, 127.0);
+    let whole = (z + ROUND) - ROUND;
+    let f = (z - whole) * std::f32::consts::LN_2;
+    let exp_f =
+        1.0 + f * (1.0 + f * (0.5 + f * (1.0 / 6.0 + f * (1.0 / 24.0 + f * (1.0 / 120.0 + f / 720.0)))));
+    exp_f * f32::from_bits(((whole as i32 + 127) as u32) << 23)
 }
 
 /// The two replay memories, over the same storage. They serialise whole, for
@@ -380,12 +431,9 @@ impl Replay {
                 out.masses.clear();
                 out.masses.extend((0..size).map(|j| ((j as f64 + rng.random::<f64>()) * segment).min(total)));
                 per.tree.find_many(&mut out.masses, &mut out.indices);
-                // In f32, the weights' precision: f64's pow took a quarter of the time.
-                out.weights.extend(
-                    out.indices
-                        .iter()
-                        .map(|&index| ((n * per.tree.get(index) / total) as f32).powf(-per.beta as f32)),
-                );
+                out.weights.extend(out.indices.iter().map(|&index| (n * per.tree.get(index) / total) as f32));
+                let beta = per.beta as f32;
+                out.weights.iter_mut().for_each(|w| *w = pow(*w, -beta));
                 let largest = out.weights.iter().fold(0.0f32, |largest, &w| largest.max(w));
                 out.weights.iter_mut().for_each(|w| *w /= largest);
             }
@@ -396,14 +444,15 @@ impl Replay {
     /// Sets the priorities of sampled slots from their TD errors; uniform replay ignores it.
     pub fn update_priorities(&mut self, indices: &[usize], td_errors: &[f32]) {
         if let Some(per) = &mut self.prioritized {
-            let (epsilon, exponent) = (per.epsilon, per.exponent);
-            let mut max_priority = per.max_priority;
-            per.tree.set_many(indices.iter().zip(td_errors).map(|(&index, &delta)| {
-                let priority = f64::from(delta.abs()) + epsilon;
-                max_priority = max_priority.max(priority);
-                (index, f64::from((priority as f32).powf(exponent as f32)))
-            }));
-            per.max_priority = max_priority;
+            let (epsilon, exponent) = (per.epsilon as f32, per.exponent as f32);
+            let mut powered = std::mem::take(&mut per.powered);
+            powered.extend(td_errors.iter().map(|delta| delta.abs()));
+            let largest = powered.iter().fold(0.0f32, |largest, &p| largest.max(p));
+            per.max_priority = per.max_priority.max(f64::from(largest) + per.epsilon);
+            powered.iter_mut().for_each(|p| *p = pow(*p + epsilon, exponent));
+            per.tree.set_many(indices.iter().zip(&powered).map(|(&index, &p)| (index, f64::from(p))));
+            powered.clear();
+            per.powered = powered;
         }
     }
 }
@@ -586,6 +635,23 @@ mod tests {
             assert!((out.weights[k] - expected).abs() < 1e-5, "{} {}", out.indices[k], out.weights[k]);
         }
         assert!(out.indices.contains(&0) && out.indices.contains(&1));
+    }
+
+    #[test]
+    fn the_vectorisable_pow_is_within_4e_6_of_the_exact_power() {
+        let mut worst = (0.0f64, 0.0f32, 0.0f32);
+        for k in 0..=14_000 {
+            let x = 10f64.powf(-7.0 + f64::from(k) / 1000.0) as f32;
+            for y in [-1.0f32, -0.75, -0.5, -0.4, 0.4, 0.6, 0.7, 1.0] {
+                let exact = f64::from(x).powf(f64::from(y));
+                let relative = ((f64::from(pow(x, y)) - exact) / exact).abs();
+                if relative > worst.0 {
+                    worst = (relative, x, y);
+                }
+            }
+        }
+        assert!(worst.0 < 4e-6, "relative error {:e} at {}^{}", worst.0, worst.1, worst.2);
+        assert_eq!(pow(1.0, 0.6), 1.0);
     }
 
     #[test]
