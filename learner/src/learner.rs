@@ -519,7 +519,8 @@ mod tests {
     /// the three layer shapes: few outputs, forward by gemm (8 → 6) and by dot products
     /// (18 → 3), few inputs first (2 → 20) and reading another layer (4 → 32), gemm inside
     /// (20 → 18), first (20 inputs) and last (18 actions), a duelling network of depth 1
-    /// and 2, and the temperature task's sizes (9 → 128 by gemm, 128 → 8 forward by gemm).
+    /// and 2, MountainCar's final preset (2 → 256 → 3, batch 512) and the temperature
+    /// task's sizes (9 → 128 by gemm, 128 → 8 forward by gemm).
     /// The loss and its slopes are one piece of code for both trainers, checked on its own
     /// in `losses_and_slopes_on_hand_made_errors`.
     #[test]
@@ -538,6 +539,13 @@ mod tests {
             let wide = NetworkLayout::scaled(&[(-1.0, 1.0); 20], vec![24], 18, false);
             let wide_config = LearnerConfig { hidden: vec![24], ..config(algorithm) };
             assert_same_updates(wide_config, &wide, &spread_transitions(20, 18, 32));
+            let mountaincar = NetworkLayout::scaled(&[(-1.0, 1.0); 2], vec![256], 3, false);
+            let final_preset = LearnerConfig { batch_size: 512, memory_size: 2048, ..config(algorithm) };
+            assert_same_updates(
+                LearnerConfig { hidden: vec![256], ..final_preset },
+                &mountaincar,
+                &spread_transitions(2, 3, 2048),
+            );
             let tempreg = NetworkLayout::scaled(&[(-1.0, 1.0); 9], vec![128, 128], 8, false);
             let sizes = LearnerConfig { batch_size: 128, memory_size: 512, ..config(algorithm) };
             assert_same_updates(
