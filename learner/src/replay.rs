@@ -218,17 +218,20 @@ impl SumTree {
         self.scan(block, mass)
     }
 
-    /// [`SumTree::find`] for each of `masses`, which ascend (a stratified sample's
-    /// do), into `indices`; the masses are overwritten. One walk along the level with
-    /// about as many nodes as masses puts each mass in its node there, so the descents
-    /// start below the upper levels, whose branches they mispredict; every block is
-    /// scanned after every descent, so that no block's read waits behind a descent.
+    /// [`SumTree::find`] for each of `masses` into `indices`; the masses are
+    /// overwritten. When they ascend, as a stratified sample's do, one walk along the
+    /// level with about as many nodes as masses puts each in its node there, so the
+    /// descents start below the upper levels, whose branches they mispredict (a mass
+    /// below the one before starts the walk again). Every block is scanned after every
+    /// descent, so that no block's read waits behind a descent.
     pub fn find_many(&self, masses: &mut [f64], indices: &mut Vec<usize>) {
         indices.clear();
         let level = masses.len().next_power_of_two().min(self.block_leaves);
         let (mut node, mut before) = (level, 0.0);
         for mass in masses.iter_mut() {
-            debug_assert!(before <= *mass, "masses ascend");
+            if *mass < before {
+                (node, before) = (level, 0.0);
+            }
             while node + 1 < 2 * level && before + self.sums[node] <= *mass {
                 before += self.sums[node];
                 node += 1;
@@ -518,7 +521,8 @@ mod tests {
 
     /// Eight levels over 188 blocks, with empty stretches within and across blocks:
     /// every draw lands where a cumulative scan of the priorities puts it, one at a
-    /// time or as a batch, and the end of the mass on the last non-empty leaf.
+    /// time or as a batch (ascending, or not), and the end of the mass on the last
+    /// non-empty leaf.
     #[test]
     fn a_deep_sum_tree_finds_what_a_linear_scan_finds() {
         let capacity = 3000;
@@ -556,6 +560,12 @@ mod tests {
             let mut found = Vec::new();
             tree.find_many(&mut masses, &mut found);
             assert_eq!(found, expected);
+            tree.find_many(&mut [0.0, total, total * 2.0], &mut found);
+            assert_eq!(found, [scan(0.0), last, last]);
+            let mut descending: Vec<f64> = (0..50).map(|k| total * f64::from(50 - k) / 51.0).collect();
+            let expected: Vec<usize> = descending.iter().map(|&mass| scan(mass)).collect();
+            tree.find_many(&mut descending, &mut found);
+            assert_eq!(found, expected, "masses in any order");
             assert_eq!(tree.find(total), last);
             assert_eq!(tree.find(total * 2.0), last);
         }

@@ -201,8 +201,10 @@ impl Paused {
 }
 
 impl Drop for Paused {
+    /// Without a check: the process may be gone, and a panic here, while a failing test
+    /// unwinds, would abort every test of the binary.
     fn drop(&mut self) {
-        signal(self.0, "-CONT");
+        drop(Command::new("kill").args(["-CONT", &self.0.to_string()]).status());
     }
 }
 
