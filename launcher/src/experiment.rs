@@ -699,10 +699,10 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
             std::fs::create_dir_all(&to).with_context(|| format!("creating {}", to.display()))?;
             for scenario in &generalization.scenarios {
                 for file in [test_file(seed, scenario, "json"), test_file(seed, scenario, "episodes.jsonl")] {
-                    if from.join(&file).exists() {
-                        std::fs::copy(from.join(&file), to.join(&file)).with_context(|| {
-                            format!("copying {} into {}", from.join(&file).display(), to.display())
-                        })?;
+                    let source = from.join(&file);
+                    if source.exists() {
+                        std::fs::copy(&source, to.join(&file))
+                            .with_context(|| format!("copying {} into {}", source.display(), to.display()))?;
                     }
                 }
             }
