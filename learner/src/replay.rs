@@ -71,7 +71,41 @@ impl Storage {
         slot
     }
 
+    /// Copies the rows of `out.indices` into `out`. Rows of the two envs' lengths are
+    /// copied as fixed-size arrays, inline, where a row of a length known only at run
+    /// time is a `memmove` call (13% of PER's sample and update at 100k,
+    /// docs/perf/per-profile-100k-walk.txt).
     fn gather(&self, out: &mut SampledBatch) {
+        match self.observation_len {
+            envs::mountain_car::OBSERVATION_LEN => {
+                self.gather_rows::<{ envs::mountain_car::OBSERVATION_LEN }>(out)
+            }
+            envs::tempreg::OBSERVATION_LEN => self.gather_rows::<{ envs::tempreg::OBSERVATION_LEN }>(out),
+            _ => self.gather_any_rows(out),
+        }
+    }
+
+    fn gather_rows<const N: usize>(&self, out: &mut SampledBatch) {
+        let len = out.indices.len();
+        out.observations.resize(len * N, 0.0);
+        out.next_observations.resize(len * N, 0.0);
+        out.actions.resize(len, 0);
+        out.rewards.resize(len, 0.0);
+        out.bootstrap.resize(len, 0.0);
+        let (observations, next_observations) =
+            (self.observations.as_chunks::<N>().0, self.next_observations.as_chunks::<N>().0);
+        let rows = out.observations.as_chunks_mut::<N>().0.iter_mut();
+        let next_rows = out.next_observations.as_chunks_mut::<N>().0.iter_mut();
+        for (k, ((&i, row), next_row)) in out.indices.iter().zip(rows).zip(next_rows).enumerate() {
+            *row = observations[i];
+            *next_row = next_observations[i];
+            out.actions[k] = self.actions[i];
+            out.rewards[k] = self.rewards[i];
+            out.bootstrap[k] = self.bootstrap[i];
+        }
+    }
+
+    fn gather_any_rows(&self, out: &mut SampledBatch) {
         let n = self.observation_len;
         out.observations.clear();
         out.next_observations.clear();
@@ -185,6 +219,8 @@ impl SumTree {
     /// Sets each `(index, priority)` in order (a later one for the same index wins),
     /// then recomputes each sum above them once, level by level: a batch of sorted
     /// indices, such as a stratified sample's, shares the upper levels of its paths.
+    /// From the level where the changed nodes are an eighth of all, every node above is
+    /// recomputed in one pass, cheaper there than finding the changed ones.
     pub fn set_many(&mut self, priorities: impl IntoIterator<Item = (usize, f64)>) {
         let mut stale = std::mem::take(&mut self.stale);
         for (index, priority) in priorities {
@@ -197,15 +233,21 @@ impl SumTree {
         for &node in &stale {
             self.sums[node] = self.block(node - self.block_leaves).iter().sum();
         }
-        // All stale nodes are on one level, so the level of the root holds only the root.
-        while let Some(&first) = stale.first()
-            && first > 1
-        {
+        // The stale nodes are all on one level, of `width` nodes.
+        let mut width = self.block_leaves;
+        while width > 1 {
+            if 8 * stale.len() >= width {
+                for node in (1..width).rev() {
+                    self.sums[node] = self.sums[2 * node] + self.sums[2 * node + 1];
+                }
+                break;
+            }
             stale.iter_mut().for_each(|node| *node /= 2);
             stale.dedup();
             for &node in &stale {
                 self.sums[node] = self.sums[2 * node] + self.sums[2 * node + 1];
             }
+            width /= 2;
         }
         stale.clear();
         self.stale = stale;
@@ -220,13 +262,13 @@ impl SumTree {
 
     /// [`SumTree::find`] for each of `masses` into `indices`; the masses are
     /// overwritten. When they ascend, as a stratified sample's do, one walk along the
-    /// level with about as many nodes as masses puts each in its node there, so the
+    /// level with about four nodes per mass puts each in its node there, so the
     /// descents start below the upper levels, whose branches they mispredict (a mass
     /// below the one before starts the walk again). Every block is scanned after every
     /// descent, so that no block's read waits behind a descent.
     pub fn find_many(&self, masses: &mut [f64], indices: &mut Vec<usize>) {
         indices.clear();
-        let level = masses.len().next_power_of_two().min(self.block_leaves);
+        let level = (4 * masses.len()).next_power_of_two().min(self.block_leaves);
         let (mut node, mut before) = (level, 0.0);
         for mass in masses.iter_mut() {
             if *mass < before {
@@ -335,11 +377,15 @@ fn pow(x: f32, y: f32) -> f32 {
     let t2 = t * t;
     let ln_mantissa = 2.0 * t * (1.0 + t2 * (1.0 / 3.0 + t2 * (1.0 / 5.0 + t2 * (1.0 / 7.0 + t2 / 9.0))));
     let z = (y * (exponent as f32 + ln_mantissa * std::f32::consts::LOG2_E)).clamp(-126.0, 127.0);
-    let whole = (z + ROUND) - ROUND;
+    let shifted = z + ROUND;
+    let whole = shifted - ROUND;
     let f = (z - whole) * std::f32::consts::LN_2;
     let exp_f =
         1.0 + f * (1.0 + f * (0.5 + f * (1.0 / 6.0 + f * (1.0 / 24.0 + f * (1.0 / 120.0 + f / 720.0)))));
-    exp_f * f32::from_bits(((whole as i32 + 127) as u32) << 23)
+    // `shifted`'s lowest bits are `whole` as an integer: read there, as `whole as i32`
+    // (a saturating conversion) would keep the loops from vectorising.
+    let biased_exponent = shifted.to_bits().wrapping_sub(ROUND.to_bits()).wrapping_add(127);
+    exp_f * f32::from_bits(biased_exponent << 23)
 }
 
 /// The two replay memories, over the same storage. They serialise whole, for
@@ -430,15 +476,15 @@ impl Replay {
             Some(per) => {
                 let total = per.tree.total();
                 let segment = total / size as f64;
-                let n = self.storage.len as f64;
                 out.masses.clear();
                 out.masses.extend((0..size).map(|j| ((j as f64 + rng.random::<f64>()) * segment).min(total)));
                 per.tree.find_many(&mut out.masses, &mut out.indices);
-                out.weights.extend(out.indices.iter().map(|&index| (n * per.tree.get(index) / total) as f32));
+                // (N·P(i))^-β over its largest, the weight of the smallest priority, is
+                // (p_i / p_min)^-β: N and the total cancel.
+                out.weights.extend(out.indices.iter().map(|&index| per.tree.get(index) as f32));
+                let smallest = out.weights.iter().fold(f32::INFINITY, |smallest, &p| smallest.min(p));
                 let beta = per.beta as f32;
-                out.weights.iter_mut().for_each(|w| *w = pow(*w, -beta));
-                let largest = out.weights.iter().fold(0.0f32, |largest, &w| largest.max(w));
-                out.weights.iter_mut().for_each(|w| *w /= largest);
+                out.weights.iter_mut().for_each(|w| *w = pow(*w / smallest, -beta));
             }
         }
         self.storage.gather(out);
@@ -489,6 +535,34 @@ mod tests {
             assert_eq!(out.next_observations[k], out.rewards[k] + 0.5);
         }
         assert!(out.weights.iter().all(|&w| w == 1.0));
+    }
+
+    #[test]
+    fn sampled_rows_are_the_stored_rows() {
+        // 2 and 9 (the two envs) are copied as fixed-size rows, 1 and 3 by length.
+        for n in [1, 2, 3, 9] {
+            let mut stored = TransitionBatch::new(0, n);
+            for i in 0..40 {
+                let row: Vec<f32> = (0..n).map(|j| (10 * i + j) as f32).collect();
+                let next: Vec<f32> = row.iter().map(|v| v + 0.5).collect();
+                stored.push(&row, (i % 3) as u8, i as f32, &next, i % 4 == 0);
+            }
+            let mut replay = Replay::uniform(40, n);
+            replay.insert(&stored);
+            let mut out = SampledBatch::default();
+            replay.sample(100, &mut rng_from_seed(n as u64), &mut out);
+            assert_eq!((out.observations.len(), out.next_observations.len()), (100 * n, 100 * n));
+            for (k, &i) in out.indices.iter().enumerate() {
+                assert_eq!(out.observations[k * n..(k + 1) * n], stored.observations[i * n..(i + 1) * n]);
+                assert_eq!(
+                    out.next_observations[k * n..(k + 1) * n],
+                    stored.next_observations[i * n..(i + 1) * n]
+                );
+                assert_eq!(out.actions[k], i64::from(stored.actions[i]));
+                assert_eq!(out.rewards[k], stored.rewards[i]);
+                assert_eq!(out.bootstrap[k], if stored.terminated[i] { 0.0 } else { 1.0 });
+            }
+        }
     }
 
     #[test]
@@ -575,12 +649,16 @@ mod tests {
     /// any order, sorted or not, with repeated indices (the last one wins).
     #[test]
     fn every_sum_tree_node_is_the_sum_of_its_children() {
-        let mut tree = SumTree::new(100);
-        let mut priorities = [0.0; 100];
+        // 250 blocks: batches of up to 40 sets recompute the levels above them node by
+        // node, then (from where they are an eighth of a level) every node at once.
+        const CAPACITY: usize = 4000;
+        let mut tree = SumTree::new(CAPACITY);
+        let mut priorities = [0.0; CAPACITY];
         let mut rng = rng_from_seed(11);
         for round in 0..200 {
-            let mut batch: Vec<(usize, f64)> =
-                (0..round % 9).map(|_| (rng.random_range(0..100), rng.random_range(0.0..3.0))).collect();
+            let mut batch: Vec<(usize, f64)> = (0..round % 41)
+                .map(|_| (rng.random_range(0..CAPACITY), rng.random_range(0.0..3.0)))
+                .collect();
             if round % 2 == 0 {
                 batch.sort_by_key(|&(index, _)| index);
             }
