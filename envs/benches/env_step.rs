@@ -32,7 +32,7 @@ fn run(batch: &mut [AnyEnv]) -> f64 {
 }
 
 /// `STEPS` of MountainCar's chain of dependent operations, from one position to the
-/// next, in Gymnasium's order; a car that leaves the track starts again at rest.
+/// next, in Gymnasium's order; a car past the goal or the left end starts again at rest.
 fn dynamics_chain(position: f64) -> f64 {
     let params = MountainCarScenario::Standard.params();
     let (mut position, mut velocity) = (position, 0.0);
