@@ -71,53 +71,33 @@ impl Storage {
         slot
     }
 
-    /// Copies the rows of `out.indices` into `out`. Rows of the two envs' lengths are
-    /// copied as fixed-size arrays, inline, where a row of a length known only at run
-    /// time is a `memmove` call (13% of PER's sample and update at 100k,
-    /// docs/perf/per-profile-100k-walk.txt).
+    /// Copies the rows of `out.indices` into `out`. Inlined with the two envs' row
+    /// lengths as constants, a row's copy compiles to a few moves, where a length known
+    /// only at run time is a `memmove` call per row (13% of PER's sample and update at
+    /// 100k, docs/perf/per-profile-100k-walk.txt).
     fn gather(&self, out: &mut SampledBatch) {
         match self.observation_len {
-            envs::mountain_car::OBSERVATION_LEN => {
-                self.gather_rows::<{ envs::mountain_car::OBSERVATION_LEN }>(out)
-            }
-            envs::tempreg::OBSERVATION_LEN => self.gather_rows::<{ envs::tempreg::OBSERVATION_LEN }>(out),
-            _ => self.gather_any_rows(out),
+            envs::mountain_car::OBSERVATION_LEN => self.gather_rows(envs::mountain_car::OBSERVATION_LEN, out),
+            envs::tempreg::OBSERVATION_LEN => self.gather_rows(envs::tempreg::OBSERVATION_LEN, out),
+            n => self.gather_rows(n, out),
         }
     }
 
-    fn gather_rows<const N: usize>(&self, out: &mut SampledBatch) {
+    #[inline(always)]
+    fn gather_rows(&self, n: usize, out: &mut SampledBatch) {
         let len = out.indices.len();
-        out.observations.resize(len * N, 0.0);
-        out.next_observations.resize(len * N, 0.0);
+        out.observations.resize(len * n, 0.0);
+        out.next_observations.resize(len * n, 0.0);
         out.actions.resize(len, 0);
         out.rewards.resize(len, 0.0);
         out.bootstrap.resize(len, 0.0);
-        let (observations, next_observations) =
-            (self.observations.as_chunks::<N>().0, self.next_observations.as_chunks::<N>().0);
-        let rows = out.observations.as_chunks_mut::<N>().0.iter_mut();
-        let next_rows = out.next_observations.as_chunks_mut::<N>().0.iter_mut();
-        for (k, ((&i, row), next_row)) in out.indices.iter().zip(rows).zip(next_rows).enumerate() {
-            *row = observations[i];
-            *next_row = next_observations[i];
+        let rows = out.observations.chunks_exact_mut(n).zip(out.next_observations.chunks_exact_mut(n));
+        for (k, (&i, (row, next_row))) in out.indices.iter().zip(rows).enumerate() {
+            row.copy_from_slice(&self.observations[i * n..(i + 1) * n]);
+            next_row.copy_from_slice(&self.next_observations[i * n..(i + 1) * n]);
             out.actions[k] = self.actions[i];
             out.rewards[k] = self.rewards[i];
             out.bootstrap[k] = self.bootstrap[i];
-        }
-    }
-
-    fn gather_any_rows(&self, out: &mut SampledBatch) {
-        let n = self.observation_len;
-        out.observations.clear();
-        out.next_observations.clear();
-        out.actions.clear();
-        out.rewards.clear();
-        out.bootstrap.clear();
-        for &i in &out.indices {
-            out.observations.extend_from_slice(&self.observations[i * n..(i + 1) * n]);
-            out.next_observations.extend_from_slice(&self.next_observations[i * n..(i + 1) * n]);
-            out.actions.push(self.actions[i]);
-            out.rewards.push(self.rewards[i]);
-            out.bootstrap.push(self.bootstrap[i]);
         }
     }
 }
@@ -539,7 +519,7 @@ mod tests {
 
     #[test]
     fn sampled_rows_are_the_stored_rows() {
-        // 2 and 9 (the two envs) are copied as fixed-size rows, 1 and 3 by length.
+        // 2 and 9 (the two envs) are copied with constant lengths, 1 and 3 without.
         for n in [1, 2, 3, 9] {
             let mut stored = TransitionBatch::new(0, n);
             for i in 0..40 {
