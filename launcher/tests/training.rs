@@ -67,6 +67,60 @@ fn ddqn_learns_mountaincar_v2() {
     assert!(best.0 >= 0.9 && best.1 >= -170.0, "best success {} and score {}", best.0, best.1);
 }
 
+/// Where the golden validation logs live: recorded with the binary of commit 84cfaf7,
+/// before the redesign of issue 17, so a behaviour-preserving change shows it preserved
+/// behaviour.
+fn golden(name: &str) -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(name)
+}
+
+/// A seeded single-process run logs, bit for bit, what the same seed logged when the
+/// golden file was recorded (on x86-64 with AVX-512: where the SIMD width differs, sums
+/// run in another order and the floats differ in their last bits). A short temperature
+/// run, whose scores move with every change of the weights.
+#[test]
+fn seeded_runs_of_every_algorithm_log_their_golden_validation_rows() {
+    let dir = tempfile::tempdir().unwrap();
+    for algo in ["dqn", "ddqn", "dueling", "per"] {
+        let run = dir.path().join(algo);
+        let args = [
+            "--single-process",
+            "--env",
+            "tempreg-v4.1",
+            "--seed",
+            "3",
+            "--preset",
+            "tempreg-base",
+            "--hidden",
+            "32,32",
+            "--batch-size",
+            "64",
+            "--memory-size",
+            "20000",
+            "--target-update",
+            "500",
+            "--eps-decay-steps",
+            "5000",
+            "--episodes",
+            "20",
+            "--validation-interval",
+            "5",
+            "--validation-episodes",
+            "8",
+            "--quiet",
+            "--algo",
+            algo,
+            "--run-dir",
+        ];
+        let output = Command::new(env!("CARGO_BIN_EXE_launcher")).args(args).arg(&run).output().unwrap();
+        assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+        let text: String = log_without_time(&run).iter().map(|row| row.join(",") + "\n").collect();
+        let path = golden(&format!("validation-{algo}.csv"));
+        let expected = std::fs::read_to_string(&path).unwrap();
+        assert_eq!(text, expected, "{algo}: the validation rows differ from {}", path.display());
+    }
+}
+
 #[test]
 fn a_seed_fixes_the_whole_run() {
     let dir = tempfile::tempdir().unwrap();
