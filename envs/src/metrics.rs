@@ -1,5 +1,6 @@
-//! The evaluation metrics of SPEC.md, computed from episode summaries (what happened),
-//! never from the training reward (what the agent was paid).
+//! The dissertation's evaluation metrics (chapters 3 and 4; docs/choices.md), computed
+//! from episode summaries (what happened), never from the training reward (what the agent
+//! was paid).
 
 use serde::Serialize;
 

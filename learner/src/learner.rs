@@ -85,7 +85,7 @@ impl Backend {
     }
 }
 
-/// Everything the learner needs to know; every field has a preset value (SPEC.md).
+/// Everything the learner needs to know; every field has a preset value (docs/choices.md, Presets).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LearnerConfig {

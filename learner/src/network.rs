@@ -1,4 +1,4 @@
-//! The Q-networks in burn: the MLPs of SPEC.md and their duelling variant, with the
+//! The Q-networks in burn: the dissertation's MLPs (docs/choices.md) and their duelling variant, with the
 //! fixed input scaling inside the network.
 
 use burn::module::{Module, Param};

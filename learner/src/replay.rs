@@ -139,7 +139,7 @@ impl SampledBatch {
 ///
 /// A sample's descent ends in one block, read from start to end (two cache lines),
 /// where a tree over single priorities would read its last four levels from four
-/// places in memory (measured: 100k memory −10%, 1M −19%; README).
+/// places in memory (measured: 100k memory −10%, 1M −19%; docs/perf/README.md).
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SumTree {
     priorities: Vec<f64>,

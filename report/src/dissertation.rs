@@ -1,4 +1,4 @@
-//! The dissertation's published numbers (as SPEC.md lists them), to set beside ours.
+//! The dissertation's published numbers (its tables and figures, read as docs/choices.md says), to set beside ours.
 
 /// What the dissertation reports for the final agent of `env` on `scenario`, in its
 /// own words and units: MountainCar as "MCV1 score, success"; temperature as "control /

@@ -275,7 +275,7 @@ fn tests_section(
                             let high = b["start_high"].as_f64().unwrap_or(f64::NAN);
                             let mean = b["mean_reward"].as_f64().unwrap_or(f64::NAN);
                             let error = b["mean_reward_stderr"].as_f64().unwrap_or(0.0);
-                            // The last bucket is closed (SPEC.md's start buckets).
+                            // The last bucket is closed (the start buckets of the dissertation's Figure 3.3).
                             let close = if k + 1 == buckets.len() { ']' } else { ')' };
                             (format!("[{low:.2}, {high:.2}{close}"), mean - error, mean, mean + error)
                         })

@@ -1,6 +1,6 @@
 //! `launcher bench --quick` and `--scaling --quick`: every stage runs, the JSON holds what
 //! the table shows, the scaling figures are drawn, and bad output paths are refused before
-//! any run. Timings are never checked here; the benchmark's numbers live in the README.
+//! any run. Timings are never checked here; the benchmark's numbers live in docs/perf/README.md.
 
 use std::ffi::OsStr;
 use std::path::Path;

@@ -1,5 +1,5 @@
 //! `launcher experiment` end to end on a tiny grid: every number of its tables is the
-//! one its runs logged, aggregated as SPEC.md says, and a second run of the same command
+//! one its runs logged, aggregated as docs/choices.md says, and a second run of the same command
 //! redoes nothing, and finishes what was left unfinished.
 
 use std::path::Path;
