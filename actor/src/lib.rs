@@ -1,6 +1,6 @@
 //! Runs policies on environments: the [`Policy`] interface, the baseline policies, the
 //! evaluation loop that turns episodes into the dissertation's metrics, and the
-//! epsilon-greedy [`TrainingActor`] that feeds the learner.
+//! epsilon-greedy [`TrainingActor`] that feeds the learner, with its [`Exploration`] rule.
 //!
 //! An actor owns env copies and something that picks actions; it never learns. Fixed
 //! policies ([`UniformRandom`], [`EnergyPump`]) and trained networks ([`QFunction`], the
@@ -25,11 +25,13 @@
 //! changing its result.
 
 mod evaluate;
+mod exploration;
 mod policy;
 mod qfunction;
 mod training;
 
 pub use evaluate::{Evaluation, evaluate};
+pub use exploration::{Exploration, LinearSchedule, apex_epsilon};
 pub use policy::{EnergyPump, Policy, UniformRandom};
 pub use qfunction::QFunction;
-pub use training::{LinearSchedule, TrainingActor};
+pub use training::TrainingActor;

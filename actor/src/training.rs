@@ -7,27 +7,6 @@ use rand::RngExt;
 
 use crate::qfunction::QFunction;
 
-/// Linear decay from `start` to `end` over `steps` steps, constant afterwards.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct LinearSchedule {
-    /// Value at step 0.
-    pub start: f64,
-    /// Value from step `steps` on.
-    pub end: f64,
-    /// Length of the decay.
-    pub steps: u64,
-}
-
-impl LinearSchedule {
-    /// The value at `step`.
-    pub fn value(&self, step: u64) -> f64 {
-        if step >= self.steps {
-            return self.end;
-        }
-        self.start + (self.end - self.start) * step as f64 / self.steps as f64
-    }
-}
-
 /// Steps `envs` copies of one env with epsilon-greedy actions.
 pub struct TrainingActor {
     envs: Vec<AnyEnv>,
@@ -172,15 +151,6 @@ impl TrainingActor {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn linear_schedule_decays_then_stays() {
-        let s = LinearSchedule { start: 1.0, end: 0.05, steps: 100 };
-        assert_eq!(s.value(0), 1.0);
-        assert!((s.value(50) - 0.525).abs() < 1e-12);
-        assert_eq!(s.value(100), 0.05);
-        assert_eq!(s.value(10_000), 0.05);
-    }
 
     /// 64 env copies act in one batched call; each greedy env must take the action the
     /// Q-function gives its observation alone, and exploration must leave the rest random.

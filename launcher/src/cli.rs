@@ -2,11 +2,12 @@
 
 use clap::builder::{PossibleValuesParser, TypedValueParser};
 use clap::{Args, Parser, Subcommand, ValueEnum};
+use serde::Serialize;
 use std::path::PathBuf;
 
+use actor::Exploration;
 use envs::EnvId;
-
-use crate::config::{Exploration, Preset};
+use runtime::{Preset, UsageError};
 
 /// Train and evaluate DQN-family agents on the dissertation's shaped-reward tasks.
 #[derive(Debug, Parser)]
@@ -55,6 +56,13 @@ pub struct ProcessArgs {
     /// The run's id on this host, which names its shared-memory services.
     #[arg(long)]
     pub run_id: String,
+}
+
+impl ProcessArgs {
+    /// The runtime's orders for the process.
+    pub fn orders(&self) -> runtime::ProcessArgs {
+        runtime::ProcessArgs { run_dir: self.run_dir.clone(), run_id: self.run_id.clone() }
+    }
 }
 
 /// The learner process's orders.
@@ -133,7 +141,7 @@ pub struct RunArgs {
     #[arg(long)]
     pub scenario: Option<String>,
     /// Hyper-parameter preset [default: the env's final preset].
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named_parser(Preset::ALL, Preset::name))]
     pub preset: Option<Preset>,
     /// TOML file whose keys override the preset (unknown keys are rejected); flags
     /// override the file.
@@ -172,6 +180,9 @@ pub struct RunArgs {
     /// Gradient steps between hard target-network copies.
     #[arg(long)]
     pub target_update: Option<u64>,
+    /// Exploration rate at the start [preset: 1].
+    #[arg(long, allow_hyphen_values = true)]
+    pub eps_start: Option<f64>,
     /// Final exploration rate.
     #[arg(long, allow_hyphen_values = true)]
     pub eps_min: Option<f64>,
@@ -198,7 +209,7 @@ pub struct RunArgs {
     pub envs_per_actor: Option<usize>,
     /// How actors explore: the linear decay, or Ape-X's constant per-actor rates
     /// [default: linear].
-    #[arg(long, value_enum)]
+    #[arg(long, value_parser = named_parser(Exploration::ALL, Exploration::name))]
     pub exploration: Option<Exploration>,
     /// Training episodes between validations [default: 50].
     #[arg(long)]
@@ -216,7 +227,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` takes from the run instead.
-const TRAINING_FLAGS: [&str; 26] = [
+const TRAINING_FLAGS: [&str; 27] = [
     "actors",
     "env",
     "scenario",
@@ -232,6 +243,7 @@ const TRAINING_FLAGS: [&str; 26] = [
     "batch_size",
     "memory_size",
     "target_update",
+    "eps_start",
     "eps_min",
     "eps_decay_steps",
     "per_tau",
@@ -244,6 +256,69 @@ const TRAINING_FLAGS: [&str; 26] = [
     "validation_interval",
     "validation_episodes",
 ];
+
+/// The value a flag gives a config key: none when the flag is absent, an error when no
+/// config can hold it.
+type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
+
+impl RunArgs {
+    /// Each config key a flag sets, as (flag id, key, value); every key of
+    /// [`runtime::TrainConfig`] has one (a test checks it).
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 26] {
+        fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
+            flag.as_ref().map(toml::Value::try_from)
+        }
+        [
+            ("env", "env", value(&self.env)),
+            ("preset", "preset", value(&self.preset)),
+            ("scenario", "scenario", value(&self.scenario)),
+            ("seed", "seed", value(&self.seed)),
+            ("episodes", "episodes", value(&self.episodes)),
+            ("actors", "actors", value(&self.actors)),
+            ("envs_per_actor", "envs_per_actor", value(&self.envs_per_actor)),
+            ("exploration", "exploration", value(&self.exploration)),
+            ("eps_start", "eps_start", value(&self.eps_start)),
+            ("eps_min", "eps_min", value(&self.eps_min)),
+            ("eps_decay_steps", "eps_decay_steps", value(&self.eps_decay_steps)),
+            ("replay_ratio", "replay_ratio", value(&self.replay_ratio)),
+            ("sync_every", "sync_every", value(&self.sync_every)),
+            ("validation_interval", "validation_interval", value(&self.validation_interval)),
+            ("validation_episodes", "validation_episodes", value(&self.validation_episodes)),
+            ("algo", "learner.algorithm", value(&self.algo)),
+            ("loss", "learner.loss", value(&self.loss)),
+            ("lr", "learner.learning_rate", value(&self.lr)),
+            ("gamma", "learner.gamma", value(&self.gamma)),
+            ("batch_size", "learner.batch_size", value(&self.batch_size)),
+            ("memory_size", "learner.memory_size", value(&self.memory_size)),
+            ("target_update", "learner.target_update", value(&self.target_update)),
+            ("per_tau", "learner.per_tau", value(&self.per_tau)),
+            ("per_beta", "learner.per_beta", value(&self.per_beta)),
+            ("hidden", "learner.hidden", value(&self.hidden)),
+            ("backend", "learner.backend", value(&self.backend)),
+        ]
+    }
+
+    /// The config keys the flags give, as an overlay over the preset and the
+    /// `--config` file ([`runtime::TrainConfig::resolve`]).
+    ///
+    /// # Errors
+    /// A usage error for a value no config can hold (an integer above 2^63 − 1).
+    pub fn overlay(&self) -> Result<toml::Table, UsageError> {
+        let mut overlay = toml::Table::new();
+        for (flag, key, value) in self.config_keys() {
+            let Some(value) = value else { continue };
+            let value = value.map_err(|e| UsageError(format!("--{}: {e}", flag.replace('_', "-"))))?;
+            match key.split_once('.') {
+                Some((table, key)) => {
+                    let inner = overlay.entry(table).or_insert_with(|| toml::Table::new().into());
+                    inner.as_table_mut().expect("only tables are nested").insert(key.to_owned(), value);
+                }
+                None => drop(overlay.insert(key.to_owned(), value)),
+            }
+        }
+        Ok(overlay)
+    }
+}
 
 /// `launcher experiment`.
 #[derive(Debug, Args)]
@@ -284,6 +359,19 @@ pub struct BenchArgs {
     pub figures: Option<PathBuf>,
 }
 
+impl BenchArgs {
+    /// The lab's options.
+    pub fn lab(&self) -> lab::BenchOptions {
+        lab::BenchOptions {
+            quick: self.quick,
+            repeats: self.repeats,
+            json: self.json.clone(),
+            scaling: self.scaling,
+            figures: self.figures.clone(),
+        }
+    }
+}
+
 /// `launcher report`.
 #[derive(Debug, Args)]
 pub struct ReportArgs {
@@ -313,6 +401,19 @@ pub struct ExperimentOptions {
     /// No progress bar.
     #[arg(long)]
     pub quiet: bool,
+}
+
+impl ExperimentOptions {
+    /// The lab's options.
+    pub fn lab(&self) -> lab::ExperimentOptions {
+        lab::ExperimentOptions {
+            out: self.out.clone(),
+            jobs: self.jobs.map(|j| j as usize),
+            seeds: self.seeds,
+            quick: self.quick,
+            quiet: self.quiet,
+        }
+    }
 }
 
 /// `launcher rollout`.
@@ -391,8 +492,17 @@ impl PolicyKind {
 }
 
 fn env_id_parser() -> impl TypedValueParser<Value = EnvId> {
-    PossibleValuesParser::new(EnvId::ALL.map(EnvId::name))
-        .map(|name| name.parse::<EnvId>().expect("only listed names get here"))
+    named_parser(EnvId::ALL, EnvId::name)
+}
+
+/// A parser that takes the `name` of one of `all` and gives it back.
+fn named_parser<T: Copy + Send + Sync + 'static, const N: usize>(
+    all: [T; N],
+    name: fn(T) -> &'static str,
+) -> impl TypedValueParser<Value = T> {
+    PossibleValuesParser::new(all.map(name)).map(move |given| {
+        all.into_iter().find(|&value| name(value) == given).expect("only listed names get here")
+    })
 }
 
 fn parse_start(text: &str) -> Result<(f64, f64), String> {
@@ -415,6 +525,120 @@ mod tests {
         assert_eq!(parse_start("-1e-1, 0.01"), Ok((-0.1, 0.01)));
         for bad in ["-0.5", "a,b", "1,2,3", "nan,0", ",", "0.1;0"] {
             assert!(parse_start(bad).is_err(), "{bad}");
+        }
+    }
+
+    /// Every flag that sets a config key, with a value.
+    const EVERY_CONFIG_FLAG: &[&str] = &[
+        "launcher",
+        "--env",
+        "mountaincar-v1",
+        "--preset",
+        "mountaincar-base",
+        "--scenario",
+        "steep",
+        "--seed",
+        "3",
+        "--episodes",
+        "4",
+        "--actors",
+        "2",
+        "--envs-per-actor",
+        "2",
+        "--exploration",
+        "apex",
+        "--eps-start",
+        "0.9",
+        "--eps-min",
+        "0.1",
+        "--eps-decay-steps",
+        "10",
+        "--replay-ratio",
+        "0.5",
+        "--sync-every",
+        "2",
+        "--validation-interval",
+        "3",
+        "--validation-episodes",
+        "4",
+        "--algo",
+        "per",
+        "--loss",
+        "huber",
+        "--lr",
+        "0.01",
+        "--gamma",
+        "0.9",
+        "--batch-size",
+        "8",
+        "--memory-size",
+        "80",
+        "--target-update",
+        "9",
+        "--per-tau",
+        "0.6",
+        "--per-beta",
+        "0.4",
+        "--hidden",
+        "8,4",
+        "--backend",
+        "flex",
+    ];
+
+    fn keys(table: &toml::Table, prefix: &str, found: &mut Vec<String>) {
+        for (key, value) in table {
+            match value {
+                toml::Value::Table(inner) => keys(inner, &format!("{prefix}{key}."), found),
+                _ => found.push(format!("{prefix}{key}")),
+            }
+        }
+    }
+
+    #[test]
+    fn every_config_key_has_a_flag_that_resume_refuses() {
+        let cli = Cli::try_parse_from(EVERY_CONFIG_FLAG).unwrap();
+        let overlay = cli.run.overlay().unwrap();
+        let (config, _) = runtime::TrainConfig::resolve(None, overlay.clone()).unwrap();
+        let mut from_flags = Vec::new();
+        keys(&overlay, "", &mut from_flags);
+        let mut in_config = Vec::new();
+        keys(&toml::Table::try_from(&config).unwrap(), "", &mut in_config);
+        from_flags.sort();
+        in_config.sort();
+        assert_eq!(from_flags, in_config, "each config key is set by exactly one flag");
+        for (flag, key, _) in cli.run.config_keys() {
+            // --episodes is the one flag --resume takes: a new budget.
+            let refused = TRAINING_FLAGS.contains(&flag);
+            assert_eq!(refused, flag != "episodes", "--resume and --{flag} (it sets {key})");
+        }
+        assert_eq!((config.learner.per_tau, config.eps_start, config.learner.hidden), (0.6, 0.9, vec![8, 4]));
+    }
+
+    #[test]
+    fn a_value_no_config_holds_is_a_usage_error_naming_its_flag() {
+        let cli = Cli::try_parse_from(["launcher", "--seed", "18446744073709551615"]).unwrap();
+        let err = cli.run.overlay().unwrap_err();
+        assert!(err.0.starts_with("--seed: "), "{err}");
+    }
+
+    #[test]
+    fn the_runtimes_process_command_lines_parse() {
+        for line in [
+            vec![runtime::LEARNER_PROCESS, "--run-dir", "r", "--run-id", "i", "--resume"],
+            vec![
+                runtime::ACTOR_PROCESS,
+                "--slot",
+                "1",
+                "--incarnation",
+                "2",
+                "--run-dir",
+                "r",
+                "--run-id",
+                "i",
+            ],
+        ] {
+            let cli = Cli::try_parse_from([&["launcher"], line.as_slice()].concat()).unwrap();
+            assert_eq!(cli.command.map(|c| c.name()), Some(line[0]));
         }
     }
 

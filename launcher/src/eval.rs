@@ -9,8 +9,7 @@ use envs::{Env, EnvSpec, Family, MetricsReport, MountainCarReport, TempRegReport
 use serde::Serialize;
 
 use crate::cli::{EvalArgs, PolicyKind};
-use crate::run_dir::RunDir;
-use crate::{UsageError, env_spec, train};
+use runtime::{RunDir, UsageError, env_spec};
 
 /// What `eval --json` prints.
 #[derive(Serialize)]
@@ -60,8 +59,8 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
                 .into());
             }
             let spec = env_spec(id, &args.scenario)?;
-            let layout = train::network_layout(&spec, &config);
-            let q = train::load_model(&dir.join(RunDir::MODEL), &layout)?;
+            let layout = config.network_layout(&spec);
+            let q = runtime::load_model(&dir.join(RunDir::MODEL), &layout)?;
             (spec, Evaluated::Model { dir: dir.clone(), q: Box::new(q) })
         }
         (None, Some(kind)) => {

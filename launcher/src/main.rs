@@ -9,19 +9,10 @@
 //! prints its own, and it is caught before any work starts; failures while working exit
 //! with 1.
 
-mod actor_loop;
-mod aggregate;
-mod bench;
 mod cli;
-mod config;
 mod eval;
-mod experiment;
-mod learner_loop;
-mod processes;
 mod progress;
 mod rollout;
-mod run_dir;
-mod supervisor;
 mod train;
 
 use std::process::ExitCode;
@@ -34,11 +25,7 @@ static ALLOCATOR: mimalloc::MiMalloc = mimalloc::MiMalloc;
 
 use clap::{CommandFactory, Parser, error::ErrorKind};
 use cli::{Cli, Command};
-
-/// Input the user must fix; reported like clap's own errors, with exit code 2.
-#[derive(Debug, thiserror::Error)]
-#[error("{0}")]
-pub struct UsageError(pub String);
+use runtime::UsageError;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
@@ -46,12 +33,16 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Rollout(args)) => rollout::run(&args),
         Some(Command::Eval(args)) => eval::run(&args),
-        Some(Command::Experiment(args)) => experiment::run(&args),
-        Some(Command::Report(args)) => experiment::report(&args),
-        Some(Command::Reproduce(args)) => experiment::reproduce(&args),
-        Some(Command::Bench(args)) => bench::run(&args),
-        Some(Command::LearnerProcess(args)) => processes::learner(&args),
-        Some(Command::ActorProcess(args)) => processes::actor(&args),
+        Some(Command::Experiment(args)) => {
+            lab::experiment::run(&args.file, &args.options.lab()).map(print_path)
+        }
+        Some(Command::Report(args)) => lab::report(&args.dir, args.out.as_deref()).map(print_path),
+        Some(Command::Reproduce(args)) => lab::reproduce(&args.options.lab()).map(print_path),
+        Some(Command::Bench(args)) => lab::bench::run(&args.lab()),
+        Some(Command::LearnerProcess(args)) => runtime::learner_process(&args.process.orders(), args.resume),
+        Some(Command::ActorProcess(args)) => {
+            runtime::actor_process(&args.process.orders(), args.slot, args.incarnation)
+        }
         None => train::run(&cli.run),
     };
     match result {
@@ -66,6 +57,11 @@ fn main() -> ExitCode {
     }
 }
 
+/// What a subcommand made, for the next command in a pipeline.
+fn print_path(path: std::path::PathBuf) {
+    println!("{}", path.display());
+}
+
 /// Prints `message` with the usage of the subcommand it concerns and exits with code 2.
 fn usage_error(subcommand: Option<&str>, message: &str) -> ! {
     let mut command = Cli::command();
@@ -75,9 +71,4 @@ fn usage_error(subcommand: Option<&str>, message: &str) -> ! {
         None => command,
     };
     command.clone().error(ErrorKind::InvalidValue, message).exit()
-}
-
-/// Resolves an env id and scenario name into a spec, or a usage error naming the choices.
-pub fn env_spec(id: envs::EnvId, scenario: &str) -> anyhow::Result<envs::EnvSpec> {
-    envs::EnvSpec::new(id, scenario).map_err(|e| UsageError(e.to_string()).into())
 }

@@ -1,13 +1,11 @@
-//! The progress bar of a training run, fed by the learner's status messages in both
-//! modes: episode, env steps/s, updates/s, epsilon and the newest validation.
+//! The progress bar of a training run, the runtime's observer in both modes: episode,
+//! env steps/s, updates/s, epsilon and the newest validation.
 
 use std::time::Instant;
 
 use indicatif::{ProgressBar, ProgressStyle};
 use protocol::LearnerStatus;
-
-use crate::config::TrainConfig;
-use crate::learner_loop::epsilon_at;
+use runtime::{Observer, TrainConfig};
 
 /// Rates are measured over windows at least this long.
 const RATE_WINDOW_SECONDS: f64 = 0.5;
@@ -32,9 +30,11 @@ impl Progress {
         );
         Self { bar, config: config.clone(), since: Instant::now(), steps_then: 0, updates_then: 0 }
     }
+}
 
+impl Observer for Progress {
     /// Shows what `status` says.
-    pub fn update(&mut self, status: &LearnerStatus) {
+    fn status(&mut self, status: &LearnerStatus) {
         self.bar.set_position(status.episodes.min(self.config.episodes));
         let seconds = self.since.elapsed().as_secs_f64();
         if seconds < RATE_WINDOW_SECONDS {
@@ -45,13 +45,13 @@ impl Progress {
             "{:.0} steps/s, {:.0} updates/s, ε {:.3}, last validation {last}",
             status.env_steps.saturating_sub(self.steps_then) as f64 / seconds,
             status.updates.saturating_sub(self.updates_then) as f64 / seconds,
-            epsilon_at(&self.config, status.env_steps),
+            self.config.epsilon_at(status.env_steps),
         ));
         (self.since, self.steps_then, self.updates_then) = (Instant::now(), status.env_steps, status.updates);
     }
 
     /// Prints a line above the bar (or on stderr when it is hidden).
-    pub fn println(&self, line: &str) {
+    fn note(&mut self, line: &str) {
         if self.bar.is_hidden() {
             eprintln!("{line}");
         } else {
@@ -60,7 +60,7 @@ impl Progress {
     }
 
     /// Leaves the bar as it is.
-    pub fn finish(&self) {
+    fn finish(&mut self) {
         self.bar.finish();
     }
 }

@@ -10,8 +10,7 @@ use envs::{AnyEnv, Env};
 use serde::Serialize;
 
 use crate::cli::RolloutArgs;
-use crate::run_dir::RunDir;
-use crate::{UsageError, env_spec, train};
+use runtime::{RunDir, UsageError, env_spec};
 
 #[derive(Serialize)]
 struct Line<'a> {
@@ -58,7 +57,7 @@ pub fn run(args: &RolloutArgs) -> anyhow::Result<()> {
             ))
             .into());
         }
-        let mut q = train::load_model(&dir.join(RunDir::MODEL), &train::network_layout(&spec, &config))?;
+        let mut q = runtime::load_model(&dir.join(RunDir::MODEL), &config.network_layout(&spec))?;
         let started = args.start.is_some();
         return to_stdout(|out| {
             for episode in 0..args.episodes {

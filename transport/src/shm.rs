@@ -54,12 +54,6 @@ pub fn quiet_logs() {
     set_log_level_from_env_or(LogLevel::Error);
 }
 
-/// Whether SIGINT or SIGTERM arrived since the last call, for a process that waits on
-/// no link (iceoryx2's signal handler, which links use too, installed at the first call).
-pub fn termination_requested() -> bool {
-    iceoryx2_bb_posix::signal::SignalHandler::termination_requested()
-}
-
 /// Where iceoryx2 keeps its files on this host.
 fn resource_dirs() -> [PathBuf; 2] {
     [PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")]

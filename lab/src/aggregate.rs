@@ -1,14 +1,14 @@
 //! Across seeds: the validation curve of a configuration as the mean and the sample
 //! standard deviation at each validation point, and its representative seed, the one
 //! whose curve of mean rewards has the smallest mean squared distance to the mean curve
-//! (SPEC.md's rule for the model kept for testing).
+//! (the rule for the model kept for testing, docs/choices.md).
 
 use std::path::Path;
 
 use anyhow::Context;
 use serde::Serialize;
 
-use crate::learner_loop::ValidationRow;
+use runtime::ValidationRow;
 
 /// The metrics of a validation row, as named in `validation.csv`.
 pub const METRICS: [&str; 5] =

@@ -1,17 +1,19 @@
-//! The training configuration: presets from SPEC.md, a TOML file on top, flags on top
-//! of that, and the checks every value passes before any work starts.
+//! The training configuration: the dissertation's presets (docs/choices.md), a TOML file
+//! on top, an overlay of keys (the command line's flags) on top of that, and the checks
+//! every value passes before any work starts.
 
 use std::path::Path;
 
-use envs::{EnvId, EnvSpec, Family};
+use actor::{Exploration, LinearSchedule};
+use envs::{Env, EnvId, EnvSpec, Family};
 use learner::{Algorithm, Backend, LearnerConfig, Loss};
+use protocol::NetworkLayout;
 use serde::{Deserialize, Serialize};
 
 use crate::UsageError;
-use crate::cli::RunArgs;
 
-/// The hyper-parameter presets of SPEC.md.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
+/// The dissertation's hyper-parameter presets (docs/choices.md).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "kebab-case")]
 pub enum Preset {
     /// MountainCar base parameters (algorithm comparison, sweeps).
@@ -25,6 +27,15 @@ pub enum Preset {
 }
 
 impl Preset {
+    /// Every preset, in the order the command line lists them.
+    pub const ALL: [Self; 4] =
+        [Self::MountaincarBase, Self::MountaincarFinal, Self::TempregBase, Self::TempregFinal];
+
+    /// The preset called `name` on the command line and in configs.
+    pub fn from_name(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|preset| preset.name() == name)
+    }
+
     /// The final preset of an env's family, the default.
     pub fn final_for(id: EnvId) -> Self {
         match id.family() {
@@ -49,17 +60,6 @@ impl Preset {
             Self::TempregBase | Self::TempregFinal => Family::TempReg,
         }
     }
-}
-
-/// How actors choose their exploration rate.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize, clap::ValueEnum)]
-#[serde(rename_all = "kebab-case")]
-pub enum Exploration {
-    /// The dissertation's linear decay over the learner's env steps, the same for all.
-    #[default]
-    Linear,
-    /// Ape-X's constant per-actor rates, ε_i = 0.4^(1 + 7 i / (N − 1)).
-    Apex,
 }
 
 /// Everything a training run needs; saved as `config.toml` in the run directory.
@@ -148,22 +148,25 @@ impl TrainConfig {
         }
     }
 
-    /// The config the main job's flags describe: the preset (from `--preset`, the file,
-    /// or the env's final one), the `--config` file's keys over it, the flags over both,
-    /// then [`TrainConfig::validate`].
+    /// The config of a `file` (TOML, optional) and an `overlay` of keys, such as the
+    /// command line's flags: the preset (the overlay's `preset`, the file's, or the
+    /// final one of the env), the file's keys over it, the overlay's keys over both, then
+    /// [`TrainConfig::validate`].
     ///
     /// # Errors
-    /// A usage error naming the problem.
-    pub fn from_args(args: &RunArgs) -> anyhow::Result<(Self, EnvSpec)> {
-        let mut table = args.config.as_deref().map(read_table).transpose()?.unwrap_or_default();
-        if let Some(env) = args.env {
-            table.insert("env".to_owned(), env.name().into());
+    /// A usage error naming the file or key and the problem.
+    pub fn resolve(file: Option<&Path>, mut overlay: toml::Table) -> anyhow::Result<(Self, EnvSpec)> {
+        let mut table = file.map(read_table).transpose()?.unwrap_or_default();
+        for key in ["env", "preset"] {
+            if let Some(value) = overlay.remove(key) {
+                table.insert(key.to_owned(), value);
+            }
         }
-        if let Some(preset) = args.preset {
-            table.insert("preset".to_owned(), preset.name().into());
-        }
-        let mut config = Self::from_table(table).map_err(|e| file_error(args, &e))?;
-        config.apply_flags(args);
+        let in_file = |problem: String| match file {
+            Some(path) => UsageError(format!("--config {}: {problem}", path.display())),
+            None => UsageError(problem),
+        };
+        let config = Self::from_table(table).map_err(in_file)?.overlay(overlay).map_err(UsageError)?;
         let spec = config.validate()?;
         Ok((config, spec))
     }
@@ -184,7 +187,7 @@ impl TrainConfig {
         };
         let preset = match named("preset") {
             Some(name) => name
-                .and_then(|n| <Preset as clap::ValueEnum>::from_str(&n, false).ok())
+                .and_then(|n| Preset::from_name(&n))
                 .ok_or_else(|| "preset: not a preset name".to_owned())?,
             None => Preset::final_for(env),
         };
@@ -201,43 +204,26 @@ impl TrainConfig {
         merged.try_into().map_err(|e: toml::de::Error| e.to_string())
     }
 
-    fn apply_flags(&mut self, a: &RunArgs) {
-        fn set<T: Clone>(field: &mut T, flag: &Option<T>) {
-            if let Some(value) = flag {
-                *field = value.clone();
-            }
-        }
-        let l = &mut self.learner;
-        set(&mut self.scenario, &a.scenario);
-        set(&mut self.episodes, &a.episodes);
-        set(&mut self.seed, &a.seed);
-        set(&mut self.actors, &a.actors);
-        set(&mut self.envs_per_actor, &a.envs_per_actor);
-        set(&mut self.exploration, &a.exploration);
-        set(&mut self.eps_min, &a.eps_min);
-        set(&mut self.eps_decay_steps, &a.eps_decay_steps);
-        set(&mut self.replay_ratio, &a.replay_ratio);
-        set(&mut self.sync_every, &a.sync_every);
-        set(&mut self.validation_interval, &a.validation_interval);
-        set(&mut self.validation_episodes, &a.validation_episodes);
-        set(&mut l.learning_rate, &a.lr);
-        set(&mut l.gamma, &a.gamma);
-        set(&mut l.batch_size, &a.batch_size);
-        set(&mut l.memory_size, &a.memory_size);
-        set(&mut l.target_update, &a.target_update);
-        set(&mut l.per_tau, &a.per_tau);
-        set(&mut l.per_beta, &a.per_beta);
-        set(&mut l.hidden, &a.hidden);
-        let named = |name: &Option<String>| name.as_ref().map(|n| toml::Value::String(n.clone()));
-        if let Some(v) = named(&a.algo) {
-            l.algorithm = v.try_into().expect("clap only lets known algorithms through");
-        }
-        if let Some(v) = named(&a.loss) {
-            l.loss = v.try_into().expect("clap only lets known losses through");
-        }
-        if let Some(v) = named(&a.backend) {
-            l.backend = v.try_into().expect("clap only lets known backends through");
-        }
+    /// The network shape for `spec`: the hidden layers and the env's fixed input
+    /// scaling, mapping each standard range onto [-1, 1].
+    pub fn network_layout(&self, spec: &EnvSpec) -> NetworkLayout {
+        NetworkLayout::scaled(
+            &spec.id.family().observation_ranges(),
+            self.learner.hidden.clone(),
+            spec.build(0).action_count(),
+            self.learner.algorithm.dueling(),
+        )
+    }
+
+    /// The linear ε schedule of the config's `eps_*` keys.
+    pub fn epsilon_schedule(&self) -> LinearSchedule {
+        LinearSchedule { start: self.eps_start, end: self.eps_min, steps: self.eps_decay_steps }
+    }
+
+    /// The exploration rate a run reports when the learner has `env_steps` (the mean
+    /// over actors for Ape-X exploration).
+    pub fn epsilon_at(&self, env_steps: u64) -> f64 {
+        self.exploration.mean_epsilon(&self.epsilon_schedule(), self.actors, env_steps)
     }
 
     /// Checks every value; the first problem found names its field and allowed range.
@@ -296,11 +282,6 @@ fn read_table(path: &Path) -> anyhow::Result<toml::Table> {
     Ok(toml::from_str(&text).map_err(|e| UsageError(format!("--config {}: {e}", path.display())))?)
 }
 
-fn file_error(args: &RunArgs, problem: &str) -> UsageError {
-    let path = args.config.as_deref().map_or_else(String::new, |p| p.display().to_string());
-    UsageError(format!("--config {path}: {problem}"))
-}
-
 /// Recursively replaces the keys of `base` by those of `overlay`.
 pub fn merge(base: &mut toml::Table, overlay: toml::Table) {
     for (key, value) in overlay {
@@ -314,8 +295,19 @@ pub fn merge(base: &mut toml::Table, overlay: toml::Table) {
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
+
+    /// A MountainCar config for `actors` actors that trains on tiny batches, no validation.
+    pub(crate) fn small_config(actors: u32) -> TrainConfig {
+        let mut config = TrainConfig::preset(Preset::MountaincarBase, EnvId::MountainCarV1);
+        config.actors = actors;
+        config.validation_episodes = 0;
+        config.learner.batch_size = 2;
+        config.learner.memory_size = 100;
+        config.learner.hidden = vec![4];
+        config
+    }
 
     fn write(text: &str) -> tempfile::NamedTempFile {
         let mut file = tempfile::NamedTempFile::new().unwrap();
@@ -344,18 +336,20 @@ mod tests {
         for preset in [Preset::MountaincarBase, Preset::MountaincarFinal] {
             TrainConfig::preset(preset, EnvId::MountainCarV1).validate().unwrap();
         }
-        for preset in
-            [Preset::MountaincarBase, Preset::MountaincarFinal, Preset::TempregBase, Preset::TempregFinal]
-        {
-            let parsed = <Preset as clap::ValueEnum>::from_str(preset.name(), false).unwrap();
+        for preset in Preset::ALL {
+            let parsed = Preset::from_name(preset.name()).unwrap();
             assert_eq!(parsed, preset, "{} is the name flags and files use", preset.name());
+            let table: toml::Table = toml::from_str(&format!("preset = \"{}\"", preset.name())).unwrap();
+            assert_eq!(table["preset"].clone().try_into::<Preset>().unwrap(), preset, "files say the same");
         }
     }
 
-    fn args(extra: &[&str]) -> RunArgs {
-        use clap::Parser;
-        let cli = crate::cli::Cli::try_parse_from([&["launcher"], extra].concat()).unwrap();
-        cli.run
+    fn overlay(text: &str) -> toml::Table {
+        toml::from_str(text).unwrap()
+    }
+
+    fn resolve(file: &tempfile::NamedTempFile) -> anyhow::Result<(TrainConfig, EnvSpec)> {
+        TrainConfig::resolve(Some(file.path()), toml::Table::new())
     }
 
     #[test]
@@ -363,14 +357,16 @@ mod tests {
         let file = write(
             "env = \"mountaincar-v1\"\nepisodes = 7\n[learner]\nlearning_rate = 0.001\nalgorithm = \"per\"\n",
         );
-        let path = file.path().to_str().unwrap();
-        let (config, spec) = TrainConfig::from_args(&args(&["--config", path, "--lr", "0.002"])).unwrap();
+        let (config, spec) =
+            TrainConfig::resolve(Some(file.path()), overlay("learner.learning_rate = 0.002")).unwrap();
         assert_eq!(spec.id, EnvId::MountainCarV1);
         assert_eq!(config.preset, Preset::MountaincarFinal);
         assert_eq!((config.episodes, config.learner.learning_rate), (7, 0.002));
         assert_eq!(config.learner.algorithm, Algorithm::Per);
         assert_eq!(config.learner.batch_size, 512);
-        let (config, _) = TrainConfig::from_args(&args(&["--algo", "dueling", "--hidden", "64,32"])).unwrap();
+        let (config, _) =
+            TrainConfig::resolve(None, overlay("learner.algorithm = \"dueling\"\nlearner.hidden = [64, 32]"))
+                .unwrap();
         assert_eq!((config.env, config.learner.algorithm), (EnvId::TempRegV41, Algorithm::Dueling));
         assert_eq!(config.learner.hidden, [64, 32]);
     }
@@ -378,17 +374,21 @@ mod tests {
     #[test]
     fn bad_files_are_usage_errors_that_name_the_key() {
         let unknown = write("[learner]\nlearning_rat = 0.001\n");
-        let err = TrainConfig::from_args(&args(&["--config", unknown.path().to_str().unwrap()])).unwrap_err();
+        let err = resolve(&unknown).unwrap_err();
         assert!(
             err.downcast_ref::<UsageError>().is_some() && err.to_string().contains("learning_rat"),
             "{err}"
         );
         let broken = write("episodes = = 3");
-        assert!(TrainConfig::from_args(&args(&["--config", broken.path().to_str().unwrap()])).is_err());
+        assert!(resolve(&broken).is_err());
         let wrong_type = write("episodes = \"many\"");
-        let err =
-            TrainConfig::from_args(&args(&["--config", wrong_type.path().to_str().unwrap()])).unwrap_err();
+        let err = resolve(&wrong_type).unwrap_err();
         assert!(err.to_string().contains("episodes"), "{err}");
+        let err = TrainConfig::resolve(None, overlay("learner.batch_sise = 3")).unwrap_err();
+        assert!(
+            err.downcast_ref::<UsageError>().is_some() && err.to_string().contains("batch_sise"),
+            "an overlay's unknown key is named too: {err}"
+        );
     }
 
     #[test]

@@ -1,4 +1,4 @@
-//! `launcher experiment FILE`: a grid of configurations × seeds, each a training run of
+//! An experiment (`launcher experiment FILE`): a grid of configurations × seeds, each a training run of
 //! its own (this binary as a child process, single-process or distributed), as many at
 //! once as there are cores; then each configuration's validation curve across seeds
 //! (mean ± 1 standard deviation), its representative seed, and greedy tests of the
@@ -22,24 +22,34 @@
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::time::Instant;
 
 use anyhow::{Context, bail};
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
-use crate::UsageError;
 use crate::aggregate::{self, Aggregate};
-use crate::cli::{ExperimentArgs, ExperimentOptions, ReportArgs, ReproduceArgs};
-use crate::config::{TrainConfig, merge};
-use crate::run_dir::{RunDir, private_file};
+use crate::pool::{Job, run_jobs};
+use runtime::{RunDir, TrainConfig, UsageError, merge, private_file};
 
-/// How often the runner looks at its children.
-const POLL_INTERVAL: Duration = Duration::from_millis(100);
-/// Seeds per configuration unless the file says otherwise (SPEC.md).
+/// How experiments run.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ExperimentOptions {
+    /// Directory that holds each experiment's directory.
+    pub out: PathBuf,
+    /// Runs at once (default: the number of cores).
+    pub jobs: Option<usize>,
+    /// Seeds per configuration, overriding the file's.
+    pub seeds: Option<u64>,
+    /// The same pipeline at a tiny budget (10 episodes, an eighth of the network width,
+    /// at most 2 seeds and 20 test episodes), into NAME-quick.
+    pub quick: bool,
+    /// No progress bar.
+    pub quiet: bool,
+}
+/// Seeds per configuration unless the file says otherwise (docs/choices.md).
 const DEFAULT_SEEDS: u64 = 5;
-/// Greedy episodes of a generalisation test unless the file says otherwise (SPEC.md).
+/// Greedy episodes of a generalisation test unless the file says otherwise (docs/choices.md).
 const DEFAULT_TEST_EPISODES: u64 = 1000;
 /// Sample episodes of each representative agent on each scenario, for the report's grids.
 const SAMPLE_EPISODES: u64 = 6;
@@ -265,124 +275,6 @@ fn run_state(dir: &Path) -> RunState {
     }
 }
 
-/// A child process to run.
-struct Job {
-    what: String,
-    args: Vec<OsString>,
-    log: PathBuf,
-    /// Where stdout goes when the job succeeds (written to a temporary file first).
-    stdout_to: Option<PathBuf>,
-}
-
-struct Running {
-    job: Job,
-    child: Child,
-    started: Instant,
-}
-
-/// Runs `jobs`, `parallel` at a time; returns what failed, each with its log's path.
-///
-/// # Errors
-/// If a child cannot start, or on SIGINT/SIGTERM (forwarded to the children, which save
-/// checkpoints): the finished work stays, and the same command goes on with the rest.
-fn run_jobs(jobs: Vec<Job>, parallel: usize, bar: &ProgressBar) -> anyhow::Result<Vec<String>> {
-    let mut running: Vec<Running> = Vec::new();
-    let outcome = drive(jobs, parallel, bar, &mut running);
-    if outcome.is_err() {
-        // Whatever stopped the runner stops the runs too (each saves a checkpoint), so
-        // no run goes on unwatched while the next invocation starts it again.
-        for r in &running {
-            // A child already gone needs no signal.
-            drop(Command::new("kill").args(["-INT", &r.child.id().to_string()]).status());
-        }
-        for mut r in running {
-            drop(r.child.wait());
-        }
-    }
-    outcome
-}
-
-fn drive(
-    jobs: Vec<Job>,
-    parallel: usize,
-    bar: &ProgressBar,
-    running: &mut Vec<Running>,
-) -> anyhow::Result<Vec<String>> {
-    let exe = std::env::current_exe().context("finding the launcher's own executable")?;
-    let mut pending = jobs.into_iter();
-    let mut failures = Vec::new();
-    loop {
-        if transport::shm::termination_requested() {
-            bail!("interrupted; the same command goes on from where this one stopped");
-        }
-        while running.len() < parallel {
-            let Some(job) = pending.next() else { break };
-            let log = private_file()
-                .append(true)
-                .open(&job.log)
-                .with_context(|| format!("opening {}", job.log.display()))?;
-            let stdout = match &job.stdout_to {
-                Some(path) => Stdio::from(
-                    private_file()
-                        .truncate(true)
-                        .open(partial(path))
-                        .with_context(|| format!("creating {}", path.display()))?,
-                ),
-                None => Stdio::null(),
-            };
-            let child = Command::new(&exe)
-                .args(&job.args)
-                .stdin(Stdio::null())
-                .stdout(stdout)
-                .stderr(log)
-                .spawn()
-                .with_context(|| format!("starting {}", exe.display()))?;
-            say(bar, &format!("started {}", job.what));
-            running.push(Running { job, child, started: Instant::now() });
-        }
-        if running.is_empty() {
-            return Ok(failures);
-        }
-        let mut k = 0;
-        while k < running.len() {
-            let Some(status) = running[k].child.try_wait()? else {
-                k += 1;
-                continue;
-            };
-            let done = running.swap_remove(k);
-            let seconds = done.started.elapsed().as_secs_f64();
-            bar.inc(1);
-            let kept = match &done.job.stdout_to {
-                Some(path) if status.success() => std::fs::rename(partial(path), path)
-                    .with_context(|| format!("keeping {}", path.display())),
-                _ => Ok(()),
-            };
-            if status.success() && kept.is_ok() {
-                say(bar, &format!("finished {} in {seconds:.0} s", done.job.what));
-            } else {
-                let failure = format!("{} ({status}; see {})", done.job.what, done.job.log.display());
-                say(bar, &format!("failed: {failure}"));
-                failures.push(failure);
-            }
-        }
-        std::thread::sleep(POLL_INTERVAL);
-    }
-}
-
-/// Prints a line above the bar, or on stderr when the bar is hidden.
-fn say(bar: &ProgressBar, line: &str) {
-    if bar.is_hidden() {
-        eprintln!("{line}");
-    } else {
-        bar.println(line);
-    }
-}
-
-fn partial(path: &Path) -> PathBuf {
-    let name = path.file_name().map_or_else(Default::default, |n| n.to_string_lossy().into_owned());
-    path.with_file_name(format!(".{name}.partial"))
-}
-
 /// The training job of `configuration` with `seed`, or none if that run finished.
 fn training_job(
     experiment: &Path,
@@ -465,22 +357,20 @@ const DISSERTATION: [(&str, &str); 6] = [
     ("final-tempreg.toml", include_str!("../../experiments/final-tempreg.toml")),
 ];
 
-/// Runs `launcher experiment`.
+/// Runs the experiment `file` defines; returns its directory.
 ///
 /// # Errors
 /// Usage errors before any work; failed runs after all the others ran.
-pub fn run(args: &ExperimentArgs) -> anyhow::Result<()> {
-    let definition = Definition::read(&args.file)?;
-    let experiment = run_definition(definition, &args.options)?;
-    println!("{}", experiment.display());
-    Ok(())
+pub fn run(file: &Path, options: &ExperimentOptions) -> anyhow::Result<PathBuf> {
+    run_definition(Definition::read(file)?, options)
 }
 
-/// Runs `launcher reproduce`: every experiment of the dissertation, then the report.
+/// Runs every experiment of the dissertation, then writes their report; returns the
+/// report's Markdown file.
 ///
 /// # Errors
 /// Usage errors before any work; the experiments that failed, after the report of the rest.
-pub fn reproduce(args: &ReproduceArgs) -> anyhow::Result<()> {
+pub fn reproduce(options: &ExperimentOptions) -> anyhow::Result<PathBuf> {
     let definitions = DISSERTATION
         .iter()
         .map(|(file, text)| Definition::parse(text).map_err(|e| anyhow::anyhow!("experiments/{file}: {e}")))
@@ -490,7 +380,7 @@ pub fn reproduce(args: &ReproduceArgs) -> anyhow::Result<()> {
     let mut done = Vec::new();
     for definition in definitions {
         let name = definition.name.clone();
-        match run_definition(definition, &args.options) {
+        match run_definition(definition, options) {
             Ok(dir) => done.push(dir),
             Err(e) => {
                 eprintln!("experiment {name} failed: {e:#}");
@@ -500,32 +390,31 @@ pub fn reproduce(args: &ReproduceArgs) -> anyhow::Result<()> {
     }
     let experiments =
         done.iter().map(|dir| report::Experiment::read(dir)).collect::<anyhow::Result<Vec<_>>>()?;
-    let written = report::write(&experiments, &args.options.out.join("report"))?;
+    let written = report::write(&experiments, &options.out.join("report"))?;
     eprintln!("reproduced {} experiments in {:.0} s", experiments.len(), started.elapsed().as_secs_f64());
     if !failed.is_empty() {
         bail!("experiments that failed: {}; the same command goes on with them", failed.join(", "));
     }
-    println!("{}", written.markdown.display());
-    Ok(())
+    Ok(written.markdown)
 }
 
-/// Runs `launcher report`.
+/// Writes the report of the experiments in `dir` (one, or a directory of them) into
+/// `out` (default: `dir/report`); returns the report's Markdown file.
 ///
 /// # Errors
 /// If the directory holds no experiment, or a file cannot be read or written.
-pub fn report(args: &ReportArgs) -> anyhow::Result<()> {
-    let dirs = report::find(&args.dir).map_err(|e| UsageError(format!("{e:#}")))?;
+pub fn report(dir: &Path, out: Option<&Path>) -> anyhow::Result<PathBuf> {
+    let dirs = report::find(dir).map_err(|e| UsageError(format!("{e:#}")))?;
     let experiments =
         dirs.iter().map(|dir| report::Experiment::read(dir)).collect::<anyhow::Result<Vec<_>>>()?;
-    let out = args.out.clone().unwrap_or_else(|| args.dir.join("report"));
+    let out = out.map_or_else(|| dir.join("report"), Path::to_path_buf);
     let written = report::write(&experiments, &out)?;
     eprintln!(
         "{}, {}",
         report::counted(experiments.len(), "experiment"),
         report::counted(written.figures.len(), "figure file")
     );
-    println!("{}", written.markdown.display());
-    Ok(())
+    Ok(written.markdown)
 }
 
 /// Runs one experiment; returns its directory.
@@ -574,12 +463,11 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
         "experiment.toml",
         toml::to_string_pretty(&definition).context("serialising the definition")?.as_bytes(),
     )?;
-    let parallel =
-        args.jobs.map_or_else(|| std::thread::available_parallelism().map_or(1, usize::from), |j| j as usize);
+    let parallel = args.jobs.unwrap_or_else(|| std::thread::available_parallelism().map_or(1, usize::from));
     let seeds: Vec<u64> = (1..=definition.seeds).collect();
     let cores = std::thread::available_parallelism().map_or(1, usize::from);
     let validation_threads = (cores / parallel).max(1);
-    transport::shm::termination_requested();
+    runtime::signals::termination_requested();
 
     let mut jobs = Vec::new();
     for configuration in configurations.iter().filter(|c| !c.shares_runs()) {
@@ -711,6 +599,7 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
     }
     write_summary(&experiment, &definition, &summaries)?;
     if !failures.is_empty() {
+        let failures: Vec<String> = failures.iter().map(ToString::to_string).collect();
         bail!("{} of the experiment's jobs failed: {}", failures.len(), failures.join("; "));
     }
     Ok(experiment)

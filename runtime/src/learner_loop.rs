@@ -7,7 +7,7 @@ use std::fs::File;
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
-use actor::{Evaluation, LinearSchedule, QFunction, evaluate};
+use actor::{Evaluation, QFunction, evaluate};
 use anyhow::Context;
 use envs::{EnvSpec, MetricsReport, derive_seed};
 use learner::{Learner, LearnerState};
@@ -15,9 +15,8 @@ use protocol::{ActorCredit, ActorStats, Control, LearnerStatus, Message, Transit
 use serde::{Deserialize, Serialize};
 use transport::{Link, Rejected};
 
-use crate::config::{Exploration, TrainConfig};
+use crate::config::TrainConfig;
 use crate::run_dir::{RunDir, read_sealed};
-use crate::train::network_layout;
 
 /// Seed streams of the run's components, apart from the actors' (0, 1, ...).
 const LEARNER_STREAM: u64 = 1 << 62;
@@ -208,7 +207,7 @@ impl LearnerLoop {
         mode: ValidationMode,
         start: Start,
     ) -> anyhow::Result<Self> {
-        let layout = network_layout(spec, config);
+        let layout = config.network_layout(spec);
         let slots = config.actors as usize;
         let (learner, saved) = match start {
             Start::Fresh => {
@@ -495,7 +494,7 @@ impl LearnerLoop {
             episode: self.episodes,
             env_steps: self.learner.env_steps(),
             updates: self.learner.updates(),
-            epsilon: epsilon_at(&self.config, self.learner.env_steps()),
+            epsilon: self.config.epsilon_at(self.learner.env_steps()),
             wall_seconds: self.wall_seconds(),
             mean_reward: f64::NAN,
             mean_reward_stderr: None,
@@ -596,27 +595,6 @@ impl LearnerLoop {
     }
 }
 
-/// The exploration rate the actors use when the learner has `env_steps`.
-pub fn epsilon_at(config: &TrainConfig, env_steps: u64) -> f64 {
-    match config.exploration {
-        Exploration::Linear => {
-            LinearSchedule { start: config.eps_start, end: config.eps_min, steps: config.eps_decay_steps }
-                .value(env_steps)
-        }
-        Exploration::Apex => {
-            (0..config.actors).map(|slot| apex_epsilon(slot, config.actors)).sum::<f64>()
-                / f64::from(config.actors)
-        }
-    }
-}
-
-/// Ape-X's constant exploration rate of actor `slot` among `actors`: 0.4^(1 + 7 i/(N − 1)),
-/// and 0.4 for a single actor.
-pub fn apex_epsilon(slot: u32, actors: u32) -> f64 {
-    let exponent = if actors <= 1 { 1.0 } else { 1.0 + 7.0 * f64::from(slot) / f64::from(actors - 1) };
-    0.4f64.powf(exponent)
-}
-
 fn fill(row: &mut ValidationRow, result: &Evaluation) {
     row.mean_reward = result.training_reward.mean().unwrap_or(f64::NAN);
     row.mean_reward_stderr = result.training_reward.std_error();
@@ -629,25 +607,13 @@ fn fill(row: &mut ValidationRow, result: &Evaluation) {
 }
 
 #[cfg(test)]
-pub(crate) mod tests {
-    use envs::EnvId;
+mod tests {
     use protocol::{FinishedEpisode, TransitionBatch};
     use transport::Role;
     use transport::local::LocalHub;
 
     use super::*;
-    use crate::config::Preset;
-
-    /// A MountainCar config for two actors that trains on tiny batches, no validation.
-    pub(crate) fn small_config(actors: u32) -> TrainConfig {
-        let mut config = TrainConfig::preset(Preset::MountaincarBase, EnvId::MountainCarV1);
-        config.actors = actors;
-        config.validation_episodes = 0;
-        config.learner.batch_size = 2;
-        config.learner.memory_size = 100;
-        config.learner.hidden = vec![4];
-        config
-    }
+    use crate::config::tests::small_config;
 
     fn batch(actor: u32, sequence: u64, observation_len: usize) -> TransitionBatch {
         let mut batch = TransitionBatch::new(actor, observation_len);
@@ -826,13 +792,5 @@ pub(crate) mod tests {
         assert!(message.contains("training stopped"), "{message}");
         assert!(message.contains("checkpoint.bin") && message.contains("--resume"), "{message}");
         assert_eq!(std::fs::read(run.path().join(RunDir::CHECKPOINT)).unwrap(), checkpoint);
-    }
-
-    #[test]
-    fn apex_rates_span_0_4_to_0_4_to_the_8th() {
-        assert_eq!(apex_epsilon(0, 1), 0.4);
-        assert!((apex_epsilon(0, 8) - 0.4).abs() < 1e-12);
-        assert!((apex_epsilon(7, 8) - 0.4f64.powi(8)).abs() < 1e-12);
-        assert!(apex_epsilon(3, 8) < apex_epsilon(2, 8));
     }
 }

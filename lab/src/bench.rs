@@ -1,19 +1,38 @@
-//! `launcher bench`: the system stages, each a whole training run of this binary
+//! The bench (`launcher bench`): the system stages, each a whole training run of this binary
 //! (single-process or distributed) timed from its own `summary.json`, repeated, with the
 //! median and range, the machine and the revision, as a table and JSON. The micro stages
 //! (env step, update, greedy action, transport) are criterion benches of their crates.
 
+use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 
 use anyhow::{Context, bail};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
+use indicatif::ProgressBar;
 use serde::{Deserialize, Serialize};
 
 use report::figures::Bars;
 
-use crate::UsageError;
-use crate::cli::BenchArgs;
+use runtime::UsageError;
+
+use crate::pool::{Job, run_jobs};
+
+/// What to bench and where the results go.
+#[derive(Clone, Debug, Default, PartialEq, Eq)]
+pub struct BenchOptions {
+    /// Tiny budgets (a few seconds in all): checks that every stage runs, measures nothing.
+    pub quick: bool,
+    /// Runs per stage (default: 3, or 1 with `quick`).
+    pub repeats: Option<u64>,
+    /// Also write the results as JSON to this file.
+    pub json: Option<PathBuf>,
+    /// Instead of the system stages, replay ratio 0 over a grid of actor counts × envs per
+    /// actor.
+    pub scaling: bool,
+    /// With `scaling`, also draw env steps/s and updates/s over the grid in this directory.
+    pub figures: Option<PathBuf>,
+}
 
 /// The env steps the end-to-end target is stated for (PyTorch peer: 785 s here).
 const TARGET_ENV_STEPS: f64 = 300_000.0;
@@ -169,7 +188,7 @@ struct Report {
 /// # Errors
 /// A usage error for a JSON path that cannot be written (found before any run); a
 /// failed run, naming its stage and what it printed.
-pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
+pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
     let repeats = args.repeats.unwrap_or(if args.quick { 1 } else { 3 });
     if let Some(path) = &args.json {
         let dir = path.parent().filter(|p| !p.as_os_str().is_empty()).unwrap_or(Path::new("."));
@@ -180,7 +199,6 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
             .map_err(|e| UsageError(format!("--figures {}: cannot make it: {e}", dir.display())))?;
         check_writable("--figures", dir, dir)?;
     }
-    let exe = std::env::current_exe().context("finding the launcher's own executable")?;
     let scratch =
         tempfile::Builder::new().prefix("launcher-bench-").tempdir().context("making a scratch directory")?;
     let plan = if args.scaling { scaling_stages() } else { system_stages() };
@@ -189,9 +207,9 @@ pub fn run(args: &BenchArgs) -> anyhow::Result<()> {
         let flags = stage.args(args.quick);
         let mut runs = Vec::new();
         for repeat in 0..repeats {
-            eprintln!("bench: {} (run {} of {repeats})", stage.name, repeat + 1);
+            let what = format!("bench: {} (run {} of {repeats})", stage.name, repeat + 1);
             let dir = scratch.path().join(format!("stage-{k}-run-{repeat}"));
-            runs.push(train(&exe, &flags, &dir).with_context(|| format!("stage {:?}", stage.name))?);
+            runs.push(train(what, &flags, &dir).with_context(|| format!("stage {:?}", stage.name))?);
         }
         let rate = |count: fn(&Run) -> u64| {
             Spread::of(runs.iter().map(|r| count(r) as f64 / r.wall_seconds).collect())
@@ -241,16 +259,15 @@ fn check_writable(flag: &str, path: &Path, dir: &Path) -> Result<(), UsageError>
 }
 
 /// One training run with validation off, read back from its `summary.json`.
-fn train(exe: &Path, flags: &[String], dir: &Path) -> anyhow::Result<Run> {
-    let output = Command::new(exe)
-        .args(flags)
-        .args(["--validation-episodes", "0", "--quiet", "--run-dir"])
-        .arg(dir)
-        .output()
-        .context("starting the launcher")?;
-    if !output.status.success() {
-        let stderr = String::from_utf8_lossy(&output.stderr);
-        bail!("the run failed ({}): {}", output.status, stderr.trim());
+fn train(what: String, flags: &[String], dir: &Path) -> anyhow::Result<Run> {
+    let mut args: Vec<OsString> = flags.iter().map(OsString::from).collect();
+    args.extend(["--validation-episodes", "0", "--quiet", "--run-dir"].map(OsString::from));
+    args.push(dir.into());
+    let log = dir.with_extension("log");
+    let job = Job { what, args, log: log.clone(), stdout_to: None };
+    if let Some(failure) = run_jobs(vec![job], 1, &ProgressBar::hidden())?.pop() {
+        let stderr = std::fs::read_to_string(&log).unwrap_or_default();
+        bail!("the run failed ({}): {}", failure.status, stderr.trim());
     }
     let summary =
         std::fs::read_to_string(dir.join("summary.json")).context("reading the run's summary.json")?;

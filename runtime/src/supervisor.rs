@@ -1,5 +1,5 @@
 //! The distributed mode's supervisor: starts the learner and actor processes (this
-//! binary, with hidden subcommands), shows one progress bar from the learner's status,
+//! binary, with hidden subcommands), tells an observer the learner's status,
 //! sends heartbeats, restarts actors that die, stops everything when training ends or
 //! on Ctrl-C, and removes the run's shared memory, and that of crashed earlier runs.
 
@@ -14,7 +14,8 @@ use transport::{Link, Role};
 
 use crate::config::TrainConfig;
 use crate::learner_loop::{RunSummary, Start};
-use crate::progress::Progress;
+use crate::observer::Observer;
+use crate::processes::{ACTOR_PROCESS, LEARNER_PROCESS};
 use crate::run_dir::RunDir;
 
 /// Heartbeats per [`crate::processes::HEARTBEAT_TIMEOUT`]: plenty.
@@ -40,15 +41,15 @@ fn owner_pid(run: &RunId) -> Option<u32> {
 }
 
 /// Removes the shared memory of runs whose launcher is no longer alive.
-fn remove_stale_runs(progress: &Progress) {
+fn remove_stale_runs(observer: &mut dyn Observer) {
     for run in shm::runs_on_host() {
         let Some(pid) = owner_pid(&run) else { continue };
         if Path::new(&format!("/proc/{pid}")).exists() {
             continue;
         }
         match shm::remove_run_files(&run) {
-            Ok(n) => progress.println(&format!("removed {n} shared-memory files left by crashed run {run}")),
-            Err(e) => progress.println(&format!("warning: cannot remove the files of stale run {run}: {e}")),
+            Ok(n) => observer.note(&format!("removed {n} shared-memory files left by crashed run {run}")),
+            Err(e) => observer.note(&format!("warning: cannot remove the files of stale run {run}: {e}")),
         }
     }
 }
@@ -76,7 +77,7 @@ impl Processes {
     }
 
     fn learner(&self) -> anyhow::Result<Child> {
-        let mut role = vec!["learner-process".to_owned()];
+        let mut role = vec![LEARNER_PROCESS.to_owned()];
         if self.start == Start::Resume {
             role.push("--resume".to_owned());
         }
@@ -85,7 +86,7 @@ impl Processes {
 
     fn actor(&self, slot: u32, incarnation: u32) -> anyhow::Result<Child> {
         self.spawn(&[
-            "actor-process".to_owned(),
+            ACTOR_PROCESS.to_owned(),
             "--slot".to_owned(),
             slot.to_string(),
             "--incarnation".to_owned(),
@@ -123,7 +124,9 @@ fn reap(children: &mut [&mut Child], grace: Duration) {
     }
 }
 
-/// Runs training as one learner and `config.actors` actor processes.
+/// Runs training as one learner and `config.actors` actor processes, each this process's
+/// own executable started with [`LEARNER_PROCESS`] or [`ACTOR_PROCESS`] (the executable
+/// must hand those to [`crate::learner_process`] and [`crate::actor_process`]).
 ///
 /// # Errors
 /// If a process cannot start, the learner fails, an actor keeps dying, or the run is
@@ -132,25 +135,24 @@ pub fn supervise(
     config: &TrainConfig,
     run: &RunDir,
     start: Start,
-    show_progress: bool,
+    observer: &mut dyn Observer,
 ) -> anyhow::Result<RunSummary> {
-    let mut progress = Progress::new(config, show_progress);
     shm::quiet_logs();
-    remove_stale_runs(&progress);
+    remove_stale_runs(observer);
     let run_id = new_run_id();
     let processes = Processes {
-        exe: std::env::current_exe().context("finding the launcher's own executable")?,
+        exe: std::env::current_exe().context("finding this process's own executable")?,
         run: run.clone(),
         run_id: run_id.clone(),
         start,
     };
     let outcome = {
         let mut link = ShmLink::join(&run_id, Role::Supervisor, config.actors as usize)?;
-        progress.println(&format!("run {run_id}: shared-memory services rlshape/{run_id}/*"));
-        watch(config, &processes, &mut link, &mut progress)
+        observer.note(&format!("run {run_id}: shared-memory services rlshape/{run_id}/*"));
+        watch(config, &processes, &mut link, observer)
     };
     let removed = shm::remove_run_files(&run_id);
-    progress.finish();
+    observer.finish();
     let summary = outcome?;
     removed.with_context(|| format!("removing the shared memory of run {run_id}"))?;
     Ok(summary)
@@ -160,14 +162,14 @@ fn watch(
     config: &TrainConfig,
     processes: &Processes,
     link: &mut ShmLink,
-    progress: &mut Progress,
+    observer: &mut dyn Observer,
 ) -> anyhow::Result<RunSummary> {
     let mut learner = processes.learner()?;
-    progress.println(&format!("learner started (pid {})", learner.id()));
+    observer.note(&format!("learner started (pid {})", learner.id()));
     let mut actors = Vec::new();
     for slot in 0..config.actors {
         let child = processes.actor(slot, 0)?;
-        progress.println(&format!("actor {slot} started (pid {})", child.id()));
+        observer.note(&format!("actor {slot} started (pid {})", child.id()));
         actors.push(ActorProcess { child, incarnation: 0 });
     }
     let mut last_heartbeat: Option<Instant> = None;
@@ -181,8 +183,8 @@ fn watch(
         while let Some(message) = link.receive()? {
             if let Message::Status(status) = message {
                 finished |= status.finished;
-                announce_first_transitions(&status, &mut heard, progress);
-                progress.update(&status);
+                announce_first_transitions(&status, &mut heard, observer);
+                observer.status(&status);
             }
         }
         if let Some(status) = learner.try_wait()? {
@@ -204,7 +206,7 @@ fn watch(
             link.clean_up_dead_processes();
             actor.incarnation += 1;
             actor.child = processes.actor(slot, actor.incarnation)?;
-            progress.println(&format!(
+            observer.note(&format!(
                 "actor {slot} ended with {}; restarted it as incarnation {} (pid {})",
                 describe(status),
                 actor.incarnation,
@@ -227,11 +229,15 @@ fn watch(
 /// Says when the learner has taken the first transitions of an actor incarnation (for a
 /// restarted actor, the moment its restart is complete); `heard` holds, per slot, the
 /// newest incarnation announced.
-fn announce_first_transitions(status: &LearnerStatus, heard: &mut [Option<u32>], progress: &Progress) {
+fn announce_first_transitions(
+    status: &LearnerStatus,
+    heard: &mut [Option<u32>],
+    observer: &mut dyn Observer,
+) {
     for (slot, (credit, heard)) in status.consumed.iter().zip(heard).enumerate() {
         if credit.transitions > 0 && *heard != Some(credit.incarnation) {
             *heard = Some(credit.incarnation);
-            progress.println(&format!(
+            observer.note(&format!(
                 "actor {slot} incarnation {}: the learner takes its transitions",
                 credit.incarnation
             ));

@@ -11,10 +11,25 @@ use transport::shm::ShmLink;
 use transport::{Link, Role};
 
 use crate::actor_loop::ActorLoop;
-use crate::cli::{ActorProcessArgs, LearnerProcessArgs, ProcessArgs};
 use crate::config::TrainConfig;
 use crate::learner_loop::{LearnerLoop, Start, ValidationMode};
 use crate::run_dir::RunDir;
+
+/// The subcommand of the supervisor's executable that runs a learner process, with
+/// `--run-dir DIR --run-id ID [--resume]`.
+pub const LEARNER_PROCESS: &str = "learner-process";
+/// The subcommand that runs an actor process, with `--slot N --incarnation K --run-dir
+/// DIR --run-id ID`.
+pub const ACTOR_PROCESS: &str = "actor-process";
+
+/// What a process of a distributed run is told by the supervisor that starts it.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct ProcessArgs {
+    /// The run directory, holding `config.toml`.
+    pub run_dir: std::path::PathBuf,
+    /// The run's id on this host, which names its shared-memory services.
+    pub run_id: String,
+}
 
 /// A process that hears no heartbeat from the launcher for this long exits.
 pub const HEARTBEAT_TIMEOUT: Duration = Duration::from_secs(10);
@@ -83,13 +98,14 @@ impl Watchdog {
     }
 }
 
-/// `launcher learner-process`: trains until the episode budget is spent.
+/// [`LEARNER_PROCESS`]: trains until the episode budget is spent, from the run's
+/// checkpoint if `resume`.
 ///
 /// # Errors
 /// Training faults, files, the link, or an interruption (which saves a checkpoint).
-pub fn learner(args: &LearnerProcessArgs) -> anyhow::Result<()> {
-    let Joined { run, config, spec, mut link } = join(&args.process, Role::Learner)?;
-    let start = if args.resume { Start::Resume } else { Start::Fresh };
+pub fn learner_process(args: &ProcessArgs, resume: bool) -> anyhow::Result<()> {
+    let Joined { run, config, spec, mut link } = join(args, Role::Learner)?;
+    let start = if resume { Start::Resume } else { Start::Fresh };
     let mut learner = LearnerLoop::new(&spec, &config, &run, ValidationMode::Background, start)?;
     learner.announce(&mut link)?;
     let mut watchdog = Watchdog::new();
@@ -112,17 +128,18 @@ pub fn learner(args: &LearnerProcessArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// `launcher actor-process`: steps envs until training is over.
+/// [`ACTOR_PROCESS`]: actor `slot`, restarted `incarnation` times before, steps envs
+/// until training is over.
 ///
 /// # Errors
 /// The link, or weights that do not fit the env.
-pub fn actor(args: &ActorProcessArgs) -> anyhow::Result<()> {
-    let Joined { config, spec, mut link, .. } = join(&args.process, Role::Actor(args.slot))?;
-    if args.slot >= config.actors {
-        bail!("actor slot {} in a run of {} actors", args.slot, config.actors);
+pub fn actor_process(args: &ProcessArgs, slot: u32, incarnation: u32) -> anyhow::Result<()> {
+    let Joined { config, spec, mut link, .. } = join(args, Role::Actor(slot))?;
+    if slot >= config.actors {
+        bail!("actor slot {slot} in a run of {} actors", config.actors);
     }
     let Some(weights) = first_weights(&mut link)? else { return Ok(()) };
-    let mut actor = ActorLoop::new(&spec, &config, args.slot, args.incarnation, &weights)?;
+    let mut actor = ActorLoop::new(&spec, &config, slot, incarnation, &weights)?;
     let mut watchdog = Watchdog::new();
     actor.drain(&mut link)?;
     while !actor.over() {

@@ -11,8 +11,10 @@ use std::io::Write;
 use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
 
+use actor::QFunction;
 use anyhow::{Context, bail};
-use learner::QNetwork;
+use learner::{Backend, QNetwork};
+use protocol::{NetworkLayout, WeightSnapshot};
 use serde::Serialize;
 
 use crate::UsageError;
@@ -227,6 +229,30 @@ pub fn read_sealed(path: &Path) -> anyhow::Result<Vec<u8>> {
         bail!("{name} is damaged: its checksum does not match its contents");
     }
     Ok(payload)
+}
+
+/// The Q-function of a saved model, for evaluation.
+///
+/// # Errors
+/// If the file is missing or does not hold a network of `layout`.
+pub fn load_model(path: &Path, layout: &NetworkLayout) -> anyhow::Result<QFunction> {
+    let bytes = read_sealed(path)?;
+    let network = QNetwork::from_bytes(layout, bytes, &Backend::Flex.device())
+        .with_context(|| format!("{} is not a model of this run's network", path.display()))?;
+    let snapshot = WeightSnapshot {
+        version: 0,
+        learner_updates: 0,
+        env_steps: 0,
+        layout: layout.clone(),
+        parameters: network.parameters(),
+    };
+    QFunction::new(&snapshot).map_err(anyhow::Error::msg)
+}
+
+/// Where a run's files go by default: `runs/ENV-TIMESTAMP`.
+pub fn default_run_dir(config: &TrainConfig) -> PathBuf {
+    let stamp = humantime::format_rfc3339_seconds(std::time::SystemTime::now()).to_string().replace(':', "");
+    PathBuf::from("runs").join(format!("{}-{stamp}", config.env))
 }
 
 #[cfg(test)]

@@ -11,13 +11,12 @@
 
 use std::time::{Duration, Instant};
 
-use actor::{LinearSchedule, TrainingActor};
+use actor::{Exploration, LinearSchedule, TrainingActor};
 use envs::{EnvSpec, derive_seed};
 use protocol::{ActorStats, Control, Message, TransitionBatch, WeightSnapshot};
 use transport::Link;
 
-use crate::config::{Exploration, TrainConfig};
-use crate::learner_loop::apex_epsilon;
+use crate::config::TrainConfig;
 
 /// Seed streams of restarted actors and of the actors of a resumed run, so neither
 /// replays episodes its slot played already.
@@ -42,19 +41,14 @@ pub fn credit_window(config: &TrainConfig) -> u64 {
     if config.replay_ratio > 0.0 { 8 * flush } else { 16 * flush }
 }
 
-/// How an actor picks its exploration rate.
-#[derive(Clone, Copy, Debug)]
-enum Epsilon {
-    Schedule(LinearSchedule),
-    Constant(f64),
-}
-
 /// The actor component driven by messages.
 pub struct ActorLoop {
     actor: TrainingActor,
     slot: u32,
     incarnation: u32,
-    epsilon: Epsilon,
+    actors: u32,
+    exploration: Exploration,
+    schedule: LinearSchedule,
     outgoing: TransitionBatch,
     flush_size: usize,
     window: u64,
@@ -91,21 +85,15 @@ impl ActorLoop {
         };
         let actor = TrainingActor::new(spec, slot, config.envs_per_actor, seed, weights)
             .map_err(anyhow::Error::msg)?;
-        let epsilon = match config.exploration {
-            Exploration::Linear => Epsilon::Schedule(LinearSchedule {
-                start: config.eps_start,
-                end: config.eps_min,
-                steps: config.eps_decay_steps,
-            }),
-            Exploration::Apex => Epsilon::Constant(apex_epsilon(slot, config.actors)),
-        };
         let mut outgoing = TransitionBatch::new(slot, actor.observation_len());
         outgoing.incarnation = incarnation;
         Ok(Self {
             actor,
             slot,
             incarnation,
-            epsilon,
+            actors: config.actors,
+            exploration: config.exploration,
+            schedule: config.epsilon_schedule(),
             outgoing,
             flush_size: flush_size(config),
             window: credit_window(config),
@@ -161,10 +149,8 @@ impl ActorLoop {
 
     /// Steps every env copy once, keeping the transitions for the next send.
     pub fn step(&mut self) {
-        let epsilon = match self.epsilon {
-            Epsilon::Schedule(schedule) => schedule.value(self.learner_env_steps),
-            Epsilon::Constant(value) => value,
-        };
+        let epsilon =
+            self.exploration.epsilon(&self.schedule, self.slot, self.actors, self.learner_env_steps);
         let before = self.outgoing.finished_episodes.len();
         self.actor.step(epsilon, &mut self.outgoing);
         self.episodes += (self.outgoing.finished_episodes.len() - before) as u64;
@@ -240,14 +226,13 @@ mod tests {
     use transport::local::LocalHub;
 
     use super::*;
-    use crate::learner_loop::tests::small_config;
-    use crate::train::network_layout;
+    use crate::config::tests::small_config;
 
     #[test]
     fn an_actor_stops_at_its_credit_and_goes_on_when_the_learner_takes() {
         let config = small_config(1);
         let spec = config.validate().unwrap();
-        let layout = network_layout(&spec, &config);
+        let layout = config.network_layout(&spec);
         let weights = WeightSnapshot {
             version: 0,
             learner_updates: 0,

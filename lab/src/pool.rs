@@ -1,0 +1,157 @@
+//! The one job pool of the lab: child processes of this executable (training runs,
+//! tests, bench stages), a bounded number at a time, each with its stderr in a log file
+//! and, if asked, its stdout kept in a file only when it succeeds. SIGINT or SIGTERM to
+//! the pool reaches every child (each training run saves a checkpoint), so the same
+//! command later goes on from where it stopped.
+
+use std::ffi::OsString;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, bail};
+use indicatif::ProgressBar;
+use runtime::private_file;
+
+/// How often the pool looks at its children.
+const POLL_INTERVAL: Duration = Duration::from_millis(100);
+
+/// A child process to run: this executable with `args`.
+pub struct Job {
+    /// What it is, in words, for progress lines and failures.
+    pub what: String,
+    /// Its command line after the executable.
+    pub args: Vec<OsString>,
+    /// Where its stderr goes (appended).
+    pub log: PathBuf,
+    /// Where stdout goes when the job succeeds (written to a temporary file first).
+    pub stdout_to: Option<PathBuf>,
+}
+
+/// A job that did not succeed.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct Failure {
+    /// The job's [`Job::what`].
+    pub what: String,
+    /// Its log.
+    pub log: PathBuf,
+    /// How it ended, in words.
+    pub status: String,
+}
+
+impl std::fmt::Display for Failure {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "{} ({}; see {})", self.what, self.status, self.log.display())
+    }
+}
+
+struct Running {
+    job: Job,
+    child: Child,
+    started: Instant,
+}
+
+/// Runs `jobs`, `parallel` at a time, telling `bar` (a hidden bar prints its lines on
+/// stderr); returns the jobs that failed. Call `runtime::signals::termination_requested`
+/// once before, so a signal is caught rather than fatal.
+///
+/// # Errors
+/// If a child cannot start, or on SIGINT/SIGTERM (forwarded to the children, which save
+/// checkpoints): the finished work stays, and the same command goes on with the rest.
+pub fn run_jobs(jobs: Vec<Job>, parallel: usize, bar: &ProgressBar) -> anyhow::Result<Vec<Failure>> {
+    let mut running: Vec<Running> = Vec::new();
+    let outcome = drive(jobs, parallel.max(1), bar, &mut running);
+    if outcome.is_err() {
+        // Whatever stopped the pool stops the runs too (each saves a checkpoint), so
+        // no run goes on unwatched while the next invocation starts it again.
+        for r in &running {
+            // A child already gone needs no signal.
+            drop(runtime::signals::interrupt(&r.child));
+        }
+        for mut r in running {
+            drop(r.child.wait());
+        }
+    }
+    outcome
+}
+
+fn drive(
+    jobs: Vec<Job>,
+    parallel: usize,
+    bar: &ProgressBar,
+    running: &mut Vec<Running>,
+) -> anyhow::Result<Vec<Failure>> {
+    let exe = std::env::current_exe().context("finding this process's own executable")?;
+    let mut pending = jobs.into_iter();
+    let mut failures = Vec::new();
+    loop {
+        if runtime::signals::termination_requested() {
+            bail!("interrupted; the same command goes on from where this one stopped");
+        }
+        while running.len() < parallel {
+            let Some(job) = pending.next() else { break };
+            let log = private_file()
+                .append(true)
+                .open(&job.log)
+                .with_context(|| format!("opening {}", job.log.display()))?;
+            let stdout = match &job.stdout_to {
+                Some(path) => Stdio::from(
+                    private_file()
+                        .truncate(true)
+                        .open(partial(path))
+                        .with_context(|| format!("creating {}", path.display()))?,
+                ),
+                None => Stdio::null(),
+            };
+            let child = Command::new(&exe)
+                .args(&job.args)
+                .stdin(Stdio::null())
+                .stdout(stdout)
+                .stderr(log)
+                .spawn()
+                .with_context(|| format!("starting {}", exe.display()))?;
+            say(bar, &format!("started {}", job.what));
+            running.push(Running { job, child, started: Instant::now() });
+        }
+        if running.is_empty() {
+            return Ok(failures);
+        }
+        let mut k = 0;
+        while k < running.len() {
+            let Some(status) = running[k].child.try_wait()? else {
+                k += 1;
+                continue;
+            };
+            let done = running.swap_remove(k);
+            let seconds = done.started.elapsed().as_secs_f64();
+            bar.inc(1);
+            let kept = match &done.job.stdout_to {
+                Some(path) if status.success() => std::fs::rename(partial(path), path)
+                    .with_context(|| format!("keeping {}", path.display())),
+                _ => Ok(()),
+            };
+            if status.success() && kept.is_ok() {
+                say(bar, &format!("finished {} in {seconds:.0} s", done.job.what));
+            } else {
+                let failure = Failure { what: done.job.what, log: done.job.log, status: status.to_string() };
+                say(bar, &format!("failed: {failure}"));
+                failures.push(failure);
+            }
+        }
+        std::thread::sleep(POLL_INTERVAL);
+    }
+}
+
+/// Prints a line above the bar, or on stderr when the bar is hidden.
+fn say(bar: &ProgressBar, line: &str) {
+    if bar.is_hidden() {
+        eprintln!("{line}");
+    } else {
+        bar.println(line);
+    }
+}
+
+fn partial(path: &Path) -> PathBuf {
+    let name = path.file_name().map_or_else(Default::default, |n| n.to_string_lossy().into_owned());
+    path.with_file_name(format!(".{name}.partial"))
+}

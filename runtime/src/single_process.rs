@@ -1,0 +1,76 @@
+//! The single-process driver: the actor and learner components take turns in a fixed
+//! order over in-process links, so a seed fixes the whole run.
+
+use std::time::{Duration, Instant};
+
+use anyhow::bail;
+use envs::EnvSpec;
+use protocol::Message;
+use transport::local::LocalHub;
+use transport::{Link, Role};
+
+use crate::actor_loop::ActorLoop;
+use crate::config::TrainConfig;
+use crate::learner_loop::{LearnerLoop, RunSummary, Start, ValidationMode};
+use crate::observer::Observer;
+use crate::run_dir::RunDir;
+use crate::signals;
+
+/// How often the single-process loop looks for SIGINT and SIGTERM.
+const SIGNAL_CHECK_INTERVAL: Duration = Duration::from_millis(50);
+
+/// Trains as `config` says in this thread (a new run, or on from `run`'s checkpoint),
+/// writing the log, checkpoints and final model into `run`.
+///
+/// # Errors
+/// If training hits a numerical fault or a file cannot be written; the last checkpoint
+/// stays in place.
+pub fn train(
+    spec: &EnvSpec,
+    config: &TrainConfig,
+    run: &RunDir,
+    start: Start,
+    validation_threads: Option<usize>,
+    observer: &mut dyn Observer,
+) -> anyhow::Result<RunSummary> {
+    let hub = LocalHub::new(config.actors);
+    let (mut learner_link, mut watch) = (hub.link(Role::Learner), hub.link(Role::Supervisor));
+    let mut learner = LearnerLoop::new(spec, config, run, ValidationMode::Inline, start)?;
+    if let Some(threads) = validation_threads {
+        learner = learner.with_validation_threads(threads);
+    }
+    let initial = learner.snapshot();
+    let mut actors = (0..config.actors)
+        .map(|slot| Ok((ActorLoop::new(spec, config, slot, 0, &initial)?, hub.link(Role::Actor(slot)))))
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    learner.announce(&mut learner_link)?;
+    signals::termination_requested();
+    let mut last_check = Instant::now();
+    while !learner.done() {
+        if last_check.elapsed() >= SIGNAL_CHECK_INTERVAL {
+            last_check = Instant::now();
+            if signals::termination_requested() {
+                let hint = learner.checkpoint()?;
+                observer.finish();
+                bail!("interrupted at episode {}; {hint}", learner.episodes());
+            }
+        }
+        for (actor, link) in &mut actors {
+            actor.drain(link)?;
+            if actor.may_step() {
+                actor.step();
+            }
+            actor.flush(link)?;
+            actor.report(link)?;
+        }
+        learner.pump(&mut learner_link).map_err(|e| learner.stopped(&e))?;
+        while let Some(message) = watch.receive()? {
+            if let Message::Status(status) = message {
+                observer.status(&status);
+            }
+        }
+    }
+    let summary = learner.finish(&mut learner_link)?;
+    observer.finish();
+    Ok(summary)
+}
