@@ -111,13 +111,7 @@ impl QFunction {
         assert_eq!(observations.len(), rows * self.layout.inputs, "observations for {rows} greedy actions");
         let width = self.layout.actions;
         for (action, q) in actions.iter_mut().zip(self.q_values_batch(observations).chunks_exact(width)) {
-            let mut best = 0;
-            for (a, &v) in q.iter().enumerate() {
-                if v > q[best] {
-                    best = a;
-                }
-            }
-            *action = best;
+            *action = kernels::argmax(q);
         }
     }
 

@@ -3,7 +3,7 @@
 //! actions for one observation or for all of an actor's env copies at once).
 //!
 //! Its own crate so that the actor, which must not link burn, and the learner use one
-//! matrix product and one dot product, and the workspace's only `unsafe` (the call into
+//! matrix product, one dot product and one argmax, and the workspace's only `unsafe` (the call into
 //! gemm, in [`multiply`]) stays in one small file behind checked shapes.
 
 mod matmul;
@@ -26,9 +26,24 @@ pub fn dot(a: &[f32], b: &[f32]) -> f32 {
     partial.iter().sum::<f32>() + tail
 }
 
+/// The index of the largest of `values`, the first of equals (0 for an empty slice): the
+/// greedy action of a row of Q-values, for the actors and the learner's targets alike.
+#[inline]
+pub fn argmax(values: &[f32]) -> usize {
+    (1..values.len()).fold(0, |best, a| if values[a] > values[best] { a } else { best })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn argmax_takes_the_first_of_equals() {
+        assert_eq!(argmax(&[1.0, 3.0, 3.0, -1.0]), 1);
+        assert_eq!(argmax(&[2.0]), 0);
+        assert_eq!(argmax(&[]), 0);
+        assert_eq!(argmax(&[-1.0, -0.5, -2.0]), 1);
+    }
 
     #[test]
     fn dot_matches_the_plain_sum_at_every_length_around_the_lane_count() {

@@ -216,7 +216,7 @@ impl Definition {
                 return Err(format!("label '{label}' names two configurations"));
             }
             let mut table = self.base.clone();
-            merge(&mut table, set);
+            merge(&mut table, set).map_err(|e| format!("configuration {label}: {e}"))?;
             let config = TrainConfig::from_table(table).map_err(|e| format!("configuration {label}: {e}"))?;
             let spec = config.validate().map_err(|e| format!("configuration {label}: {e}"))?;
             for scenario in self.generalization.iter().flat_map(|g| &g.scenarios) {
@@ -289,15 +289,19 @@ fn training_job(
     let config_path = dir.join(format!("seed-{seed}.toml"));
     let config = TrainConfig { seed, ..configuration.config.clone() };
     let text = toml::to_string_pretty(&config).context("serialising a config")?;
-    match std::fs::read_to_string(&config_path) {
-        Ok(earlier) if earlier != text => Err(UsageError(format!(
+    // Compared as configs, not as text: one written before a key existed reads the same.
+    let earlier = std::fs::read_to_string(&config_path).ok().map(|text| {
+        toml::from_str(&text).map_err(|e: toml::de::Error| e.to_string()).and_then(TrainConfig::from_table)
+    });
+    match earlier {
+        Some(earlier) if earlier.as_ref() != Ok(&config) => Err(UsageError(format!(
             "{} differs from what the experiment file now says; the runs there are of another \
              definition: choose another --out, or remove {}",
             config_path.display(),
             dir.display()
         )))?,
-        Ok(_) => {}
-        Err(_) => RunDir::open(&dir).write(&format!("seed-{seed}.toml"), text.as_bytes())?,
+        Some(_) => {}
+        None => RunDir::open(&dir).write(&format!("seed-{seed}.toml"), text.as_bytes())?,
     }
     let mut args: Vec<OsString> = match run_state(&run) {
         RunState::Finished => return Ok(None),
@@ -518,7 +522,7 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
             label: configuration.label.clone(),
             runs_in: configuration.runs_in.clone(),
             env: configuration.config.env.name().to_owned(),
-            algorithm: configuration.config.learner.algorithm.name().to_owned(),
+            algorithm: configuration.config.learner.algorithm_name(),
             aggregate: result,
         });
     }
@@ -741,7 +745,7 @@ mod tests {
         let grid = d.configurations().unwrap();
         let labels: Vec<&str> = grid.iter().map(|c| c.label.as_str()).collect();
         assert_eq!(labels, ["dqn", "learning_rate=0.001", "learning_rate=0.0001", "loss=huber"]);
-        assert_eq!(grid[0].config.learner.algorithm, learner::Algorithm::Dqn);
+        assert_eq!(grid[0].config.learner.algorithm(), Some(learner::Algorithm::Dqn));
         assert_eq!(grid[1].config.learner.learning_rate, 0.001);
         assert_eq!(grid[1].config.learner.batch_size, 128, "the base preset's value");
         assert_eq!(grid[3].config.learner.loss, learner::Loss::Huber);

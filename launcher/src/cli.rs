@@ -7,6 +7,7 @@ use std::path::PathBuf;
 
 use actor::Exploration;
 use envs::EnvId;
+use learner::{Algorithm, Network, ReplayKind, TargetRule};
 use runtime::{Preset, UsageError};
 
 /// Train and evaluate DQN-family agents on the dissertation's shaped-reward tasks.
@@ -156,9 +157,21 @@ pub struct RunArgs {
     /// Directory for the run's files [default: runs/ENV-TIMESTAMP].
     #[arg(long)]
     pub run_dir: Option<PathBuf>,
-    /// Learning algorithm.
-    #[arg(long, value_parser = PossibleValuesParser::new(["dqn", "ddqn", "dueling", "per"]))]
+    /// Learning algorithm: the dissertation's named combination of --target, --network and
+    /// --replay (dqn: q-learning, plain, uniform; ddqn: double, plain, uniform; dueling:
+    /// double, dueling, uniform; per: double, plain, prioritized), which those flags refine.
+    #[arg(long, value_parser = PossibleValuesParser::new(Algorithm::ALL.map(Algorithm::name)))]
     pub algo: Option<String>,
+    /// Target rule: the next state's value as the target network's max (q-learning) or
+    /// the target network's value of the online network's argmax (double).
+    #[arg(long, value_parser = PossibleValuesParser::new(TargetRule::ALL.map(TargetRule::name)))]
+    pub target: Option<String>,
+    /// Network shape.
+    #[arg(long, value_parser = PossibleValuesParser::new(Network::ALL.map(Network::name)))]
+    pub network: Option<String>,
+    /// Replay memory.
+    #[arg(long, value_parser = PossibleValuesParser::new(ReplayKind::ALL.map(ReplayKind::name)))]
+    pub replay: Option<String>,
     /// Regression loss.
     #[arg(long, value_parser = PossibleValuesParser::new(["mse", "huber"]))]
     pub loss: Option<String>,
@@ -227,7 +240,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` takes from the run instead.
-const TRAINING_FLAGS: [&str; 27] = [
+const TRAINING_FLAGS: [&str; 30] = [
     "actors",
     "env",
     "scenario",
@@ -236,6 +249,9 @@ const TRAINING_FLAGS: [&str; 27] = [
     "seed",
     "run_dir",
     "algo",
+    "target",
+    "network",
+    "replay",
     "loss",
     "backend",
     "lr",
@@ -264,7 +280,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 26] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 29] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -285,6 +301,9 @@ impl RunArgs {
             ("validation_interval", "validation_interval", value(&self.validation_interval)),
             ("validation_episodes", "validation_episodes", value(&self.validation_episodes)),
             ("algo", "learner.algorithm", value(&self.algo)),
+            ("target", "learner.target", value(&self.target)),
+            ("network", "learner.network", value(&self.network)),
+            ("replay", "learner.replay", value(&self.replay)),
             ("loss", "learner.loss", value(&self.loss)),
             ("lr", "learner.learning_rate", value(&self.lr)),
             ("gamma", "learner.gamma", value(&self.gamma)),
@@ -563,6 +582,12 @@ mod tests {
         "4",
         "--algo",
         "per",
+        "--target",
+        "q-learning",
+        "--network",
+        "dueling",
+        "--replay",
+        "prioritized",
         "--loss",
         "huber",
         "--lr",
@@ -601,6 +626,8 @@ mod tests {
         let (config, _) = runtime::TrainConfig::resolve(None, overlay.clone()).unwrap();
         let mut from_flags = Vec::new();
         keys(&overlay, "", &mut from_flags);
+        // The one key that is not a field: it stands for the three axes.
+        from_flags.retain(|key| key != "learner.algorithm");
         let mut in_config = Vec::new();
         keys(&toml::Table::try_from(&config).unwrap(), "", &mut in_config);
         from_flags.sort();

@@ -38,7 +38,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let verb = if start == Start::Resume { "resuming" } else { "training" };
     eprintln!(
         "{verb} {spec} with {} {mode} ({} episodes, seed {}), writing {}",
-        config.learner.algorithm.name(),
+        config.learner.algorithm_name(),
         config.episodes,
         config.seed,
         run.path().display()

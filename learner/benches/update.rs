@@ -3,7 +3,7 @@
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use envs::{derive_seed, rng_from_seed};
-use learner::{Algorithm, Backend, Learner, LearnerConfig, Loss};
+use learner::{Backend, Learner, LearnerConfig, Loss, Network, ReplayKind, TargetRule};
 use protocol::{NetworkLayout, TransitionBatch};
 use rand::RngExt;
 
@@ -15,7 +15,9 @@ fn learner(
     backend: Backend,
 ) -> Learner {
     let config = LearnerConfig {
-        algorithm: Algorithm::Ddqn,
+        target: TargetRule::Double,
+        network: Network::Plain,
+        replay: ReplayKind::Uniform,
         loss: Loss::Mse,
         learning_rate: 5e-4,
         gamma: 0.99,

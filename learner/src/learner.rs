@@ -1,64 +1,18 @@
-//! The learner: replay memory, online and target networks, Adam, and the update step
-//! that the four algorithms share.
+//! The learner: replay memory, online and target networks, Adam, and the one update
+//! step every combination of target rule, loss, network and replay shares.
 
 use burn::tensor::Device;
 use envs::{EnvRng, rng_from_seed};
 use protocol::{NetworkLayout, TransitionBatch, WeightSnapshot};
 use serde::{Deserialize, Serialize};
 
+use crate::algorithm::Algorithm;
 use crate::fused::FusedTrainer;
-use crate::network::{QNetwork, initial_parameters};
-use crate::replay::{Replay, SampledBatch};
+use crate::loss::Loss;
+use crate::network::{Network, QNetwork, initial_parameters};
+use crate::replay::{Replay, ReplayKind, SampledBatch};
+use crate::target::TargetRule;
 use crate::trainer::{BurnTrainer, Trainer};
-
-/// The algorithms of chapter 2. Duelling and PER are built on DDQN, as in the dissertation.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Algorithm {
-    /// Target `r + γ max_a' Q_target(s', a')`.
-    Dqn,
-    /// Target `r + γ Q_target(s', argmax_a' Q_online(s', a'))`.
-    Ddqn,
-    /// DDQN with the duelling network.
-    Dueling,
-    /// DDQN with proportional prioritised replay.
-    Per,
-}
-
-impl Algorithm {
-    /// The name used on the command line and in configs.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Dqn => "dqn",
-            Self::Ddqn => "ddqn",
-            Self::Dueling => "dueling",
-            Self::Per => "per",
-        }
-    }
-
-    fn double(self) -> bool {
-        self != Self::Dqn
-    }
-
-    /// Whether the network has value and advantage streams.
-    pub fn dueling(self) -> bool {
-        self == Self::Dueling
-    }
-
-    fn prioritized(self) -> bool {
-        self == Self::Per
-    }
-}
-
-/// The regression loss on the TD error.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Loss {
-    /// Mean squared error, as PyTorch's `mse_loss` (no factor ½).
-    Mse,
-    /// Huber loss with threshold 1, as PyTorch's `smooth_l1_loss`.
-    Huber,
-}
 
 /// What computes the networks' forward and backward passes and Adam's step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -89,8 +43,12 @@ impl Backend {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct LearnerConfig {
-    /// DQN, DDQN, Duelling DDQN or PER DDQN.
-    pub algorithm: Algorithm,
+    /// How the next state's value in the target is formed (Q-learning or double).
+    pub target: TargetRule,
+    /// Plain or duelling.
+    pub network: Network,
+    /// Uniform or prioritised.
+    pub replay: ReplayKind,
     /// MSE or Huber.
     pub loss: Loss,
     /// Adam's learning rate.
@@ -113,6 +71,27 @@ pub struct LearnerConfig {
     pub backend: Backend,
 }
 
+impl LearnerConfig {
+    /// The named algorithm these axes make, if they make one.
+    pub fn algorithm(&self) -> Option<Algorithm> {
+        Algorithm::of((self.target, self.network, self.replay))
+    }
+
+    /// The config with `algorithm`'s axes.
+    pub fn with_algorithm(self, algorithm: Algorithm) -> Self {
+        let (target, network, replay) = algorithm.axes();
+        Self { target, network, replay, ..self }
+    }
+
+    /// The algorithm's name, or its axes' (`q-learning+dueling+prioritized`).
+    pub fn algorithm_name(&self) -> String {
+        match self.algorithm() {
+            Some(algorithm) => algorithm.name().to_owned(),
+            None => format!("{}+{}+{}", self.target.name(), self.network.name(), self.replay.name()),
+        }
+    }
+}
+
 /// What one gradient step reports.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UpdateStats {
@@ -128,30 +107,6 @@ pub struct NumericalError {
     pub loss: f32,
     /// The gradient step it happened at.
     pub update: u64,
-}
-
-/// The value of the next state in the regression target `r + γ · bootstrap · V(s')`
-/// (bootstrap is 0 after a terminal transition), which is where the algorithms differ.
-pub fn next_state_value(algorithm: Algorithm, next_q_target: &[f32], next_q_online: &[f32]) -> f32 {
-    if algorithm.double() {
-        next_q_target[first_max(next_q_online)] // DDQN: the online network picks, the target rates
-    } else {
-        next_q_target[first_max(next_q_target)] // DQN: the target network picks and rates
-    }
-}
-
-/// The index of the largest value, the first of equals.
-fn first_max(values: &[f32]) -> usize {
-    (1..values.len()).fold(0, |best, a| if values[a] > values[best] { a } else { best })
-}
-
-/// The loss of one TD error `td` and its derivative with respect to `td`.
-pub fn loss_and_slope(loss: Loss, td: f32) -> (f32, f32) {
-    match loss {
-        Loss::Mse => (td * td, 2.0 * td),
-        Loss::Huber if td.abs() <= 1.0 => (0.5 * td * td, td),
-        Loss::Huber => (td.abs() - 0.5, td.signum()),
-    }
 }
 
 /// Everything a [`Learner`] needs to go on exactly where it stopped: both networks (burn
@@ -210,7 +165,7 @@ impl Learner {
             Backend::Fused => Box::new(FusedTrainer::new(&layout, parameters, config.batch_size)),
             burn => Box::new(BurnTrainer::new(&layout, &parameters, burn.device().autodiff())),
         };
-        let replay = if config.algorithm.prioritized() {
+        let replay = if config.replay == ReplayKind::Prioritized {
             Replay::prioritized(config.memory_size, layout.inputs, config.per_tau, config.per_beta)
         } else {
             Replay::uniform(config.memory_size, layout.inputs)
@@ -279,7 +234,7 @@ impl Learner {
         };
         state
             .replay
-            .check(config.memory_size, layout.inputs, config.algorithm.prioritized())
+            .check(config.memory_size, layout.inputs, config.replay == ReplayKind::Prioritized)
             .map_err(StateError)?;
         Ok(Self::assemble(config, layout, trainer, state.replay, state.rng, state.updates, state.env_steps))
     }
@@ -303,7 +258,11 @@ impl Learner {
 
     /// `layout` with the config's hidden layers and duelling.
     fn network_layout(config: &LearnerConfig, layout: &NetworkLayout) -> NetworkLayout {
-        NetworkLayout { hidden: config.hidden.clone(), dueling: config.algorithm.dueling(), ..layout.clone() }
+        NetworkLayout {
+            hidden: config.hidden.clone(),
+            dueling: config.network == Network::Dueling,
+            ..layout.clone()
+        }
     }
 
     /// The online network as a burn module (for model files and evaluation).
@@ -350,22 +309,22 @@ impl Learner {
     /// If the loss is not finite; the networks are left as they were before the step.
     pub fn update(&mut self) -> Result<UpdateStats, NumericalError> {
         let (n, actions) = (self.config.batch_size, self.layout.actions);
-        let (algorithm, gamma) = (self.config.algorithm, self.config.gamma as f32);
+        let (rule, gamma) = (self.config.target, self.config.gamma as f32);
         self.replay.sample(n, &mut self.rng, &mut self.batch);
         let b = &self.batch;
-        let q = self.trainer.evaluate(b, algorithm.double());
+        let q = self.trainer.evaluate(b, rule.uses_online_next());
         fn row(values: &[f32], width: usize, i: usize) -> &[f32] {
             &values[i * width..(i + 1) * width]
         }
         let mut loss = 0.0;
         for i in 0..n {
-            // DQN's evaluation has no Q_online(s') rows; next_state_value ignores them.
-            let next_online = if algorithm.double() { row(q.online, actions, n + i) } else { &[] };
-            let next_value = next_state_value(algorithm, row(q.next_target, actions, i), next_online);
+            // Q-learning's evaluation has no Q_online(s') rows, and its rule reads none.
+            let next_online = if rule.uses_online_next() { row(q.online, actions, n + i) } else { &[] };
+            let next_value = rule.next_state_value(row(q.next_target, actions, i), next_online);
             let target = b.rewards[i] + gamma * b.bootstrap[i] * next_value;
             let taken = usize::try_from(b.actions[i]).expect("actions are indices");
             let td = row(q.online, actions, i)[taken] - target;
-            let (value, slope) = loss_and_slope(self.config.loss, td);
+            let (value, slope) = self.config.loss.value_and_slope(td);
             loss += b.weights[i] * value;
             self.errors[i] = td;
             self.slopes[i] = b.weights[i] * slope / n as f32;
@@ -401,41 +360,12 @@ impl Learner {
 mod tests {
     use super::*;
 
-    #[test]
-    fn dqn_and_ddqn_next_values_on_hand_made_q() {
-        let next_q_target = [1.0, 5.0, 2.0];
-        let next_q_online = [0.0, 1.0, 9.0];
-        // DQN: the target network's max, 5.
-        assert_eq!(next_state_value(Algorithm::Dqn, &next_q_target, &next_q_online), 5.0);
-        // DDQN: the online network picks action 2, which the target network rates 2.
-        for double in [Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per] {
-            assert_eq!(next_state_value(double, &next_q_target, &next_q_online), 2.0);
-        }
-        // Ties go to the first action.
-        assert_eq!(next_state_value(Algorithm::Ddqn, &next_q_target, &[3.0, 3.0, 1.0]), 1.0);
-    }
-
-    #[test]
-    fn losses_and_slopes_on_hand_made_errors() {
-        assert_eq!(loss_and_slope(Loss::Mse, 0.5), (0.25, 1.0));
-        assert_eq!(loss_and_slope(Loss::Mse, -2.0), (4.0, -4.0));
-        // Huber: quadratic within 1, linear beyond, continuous at 1.
-        assert_eq!(loss_and_slope(Loss::Huber, 0.5), (0.125, 0.5));
-        assert_eq!(loss_and_slope(Loss::Huber, -2.0), (1.5, -1.0));
-        assert_eq!(loss_and_slope(Loss::Huber, 1.0), (0.5, 1.0));
-        // Each slope is the loss's derivative.
-        for loss in [Loss::Mse, Loss::Huber] {
-            for td in [-3.0f32, -0.7, 0.2, 1.6] {
-                let h = 1e-3;
-                let numeric = (loss_and_slope(loss, td + h).0 - loss_and_slope(loss, td - h).0) / (2.0 * h);
-                assert!((numeric - loss_and_slope(loss, td).1).abs() < 1e-2, "{loss:?} at {td}");
-            }
-        }
-    }
-
     fn config(algorithm: Algorithm) -> LearnerConfig {
+        let (target, network, replay) = algorithm.axes();
         LearnerConfig {
-            algorithm,
+            target,
+            network,
+            replay,
             loss: Loss::Mse,
             learning_rate: 1e-2,
             gamma: 0.9,
@@ -493,7 +423,10 @@ mod tests {
     fn assert_same_updates(config: LearnerConfig, layout: &NetworkLayout, batch: &TransitionBatch) {
         let case = format!(
             "{:?} {:?} {:?} batch {}",
-            config.algorithm, config.loss, config.hidden, config.batch_size
+            config.algorithm_name(),
+            config.loss,
+            config.hidden,
+            config.batch_size
         );
         let mut learners = [Backend::Fused, Backend::Flex].map(|backend| {
             let mut learner = Learner::new(LearnerConfig { backend, ..config.clone() }, layout, 9);

@@ -1,5 +1,6 @@
 //! The learning half: replay memories (uniform and prioritised), the burn Q-networks,
-//! and the DQN, DDQN, Duelling and PER algorithms that train them.
+//! and the update step that trains them, with DQN, DDQN, Duelling and PER as named
+//! combinations of its independent axes.
 //!
 //! A [`Learner`] receives [`protocol::TransitionBatch`]es, makes gradient steps with
 //! [`Learner::update`], and hands out [`protocol::WeightSnapshot`]s for the actors:
@@ -10,13 +11,14 @@
 //! actors.load(learner.snapshot(v));    // flat f32 weights, read without burn
 //! ```
 //!
-//! Design decision: the four algorithms share one update step. What differs is a
-//! property of [`Algorithm`]: how the bootstrap target is formed (DQN: the target
-//! network's max; DDQN and the two built on it: the online network's argmax, rated by
-//! the target network), whether the network duels, and whether replay is prioritised
-//! (which adds importance weights to the loss and feeds TD errors back as priorities).
-//! The two lines that differ between DQN and DDQN stand side by side in
-//! [`next_state_value`], which [`Learner::update`] calls.
+//! Design decision: every algorithm shares one update step, and what differs is a choice
+//! on independent axes, each a small type in a file of its own: the [`TargetRule`]
+//! (`target.rs`: Q-learning's max, or double Q-learning's online argmax rated by the
+//! target network), the [`Loss`] (`loss.rs`), the [`Network`] shape (plain or duelling)
+//! and the [`ReplayKind`] (uniform, or prioritised, which adds importance weights to the
+//! loss and feeds TD errors back as priorities). [`Algorithm`] names the dissertation's
+//! four combinations. The two lines that differ between DQN and DDQN stand side by side
+//! in [`TargetRule::next_state_value`], which [`Learner::update`] calls.
 //!
 //! Design decision: the update computes targets, the loss and its slopes itself, from
 //! plain Q-values; what computes those Q-values and steps down the slopes is a trainer
@@ -24,15 +26,18 @@
 //! forward and backward passes, the fast default) or burn's autodiff on Flex or NdArray
 //! (the reference the fused one is tested against).
 
+mod algorithm;
 mod fused;
 mod learner;
+mod loss;
 mod network;
 mod replay;
+mod target;
 mod trainer;
 
-pub use learner::{
-    Algorithm, Backend, Learner, LearnerConfig, LearnerState, Loss, NumericalError, StateError, UpdateStats,
-    loss_and_slope, next_state_value,
-};
-pub use network::{QNetwork, initial_parameters};
-pub use replay::{Prioritized, Replay, SampledBatch, SumTree};
+pub use algorithm::Algorithm;
+pub use learner::{Backend, Learner, LearnerConfig, LearnerState, NumericalError, StateError, UpdateStats};
+pub use loss::Loss;
+pub use network::{Network, QNetwork, initial_parameters};
+pub use replay::{Prioritized, Replay, ReplayKind, SampledBatch, SumTree};
+pub use target::TargetRule;

@@ -10,6 +10,32 @@ use burn::tensor::{Device, Tensor, TensorData};
 use envs::EnvRng;
 use protocol::NetworkLayout;
 use rand::RngExt;
+use serde::{Deserialize, Serialize};
+
+/// The network shape: how the last hidden layer turns into Q-values.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Network {
+    /// One linear layer to the Q-values.
+    Plain,
+    /// Value and advantage streams after the first hidden layer, each with its own copy
+    /// of the further hidden layers, combined as `Q = V + A − mean(A)` (Wang et al., 2016,
+    /// their equation 9). As in the paper but for the convolutional trunk.
+    Dueling,
+}
+
+impl Network {
+    /// Every shape, in the order the command line lists them.
+    pub const ALL: [Self; 2] = [Self::Plain, Self::Dueling];
+
+    /// The name used on the command line and in configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Plain => "plain",
+            Self::Dueling => "dueling",
+        }
+    }
+}
 
 /// PyTorch's default initialisation (weights and biases uniform in ±1/√fan_in), flat in
 /// the order of [`NetworkLayout`], drawn from `rng` so a seed fixes it whatever else runs.

@@ -368,6 +368,31 @@ fn pow(x: f32, y: f32) -> f32 {
     exp_f * f32::from_bits(biased_exponent << 23)
 }
 
+/// Which replay memory a learner keeps.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum ReplayKind {
+    /// Uniform sampling with replacement, as DQN's.
+    Uniform,
+    /// Proportional prioritised replay (Schaul et al., 2016) on a sum-tree, with
+    /// importance weights annealed to 1 over the run. As in the paper: priorities are
+    /// |δ| + ε, and new transitions enter at the largest priority seen so far.
+    Prioritized,
+}
+
+impl ReplayKind {
+    /// Every kind, in the order the command line lists them.
+    pub const ALL: [Self; 2] = [Self::Uniform, Self::Prioritized];
+
+    /// The name used on the command line and in configs.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Uniform => "uniform",
+            Self::Prioritized => "prioritized",
+        }
+    }
+}
+
 /// The two replay memories, over the same storage. They serialise whole, for
 /// checkpoints that resume a run with the memory it had.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]

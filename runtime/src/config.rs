@@ -6,7 +6,7 @@ use std::path::Path;
 
 use actor::{Exploration, LinearSchedule};
 use envs::{Env, EnvId, EnvSpec, Family};
-use learner::{Algorithm, Backend, LearnerConfig, Loss};
+use learner::{Algorithm, Backend, LearnerConfig, Loss, Network};
 use protocol::NetworkLayout;
 use serde::{Deserialize, Serialize};
 
@@ -111,6 +111,8 @@ impl TrainConfig {
             Preset::TempregBase => (1e-4, 0.01, 57_600, 28_800, 128, 1440),
             Preset::TempregFinal => (2.5e-4, 0.001, 28_800, 57_600, 256, 14_400),
         };
+        // The dissertation's final choice; the base presets are for every algorithm.
+        let (rule, network, replay) = Algorithm::Ddqn.axes();
         let episodes = match (preset, env) {
             (Preset::MountaincarFinal, EnvId::MountainCarV2) => 1350,
             (Preset::TempregFinal, EnvId::TempRegV40) => 1000,
@@ -133,7 +135,9 @@ impl TrainConfig {
             validation_interval: 50,
             validation_episodes: 100,
             learner: LearnerConfig {
-                algorithm: Algorithm::Ddqn,
+                target: rule,
+                network,
+                replay,
                 loss: Loss::Mse,
                 learning_rate: lr,
                 gamma: 0.99,
@@ -200,7 +204,7 @@ impl TrainConfig {
     /// This config with the keys of `overlay` replacing its own.
     fn overlay(self, overlay: toml::Table) -> Result<Self, String> {
         let mut merged = toml::Table::try_from(&self).expect("a config serialises to TOML");
-        merge(&mut merged, overlay);
+        merge(&mut merged, overlay)?;
         merged.try_into().map_err(|e: toml::de::Error| e.to_string())
     }
 
@@ -211,7 +215,7 @@ impl TrainConfig {
             &spec.id.family().observation_ranges(),
             self.learner.hidden.clone(),
             spec.build(0).action_count(),
-            self.learner.algorithm.dueling(),
+            self.learner.network == Network::Dueling,
         )
     }
 
@@ -282,11 +286,37 @@ fn read_table(path: &Path) -> anyhow::Result<toml::Table> {
     Ok(toml::from_str(&text).map_err(|e| UsageError(format!("--config {}: {e}", path.display())))?)
 }
 
-/// Recursively replaces the keys of `base` by those of `overlay`.
-pub fn merge(base: &mut toml::Table, overlay: toml::Table) {
+/// Replaces the keys of `base` by those of `overlay`, a layer of config keys (a file, an
+/// experiment's configuration, the flags), recursively. A `learner.algorithm` in the
+/// layer stands for its axes ([`Algorithm::axes`]), so it replaces the axes of the layers
+/// below; an axis the layer names beside it refines it (`algorithm = "dqn"` with
+/// `network = "dueling"`).
+///
+/// # Errors
+/// An algorithm name that is not one.
+pub fn merge(base: &mut toml::Table, mut overlay: toml::Table) -> Result<(), String> {
+    if let Some(toml::Value::Table(learner)) = overlay.get_mut("learner")
+        && let Some(named) = learner.remove("algorithm")
+    {
+        let algorithm = named.as_str().and_then(Algorithm::from_name).ok_or_else(|| {
+            let names: Vec<_> = Algorithm::ALL.map(Algorithm::name).into();
+            format!("learner.algorithm: {named} is not one of {}", names.join(", "))
+        })?;
+        let (target, network, replay) = algorithm.axes();
+        for (axis, name) in
+            [("target", target.name()), ("network", network.name()), ("replay", replay.name())]
+        {
+            learner.entry(axis).or_insert_with(|| name.into());
+        }
+    }
+    merge_tables(base, overlay);
+    Ok(())
+}
+
+fn merge_tables(base: &mut toml::Table, overlay: toml::Table) {
     for (key, value) in overlay {
         match (base.get_mut(&key), value) {
-            (Some(toml::Value::Table(inner)), toml::Value::Table(over)) => merge(inner, over),
+            (Some(toml::Value::Table(inner)), toml::Value::Table(over)) => merge_tables(inner, over),
             (_, value) => {
                 base.insert(key, value);
             }
@@ -296,6 +326,8 @@ pub fn merge(base: &mut toml::Table, overlay: toml::Table) {
 
 #[cfg(test)]
 pub(crate) mod tests {
+    use learner::{ReplayKind, TargetRule};
+
     use super::*;
 
     /// A MountainCar config for `actors` actors that trains on tiny batches, no validation.
@@ -362,13 +394,42 @@ pub(crate) mod tests {
         assert_eq!(spec.id, EnvId::MountainCarV1);
         assert_eq!(config.preset, Preset::MountaincarFinal);
         assert_eq!((config.episodes, config.learner.learning_rate), (7, 0.002));
-        assert_eq!(config.learner.algorithm, Algorithm::Per);
+        assert_eq!(config.learner.algorithm(), Some(Algorithm::Per));
         assert_eq!(config.learner.batch_size, 512);
         let (config, _) =
             TrainConfig::resolve(None, overlay("learner.algorithm = \"dueling\"\nlearner.hidden = [64, 32]"))
                 .unwrap();
-        assert_eq!((config.env, config.learner.algorithm), (EnvId::TempRegV41, Algorithm::Dueling));
+        assert_eq!((config.env, config.learner.algorithm()), (EnvId::TempRegV41, Some(Algorithm::Dueling)));
         assert_eq!(config.learner.hidden, [64, 32]);
+    }
+
+    #[test]
+    fn an_algorithm_stands_for_its_axes_in_its_layer() {
+        let file = write("[learner]\nalgorithm = \"per\"\n");
+        let (config, _) = resolve(&file).unwrap();
+        assert_eq!(
+            (config.learner.target, config.learner.replay),
+            (TargetRule::Double, ReplayKind::Prioritized)
+        );
+        // A later layer's algorithm replaces all three axes of the layers below.
+        let (config, _) =
+            TrainConfig::resolve(Some(file.path()), overlay("learner.algorithm = \"dqn\"")).unwrap();
+        assert_eq!(config.learner.algorithm(), Some(Algorithm::Dqn));
+        // An axis beside the algorithm, in the same layer, refines it.
+        let refined = overlay("learner.algorithm = \"dqn\"\nlearner.network = \"dueling\"");
+        let (config, _) = TrainConfig::resolve(Some(file.path()), refined).unwrap();
+        let axes = (config.learner.target, config.learner.network, config.learner.replay);
+        assert_eq!(axes, (TargetRule::QLearning, Network::Dueling, ReplayKind::Uniform));
+        assert_eq!(config.learner.algorithm_name(), "q-learning+dueling+uniform");
+        // An axis of a lower layer stays when the upper one names none.
+        let (config, _) =
+            TrainConfig::resolve(Some(file.path()), overlay("learner.target = \"q-learning\"")).unwrap();
+        assert_eq!(
+            (config.learner.target, config.learner.replay),
+            (TargetRule::QLearning, ReplayKind::Prioritized)
+        );
+        let err = TrainConfig::resolve(None, overlay("learner.algorithm = \"rainbow\"")).unwrap_err();
+        assert!(err.to_string().contains("\"rainbow\" is not one of dqn, ddqn, dueling, per"), "{err}");
     }
 
     #[test]

@@ -18,7 +18,7 @@ use protocol::{NetworkLayout, WeightSnapshot};
 use serde::Serialize;
 
 use crate::UsageError;
-use crate::config::TrainConfig;
+use crate::config::{TrainConfig, merge};
 
 /// A run's directory on disk.
 #[derive(Clone, Debug)]
@@ -103,7 +103,13 @@ impl RunDir {
     pub fn config(&self) -> anyhow::Result<TrainConfig> {
         let path = self.path.join(Self::CONFIG);
         let text = fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-        toml::from_str(&text).with_context(|| format!("parsing {}", path.display()))
+        let parsing = || format!("parsing {}", path.display());
+        let saved = toml::from_str(&text).with_context(parsing)?;
+        // Merged into nothing, so a config written before the learner's axes, naming its
+        // `learner.algorithm` instead, reads as the axes it meant; every key must be there.
+        let mut table = toml::Table::new();
+        merge(&mut table, saved).map_err(|e| anyhow::anyhow!("{}: {e}", parsing()))?;
+        table.try_into().with_context(parsing)
     }
 
     /// A CSV writer appending to `validation.csv`, which holds exactly the `earlier`
@@ -258,6 +264,26 @@ pub fn default_run_dir(config: &TrainConfig) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A config.toml written before the learner's axes named `learner.algorithm`.
+    #[test]
+    fn a_config_that_names_its_algorithm_reads_as_its_axes() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = crate::config::tests::small_config(1);
+        let run = RunDir::create(&dir.path().join("run"), &config).unwrap();
+        let mut table = toml::Table::try_from(&config).unwrap();
+        let learner = table["learner"].as_table_mut().unwrap();
+        for axis in ["target", "network", "replay"] {
+            learner.remove(axis).unwrap();
+        }
+        learner.insert("algorithm".into(), "per".into());
+        run.write(RunDir::CONFIG, toml::to_string(&table).unwrap().as_bytes()).unwrap();
+        let read = run.config().unwrap();
+        assert_eq!(read.learner.algorithm(), Some(learner::Algorithm::Per));
+        assert_eq!(read, TrainConfig { learner: read.learner.clone(), ..config });
+        run.write(RunDir::CONFIG, b"[learner]\nalgorithm = \"per\"\n").unwrap();
+        assert!(format!("{:#}", run.config().unwrap_err()).contains("missing field"));
+    }
 
     #[test]
     fn sealed_files_round_trip_and_every_damage_is_refused() {
