@@ -1,6 +1,7 @@
 //! Runs policies on environments: the [`Policy`] interface, the baseline policies, the
 //! evaluation loop that turns episodes into the dissertation's metrics, and the
-//! epsilon-greedy [`TrainingActor`] that feeds the learner, with its [`Exploration`] rule.
+//! epsilon-greedy [`TrainingActor`] that feeds the learner, with its [`Exploration`] rule
+//! and the [`Adder`] that turns its env steps into (n-step) transitions.
 //!
 //! An actor owns env copies and something that picks actions; it never learns. Fixed
 //! policies ([`UniformRandom`], [`EnergyPump`]) and trained networks ([`QFunction`], the
@@ -24,14 +25,16 @@
 //! threads therefore gives the same episodes, and evaluation parallelises without
 //! changing its result.
 
+mod adder;
 mod evaluate;
 mod exploration;
 mod policy;
 mod qfunction;
 mod training;
 
+pub use adder::{Adder, StepEnd};
 pub use evaluate::{Evaluation, evaluate};
 pub use exploration::{Exploration, LinearSchedule, apex_epsilon};
 pub use policy::{EnergyPump, Policy, UniformRandom};
 pub use qfunction::QFunction;
-pub use training::TrainingActor;
+pub use training::{NStep, TrainingActor};

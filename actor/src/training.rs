@@ -5,7 +5,17 @@ use envs::{AnyEnv, Env, EnvRng, EnvSpec, derive_seed, rng_from_seed};
 use protocol::{FinishedEpisode, TransitionBatch, WeightSnapshot};
 use rand::RngExt;
 
+use crate::adder::{Adder, StepEnd};
 use crate::qfunction::QFunction;
+
+/// The returns an actor's transitions carry: `n`-step, discounted by `gamma`.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct NStep {
+    /// Rewards summed per transition (1: plain transitions).
+    pub n: usize,
+    /// The discount factor γ.
+    pub gamma: f64,
+}
 
 /// Steps `envs` copies of one env with epsilon-greedy actions.
 pub struct TrainingActor {
@@ -20,14 +30,15 @@ pub struct TrainingActor {
     greedy_observations: Vec<f32>,
     greedy_actions: Vec<usize>,
     q: QFunction,
+    adder: Adder,
     weights_version: u64,
     rng: EnvRng,
     env_steps: u64,
 }
 
 impl TrainingActor {
-    /// Actor `id` with `copies` envs of `spec`, acting with `weights`; every random
-    /// stream derives from `seed` and `id`.
+    /// Actor `id` with `copies` envs of `spec`, acting with `weights` and sending
+    /// `returns`-step transitions; every random stream derives from `seed` and `id`.
     ///
     /// # Errors
     /// If the weights do not fit the env.
@@ -37,6 +48,7 @@ impl TrainingActor {
         copies: usize,
         seed: u64,
         weights: &WeightSnapshot,
+        returns: NStep,
     ) -> Result<Self, String> {
         let actor_seed = derive_seed(seed, u64::from(id));
         let envs: Vec<AnyEnv> = (0..copies as u64).map(|k| spec.build(derive_seed(actor_seed, k))).collect();
@@ -61,6 +73,7 @@ impl TrainingActor {
             greedy_actions: Vec::with_capacity(copies),
             next_observation: vec![0.0; observation_len],
             q: QFunction::new(weights)?,
+            adder: Adder::new(copies, observation_len, returns.n, returns.gamma),
             weights_version: weights.version,
             rng: rng_from_seed(derive_seed(actor_seed, u64::MAX)),
             env_steps: 0,
@@ -127,13 +140,13 @@ impl TrainingActor {
             let action = self.actions[k];
             let step = env.step(action);
             env.observe(&mut self.next_observation);
-            batch.push(
-                observation,
-                action as u8,
-                step.reward as f32,
-                &self.next_observation,
-                step.terminated,
-            );
+            let end = match (step.terminated, step.truncated) {
+                (true, _) => StepEnd::Terminated,
+                (false, true) => StepEnd::Truncated,
+                (false, false) => StepEnd::Running,
+            };
+            let action = u8::try_from(action).expect("envs have fewer than 256 actions");
+            self.adder.add(k, observation, action, step.reward, &self.next_observation, end, batch);
             self.returns[k] += step.reward;
             if step.done() {
                 let steps = env.episode().steps();
@@ -166,7 +179,7 @@ mod tests {
         let parameters =
             (0..layout.parameter_count()).map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
         let weights = WeightSnapshot { version: 3, learner_updates: 0, env_steps: 0, layout, parameters };
-        let mut actor = TrainingActor::new(&spec, 0, 64, 7, &weights).unwrap();
+        let mut actor = TrainingActor::new(&spec, 0, 64, 7, &weights, NStep { n: 1, gamma: 0.99 }).unwrap();
         let mut alone = QFunction::new(&weights).unwrap();
         for (epsilon, greedy_share) in [(0.0, 1.0), (0.5, 0.5)] {
             let mut batch = TransitionBatch::new(0, actor.observation_len());

@@ -211,6 +211,10 @@ pub struct RunArgs {
     /// Hidden layer widths, comma separated (e.g. 128,128).
     #[arg(long, value_delimiter = ',')]
     pub hidden: Option<Vec<usize>>,
+    /// n-step returns: rewards each transition sums before it bootstraps, built per env
+    /// copy by the actors [preset: 1].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=255))]
+    pub n_step: Option<u64>,
     /// Gradient steps per env step.
     #[arg(long, allow_hyphen_values = true)]
     pub replay_ratio: Option<f64>,
@@ -240,7 +244,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` takes from the run instead.
-const TRAINING_FLAGS: [&str; 30] = [
+const TRAINING_FLAGS: [&str; 31] = [
     "actors",
     "env",
     "scenario",
@@ -265,6 +269,7 @@ const TRAINING_FLAGS: [&str; 30] = [
     "per_tau",
     "per_beta",
     "hidden",
+    "n_step",
     "replay_ratio",
     "sync_every",
     "envs_per_actor",
@@ -280,7 +285,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 29] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 30] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -296,6 +301,7 @@ impl RunArgs {
             ("eps_start", "eps_start", value(&self.eps_start)),
             ("eps_min", "eps_min", value(&self.eps_min)),
             ("eps_decay_steps", "eps_decay_steps", value(&self.eps_decay_steps)),
+            ("n_step", "n_step", value(&self.n_step)),
             ("replay_ratio", "replay_ratio", value(&self.replay_ratio)),
             ("sync_every", "sync_every", value(&self.sync_every)),
             ("validation_interval", "validation_interval", value(&self.validation_interval)),
@@ -574,6 +580,8 @@ mod tests {
         "10",
         "--replay-ratio",
         "0.5",
+        "--n-step",
+        "3",
         "--sync-every",
         "2",
         "--validation-interval",

@@ -121,6 +121,21 @@ fn seeded_runs_of_every_algorithm_log_their_golden_validation_rows() {
     }
 }
 
+/// 3-step returns in one process: the run completes, its config says so, and the learner
+/// took every transition (a misfit would be refused and counted).
+#[test]
+fn an_n_step_run_trains_in_one_process() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("n-step");
+    train(&run, "2", &["--episodes", "20", "--validation-interval", "10", "--n-step", "3"]);
+    assert_eq!(log_without_time(&run).len(), 2);
+    assert!(std::fs::read_to_string(run.join("config.toml")).unwrap().contains("n_step = 3"));
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["refused_batches"], 0);
+    assert!(summary["actors"][0]["transitions"].as_u64().unwrap() > 0, "{summary}");
+}
+
 #[test]
 fn a_seed_fixes_the_whole_run() {
     let dir = tempfile::tempdir().unwrap();

@@ -18,7 +18,7 @@ fn transitions(len: usize, seed: u64) -> TransitionBatch {
     for _ in 0..len {
         let obs = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
         let next = [rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0)];
-        batch.push(&obs, rng.random_range(0..3), -1.0, &next, false);
+        batch.push(&obs, rng.random_range(0..3), -1.0, &next, false, 1);
     }
     batch
 }

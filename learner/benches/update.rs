@@ -36,7 +36,7 @@ fn learner(
     for _ in 0..20_000 {
         let obs: Vec<f32> = (0..inputs).map(|_| rng.random_range(-1.0..1.0)).collect();
         let next: Vec<f32> = (0..inputs).map(|_| rng.random_range(-1.0..1.0)).collect();
-        batch.push(&obs, rng.random_range(0..actions) as u8, -1.0, &next, rng.random_bool(0.01));
+        batch.push(&obs, rng.random_range(0..actions) as u8, -1.0, &next, rng.random_bool(0.01), 1);
     }
     learner.observe(&batch);
     learner

@@ -149,6 +149,8 @@ pub struct Learner {
     batch: SampledBatch,
     errors: Vec<f32>,
     slopes: Vec<f32>,
+    /// γ^k for every step count k a transition may span.
+    discounts: Vec<f32>,
     rng: EnvRng,
     updates: u64,
     env_steps: u64,
@@ -185,6 +187,7 @@ impl Learner {
         Self {
             errors: vec![0.0; config.batch_size],
             slopes: vec![0.0; config.batch_size],
+            discounts: (0..=u8::MAX).map(|k| config.gamma.powi(i32::from(k)) as f32).collect(),
             config,
             layout,
             trainer,
@@ -309,7 +312,7 @@ impl Learner {
     /// If the loss is not finite; the networks are left as they were before the step.
     pub fn update(&mut self) -> Result<UpdateStats, NumericalError> {
         let (n, actions) = (self.config.batch_size, self.layout.actions);
-        let (rule, gamma) = (self.config.target, self.config.gamma as f32);
+        let rule = self.config.target;
         self.replay.sample(n, &mut self.rng, &mut self.batch);
         let b = &self.batch;
         let q = self.trainer.evaluate(b, rule.uses_online_next());
@@ -321,7 +324,8 @@ impl Learner {
             // Q-learning's evaluation has no Q_online(s') rows, and its rule reads none.
             let next_online = if rule.uses_online_next() { row(q.online, actions, n + i) } else { &[] };
             let next_value = rule.next_state_value(row(q.next_target, actions, i), next_online);
-            let target = b.rewards[i] + gamma * b.bootstrap[i] * next_value;
+            // R + γ^k · bootstrap · V(s'): k is 1 for a 1-step transition, n for an n-step one.
+            let target = b.rewards[i] + self.discounts[usize::from(b.steps[i])] * b.bootstrap[i] * next_value;
             let taken = usize::try_from(b.actions[i]).expect("actions are indices");
             let td = row(q.online, actions, i)[taken] - target;
             let (value, slope) = self.config.loss.value_and_slope(td);
@@ -393,7 +397,7 @@ mod tests {
         let mut batch = TransitionBatch::new(0, 2);
         for k in 0..16 {
             let x = k as f32 / 16.0;
-            batch.push(&[x, -x], (k % 3) as u8, x, &[x + 0.1, -x], k % 5 == 0);
+            batch.push(&[x, -x], (k % 3) as u8, x, &[x + 0.1, -x], k % 5 == 0, 1);
         }
         batch
     }
@@ -413,7 +417,7 @@ mod tests {
             let x = |j: usize| ((k * 7 + j * 3) % 17) as f32 / 8.5 - 1.0;
             let observation: Vec<f32> = (0..inputs).map(x).collect();
             let next: Vec<f32> = (0..inputs).map(|j| x(j + 1)).collect();
-            batch.push(&observation, (k % actions) as u8, x(0), &next, k % 5 == 0);
+            batch.push(&observation, (k % actions) as u8, x(0), &next, k % 5 == 0, 1);
         }
         batch
     }
@@ -522,6 +526,21 @@ mod tests {
         };
         assert_eq!(run(3), run(3));
         assert_ne!(run(3), run(4));
+    }
+
+    /// A transition of k env steps is discounted by γ^k: with γ = 0.5, 2-step transitions
+    /// train exactly as 1-step ones do with γ = 0.25 (both powers exact in f32).
+    #[test]
+    fn a_k_step_transition_bootstraps_with_gamma_to_the_k() {
+        let run = |gamma: f64, steps: u8| {
+            let mut batch = transitions();
+            batch.steps.iter_mut().for_each(|k| *k = steps);
+            let mut learner = Learner::new(LearnerConfig { gamma, ..config(Algorithm::Ddqn) }, &layout(), 5);
+            learner.observe(&batch);
+            (0..5).map(|_| learner.update().unwrap().loss).collect::<Vec<_>>()
+        };
+        assert_eq!(run(0.5, 2), run(0.25, 1));
+        assert_ne!(run(0.5, 2), run(0.5, 1));
     }
 
     /// A restored learner makes the same updates the saved one goes on to make: the

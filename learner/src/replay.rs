@@ -19,6 +19,7 @@ struct Storage {
     actions: Vec<i64>,
     rewards: Vec<f32>,
     bootstrap: Vec<f32>,
+    steps: Vec<u8>,
 }
 
 impl Storage {
@@ -33,6 +34,7 @@ impl Storage {
             actions: vec![0; capacity],
             rewards: vec![0.0; capacity],
             bootstrap: vec![0.0; capacity],
+            steps: vec![1; capacity],
         }
     }
 
@@ -41,7 +43,8 @@ impl Storage {
         let rows = capacity * observation_len;
         let consistent = self.observations.len() == rows
             && self.next_observations.len() == rows
-            && [self.actions.len(), self.rewards.len(), self.bootstrap.len()] == [capacity; 3]
+            && [self.actions.len(), self.rewards.len(), self.bootstrap.len(), self.steps.len()]
+                == [capacity; 4]
             && self.len <= capacity
             && self.next < capacity.max(1);
         if (self.capacity, self.observation_len) != (capacity, observation_len) {
@@ -66,6 +69,7 @@ impl Storage {
         self.actions[slot] = i64::from(batch.actions[k]);
         self.rewards[slot] = batch.rewards[k];
         self.bootstrap[slot] = if batch.terminated[k] { 0.0 } else { 1.0 };
+        self.steps[slot] = batch.steps[k];
         self.next = (self.next + 1) % self.capacity;
         self.len = (self.len + 1).min(self.capacity);
         slot
@@ -91,6 +95,7 @@ impl Storage {
         out.actions.resize(len, 0);
         out.rewards.resize(len, 0.0);
         out.bootstrap.resize(len, 0.0);
+        out.steps.resize(len, 1);
         let rows = out.observations.chunks_exact_mut(n).zip(out.next_observations.chunks_exact_mut(n));
         for (k, (&i, (row, next_row))) in out.indices.iter().zip(rows).enumerate() {
             row.copy_from_slice(&self.observations[i * n..(i + 1) * n]);
@@ -98,6 +103,7 @@ impl Storage {
             out.actions[k] = self.actions[i];
             out.rewards[k] = self.rewards[i];
             out.bootstrap[k] = self.bootstrap[i];
+            out.steps[k] = self.steps[i];
         }
     }
 }
@@ -117,6 +123,8 @@ pub struct SampledBatch {
     pub next_observations: Vec<f32>,
     /// 0 where the transition terminated (no bootstrap), 1 elsewhere.
     pub bootstrap: Vec<f32>,
+    /// Env steps each transition spans (`k` of its discount γ^k).
+    pub steps: Vec<u8>,
     /// Importance-sampling weights (all 1 for uniform replay).
     pub weights: Vec<f32>,
     /// The draws of prioritised sampling, kept to reuse their room.
@@ -519,7 +527,7 @@ mod tests {
     fn batch(values: &[f32]) -> TransitionBatch {
         let mut b = TransitionBatch::new(0, 1);
         for &v in values {
-            b.push(&[v], 1, v, &[v + 0.5], v < 0.0);
+            b.push(&[v], 1, v, &[v + 0.5], v < 0.0, 1);
         }
         b
     }
@@ -550,7 +558,7 @@ mod tests {
             for i in 0..40 {
                 let row: Vec<f32> = (0..n).map(|j| (10 * i + j) as f32).collect();
                 let next: Vec<f32> = row.iter().map(|v| v + 0.5).collect();
-                stored.push(&row, (i % 3) as u8, i as f32, &next, i % 4 == 0);
+                stored.push(&row, (i % 3) as u8, i as f32, &next, i % 4 == 0, (i % 5 + 1) as u8);
             }
             let mut replay = Replay::uniform(40, n);
             replay.insert(&stored);
@@ -566,6 +574,7 @@ mod tests {
                 assert_eq!(out.actions[k], i64::from(stored.actions[i]));
                 assert_eq!(out.rewards[k], stored.rewards[i]);
                 assert_eq!(out.bootstrap[k], if stored.terminated[i] { 0.0 } else { 1.0 });
+                assert_eq!(out.steps[k], stored.steps[i]);
             }
         }
     }

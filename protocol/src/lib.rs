@@ -44,12 +44,17 @@ pub struct TransitionBatch {
     pub observations: Vec<f32>,
     /// Action taken in each observation.
     pub actions: Vec<u8>,
-    /// Reward of each transition.
+    /// Return of each transition: its `steps` rewards, discounted (the reward itself for
+    /// a 1-step transition).
     pub rewards: Vec<f32>,
-    /// Observation after each action (before any reset), same layout as `observations`.
+    /// Observation `steps` env steps after each action (before any reset), same layout
+    /// as `observations`: the state the learner bootstraps from.
     pub next_observations: Vec<f32>,
     /// The transition ended its episode in a terminal state: no bootstrap.
     pub terminated: Vec<bool>,
+    /// Env steps each transition spans, `k` in its target `R + γ^k V(s')`: n for an n-step
+    /// transition, fewer at an episode's end, 1 for all with 1-step returns.
+    pub steps: Vec<u8>,
     /// Episodes that ended in this batch, with their return under the training reward.
     pub finished_episodes: Vec<FinishedEpisode>,
 }
@@ -79,7 +84,7 @@ impl TransitionBatch {
         self.actions.is_empty()
     }
 
-    /// Appends one transition.
+    /// Appends one transition of `steps` env steps (1 for a plain transition).
     pub fn push(
         &mut self,
         observation: &[f32],
@@ -87,6 +92,7 @@ impl TransitionBatch {
         reward: f32,
         next_observation: &[f32],
         terminated: bool,
+        steps: u8,
     ) {
         debug_assert_eq!(observation.len(), self.observation_len);
         debug_assert_eq!(next_observation.len(), self.observation_len);
@@ -95,6 +101,7 @@ impl TransitionBatch {
         self.rewards.push(reward);
         self.next_observations.extend_from_slice(next_observation);
         self.terminated.push(terminated);
+        self.steps.push(steps);
     }
 
     /// Appends all transitions and finished episodes of `other`.
@@ -105,6 +112,7 @@ impl TransitionBatch {
         self.rewards.extend_from_slice(&other.rewards);
         self.next_observations.extend_from_slice(&other.next_observations);
         self.terminated.extend_from_slice(&other.terminated);
+        self.steps.extend_from_slice(&other.steps);
         self.finished_episodes.extend_from_slice(&other.finished_episodes);
     }
 
@@ -116,6 +124,7 @@ impl TransitionBatch {
         self.rewards.clear();
         self.next_observations.clear();
         self.terminated.clear();
+        self.steps.clear();
         self.finished_episodes.clear();
     }
 }
@@ -316,8 +325,8 @@ mod tests {
     #[test]
     fn batches_are_reused_without_losing_their_actor() {
         let mut batch = TransitionBatch::new(3, 2);
-        batch.push(&[1.0, 2.0], 1, -1.0, &[3.0, 4.0], false);
-        batch.push(&[3.0, 4.0], 2, -1.0, &[5.0, 6.0], true);
+        batch.push(&[1.0, 2.0], 1, -1.0, &[3.0, 4.0], false, 1);
+        batch.push(&[3.0, 4.0], 2, -1.0, &[5.0, 6.0], true, 2);
         assert_eq!(batch.len(), 2);
         assert_eq!(batch.next_observations, [3.0, 4.0, 5.0, 6.0]);
         batch.clear();

@@ -12,7 +12,7 @@
 //!
 //! Small bodies are postcard. Transition batches and weights put their numbers after a
 //! short postcard part as raw little-endian arrays, because decoding `Vec<f32>` through
-//! serde costs ten times a copy (`../shared/STACK-NOTES.md`). Decoding never panics:
+//! serde costs ten times a copy (measured with postcard 1.1). Decoding never panics:
 //! every length is checked against the bytes that are there before anything is
 //! allocated, and every failure is a [`DecodeError`].
 
@@ -26,7 +26,7 @@ use crate::{
 /// First bytes of every message.
 pub const MAGIC: [u8; 4] = *b"RLSM";
 /// Version of this encoding; a peer with another one is refused.
-pub const PROTOCOL_VERSION: u16 = 1;
+pub const PROTOCOL_VERSION: u16 = 2;
 /// Bytes before the body.
 pub const HEADER_LEN: usize = 16;
 
@@ -245,12 +245,13 @@ fn encode_transitions(batch: &TransitionBatch, out: &mut Vec<u8>) {
         finished_episodes: batch.finished_episodes.as_slice(),
     };
     *out = postcard_extend(&head, std::mem::take(out));
-    out.reserve(4 * (batch.observations.len() * 2 + batch.len()) + 2 * batch.len());
+    out.reserve(4 * (batch.observations.len() * 2 + batch.len()) + 3 * batch.len());
     put_f32s(&batch.observations, out);
     put_f32s(&batch.next_observations, out);
     put_f32s(&batch.rewards, out);
     out.extend_from_slice(&batch.actions);
     out.extend(batch.terminated.iter().map(|&t| u8::from(t)));
+    out.extend_from_slice(&batch.steps);
 }
 
 fn decode_transitions(body: &[u8]) -> Result<TransitionBatch, String> {
@@ -259,7 +260,7 @@ fn decode_transitions(body: &[u8]) -> Result<TransitionBatch, String> {
     let count = head.count as usize;
     let values = count.checked_mul(head.observation_len as usize).ok_or("sizes overflow")?;
     let expected =
-        values.checked_mul(8).and_then(|v| v.checked_add(count.checked_mul(6)?)).ok_or("sizes overflow")?;
+        values.checked_mul(8).and_then(|v| v.checked_add(count.checked_mul(7)?)).ok_or("sizes overflow")?;
     if rest.len() != expected {
         return Err(format!(
             "{count} transitions of {} values need {expected} bytes of arrays, found {}",
@@ -270,7 +271,11 @@ fn decode_transitions(body: &[u8]) -> Result<TransitionBatch, String> {
     let observations = take_f32s(&mut rest, values);
     let next_observations = take_f32s(&mut rest, values);
     let rewards = take_f32s(&mut rest, count);
-    let (actions, flags) = rest.split_at(count);
+    let (actions, rest) = rest.split_at(count);
+    let (flags, steps) = rest.split_at(count);
+    if let Some(position) = steps.iter().position(|&k| k == 0) {
+        return Err(format!("transition {position} spans 0 env steps"));
+    }
     let terminated = flags
         .iter()
         .map(|&flag| match flag {
@@ -291,6 +296,7 @@ fn decode_transitions(body: &[u8]) -> Result<TransitionBatch, String> {
         rewards,
         next_observations,
         terminated,
+        steps: steps.to_vec(),
         finished_episodes: head.finished_episodes,
     })
 }
@@ -355,8 +361,8 @@ mod tests {
         batch.sequence = 7;
         batch.actor_env_steps = 99;
         batch.weights_version = 4;
-        batch.push(&[0.5, -1.0], 2, -1.0, &[0.25, 3.0], false);
-        batch.push(&[0.25, 3.0], 0, 10.0, &[f32::MIN_POSITIVE, -0.0], true);
+        batch.push(&[0.5, -1.0], 2, -1.0, &[0.25, 3.0], false, 3);
+        batch.push(&[0.25, 3.0], 0, 10.0, &[f32::MIN_POSITIVE, -0.0], true, 1);
         batch.finished_episodes.push(FinishedEpisode { steps: 57, total_reward: -56.5 });
         batch
     }
@@ -416,7 +422,11 @@ mod tests {
         bytes[4..6].copy_from_slice(&7u16.to_le_bytes());
         let error = Message::decode(&bytes).unwrap_err();
         assert_eq!(error, DecodeError::Version { ours: PROTOCOL_VERSION, theirs: 7 });
-        assert_eq!(error.to_string(), "message uses protocol version 7, this program speaks version 1");
+        assert_eq!(error.to_string(), "message uses protocol version 7, this program speaks version 2");
+        // The version before n-step transitions, whose batches carry no step counts.
+        bytes[4..6].copy_from_slice(&1u16.to_le_bytes());
+        let error = Message::decode(&bytes).unwrap_err().to_string();
+        assert_eq!(error, "message uses protocol version 1, this program speaks version 2");
     }
 
     #[test]
@@ -455,11 +465,19 @@ mod tests {
         reseal(&mut bytes);
         assert!(matches!(Message::decode(&bytes), Err(DecodeError::Body { kind: Kind::Transitions, .. })));
 
+        // The body ends with the two transitions' terminal flags, then their step counts.
         Message::Transitions(batch()).encode(&mut bytes);
-        *bytes.last_mut().unwrap() = 2;
+        let last_flag = bytes.len() - 3;
+        bytes[last_flag] = 2;
         reseal(&mut bytes);
         let error = Message::decode(&bytes).unwrap_err().to_string();
         assert!(error.contains("terminal flag 2"), "{error}");
+
+        Message::Transitions(batch()).encode(&mut bytes);
+        *bytes.last_mut().unwrap() = 0;
+        reseal(&mut bytes);
+        let error = Message::decode(&bytes).unwrap_err().to_string();
+        assert!(error.contains("transition 1 spans 0 env steps"), "{error}");
 
         let mut bad_layout = layout();
         bad_layout.hidden.clear();

@@ -17,7 +17,7 @@ use protocol::{
 fn valid_messages() -> Vec<Vec<u8>> {
     let mut batch = TransitionBatch::new(1, 2);
     for k in 0..5 {
-        batch.push(&[k as f32, -1.0], (k % 3) as u8, -1.0, &[0.5, k as f32], k == 4);
+        batch.push(&[k as f32, -1.0], (k % 3) as u8, -1.0, &[0.5, k as f32], k == 4, 1);
     }
     batch.finished_episodes.push(FinishedEpisode { steps: 5, total_reward: -5.0 });
     let layout = NetworkLayout::scaled(&[(-1.2, 0.6), (-0.07, 0.07)], vec![4], 3, true);

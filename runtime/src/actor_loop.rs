@@ -11,7 +11,7 @@
 
 use std::time::{Duration, Instant};
 
-use actor::{Exploration, LinearSchedule, TrainingActor};
+use actor::{Exploration, LinearSchedule, NStep, TrainingActor};
 use envs::{EnvSpec, derive_seed};
 use protocol::{ActorStats, Control, Message, TransitionBatch, WeightSnapshot};
 use transport::Link;
@@ -83,7 +83,8 @@ impl ActorLoop {
             (0, 0) => config.seed,
             (k, steps) => derive_seed(derive_seed(config.seed, RESTART_STREAM + u64::from(k)), steps),
         };
-        let actor = TrainingActor::new(spec, slot, config.envs_per_actor, seed, weights)
+        let returns = NStep { n: config.n_step, gamma: config.learner.gamma };
+        let actor = TrainingActor::new(spec, slot, config.envs_per_actor, seed, weights, returns)
             .map_err(anyhow::Error::msg)?;
         let mut outgoing = TransitionBatch::new(slot, actor.observation_len());
         outgoing.incarnation = incarnation;
@@ -227,6 +228,48 @@ mod tests {
 
     use super::*;
     use crate::config::tests::small_config;
+
+    /// With 3-step returns an actor sends nothing for its first two steps, then one
+    /// transition a step; at the end of a MountainCar episode (truncated at 200 steps by
+    /// a policy that never reaches the goal) the last two, shorter, follow at once.
+    #[test]
+    fn an_n_step_actor_sends_whole_windows_and_flushes_them_at_episode_ends() {
+        let mut config = small_config(1);
+        config.n_step = 3;
+        config.eps_start = 0.0;
+        config.eps_min = 0.0;
+        let spec = config.validate().unwrap();
+        let layout = config.network_layout(&spec);
+        // All-zero weights: every Q-value is 0, so the greedy action is always 0 (push
+        // left), which never reaches the goal.
+        let parameters = vec![0.0; layout.parameter_count()];
+        let weights = WeightSnapshot { version: 0, learner_updates: 0, env_steps: 0, parameters, layout };
+        let hub = LocalHub::new(1);
+        let (mut link, mut learner) = (hub.link(Role::Actor(0)), hub.link(Role::Learner));
+        let mut actor = ActorLoop::new(&spec, &config, 0, 0, &weights).unwrap();
+        let mut steps = Vec::new();
+        for _ in 0..250 {
+            // Credit for everything sent, so the window never stops the actor.
+            let taken = ActorCredit { incarnation: 0, transitions: actor.sent };
+            learner
+                .send(&Message::Status(LearnerStatus { consumed: vec![taken], ..LearnerStatus::default() }))
+                .unwrap();
+            actor.drain(&mut link).unwrap();
+            assert!(actor.may_step());
+            actor.step();
+            actor.flush(&mut link).unwrap();
+        }
+        while let Some(message) = learner.receive().unwrap() {
+            if let Message::Transitions(batch) = message {
+                assert!(!batch.terminated.iter().any(|&t| t), "a truncated episode bootstraps");
+                steps.extend(batch.steps);
+            }
+        }
+        let mut expected = vec![3u8; 198];
+        expected.extend([2, 1]);
+        expected.extend([3; 48]);
+        assert_eq!(steps, expected);
+    }
 
     #[test]
     fn an_actor_stops_at_its_credit_and_goes_on_when_the_learner_takes() {

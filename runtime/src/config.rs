@@ -89,6 +89,9 @@ pub struct TrainConfig {
     pub eps_min: f64,
     /// Env steps over which epsilon decays linearly.
     pub eps_decay_steps: u64,
+    /// Rewards each transition sums before it bootstraps (n-step returns; 1: none).
+    #[serde(default = "one_step")]
+    pub n_step: usize,
     /// Gradient steps per env step once the memory holds a batch.
     pub replay_ratio: f64,
     /// Gradient steps between weight snapshots sent to the actors.
@@ -130,6 +133,7 @@ impl TrainConfig {
             eps_start: 1.0,
             eps_min,
             eps_decay_steps: decay,
+            n_step: 1,
             replay_ratio: 1.0,
             sync_every: 1,
             validation_interval: 50,
@@ -240,12 +244,13 @@ impl TrainConfig {
             return Err(UsageError(format!("preset {:?} does not fit {}", self.preset, self.env)));
         }
         let l = &self.learner;
-        let checks: [(bool, &str, &str); 18] = [
+        let checks: [(bool, &str, &str); 19] = [
             (self.episodes >= 1, "episodes", "at least 1"),
             (self.actors >= 1, "actors", "at least 1"),
             (self.envs_per_actor >= 1, "envs_per_actor", "at least 1"),
             ((0.0..=1.0).contains(&self.eps_start), "eps_start", "in [0, 1]"),
             ((0.0..=self.eps_start).contains(&self.eps_min), "eps_min", "in [0, eps_start]"),
+            ((1..=255).contains(&self.n_step), "n_step", "in 1..=255"),
             (self.replay_ratio.is_finite() && self.replay_ratio >= 0.0, "replay_ratio", "finite and >= 0"),
             (self.sync_every >= 1, "sync_every", "at least 1"),
             (self.validation_interval >= 1, "validation_interval", "at least 1"),
@@ -278,6 +283,11 @@ impl TrainConfig {
             .or_else(|| table.get("learner").and_then(|l| l.get(field)))
             .map_or_else(|| "?".to_owned(), ToString::to_string)
     }
+}
+
+/// The n-step of configs written before n-step returns existed.
+fn one_step() -> usize {
+    1
 }
 
 fn read_table(path: &Path) -> anyhow::Result<toml::Table> {

@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use transport::{Link, Rejected};
 
 use crate::config::TrainConfig;
-use crate::run_dir::{RunDir, read_sealed};
+use crate::run_dir::{RunDir, Sealed, read_sealed};
 
 /// Seed streams of the run's components, apart from the actors' (0, 1, ...).
 const LEARNER_STREAM: u64 = 1 << 62;
@@ -229,8 +229,9 @@ impl LearnerLoop {
             }
             Start::Resume => {
                 let path = run.path().join(RunDir::CHECKPOINT);
-                let Checkpoint { learner, progress } = postcard::from_bytes(&read_sealed(&path)?)
-                    .with_context(|| format!("{} does not hold a learner's state", path.display()))?;
+                let Checkpoint { learner, progress } =
+                    postcard::from_bytes(&read_sealed(&path, Sealed::Checkpoint)?)
+                        .with_context(|| format!("{} does not hold a learner's state", path.display()))?;
                 let misfit = |e: &dyn std::fmt::Display| {
                     anyhow::anyhow!("{} does not fit the run's config: {e}", path.display())
                 };
@@ -429,6 +430,12 @@ impl LearnerLoop {
         if let Some(action) = batch.actions.iter().find(|&&a| usize::from(a) >= self.actions) {
             return Err(format!("action {action}, the env has {}", self.actions));
         }
+        if let Some(steps) = batch.steps.iter().find(|&&k| k == 0 || usize::from(k) > self.config.n_step) {
+            return Err(format!(
+                "a transition of {steps} env steps in a run of {}-step returns",
+                self.config.n_step
+            ));
+        }
         Ok(())
     }
 
@@ -591,7 +598,7 @@ impl LearnerLoop {
             },
         };
         let bytes = postcard::to_allocvec(&checkpoint).context("serialising the checkpoint")?;
-        self.run.write_sealed(RunDir::CHECKPOINT, &bytes)
+        self.run.write_sealed(RunDir::CHECKPOINT, Sealed::Checkpoint, &bytes)
     }
 }
 
@@ -619,7 +626,7 @@ mod tests {
         let mut batch = TransitionBatch::new(actor, observation_len);
         batch.sequence = sequence;
         let observation = vec![0.0; observation_len];
-        batch.push(&observation, 1, -1.0, &observation, false);
+        batch.push(&observation, 1, -1.0, &observation, false, 1);
         batch
     }
 
@@ -650,10 +657,16 @@ mod tests {
         assert_eq!(learner.summary.actors[1].sequence_gaps, 1);
         // Two transitions fill the batch; each one after that owes an update.
         assert_eq!(learner.learner.updates(), 4);
+        assert_eq!(learner.summary.last_refusal.as_deref(), Some("observations of 3 values, the env has 2"));
+        let mut two_steps = batch(0, 3, 2);
+        two_steps.steps[0] = 2;
+        first.send(&Message::Transitions(two_steps)).unwrap();
+        learner.pump(&mut link).unwrap();
 
         let summary = learner.finish(&mut link).unwrap();
-        assert_eq!(summary.refused_batches, 1);
-        assert_eq!(summary.last_refusal.as_deref(), Some("observations of 3 values, the env has 2"));
+        assert_eq!(summary.refused_batches, 2);
+        let refusal = summary.last_refusal.as_deref();
+        assert_eq!(refusal, Some("a transition of 2 env steps in a run of 1-step returns"));
         assert_eq!(summary.actors[0].transitions, 3);
         assert!(run.path().join(RunDir::SUMMARY).exists() && run.path().join(RunDir::MODEL).exists());
     }
@@ -664,7 +677,7 @@ mod tests {
         batch.sequence = sequence;
         for k in 0..4 {
             let x = (sequence * 4 + k) as f32 / 100.0 - 0.5;
-            batch.push(&[x, 0.01], (k % 3) as u8, -1.0, &[x + 0.01, 0.02], false);
+            batch.push(&[x, 0.01], (k % 3) as u8, -1.0, &[x + 0.01, 0.02], false, 1);
         }
         batch.finished_episodes = vec![FinishedEpisode { steps: 200, total_reward: -200.0 }; episodes];
         batch

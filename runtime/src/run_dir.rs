@@ -139,17 +139,17 @@ impl RunDir {
     /// If serialising or writing fails.
     pub fn write_model(&self, name: &str, network: &QNetwork) -> anyhow::Result<()> {
         let bytes = network.to_bytes().context("serialising the network")?;
-        self.write_sealed(name, &bytes)
+        self.write_sealed(name, Sealed::Model, &bytes)
     }
 
     /// Writes `payload` as the file `name`, sealed and atomically.
     ///
     /// # Errors
     /// If the file cannot be written.
-    pub fn write_sealed(&self, name: &str, payload: &[u8]) -> anyhow::Result<()> {
+    pub fn write_sealed(&self, name: &str, kind: Sealed, payload: &[u8]) -> anyhow::Result<()> {
         let mut bytes = Vec::with_capacity(SEAL_HEADER + payload.len());
         bytes.extend_from_slice(SEAL_MAGIC);
-        bytes.extend_from_slice(&SEAL_VERSION.to_le_bytes());
+        bytes.extend_from_slice(&kind.version().to_le_bytes());
         bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
         bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
         bytes.extend_from_slice(payload);
@@ -202,8 +202,26 @@ pub fn private_file() -> OpenOptions {
 }
 
 const SEAL_MAGIC: &[u8; 8] = b"RLSHAPE\0";
-/// Version of the sealed format and of what is inside; a file of another is refused.
-const SEAL_VERSION: u32 = 1;
+
+/// What a sealed file holds, each with the version of its format: a file of another
+/// version is refused.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Sealed {
+    /// A network (`model.bin`): burn's record, version 1.
+    Model,
+    /// A learner loop's state (`checkpoint.bin`): version 2 since the replay memory keeps
+    /// each transition's step count (n-step returns).
+    Checkpoint,
+}
+
+impl Sealed {
+    fn version(self) -> u32 {
+        match self {
+            Self::Model => 1,
+            Self::Checkpoint => 2,
+        }
+    }
+}
 /// Magic, version, CRC-32 of the payload, payload length.
 const SEAL_HEADER: usize = 8 + 4 + 4 + 8;
 
@@ -212,7 +230,7 @@ const SEAL_HEADER: usize = 8 + 4 + 4 + 8;
 /// # Errors
 /// If the file cannot be read, is not sealed by this program, is of another format
 /// version, is truncated or longer than it says, or fails its checksum; each names the file.
-pub fn read_sealed(path: &Path) -> anyhow::Result<Vec<u8>> {
+pub fn read_sealed(path: &Path, kind: Sealed) -> anyhow::Result<Vec<u8>> {
     let mut bytes = fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     let name = path.display();
     if bytes.len() < SEAL_HEADER || &bytes[..8] != SEAL_MAGIC {
@@ -221,8 +239,13 @@ pub fn read_sealed(path: &Path) -> anyhow::Result<Vec<u8>> {
     let word = |at: usize| u32::from_le_bytes(bytes[at..at + 4].try_into().expect("4 bytes"));
     let (version, checksum) = (word(8), word(12));
     let length = u64::from_le_bytes(bytes[16..24].try_into().expect("8 bytes"));
-    if version != SEAL_VERSION {
-        bail!("{name} has format version {version}; this launcher reads version {SEAL_VERSION}");
+    let ours = kind.version();
+    if version != ours {
+        let hint = match (kind, version) {
+            (Sealed::Checkpoint, 1) => " (a checkpoint from before n-step returns: its run cannot go on)",
+            _ => "",
+        };
+        bail!("{name} has format version {version}; this launcher reads version {ours}{hint}");
     }
     let found = (bytes.len() - SEAL_HEADER) as u64;
     if found != length {
@@ -242,7 +265,7 @@ pub fn read_sealed(path: &Path) -> anyhow::Result<Vec<u8>> {
 /// # Errors
 /// If the file is missing or does not hold a network of `layout`.
 pub fn load_model(path: &Path, layout: &NetworkLayout) -> anyhow::Result<QFunction> {
-    let bytes = read_sealed(path)?;
+    let bytes = read_sealed(path, Sealed::Model)?;
     let network = QNetwork::from_bytes(layout, bytes, &Backend::Flex.device())
         .with_context(|| format!("{} is not a model of this run's network", path.display()))?;
     let snapshot = WeightSnapshot {
@@ -290,13 +313,13 @@ mod tests {
         let dir = tempfile::tempdir().unwrap();
         let run = RunDir::open(dir.path());
         let payload: Vec<u8> = (0..=255).collect();
-        run.write_sealed("x.bin", &payload).unwrap();
+        run.write_sealed("x.bin", Sealed::Model, &payload).unwrap();
         let path = dir.path().join("x.bin");
-        assert_eq!(read_sealed(&path).unwrap(), payload);
+        assert_eq!(read_sealed(&path, Sealed::Model).unwrap(), payload);
         let good = fs::read(&path).unwrap();
         let refusal = |bytes: &[u8]| {
             fs::write(&path, bytes).unwrap();
-            read_sealed(&path).unwrap_err().to_string()
+            read_sealed(&path, Sealed::Model).unwrap_err().to_string()
         };
         assert!(refusal(&good[..100]).contains("truncated"));
         assert!(refusal(&good[..10]).contains("not a checkpoint or model"));
@@ -306,6 +329,14 @@ mod tests {
         let mut other_version = good.clone();
         other_version[8] = 2;
         assert!(refusal(&other_version).contains("format version 2; this launcher reads version 1"));
-        assert!(read_sealed(&dir.path().join("missing.bin")).unwrap_err().to_string().contains("reading"));
+        let missing = read_sealed(&dir.path().join("missing.bin"), Sealed::Model).unwrap_err();
+        assert!(missing.to_string().contains("reading"));
+        // A checkpoint of the format before n-step returns is refused, naming it.
+        run.write_sealed("old.bin", Sealed::Model, &payload).unwrap();
+        let old = read_sealed(&dir.path().join("old.bin"), Sealed::Checkpoint).unwrap_err().to_string();
+        assert!(
+            old.contains("format version 1; this launcher reads version 2 (a checkpoint from before"),
+            "{old}"
+        );
     }
 }

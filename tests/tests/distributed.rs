@@ -124,6 +124,33 @@ fn killed_actors_are_restarted_and_the_run_completes() {
     assert_eq!(transport::shm::run_files(&run_id(&log)), Vec::<std::path::PathBuf>::new());
 }
 
+/// 3-step transitions from actor processes, across an actor's restart: the restarted
+/// actor starts new episodes (no transition spans the kill), and the learner refuses no
+/// batch (a transition of more steps than the run's n would be).
+#[test]
+fn n_step_transitions_cross_processes_and_an_actor_restart() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut with_n_step = args(run.to_str().unwrap(), "40");
+    with_n_step.extend(["--n-step", "3"]);
+    let mut launcher = Running::start(&with_n_step);
+    let first = launcher.started_pid(LIMIT, "actor 0 started");
+    let victim = launcher.started_pid(LIMIT, "actor 1 started");
+    launcher.wait_for(LIMIT, |_| (!validations(&run).is_empty()).then_some(()));
+    let other = Paused::pause(first);
+    kill(victim);
+    let heard = "actor 1 incarnation 1: the learner takes its transitions";
+    launcher.wait_for(LIMIT, |line| (line == heard).then_some(()));
+    drop(other);
+    let (status, log) = launcher.finish(LIMIT);
+    assert!(status.success(), "{log}");
+    let summary = summary(&run);
+    assert_eq!(summary["actors"][1]["incarnations"], 2, "{summary}");
+    assert_eq!(summary["refused_batches"], 0, "{summary}");
+    assert!(std::fs::read_to_string(run.join("config.toml")).unwrap().contains("n_step = 3"));
+    assert_one_row_per_interval(&validations(&run), 4);
+}
+
 /// SIGKILL of the learner mid-run: the launcher stops the actors and says how to resume;
 /// `--resume` goes on from the checkpoint, and the log has every validation once.
 #[test]

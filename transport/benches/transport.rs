@@ -19,7 +19,7 @@ fn batch(actor: u32, transitions: usize) -> TransitionBatch {
     let mut batch = TransitionBatch::new(actor, 2);
     for k in 0..transitions {
         let x = k as f32 * 1e-3;
-        batch.push(&[x, -x], (k % 3) as u8, -1.0, &[x + 1e-4, -x], k % 200 == 199);
+        batch.push(&[x, -x], (k % 3) as u8, -1.0, &[x + 1e-4, -x], k % 200 == 199, 1);
     }
     batch
 }

@@ -389,7 +389,7 @@ mod tests {
             let mut supervisor = ShmLink::join(&run, Role::Supervisor, 2).unwrap();
 
             let mut batch = TransitionBatch::new(1, 2);
-            batch.push(&[1.0, 2.0], 1, -1.0, &[3.0, 4.0], true);
+            batch.push(&[1.0, 2.0], 1, -1.0, &[3.0, 4.0], true, 1);
             actors[1].send_raw(Channel::ToLearner, b"not a message at all").unwrap();
             actors[1].send(&Message::Transitions(batch.clone())).unwrap();
             learner.wait(Duration::from_secs(5)).unwrap();
