@@ -2,43 +2,66 @@
 //! weight snapshot, with no tensor library and no allocation per call (its buffers grow
 //! only when more observations than ever before come at once).
 
-use kernels::{Matrix, dot, multiply};
+use kernels::{Graph, Layer, Matrix, dot, multiply, transpose};
 use protocol::{NetworkLayout, WeightSnapshot};
 
 use crate::policy::Policy;
-
-/// Layers narrower than this are stored output-major and computed as dot products:
-/// accumulating into a handful of outputs does not vectorise, a long dot product does.
-const NARROW: usize = 16;
-
-/// Where one linear layer's weights are in `QFunction::parameters`, and how they lie.
-#[derive(Clone, Copy, Debug)]
-struct Layer {
-    inputs: usize,
-    outputs: usize,
-    offset: usize,
-    /// Weights stored `outputs × inputs` (the snapshot's are `inputs × outputs`).
-    output_major: bool,
-}
 
 /// Observations at least this many are computed with gemm's matrix products, fewer row by
 /// row: gemm packs its operands first, which a single observation does not repay.
 const GEMM_ROWS: usize = 4;
 
 /// A Q-network read from a [`WeightSnapshot`], evaluated for one observation or for many
-/// at once (an actor's env copies), one layer at a time over all of them.
+/// at once (an actor's env copies), one layer of its [`Graph`] at a time over all of them.
 #[derive(Clone, Debug)]
 pub struct QFunction {
     layout: NetworkLayout,
-    layers: Vec<Layer>,
+    graph: Graph,
+    /// The snapshot's parameters, with the weights of narrow layers output-major.
     parameters: Vec<f32>,
     /// Observations the buffers hold room for; they grow only when more come at once.
     capacity: usize,
-    /// Scaled inputs, two hidden activations, a duelling stream's activations, and Q-values,
-    /// each `capacity × widest layer`.
-    scratch: [Vec<f32>; 4],
-    /// The value stream's output, one per observation.
-    value: Vec<f32>,
+    /// Scaled observations, `capacity × inputs`.
+    scaled: Vec<f32>,
+    /// Each layer's outputs, `capacity × outputs`.
+    outputs: Vec<Vec<f32>>,
+    /// A duelling network's Q-values, `capacity × actions`.
+    q: Vec<f32>,
+}
+
+/// Writes `layer`'s output for the `rows` rows of `input` into `out`: gemm from
+/// [`GEMM_ROWS`] rows on, otherwise dot products (narrow layers, output-major weights) or
+/// scaled weight rows added per input.
+fn apply(layer: &Layer, parameters: &[f32], input: &[f32], rows: usize, out: &mut [f32]) {
+    let Layer { inputs, outputs, .. } = *layer;
+    let (weights, bias) = (layer.weights(parameters), layer.bias(parameters));
+    let out = &mut out[..rows * outputs];
+    out.chunks_exact_mut(outputs).for_each(|row| row.copy_from_slice(bias));
+    if rows >= GEMM_ROWS {
+        let weights = if layer.narrow() {
+            Matrix::rows(weights, outputs, inputs).t()
+        } else {
+            Matrix::rows(weights, inputs, outputs)
+        };
+        multiply(out, Matrix::rows(input, rows, inputs), weights, true);
+    } else {
+        for (input, out) in input.chunks_exact(inputs).zip(out.chunks_exact_mut(outputs)) {
+            if layer.narrow() {
+                for (o, row) in out.iter_mut().zip(weights.chunks_exact(inputs)) {
+                    *o += dot(input, row);
+                }
+            } else {
+                for (&xi, row) in input.iter().zip(weights.chunks_exact(outputs)) {
+                    for (o, w) in out.iter_mut().zip(row) {
+                        *o += xi * w;
+                    }
+                }
+            }
+        }
+    }
+    if layer.relu {
+        out.iter_mut().for_each(|o| *o = o.max(0.0));
+    }
 }
 
 impl QFunction {
@@ -56,29 +79,20 @@ impl QFunction {
                 snapshot.parameters.len()
             ));
         }
-        let mut offset = 0;
+        let graph = Graph::new(&layout);
         let mut parameters = snapshot.parameters.clone();
-        let layers = layout
-            .linear_layers()
-            .into_iter()
-            .map(|(inputs, outputs)| {
-                let layer = Layer { inputs, outputs, offset, output_major: outputs < NARROW };
-                if layer.output_major {
-                    let weights = &snapshot.parameters[offset..offset + inputs * outputs];
-                    for (o, row) in
-                        parameters[offset..offset + inputs * outputs].chunks_exact_mut(inputs).enumerate()
-                    {
-                        for (i, w) in row.iter_mut().enumerate() {
-                            *w = weights[i * outputs + o];
-                        }
-                    }
-                }
-                offset += inputs * outputs + outputs;
-                layer
-            })
-            .collect();
+        for layer in graph.layers.iter().filter(|layer| layer.narrow()) {
+            let (start, len) = (layer.offset, layer.inputs * layer.outputs);
+            transpose(
+                &snapshot.parameters[start..start + len],
+                layer.inputs,
+                layer.outputs,
+                &mut parameters[start..start + len],
+            );
+        }
+        let outputs = vec![Vec::new(); graph.layers.len()];
         let mut q =
-            Self { layers, parameters, capacity: 0, scratch: Default::default(), value: Vec::new(), layout };
+            Self { layout, graph, parameters, capacity: 0, scaled: Vec::new(), outputs, q: Vec::new() };
         q.reserve(1);
         Ok(q)
     }
@@ -120,10 +134,11 @@ impl QFunction {
         if rows <= self.capacity {
             return;
         }
-        let layout = &self.layout;
-        let widest = layout.hidden.iter().copied().chain([layout.inputs, layout.actions]).max().unwrap_or(1);
-        self.scratch.iter_mut().for_each(|buffer| buffer.resize(rows * widest, 0.0));
-        self.value.resize(rows, 0.0);
+        self.scaled.resize(rows * self.graph.inputs, 0.0);
+        for (buffer, layer) in self.outputs.iter_mut().zip(&self.graph.layers) {
+            buffer.resize(rows * layer.outputs, 0.0);
+        }
+        self.q.resize(rows * self.graph.actions, 0.0);
         self.capacity = rows;
     }
 
@@ -134,79 +149,25 @@ impl QFunction {
     /// # Panics
     /// If `observations` is not a whole number of observations.
     pub fn q_values_batch(&mut self, observations: &[f32]) -> &[f32] {
-        let inputs = self.layout.inputs;
+        let inputs = self.graph.inputs;
         assert_eq!(observations.len() % inputs, 0, "observations of {inputs} values each");
         let rows = observations.len() / inputs;
         self.reserve(rows);
-        let [x, h, stream, q] = &mut self.scratch;
-        for (scaled, observation) in x.chunks_exact_mut(inputs).zip(observations.chunks_exact(inputs)) {
-            for (k, (x, value)) in scaled.iter_mut().zip(observation).enumerate() {
-                *x = (value - self.layout.input_offset[k]) * self.layout.input_scale[k];
+        let graph = &self.graph;
+        graph.scale(observations, &mut self.scaled);
+        for (l, layer) in graph.layers.iter().enumerate() {
+            let (done, rest) = self.outputs.split_at_mut(l);
+            let input = graph.input_of(layer, &self.scaled, done, rows);
+            apply(layer, &self.parameters, input, rows, &mut rest[0]);
+        }
+        let actions = graph.actions;
+        match graph.dueling {
+            None => &self.outputs[graph.layers.len() - 1][..rows * actions],
+            Some((value, advantage)) => {
+                graph.combine_streams(&self.outputs[value], &self.outputs[advantage], rows, &mut self.q);
+                &self.q[..rows * actions]
             }
         }
-        let apply = |layer: Layer, input: &[f32], out: &mut [f32], relu: bool| {
-            let Layer { inputs, outputs, offset, output_major } = layer;
-            let (weights, bias) =
-                self.parameters[offset..offset + inputs * outputs + outputs].split_at(inputs * outputs);
-            let (input, out) = (&input[..rows * inputs], &mut out[..rows * outputs]);
-            out.chunks_exact_mut(outputs).for_each(|row| row.copy_from_slice(bias));
-            if rows >= GEMM_ROWS {
-                let weights = if output_major {
-                    Matrix::rows(weights, outputs, inputs).t()
-                } else {
-                    Matrix::rows(weights, inputs, outputs)
-                };
-                multiply(out, Matrix::rows(input, rows, inputs), weights, true);
-            } else {
-                for (input, out) in input.chunks_exact(inputs).zip(out.chunks_exact_mut(outputs)) {
-                    if output_major {
-                        for (o, row) in out.iter_mut().zip(weights.chunks_exact(inputs)) {
-                            *o += dot(input, row);
-                        }
-                    } else {
-                        for (&xi, row) in input.iter().zip(weights.chunks_exact(outputs)) {
-                            for (o, w) in out.iter_mut().zip(row) {
-                                *o += xi * w;
-                            }
-                        }
-                    }
-                }
-            }
-            if relu {
-                out.iter_mut().for_each(|o| *o = o.max(0.0));
-            }
-        };
-        let depth = self.layout.hidden.len();
-        if !self.layout.dueling {
-            // Ping-pong between the two buffers; the last layer writes `q`.
-            let (mut from, mut to) = (&mut *x, &mut *h);
-            for &layer in &self.layers[..depth] {
-                apply(layer, from, to, true);
-                std::mem::swap(&mut from, &mut to);
-            }
-            apply(self.layers[depth], from, q, false);
-            return &self.scratch[3][..rows * self.layout.actions];
-        }
-        apply(self.layers[0], x, h, true);
-        let shared = rows * self.layout.hidden[0];
-        let mut run_stream = |layers: &[Layer], out: &mut [f32]| {
-            let (mut from, mut to) = (&mut *x, &mut *stream);
-            from[..shared].copy_from_slice(&h[..shared]);
-            let (last, hidden) = layers.split_last().expect("a stream has an output layer");
-            for &layer in hidden {
-                apply(layer, from, to, true);
-                std::mem::swap(&mut from, &mut to);
-            }
-            apply(*last, from, out, false);
-        };
-        run_stream(&self.layers[1..1 + depth], &mut self.value);
-        run_stream(&self.layers[1 + depth..], q);
-        let actions = self.layout.actions;
-        for (q, value) in q[..rows * actions].chunks_exact_mut(actions).zip(&self.value) {
-            let mean = q.iter().sum::<f32>() / actions as f32;
-            q.iter_mut().for_each(|a| *a = value + *a - mean);
-        }
-        &self.scratch[3][..rows * actions]
     }
 }
 

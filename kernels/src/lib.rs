@@ -3,11 +3,14 @@
 //! actions for one observation or for all of an actor's env copies at once).
 //!
 //! Its own crate so that the actor, which must not link burn, and the learner use one
-//! matrix product, one dot product and one argmax, and the workspace's only `unsafe` (the call into
+//! inference [`Graph`] (layer walk, input scaling, duelling streams), one matrix
+//! product, one dot product and one argmax, and the workspace's only `unsafe` (the call into
 //! gemm, in [`multiply`]) stays in one small file behind checked shapes.
 
+mod graph;
 mod matmul;
 
+pub use graph::{Graph, Layer, NARROW, transpose};
 pub use matmul::{Matrix, multiply};
 
 /// `a · b` over the shorter of the two, with eight partial sums, which the compiler turns

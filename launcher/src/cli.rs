@@ -554,69 +554,14 @@ mod tests {
     }
 
     /// Every flag that sets a config key, with a value.
-    const EVERY_CONFIG_FLAG: &[&str] = &[
-        "launcher",
-        "--env",
-        "mountaincar-v1",
-        "--preset",
-        "mountaincar-base",
-        "--scenario",
-        "steep",
-        "--seed",
-        "3",
-        "--episodes",
-        "4",
-        "--actors",
-        "2",
-        "--envs-per-actor",
-        "2",
-        "--exploration",
-        "apex",
-        "--eps-start",
-        "0.9",
-        "--eps-min",
-        "0.1",
-        "--eps-decay-steps",
-        "10",
-        "--replay-ratio",
-        "0.5",
-        "--n-step",
-        "3",
-        "--sync-every",
-        "2",
-        "--validation-interval",
-        "3",
-        "--validation-episodes",
-        "4",
-        "--algo",
-        "per",
-        "--target",
-        "q-learning",
-        "--network",
-        "dueling",
-        "--replay",
-        "prioritized",
-        "--loss",
-        "huber",
-        "--lr",
-        "0.01",
-        "--gamma",
-        "0.9",
-        "--batch-size",
-        "8",
-        "--memory-size",
-        "80",
-        "--target-update",
-        "9",
-        "--per-tau",
-        "0.6",
-        "--per-beta",
-        "0.4",
-        "--hidden",
-        "8,4",
-        "--backend",
-        "flex",
-    ];
+    const EVERY_CONFIG_FLAG: &str = "launcher \
+        --env mountaincar-v1 --preset mountaincar-base --scenario steep --seed 3 --episodes 4 \
+        --actors 2 --envs-per-actor 2 --exploration apex --eps-start 0.9 \
+        --eps-min 0.1 --eps-decay-steps 10 --replay-ratio 0.5 --n-step 3 --sync-every 2 \
+        --validation-interval 3 --validation-episodes 4 --algo per --target q-learning \
+        --network dueling --replay prioritized --loss huber --lr 0.01 --gamma 0.9 \
+        --batch-size 8 --memory-size 80 --target-update 9 --per-tau 0.6 --per-beta 0.4 \
+        --hidden 8,4 --backend flex";
 
     fn keys(table: &toml::Table, prefix: &str, found: &mut Vec<String>) {
         for (key, value) in table {
@@ -629,7 +574,7 @@ mod tests {
 
     #[test]
     fn every_config_key_has_a_flag_that_resume_refuses() {
-        let cli = Cli::try_parse_from(EVERY_CONFIG_FLAG).unwrap();
+        let cli = Cli::try_parse_from(EVERY_CONFIG_FLAG.split_whitespace()).unwrap();
         let overlay = cli.run.overlay().unwrap();
         let (config, _) = runtime::TrainConfig::resolve(None, overlay.clone()).unwrap();
         let mut from_flags = Vec::new();

@@ -1,5 +1,6 @@
 //! Gradient steps per second: one DDQN update (sample, two forwards, loss, backward,
-//! Adam) for the dissertation's two networks, on each backend, on one learner thread.
+//! Adam) for the dissertation's two networks, on each backend, on one learner thread;
+//! and the fused update on 3-step transitions, which must cost what 1-step ones do.
 
 use criterion::{Criterion, criterion_group, criterion_main};
 use envs::{derive_seed, rng_from_seed};
@@ -13,6 +14,7 @@ fn learner(
     actions: usize,
     batch_size: usize,
     backend: Backend,
+    steps: u8,
 ) -> Learner {
     let config = LearnerConfig {
         target: TargetRule::Double,
@@ -36,7 +38,7 @@ fn learner(
     for _ in 0..20_000 {
         let obs: Vec<f32> = (0..inputs).map(|_| rng.random_range(-1.0..1.0)).collect();
         let next: Vec<f32> = (0..inputs).map(|_| rng.random_range(-1.0..1.0)).collect();
-        batch.push(&obs, rng.random_range(0..actions) as u8, -1.0, &next, rng.random_bool(0.01), 1);
+        batch.push(&obs, rng.random_range(0..actions) as u8, -1.0, &next, rng.random_bool(0.01), steps);
     }
     learner.observe(&batch);
     learner
@@ -50,8 +52,13 @@ fn updates(c: &mut Criterion) {
             ("2-256-3/batch-512", 2, vec![256], 3, 512),
             ("9-128-128-8/batch-256", 9, vec![128, 128], 8, 256),
         ] {
-            let mut learner = learner(inputs, hidden, actions, batch, backend);
+            let mut learner = learner(inputs, hidden.clone(), actions, batch, backend, 1);
             group.bench_function(format!("{backend:?}/{name}"), |b| b.iter(|| learner.update().unwrap()));
+            if backend == Backend::Fused {
+                let mut n_step = self::learner(inputs, hidden, actions, batch, backend, 3);
+                let id = format!("{backend:?}/{name}/3-step");
+                group.bench_function(id, |b| b.iter(|| n_step.update().unwrap()));
+            }
         }
     }
     group.finish();

@@ -4,16 +4,13 @@
 //! autodiff issues a few hundred tensor operations, each with its own allocation and
 //! dispatch. The tests check it against burn's autodiff, update for update.
 
-use kernels::{Matrix, dot, multiply};
+use kernels::{Layer, Matrix, NARROW, dot, multiply, transpose};
 use protocol::NetworkLayout;
 use serde::{Deserialize, Serialize};
 
 use crate::replay::SampledBatch;
 use crate::trainer::{Evaluation, Trainer};
 
-/// A layer with at most this many outputs (actions) takes its backward pass row by row,
-/// skipping the zero slopes of the actions not taken.
-const NARROW: usize = 16;
 /// A layer with at most this many inputs (observation values) is computed row by row:
 /// gemm's packing and microkernels waste most of their work on a dimension of 2 or 3.
 /// Measured here, the temperature task's 9 inputs go faster through gemm.
@@ -35,43 +32,12 @@ enum Shape {
     Wide,
 }
 
-/// One linear layer: where its parameters are in the flat vector, what it reads.
-#[derive(Clone, Copy, Debug)]
-struct Layer {
-    inputs: usize,
-    outputs: usize,
-    /// Offset of the `inputs × outputs` weights (row-major, as burn's `Linear`); the bias
-    /// follows them.
-    offset: usize,
-    /// The layer whose output this one reads; `None` for the scaled observation.
-    source: Option<usize>,
-    /// Whether a ReLU follows: every layer but a stream's last.
-    relu: bool,
-    shape: Shape,
-}
-
-impl Layer {
-    fn weights<'a>(&self, parameters: &'a [f32]) -> &'a [f32] {
-        &parameters[self.offset..self.offset + self.inputs * self.outputs]
-    }
-
-    fn bias<'a>(&self, parameters: &'a [f32]) -> &'a [f32] {
-        let start = self.offset + self.inputs * self.outputs;
-        &parameters[start..start + self.outputs]
-    }
-}
-
-/// The network of a [`NetworkLayout`] as a graph of layers in parameter order, each
-/// reading an earlier one, so a reverse walk meets every layer after all its readers.
+/// The layout's inference graph ([`kernels::Graph`]), with how each of its layers' products
+/// is computed here.
 #[derive(Clone, Debug)]
 struct Graph {
-    layers: Vec<Layer>,
-    inputs: usize,
-    actions: usize,
-    /// The layers giving V and A of a duelling network; a plain network's Q is its last layer.
-    dueling: Option<(usize, usize)>,
-    input_offset: Vec<f32>,
-    input_scale: Vec<f32>,
+    net: kernels::Graph,
+    shapes: Vec<Shape>,
     arch: pulp::Arch,
 }
 
@@ -86,55 +52,38 @@ struct Pass {
 
 impl Graph {
     fn new(layout: &NetworkLayout) -> Self {
-        let depth = layout.hidden.len();
-        let shapes = layout.linear_layers();
-        let last = shapes.len() - 1;
-        let mut offset = 0;
-        let layers = shapes
+        let net = kernels::Graph::new(layout);
+        let shapes = net
+            .layers
             .iter()
-            .enumerate()
-            .map(|(l, &(inputs, outputs))| {
-                let source = match l {
-                    0 => None,
-                    // The advantage stream reads the shared layer, as the value stream does.
-                    l if layout.dueling && l == 1 + depth => Some(0),
-                    l => Some(l - 1),
-                };
-                let relu = l != last && !(layout.dueling && l == depth);
-                let shape = if outputs <= NARROW {
+            .map(|&Layer { inputs, outputs, .. }| {
+                // Few outputs (actions): the backward pass row by row, skipping the zero
+                // slopes of the actions not taken.
+                if outputs <= NARROW {
                     Shape::NarrowOutput { gemm_forward: outputs >= GEMM_COLUMNS && inputs > NARROW_INPUTS }
                 } else if inputs <= NARROW_INPUTS {
                     Shape::NarrowInput
                 } else {
                     Shape::Wide
-                };
-                let layer = Layer { inputs, outputs, offset, source, relu, shape };
-                offset += inputs * outputs + outputs;
-                layer
+                }
             })
             .collect();
-        Self {
-            layers,
-            inputs: layout.inputs,
-            actions: layout.actions,
-            dueling: layout.dueling.then_some((depth, last)),
-            input_offset: layout.input_offset.clone(),
-            input_scale: layout.input_scale.clone(),
-            arch: pulp::Arch::new(),
-        }
+        Self { net, shapes, arch: pulp::Arch::new() }
     }
 
     fn pass(&self, capacity: usize) -> Pass {
         Pass {
-            outputs: self.layers.iter().map(|layer| vec![0.0; capacity * layer.outputs]).collect(),
-            q: vec![0.0; if self.dueling.is_some() { capacity * self.actions } else { 0 }],
+            outputs: self.net.layers.iter().map(|layer| vec![0.0; capacity * layer.outputs]).collect(),
+            q: vec![0.0; if self.net.dueling.is_some() { capacity * self.net.actions } else { 0 }],
             transposed: self
+                .net
                 .layers
                 .iter()
-                .map(|layer| {
+                .zip(&self.shapes)
+                .map(|(layer, shape)| {
                     vec![
                         0.0;
-                        if matches!(layer.shape, Shape::NarrowOutput { .. }) {
+                        if matches!(shape, Shape::NarrowOutput { .. }) {
                             layer.inputs * layer.outputs
                         } else {
                             0
@@ -145,15 +94,6 @@ impl Graph {
         }
     }
 
-    /// Writes `(observation - offset) * scale`, row by row, into `out`.
-    fn scale(&self, observations: &[f32], out: &mut [f32]) {
-        for (row, scaled) in observations.chunks_exact(self.inputs).zip(out.chunks_exact_mut(self.inputs)) {
-            for (k, (x, s)) in row.iter().zip(scaled.iter_mut()).enumerate() {
-                *s = (x - self.input_offset[k]) * self.input_scale[k];
-            }
-        }
-    }
-
     /// Every layer's output for the first `rows` rows of `input` (scaled observations).
     fn forward(&self, parameters: &[f32], input: &[f32], rows: usize, pass: &mut Pass) {
         self.arch.dispatch(Forward { graph: self, parameters, input, rows, pass });
@@ -161,20 +101,17 @@ impl Graph {
 
     #[inline(always)]
     fn forward_body(&self, parameters: &[f32], input: &[f32], rows: usize, pass: &mut Pass) {
-        for (l, layer) in self.layers.iter().enumerate() {
+        for (l, (layer, &shape)) in self.net.layers.iter().zip(&self.shapes).enumerate() {
             let (done, rest) = pass.outputs.split_at_mut(l);
             let y = &mut rest[0][..rows * layer.outputs];
-            let x = match layer.source {
-                None => &input[..rows * layer.inputs],
-                Some(s) => &done[s][..rows * layer.inputs],
-            };
+            let x = self.net.input_of(layer, input, done, rows);
             let (weights, bias) = (layer.weights(parameters), layer.bias(parameters));
             let (outputs, inputs) = (layer.outputs, layer.inputs);
-            if let Shape::NarrowOutput { .. } = layer.shape {
+            if let Shape::NarrowOutput { .. } = shape {
                 // The dot products below and the backward pass read the weights output-major.
                 transpose(weights, inputs, outputs, &mut pass.transposed[l]);
             }
-            match layer.shape {
+            match shape {
                 Shape::NarrowOutput { gemm_forward: false } => {
                     for (y, x) in y.chunks_exact_mut(outputs).zip(x.chunks_exact(inputs)) {
                         for ((y, w), b) in y.iter_mut().zip(pass.transposed[l].chunks_exact(inputs)).zip(bias)
@@ -204,26 +141,17 @@ impl Graph {
                 y.iter_mut().for_each(|v| *v = if *v < 0.0 { 0.0 } else { *v });
             }
         }
-        if let Some((value, advantage)) = self.dueling {
-            let a = self.actions;
-            let rows_of = |l: usize| {
-                pass.outputs[l][..rows * self.layers[l].outputs].chunks_exact(self.layers[l].outputs)
-            };
-            let streams = rows_of(value).zip(rows_of(advantage));
-            for (q, (v, adv)) in pass.q[..rows * a].chunks_exact_mut(a).zip(streams) {
-                let mean = adv.iter().sum::<f32>() / a as f32;
-                for (q, adv) in q.iter_mut().zip(adv) {
-                    *q = v[0] + adv - mean;
-                }
-            }
+        if let Some((value, advantage)) = self.net.dueling {
+            self.net.combine_streams(&pass.outputs[value], &pass.outputs[advantage], rows, &mut pass.q);
         }
     }
 
     /// Q-values `[rows × actions]` of the last forward pass.
     fn q<'a>(&self, pass: &'a Pass, rows: usize) -> &'a [f32] {
-        match self.dueling {
-            Some(_) => &pass.q[..rows * self.actions],
-            None => &pass.outputs[self.layers.len() - 1][..rows * self.actions],
+        let actions = self.net.actions;
+        match self.net.dueling {
+            Some(_) => &pass.q[..rows * actions],
+            None => &pass.outputs[self.net.layers.len() - 1][..rows * actions],
         }
     }
 
@@ -232,11 +160,11 @@ impl Graph {
     /// enter the loss).
     #[inline(always)]
     fn seed_output_deltas(&self, actions: &[i64], slopes: &[f32], deltas: &mut [Vec<f32>]) {
-        let (a, n) = (self.actions, slopes.len());
+        let (a, n) = (self.net.actions, slopes.len());
         let taken = |i: usize| usize::try_from(actions[i]).expect("actions are indices");
-        match self.dueling {
+        match self.net.dueling {
             None => {
-                let out = &mut deltas[self.layers.len() - 1][..n * a];
+                let out = &mut deltas[self.net.layers.len() - 1][..n * a];
                 out.fill(0.0);
                 for (i, &slope) in slopes.iter().enumerate() {
                     out[i * a + taken(i)] = slope;
@@ -260,11 +188,11 @@ impl Graph {
     fn backward(&self, backward: Backward<'_>, rows: usize, gradient: &mut [f32]) {
         let Backward { parameters, input, pass, deltas, written, scratch } = backward;
         written.fill(false);
-        match self.dueling {
+        match self.net.dueling {
             Some((value, advantage)) => (written[value], written[advantage]) = (true, true),
-            None => written[self.layers.len() - 1] = true,
+            None => written[self.net.layers.len() - 1] = true,
         }
-        for (l, layer) in self.layers.iter().enumerate().rev() {
+        for (l, (layer, &shape)) in self.net.layers.iter().zip(&self.shapes).enumerate().rev() {
             debug_assert!(written[l], "layer {l} feeds the output");
             let (before, rest) = deltas.split_at_mut(l);
             let delta = &mut rest[0][..rows * layer.outputs];
@@ -274,14 +202,11 @@ impl Graph {
                     *d = if *y > 0.0 { *d } else { 0.0 };
                 }
             }
-            let x = match layer.source {
-                None => &input[..rows * layer.inputs],
-                Some(s) => &pass.outputs[s][..rows * layer.inputs],
-            };
+            let x = self.net.input_of(layer, input, &pass.outputs, rows);
             let (inputs, outputs) = (layer.inputs, layer.outputs);
             let (weight_gradient, rest) = gradient[layer.offset..].split_at_mut(inputs * outputs);
             let deltas_by_row = delta.chunks_exact(outputs);
-            match layer.shape {
+            match shape {
                 Shape::NarrowOutput { .. } => {
                     // Output-major sums over rows; a zero delta (the actions not taken) adds nothing.
                     let sums = &mut scratch[..inputs * outputs];
@@ -315,7 +240,7 @@ impl Graph {
             }
             let Some(s) = layer.source else { continue };
             let input_delta = &mut before[s][..rows * inputs];
-            if matches!(layer.shape, Shape::NarrowOutput { .. }) {
+            if matches!(shape, Shape::NarrowOutput { .. }) {
                 if !written[s] {
                     input_delta.fill(0.0);
                 }
@@ -388,16 +313,6 @@ impl pulp::WithSimd for Descend<'_> {
 #[inline(always)]
 fn axpy(y: &mut [f32], a: f32, x: &[f32]) {
     y.iter_mut().zip(x).for_each(|(y, x)| *y += a * x);
-}
-
-/// Writes the transpose of the row-major `rows × cols` matrix `from` into `to`.
-#[inline(always)]
-fn transpose(from: &[f32], rows: usize, cols: usize, to: &mut [f32]) {
-    for (i, row) in from[..rows * cols].chunks_exact(cols).enumerate() {
-        for (j, &v) in row.iter().enumerate() {
-            to[j * rows + i] = v;
-        }
-    }
 }
 
 /// What a backward pass reads, and the scratch it writes.
@@ -515,14 +430,14 @@ impl FusedTrainer {
         let graph = Graph::new(layout);
         Self {
             gradient: vec![0.0; online.len()],
-            input: vec![0.0; 2 * batch_size * graph.inputs],
+            input: vec![0.0; 2 * batch_size * graph.net.inputs],
             online_pass: graph.pass(2 * batch_size),
             target_pass: graph.pass(batch_size),
-            deltas: graph.layers.iter().map(|layer| vec![0.0; batch_size * layer.outputs]).collect(),
-            written: vec![false; graph.layers.len()],
+            deltas: graph.net.layers.iter().map(|layer| vec![0.0; batch_size * layer.outputs]).collect(),
+            written: vec![false; graph.net.layers.len()],
             scratch: vec![
                 0.0;
-                graph.layers.iter().map(|layer| layer.inputs * layer.outputs).max().unwrap_or(0)
+                graph.net.layers.iter().map(|layer| layer.inputs * layer.outputs).max().unwrap_or(0)
             ],
             evaluated: false,
             graph,
@@ -535,10 +450,10 @@ impl FusedTrainer {
 
 impl Trainer for FusedTrainer {
     fn evaluate(&mut self, batch: &SampledBatch, double: bool) -> Evaluation<'_> {
-        let (n, inputs) = (batch.len(), self.graph.inputs);
+        let (n, inputs) = (batch.len(), self.graph.net.inputs);
         let (current, next) = self.input.split_at_mut(n * inputs);
-        self.graph.scale(&batch.observations, current);
-        self.graph.scale(&batch.next_observations, &mut next[..n * inputs]);
+        self.graph.net.scale(&batch.observations, current);
+        self.graph.net.scale(&batch.next_observations, &mut next[..n * inputs]);
         // s and s' stacked: one pass gives Q(s) to train and DDQN's Q_online(s').
         let rows = if double { 2 * n } else { n };
         self.graph.forward(&self.online, &self.input, rows, &mut self.online_pass);
