@@ -16,5 +16,5 @@ pub mod experiment;
 mod pool;
 
 pub use bench::BenchOptions;
-pub use experiment::{Definition, ExperimentOptions, report, reproduce};
+pub use experiment::{ExperimentOptions, report, reproduce};
 pub use pool::{Failure, Job, run_jobs};
