@@ -27,7 +27,7 @@ struct Pending {
 #[derive(Clone, Debug)]
 pub struct Adder {
     n: usize,
-    /// γ^i for i in 0..=n.
+    /// γ^i for i in 0..n, the weights of a window's rewards.
     powers: Vec<f64>,
     observation_len: usize,
     pending: Vec<Pending>,
@@ -54,7 +54,7 @@ impl Adder {
     /// If `n` is 0 or above 255 (a transition's step count is a byte on the wire).
     pub fn new(copies: usize, observation_len: usize, n: usize, gamma: f64) -> Self {
         assert!((1..=usize::from(u8::MAX)).contains(&n), "n-step returns need 1 <= n <= 255, not {n}");
-        let powers = (0..=n).map(|i| gamma.powi(i32::try_from(i).expect("n <= 255"))).collect();
+        let powers = (0..n).map(|i| gamma.powi(i32::try_from(i).expect("n <= 255"))).collect();
         let start = Vec::with_capacity(observation_len);
         Self { n, powers, observation_len, pending: vec![Pending::default(); copies], start }
     }

@@ -202,6 +202,8 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
     let scratch =
         tempfile::Builder::new().prefix("launcher-bench-").tempdir().context("making a scratch directory")?;
     let plan = if args.scaling { scaling_stages() } else { system_stages() };
+    // Ctrl-C is then caught by the job pool, which stops the run under way.
+    runtime::signals::termination_requested();
     let mut stages = Vec::new();
     for (k, stage) in plan.into_iter().enumerate() {
         let flags = stage.args(args.quick);

@@ -4,7 +4,7 @@
 //! autodiff issues a few hundred tensor operations, each with its own allocation and
 //! dispatch. The tests check it against burn's autodiff, update for update.
 
-use kernels::{Layer, Matrix, NARROW, dot, multiply, transpose};
+use kernels::{Matrix, dot, multiply, transpose};
 use protocol::NetworkLayout;
 use serde::{Deserialize, Serialize};
 
@@ -56,10 +56,11 @@ impl Graph {
         let shapes = net
             .layers
             .iter()
-            .map(|&Layer { inputs, outputs, .. }| {
+            .map(|layer| {
+                let (inputs, outputs) = (layer.inputs, layer.outputs);
                 // Few outputs (actions): the backward pass row by row, skipping the zero
                 // slopes of the actions not taken.
-                if outputs <= NARROW {
+                if layer.narrow() {
                     Shape::NarrowOutput { gemm_forward: outputs >= GEMM_COLUMNS && inputs > NARROW_INPUTS }
                 } else if inputs <= NARROW_INPUTS {
                     Shape::NarrowInput
