@@ -16,6 +16,7 @@ use std::collections::HashMap;
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
+use iceoryx2::node::NodeWaitFailure;
 use iceoryx2::port::listener::{Listener, ListenerWaitError};
 use iceoryx2::port::notifier::Notifier;
 use iceoryx2::port::publisher::Publisher;
@@ -152,6 +153,8 @@ pub struct ShmLink {
     encoded: Vec<u8>,
     rejected: Rejected,
     connections_updated: Instant,
+    /// A termination request that a wait took (iceoryx2's node wait consumes it).
+    terminated: bool,
 }
 
 fn shm_error(what: &str) -> impl Fn(&dyn std::fmt::Debug) -> TransportError + '_ {
@@ -259,6 +262,7 @@ impl ShmLink {
             encoded: Vec::new(),
             rejected: Rejected::default(),
             connections_updated: Instant::now(),
+            terminated: false,
         })
     }
 
@@ -351,15 +355,20 @@ impl Link for ShmLink {
                     Err(e) => return Err(shm_error("waiting for an event")(&e)),
                 }
             }
-            // Only the end of a sleep is wanted here; a signal that cuts it short is
-            // seen by `termination_requested`.
-            None => drop(self.node.wait(timeout)),
+            // The node's wait takes a termination request it finds, before or after its
+            // sleep, so it is kept here for `termination_requested`; a signal that cuts
+            // the sleep short stays pending and is seen there too.
+            None => {
+                if let Err(NodeWaitFailure::TerminationRequest) = self.node.wait(timeout) {
+                    self.terminated = true;
+                }
+            }
         }
         Ok(())
     }
 
     fn termination_requested(&self) -> bool {
-        self.node.wait(Duration::ZERO).is_err()
+        self.terminated || self.node.wait(Duration::ZERO).is_err()
     }
 
     fn rejected(&self) -> &Rejected {
