@@ -28,7 +28,7 @@ struct EvalJson<'a> {
 }
 
 /// What acts in the evaluated episodes.
-enum Evaluated {
+pub enum Evaluated {
     Fixed(PolicyKind),
     Model { dir: PathBuf, q: Box<QFunction> },
 }
@@ -44,7 +44,23 @@ impl Evaluated {
 
 /// Runs `launcher eval`.
 pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
-    let (spec, evaluated) = match (&args.model, args.policy) {
+    let (spec, evaluated) = plan(args)?;
+    let threads = args.threads.map_or_else(default_threads, |t| t as usize);
+    let result = run_policy(&spec, &evaluated, args.episodes, args.seed, threads);
+    if args.json {
+        println!("{}", serde_json::to_string(&json(&spec, &evaluated, args.seed, &result))?);
+    } else {
+        print_table(&spec, &evaluated, args.seed, &result);
+    }
+    Ok(())
+}
+
+/// What `eval` evaluates, on which env: every check of its arguments, no episode yet.
+///
+/// # Errors
+/// Usage errors.
+pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
+    Ok(match (&args.model, args.policy) {
         (Some(dir), _) => {
             let run = RunDir::open(dir);
             let config = run.config().map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;
@@ -60,7 +76,8 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             }
             let spec = env_spec(id, &args.scenario)?;
             let layout = config.network_layout(&spec);
-            let q = runtime::load_model(&dir.join(RunDir::MODEL), &layout)?;
+            let q = runtime::load_model(&dir.join(RunDir::MODEL), &layout)
+                .map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;
             (spec, Evaluated::Model { dir: dir.clone(), q: Box::new(q) })
         }
         (None, Some(kind)) => {
@@ -75,15 +92,7 @@ pub fn run(args: &EvalArgs) -> anyhow::Result<()> {
             (spec, Evaluated::Fixed(kind))
         }
         (None, None) => unreachable!("clap requires --policy or --model"),
-    };
-    let threads = args.threads.map_or_else(default_threads, |t| t as usize);
-    let result = run_policy(&spec, &evaluated, args.episodes, args.seed, threads);
-    if args.json {
-        println!("{}", serde_json::to_string(&json(&spec, &evaluated, args.seed, &result))?);
-    } else {
-        print_table(&spec, &evaluated, args.seed, &result);
-    }
-    Ok(())
+    })
 }
 
 fn default_threads() -> usize {

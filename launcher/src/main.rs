@@ -9,6 +9,8 @@
 //! prints its own, and it is caught before any work starts; failures while working exit
 //! with 1.
 
+#[cfg(test)]
+mod bad_input;
 mod cli;
 mod eval;
 mod progress;

@@ -26,9 +26,24 @@ struct Line<'a> {
     truncated: bool,
 }
 
-/// Runs the rollout. Stops early, with a note on stderr, if the episode ends before the
-/// actions do.
+/// Runs the rollout onto stdout; a reader that went away early is no error.
 pub fn run(args: &RolloutArgs) -> anyhow::Result<()> {
+    let mut out = BufWriter::new(std::io::stdout().lock());
+    let written = write(args, &mut out).and_then(|()| out.flush().context("writing the rollout to stdout"));
+    match written {
+        Err(e) if e.downcast_ref::<std::io::Error>().is_some_and(|e| e.kind() == ErrorKind::BrokenPipe) => {
+            Ok(())
+        }
+        result => result,
+    }
+}
+
+/// Writes the rollout's lines to `out`. Stops early, with a note on stderr, if the
+/// episode ends before the actions do.
+///
+/// # Errors
+/// Usage errors before the first line; write errors.
+pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     let spec = env_spec(args.env.env, &args.env.scenario)?;
     let mut env = spec.build(args.seed);
     match (&mut env, args.start) {
@@ -57,18 +72,18 @@ pub fn run(args: &RolloutArgs) -> anyhow::Result<()> {
             ))
             .into());
         }
-        let mut q = runtime::load_model(&dir.join(RunDir::MODEL), &config.network_layout(&spec))?;
+        let mut q = runtime::load_model(&dir.join(RunDir::MODEL), &config.network_layout(&spec))
+            .map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;
         let started = args.start.is_some();
-        return to_stdout(|out| {
-            for episode in 0..args.episodes {
-                if episode > 0 || !started {
-                    env.reseed(args.seed + episode);
-                    env.reset();
-                }
-                write_episode(out, &mut env, Some(episode), |_, observation| Some(q.act(observation)))?;
+        for episode in 0..args.episodes {
+            if episode > 0 || !started {
+                env.reseed(args.seed.wrapping_add(episode));
+                env.reset();
             }
-            Ok(())
-        });
+            write_episode(out, &mut env, Some(episode), |_, observation| Some(q.act(observation)))
+                .context("writing the rollout")?;
+        }
+        return Ok(());
     }
     let actions = env.action_count();
     if let Some((index, &bad)) = args.actions.iter().enumerate().find(|&(_, &a)| a >= actions) {
@@ -79,27 +94,17 @@ pub fn run(args: &RolloutArgs) -> anyhow::Result<()> {
         ))
         .into());
     }
-    to_stdout(|out| {
-        let taken = write_episode(out, &mut env, None, |t, _| args.actions.get(t).copied())?;
-        if taken < args.actions.len() {
-            out.flush()?;
-            eprintln!(
-                "note: the episode ended at t={}; the {} remaining actions were not taken",
-                taken - 1,
-                args.actions.len() - taken
-            );
-        }
-        Ok(())
-    })
-}
-
-/// Runs `write` on a buffered stdout; a reader that went away early is no error.
-fn to_stdout(write: impl FnOnce(&mut dyn Write) -> std::io::Result<()>) -> anyhow::Result<()> {
-    let mut out = BufWriter::new(std::io::stdout().lock());
-    match write(&mut out).and_then(|()| out.flush()) {
-        Err(e) if e.kind() == ErrorKind::BrokenPipe => Ok(()),
-        result => result.context("writing the rollout to stdout"),
+    let taken = write_episode(out, &mut env, None, |t, _| args.actions.get(t).copied())
+        .and_then(|taken| out.flush().map(|()| taken))
+        .context("writing the rollout")?;
+    if taken < args.actions.len() {
+        eprintln!(
+            "note: the episode ended at t={}; the {} remaining actions were not taken",
+            taken - 1,
+            args.actions.len() - taken
+        );
     }
+    Ok(())
 }
 
 /// Steps `env` with the actions `choose` gives for (step, observation) until it gives

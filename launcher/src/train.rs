@@ -1,35 +1,55 @@
 //! The main job: resolve the config from the flags, create (or reopen) the run
 //! directory, and train in one thread or under the supervisor of processes.
 
+use envs::EnvSpec;
 use runtime::{RunDir, Start, TrainConfig, UsageError};
 
 use crate::cli::RunArgs;
 use crate::progress::Progress;
 
-/// Runs the main job: resolve the config, create the run directory, train, report.
+/// A run ready to train: its config, checked, and its directory, locked.
+pub struct Prepared {
+    config: TrainConfig,
+    spec: EnvSpec,
+    run: RunDir,
+    start: Start,
+}
+
+/// Resolves the config and creates (or reopens) the run directory. Nothing is written
+/// before every check passed: a refused `--resume` leaves its run as it was, a refused
+/// new run leaves no directory.
 ///
 /// # Errors
-/// Usage errors before any work; training and file errors after.
-pub fn run(args: &RunArgs) -> anyhow::Result<()> {
-    let (config, spec, run, start) = match &args.resume {
+/// Usage errors.
+pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
+    Ok(match &args.resume {
         Some(path) => {
-            let run = RunDir::open(path);
             let usage = |e: String| UsageError(format!("--resume {}: {e}", path.display()));
-            let mut config = run.resumable().map_err(|e| usage(format!("{e:#}")))?;
-            let spec = config.validate().map_err(|e| usage(e.to_string()))?;
+            let (run, mut config) = RunDir::resume(path).map_err(|e| usage(format!("{e:#}")))?;
             if let Some(episodes) = args.episodes {
                 config.episodes = episodes;
+            }
+            let spec = config.validate().map_err(|e| usage(e.to_string()))?;
+            if args.episodes.is_some() {
                 run.write_config(&config)?;
             }
-            (config, spec, run, Start::Resume)
+            Prepared { config, spec, run, start: Start::Resume }
         }
         None => {
             let (config, spec) = TrainConfig::resolve(args.config.as_deref(), args.overlay()?)?;
             let path = args.run_dir.clone().unwrap_or_else(|| runtime::default_run_dir(&config));
             let run = RunDir::create(&path, &config)?;
-            (config, spec, run, Start::Fresh)
+            Prepared { config, spec, run, start: Start::Fresh }
         }
-    };
+    })
+}
+
+/// Runs the main job: prepare it, train, report.
+///
+/// # Errors
+/// Usage errors before any work; training and file errors after.
+pub fn run(args: &RunArgs) -> anyhow::Result<()> {
+    let Prepared { config, spec, run, start } = prepare(args)?;
     let mode = if args.single_process {
         "in this process".to_owned()
     } else {

@@ -232,6 +232,14 @@ fn bad_training_input_fails_before_a_run_directory_exists() {
     assert!(launcher(&[&quick[..], &["--quiet", "--run-dir", &no_checkpoint]].concat()).status.success());
     std::fs::remove_file(Path::new(&no_checkpoint).join("summary.json")).unwrap();
 
+    // A directory of other things, and a symbolic link to it: never written into.
+    let not_empty = dir.path().join("not-empty");
+    std::fs::create_dir(&not_empty).unwrap();
+    std::fs::write(not_empty.join("notes.txt"), "mine").unwrap();
+    let link = dir.path().join("link");
+    std::os::unix::fs::symlink(&not_empty, &link).unwrap();
+    let (not_empty, link) = (not_empty.to_str().unwrap().to_owned(), link.to_str().unwrap().to_owned());
+
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["--env", "cartpole"], "cartpole"),
         (vec!["--env", "mountaincar-v1", "--scenario", "hot"], "unknown scenario 'hot'"),
@@ -239,20 +247,21 @@ fn bad_training_input_fails_before_a_run_directory_exists() {
         (vec!["--loss", "l1"], "[possible values: mse, huber]"),
         (vec!["--actors", "0"], "0 is not in 1..=1024"),
         (vec!["--episodes", "0"], "0 is not in 1.."),
-        (vec!["--lr", "-1"], "learning_rate must be finite and > 0; the config has -1"),
-        (vec!["--lr", "inf"], "learning_rate must be finite and > 0"),
+        (vec!["--lr", "-1"], "learning_rate must be in (0, 1]; the config has -1"),
+        (vec!["--lr", "inf"], "learning_rate must be in (0, 1]"),
         (vec!["--gamma", "1.5"], "gamma must be in [0, 1]"),
-        (vec!["--batch-size", "0"], "batch_size must be at least 1"),
+        (vec!["--batch-size", "0"], "batch_size must be in 1..=65536"),
         (vec!["--batch-size", "600", "--memory-size", "500"], "batch_size must be at most memory_size"),
-        (vec!["--memory-size", "0"], "memory_size must be at least 1"),
+        (vec!["--memory-size", "0"], "memory_size must be in 1..=1073741824"),
         (vec!["--target-update", "0"], "target_update must be at least 1"),
         (vec!["--eps-min", "2"], "eps_min must be in [0, eps_start]"),
-        (vec!["--per-tau", "-1"], "per_tau must be finite and >= 0"),
+        (vec!["--per-tau", "-1"], "per_tau must be in [0, 10]"),
         (vec!["--per-beta", "2"], "per_beta must be in [0, 1]"),
-        (vec!["--hidden", "0"], "hidden must be widths of at least 1"),
-        (vec!["--replay-ratio", "-1"], "replay_ratio must be finite and >= 0"),
+        (vec!["--hidden", "0"], "hidden must be widths in 1..=65536"),
+        (vec!["--hidden", "65536,65536,65536"], "the run needs about "),
+        (vec!["--replay-ratio", "-1"], "replay_ratio must be in [0, 1000]"),
         (vec!["--sync-every", "0"], "sync_every must be at least 1"),
-        (vec!["--envs-per-actor", "0"], "envs_per_actor must be at least 1"),
+        (vec!["--envs-per-actor", "0"], "envs_per_actor must be in 1..=1024"),
         (vec!["--validation-interval", "0"], "validation_interval must be at least 1"),
         (vec!["--env", "mountaincar-v1", "--preset", "tempreg-final"], "does not fit"),
         (vec!["--config", "/nonexistent/config.toml"], "cannot read it"),
@@ -261,6 +270,8 @@ fn bad_training_input_fails_before_a_run_directory_exists() {
         (vec!["--config", &wrong_type], "batch_size"),
         (vec!["--config", &bad_value], "gamma must be in [0, 1]; the config has 1.5"),
         (vec!["--run-dir", &under_a_file], "cannot create it"),
+        (vec!["--run-dir", &not_empty], "it is not empty (1 entries, such as notes.txt) and holds no run"),
+        (vec!["--run-dir", &link], "it is a symbolic link"),
         (vec!["--resume", "/nonexistent/run"], "--resume /nonexistent/run"),
         (vec!["--resume", &unfinished], "missing field"),
         (vec!["--resume", &no_checkpoint], "the run has no checkpoint.bin yet"),
@@ -281,6 +292,8 @@ fn bad_training_input_fails_before_a_run_directory_exists() {
         assert!(stderr.contains(expected), "{args:?}: expected '{expected}' in {stderr}");
         assert!(!run.exists(), "{args:?} created its run directory");
     }
+    let entries = std::fs::read_dir(&not_empty).unwrap().map(|e| e.unwrap().file_name()).collect::<Vec<_>>();
+    assert_eq!(entries, ["notes.txt"], "nothing was written into a directory that is not a run");
 }
 
 #[test]
@@ -317,4 +330,103 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
         assert!(stderr.contains(expected), "{args:?}: expected '{expected}' in {stderr}");
         assert!(output.stdout.is_empty(), "{args:?} printed before failing");
     }
+}
+
+/// A run with a checkpoint that has not finished (its summary and model removed).
+fn checkpointed_run(path: &Path) {
+    let path = path.to_str().unwrap();
+    let quick = ["--env", "mountaincar-v1", "--episodes", "4", "--validation-interval", "2"];
+    let args =
+        [&quick[..], &["--validation-episodes", "1", "--single-process", "--quiet", "--run-dir", path]];
+    assert!(launcher(&args.concat()).status.success());
+    std::fs::remove_file(Path::new(path).join("summary.json")).unwrap();
+    std::fs::remove_file(Path::new(path).join("model.bin")).unwrap();
+}
+
+#[test]
+fn a_resume_of_another_config_is_refused_naming_it_and_changes_nothing() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    checkpointed_run(&run);
+    let config = run.join("config.toml");
+    let edited = std::fs::read_to_string(&config).unwrap().replace("seed = 0", "seed = 5");
+    std::fs::write(&config, &edited).unwrap();
+    let before: Vec<_> = ["config.toml", "checkpoint.bin", "validation.csv"]
+        .map(|name| std::fs::read(run.join(name)).unwrap())
+        .into();
+    let output = launcher(&["--resume", run.to_str().unwrap(), "--episodes", "9", "--quiet"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("was made with another config than config.toml: seed: 0 there, 5 now"),
+        "{stderr}"
+    );
+    let after: Vec<_> = ["config.toml", "checkpoint.bin", "validation.csv"]
+        .map(|name| std::fs::read(run.join(name)).unwrap())
+        .into();
+    assert!(before == after, "a refused --resume wrote into its run");
+}
+
+#[test]
+fn one_launcher_at_a_time_trains_in_a_run_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    checkpointed_run(&run);
+    let empty = dir.path().join("empty");
+    std::fs::create_dir(&empty).unwrap();
+    // This test holds the locks a launcher would hold while it trains.
+    let held: Vec<_> = [&run, &empty]
+        .map(|path| {
+            let lock = std::fs::File::create(path.join(".lock")).unwrap();
+            lock.try_lock().unwrap();
+            lock
+        })
+        .into();
+    let config_before = std::fs::read(run.join("config.toml")).unwrap();
+    for args in [
+        vec!["--resume", run.to_str().unwrap(), "--episodes", "9", "--quiet"],
+        vec!["--run-dir", empty.to_str().unwrap(), "--env", "mountaincar-v1", "--quiet"],
+    ] {
+        let output = launcher(&args);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains("another launcher is using this run"), "{args:?}: {stderr}");
+    }
+    assert_eq!(std::fs::read(run.join("config.toml")).unwrap(), config_before);
+    assert!(!empty.join("config.toml").exists());
+    drop(held);
+    let output =
+        launcher(&["--resume", run.to_str().unwrap(), "--episodes", "6", "--single-process", "--quiet"]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+}
+
+#[test]
+fn sigterm_ends_a_single_process_run_with_a_checkpoint_to_resume() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let args = ["--single-process", "--quiet", "--env", "mountaincar-v1", "--episodes", "100000"];
+    let mut child = Command::new(env!("CARGO_BIN_EXE_launcher"))
+        .args(args)
+        .args(["--validation-interval", "2", "--validation-episodes", "1", "--run-dir"])
+        .arg(&run)
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    let limit = std::time::Instant::now() + std::time::Duration::from_secs(120);
+    while !run.join("checkpoint.bin").exists() {
+        assert!(std::time::Instant::now() < limit, "no checkpoint within the limit");
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    assert!(Command::new("kill").args(["-TERM", &child.id().to_string()]).status().unwrap().success());
+    while child.try_wait().unwrap().is_none() {
+        if std::time::Instant::now() > limit {
+            child.kill().unwrap();
+            panic!("SIGTERM did not end the run");
+        }
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(1), "{stderr}");
+    assert!(stderr.contains("interrupted at episode") && stderr.contains("launcher --resume"), "{stderr}");
 }

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use actor::{Exploration, LinearSchedule};
 use envs::{Env, EnvId, EnvSpec, Family};
-use learner::{Algorithm, Backend, LearnerConfig, Loss, Network};
+use learner::{Algorithm, Backend, LearnerConfig, Loss, Network, ReplayKind};
 use protocol::NetworkLayout;
 use serde::{Deserialize, Serialize};
 
@@ -244,26 +244,30 @@ impl TrainConfig {
             return Err(UsageError(format!("preset {:?} does not fit {}", self.preset, self.env)));
         }
         let l = &self.learner;
-        let checks: [(bool, &str, &str); 19] = [
-            (self.episodes >= 1, "episodes", "at least 1"),
-            (self.actors >= 1, "actors", "at least 1"),
-            (self.envs_per_actor >= 1, "envs_per_actor", "at least 1"),
+        let bounded = |value: u64, max: u64| (1..=max).contains(&value);
+        let checks: [(bool, &str, &str); 22] = [
+            (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
+            (bounded(self.actors.into(), MAX_ACTORS), "actors", "in 1..=1024"),
+            (bounded(self.envs_per_actor as u64, MAX_ENVS_PER_ACTOR), "envs_per_actor", "in 1..=1024"),
             ((0.0..=1.0).contains(&self.eps_start), "eps_start", "in [0, 1]"),
             ((0.0..=self.eps_start).contains(&self.eps_min), "eps_min", "in [0, eps_start]"),
             ((1..=255).contains(&self.n_step), "n_step", "in 1..=255"),
-            (self.replay_ratio.is_finite() && self.replay_ratio >= 0.0, "replay_ratio", "finite and >= 0"),
+            ((0.0..=MAX_REPLAY_RATIO).contains(&self.replay_ratio), "replay_ratio", "in [0, 1000]"),
             (self.sync_every >= 1, "sync_every", "at least 1"),
             (self.validation_interval >= 1, "validation_interval", "at least 1"),
-            (l.learning_rate.is_finite() && l.learning_rate > 0.0, "learning_rate", "finite and > 0"),
+            (self.validation_episodes <= MAX_VALIDATION_EPISODES, "validation_episodes", "at most 1000000"),
+            (l.learning_rate > 0.0 && l.learning_rate <= 1.0, "learning_rate", "in (0, 1]"),
             ((0.0..=1.0).contains(&l.gamma), "gamma", "in [0, 1]"),
-            (l.batch_size >= 1, "batch_size", "at least 1"),
-            (l.memory_size >= 1, "memory_size", "at least 1"),
+            (bounded(l.batch_size as u64, MAX_BATCH), "batch_size", "in 1..=65536"),
+            (bounded(l.memory_size as u64, MAX_MEMORY), "memory_size", "in 1..=1073741824"),
             (l.batch_size <= l.memory_size, "batch_size", "at most memory_size"),
             (l.target_update >= 1, "target_update", "at least 1"),
-            (l.per_tau.is_finite() && l.per_tau >= 0.0, "per_tau", "finite and >= 0"),
+            ((0.0..=MAX_PER_TAU).contains(&l.per_tau), "per_tau", "in [0, 10]"),
             ((0.0..=1.0).contains(&l.per_beta), "per_beta", "in [0, 1]"),
             (!l.hidden.is_empty(), "hidden", "at least one layer"),
-            (l.hidden.iter().all(|&h| h >= 1), "hidden", "widths of at least 1"),
+            (l.hidden.len() <= MAX_LAYERS, "hidden", "at most 16 layers"),
+            (l.hidden.iter().all(|&h| bounded(h as u64, MAX_WIDTH)), "hidden", "widths in 1..=65536"),
+            (self.eps_decay_steps <= MAX_STEPS, "eps_decay_steps", "at most 2^53"),
         ];
         for (ok, field, range) in checks {
             if !ok {
@@ -273,7 +277,44 @@ impl TrainConfig {
                 )));
             }
         }
+        let needed = self.memory_estimate(&spec);
+        if let Some(available) = available_memory()
+            && needed.total() > available
+        {
+            return Err(UsageError(format!(
+                "the run needs about {} of memory ({}), this machine has {} available; lower \
+                 memory_size, hidden, envs_per_actor or actors",
+                gib(needed.total()),
+                needed,
+                gib(available)
+            )));
+        }
         Ok(spec)
+    }
+
+    /// What the run's processes will hold at their largest, estimated from above: the
+    /// replay memory (kept and, while a checkpoint is written, copied three times over:
+    /// the learner's state, its encoding and the sealed file), the learner's networks
+    /// (online, target, Adam's two moments, gradients, and the backend's copies) with a
+    /// batch's activations, and each actor's Q-function and env copies.
+    pub fn memory_estimate(&self, spec: &EnvSpec) -> MemoryEstimate {
+        let layout = self.network_layout(spec);
+        let l = &self.learner;
+        let inputs = layout.inputs as f64;
+        let per_transition =
+            8.0 * inputs + 17.0 + if l.replay == ReplayKind::Prioritized { 32.0 } else { 0.0 };
+        let parameters =
+            layout.linear_layers().iter().map(|&(i, o)| (i as f64 + 1.0) * o as f64).sum::<f64>();
+        let widest =
+            layout.hidden.iter().chain([&layout.inputs, &layout.actions]).max().copied().unwrap_or(1);
+        let activations = l.batch_size as f64 * widest as f64 * (layout.hidden.len() + 2) as f64 * 4.0 * 8.0;
+        let envs = f64::from(self.actors) * self.envs_per_actor as f64;
+        MemoryEstimate {
+            replay: 4.0 * per_transition * l.memory_size as f64,
+            learner: 4.0 * 12.0 * parameters + activations,
+            actors: f64::from(self.actors) * 4.0 * 3.0 * parameters
+                + envs * ENV_COPY_BYTES * self.n_step as f64,
+        }
     }
 
     fn value_of(&self, field: &str) -> String {
@@ -283,6 +324,68 @@ impl TrainConfig {
             .or_else(|| table.get("learner").and_then(|l| l.get(field)))
             .map_or_else(|| "?".to_owned(), ToString::to_string)
     }
+}
+
+// Upper bounds on sizes, checked before any work: far above any run the dissertation's
+// tasks need, low enough that no count overflows and no allocation size is absurd; the
+// memory estimate then refuses what this machine cannot hold (docs/choices.md).
+const MAX_EPISODES: u64 = 1_000_000_000;
+const MAX_ACTORS: u64 = 1024;
+const MAX_ENVS_PER_ACTOR: u64 = 1024;
+const MAX_REPLAY_RATIO: f64 = 1000.0;
+const MAX_VALIDATION_EPISODES: u64 = 1_000_000;
+const MAX_BATCH: u64 = 65_536;
+const MAX_MEMORY: u64 = 1 << 30;
+const MAX_PER_TAU: f64 = 10.0;
+const MAX_LAYERS: usize = 16;
+const MAX_WIDTH: u64 = 65_536;
+/// Counts of env steps stay exact in an f64.
+const MAX_STEPS: u64 = 1 << 53;
+/// An env copy with its adder's buffer of one step, from above (an observation of a few
+/// values, its RNG, the pending transition).
+const ENV_COPY_BYTES: f64 = 1024.0;
+
+/// Bytes a run will hold at its largest, by what holds them ([`TrainConfig::memory_estimate`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MemoryEstimate {
+    /// The replay memory with its copies while a checkpoint is written.
+    pub replay: f64,
+    /// The learner's networks, optimiser state and activations.
+    pub learner: f64,
+    /// Every actor's Q-function and env copies.
+    pub actors: f64,
+}
+
+impl MemoryEstimate {
+    /// Bytes in all.
+    pub fn total(&self) -> f64 {
+        self.replay + self.learner + self.actors
+    }
+}
+
+impl std::fmt::Display for MemoryEstimate {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "replay memory {}, learner {}, actors {}",
+            gib(self.replay),
+            gib(self.learner),
+            gib(self.actors)
+        )
+    }
+}
+
+fn gib(bytes: f64) -> String {
+    format!("{:.2} GiB", bytes / f64::from(1u32 << 30))
+}
+
+/// The memory the kernel says new work can have without swapping (`MemAvailable` of
+/// `/proc/meminfo`), or none where there is no such file.
+fn available_memory() -> Option<f64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = text.lines().find(|line| line.starts_with("MemAvailable:"))?;
+    let kib: f64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024.0)
 }
 
 /// The n-step of configs written before n-step returns existed.
@@ -336,7 +439,7 @@ fn merge_tables(base: &mut toml::Table, overlay: toml::Table) {
 
 #[cfg(test)]
 pub(crate) mod tests {
-    use learner::{ReplayKind, TargetRule};
+    use learner::TargetRule;
 
     use super::*;
 
@@ -463,13 +566,48 @@ pub(crate) mod tests {
     }
 
     #[test]
+    fn sizes_have_upper_bounds_and_a_run_this_machine_cannot_hold_is_refused() {
+        let base = TrainConfig::preset(Preset::TempregFinal, EnvId::TempRegV41);
+        let refusal = |change: &dyn Fn(&mut TrainConfig)| {
+            let mut c = base.clone();
+            change(&mut c);
+            c.validate().unwrap_err().0
+        };
+        assert!(
+            refusal(&|c| c.learner.memory_size = 1 << 31).contains("memory_size must be in 1..=1073741824")
+        );
+        assert!(
+            refusal(&|c| c.learner.hidden = vec![1 << 17]).contains("hidden must be widths in 1..=65536")
+        );
+        assert!(refusal(&|c| c.replay_ratio = 1e308).contains("replay_ratio must be in [0, 1000]"));
+        assert!(refusal(&|c| c.envs_per_actor = 1 << 40).contains("envs_per_actor must be in 1..=1024"));
+        assert!(refusal(&|c| c.learner.learning_rate = f64::NAN).contains("learning_rate"));
+        // Within every bound, but terabytes of weights: refused naming both amounts.
+        let huge = refusal(&|c| c.learner.hidden = vec![65_536; 16]);
+        assert!(huge.starts_with("the run needs about ") && huge.contains(" available"), "{huge}");
+        // Every preset fits in a small part of a laptop.
+        for preset in Preset::ALL {
+            let env =
+                if preset.family() == Family::MountainCar { EnvId::MountainCarV1 } else { EnvId::TempRegV41 };
+            let config = TrainConfig::preset(preset, env);
+            let estimate = config.memory_estimate(&config.validate().unwrap());
+            assert!(estimate.total() < 256e6, "{preset:?}: {estimate}");
+        }
+        let mut bigger = base.clone();
+        bigger.learner.memory_size *= 2;
+        let spec = base.validate().unwrap();
+        assert!(bigger.memory_estimate(&spec).replay > 1.99 * base.memory_estimate(&spec).replay);
+        assert!(available_memory().is_some(), "this project runs where /proc/meminfo says what is free");
+    }
+
+    #[test]
     fn invalid_values_name_their_field() {
         let base = TrainConfig::preset(Preset::MountaincarFinal, EnvId::MountainCarV1);
         let mut c = base.clone();
         c.learner.learning_rate = -1.0;
-        assert!(c.validate().unwrap_err().0.contains("learning_rate must be finite and > 0"));
+        assert!(c.validate().unwrap_err().0.contains("learning_rate must be in (0, 1]"));
         let mut c = base.clone();
-        c.learner.batch_size = c.learner.memory_size + 1;
+        c.learner.memory_size = c.learner.batch_size - 1;
         assert!(c.validate().unwrap_err().0.contains("batch_size must be at most memory_size"));
         let mut c = base.clone();
         c.scenario = "hot".into();

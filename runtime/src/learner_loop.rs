@@ -16,7 +16,7 @@ use serde::{Deserialize, Serialize};
 use transport::{Link, Rejected};
 
 use crate::config::TrainConfig;
-use crate::run_dir::{RunDir, Sealed, read_sealed};
+use crate::run_dir::{RunDir, Sealed, check_made_with, read_sealed};
 
 /// Seed streams of the run's components, apart from the actors' (0, 1, ...).
 const LEARNER_STREAM: u64 = 1 << 62;
@@ -112,6 +112,9 @@ pub struct RunSummary {
 /// the episodes that were under way are lost.
 #[derive(Serialize, Deserialize)]
 struct Checkpoint {
+    /// The TOML of the config it was made with: first, so `--resume` compares it with the
+    /// run's `config.toml` before anything else is read (run_dir.rs's `check_made_with`).
+    config: String,
     learner: LearnerState,
     progress: LoopState,
 }
@@ -229,9 +232,10 @@ impl LearnerLoop {
             }
             Start::Resume => {
                 let path = run.path().join(RunDir::CHECKPOINT);
-                let Checkpoint { learner, progress } =
-                    postcard::from_bytes(&read_sealed(&path, Sealed::Checkpoint)?)
-                        .with_context(|| format!("{} does not hold a learner's state", path.display()))?;
+                let payload = read_sealed(&path, Sealed::Checkpoint)?;
+                check_made_with(&path, &payload, config)?;
+                let Checkpoint { learner, progress, .. } = postcard::from_bytes(&payload)
+                    .with_context(|| format!("{} does not hold a learner's state", path.display()))?;
                 let misfit = |e: &dyn std::fmt::Display| {
                     anyhow::anyhow!("{} does not fit the run's config: {e}", path.display())
                 };
@@ -586,6 +590,7 @@ impl LearnerLoop {
 
     fn save_checkpoint(&self) -> anyhow::Result<()> {
         let checkpoint = Checkpoint {
+            config: toml::to_string(&self.config).context("serialising the config")?,
             learner: self.learner.state()?,
             progress: LoopState {
                 weights_version: self.version,
@@ -766,12 +771,24 @@ mod tests {
         let mut learner =
             LearnerLoop::new(&spec, &config, &run, ValidationMode::Inline, Start::Fresh).unwrap();
         learner.checkpoint().unwrap();
-        let mut wider = config.clone();
-        wider.learner.hidden = vec![5];
-        assert!(resume(&wider).contains("does not fit the run's config"), "{}", resume(&wider));
-        let mut more_actors = small_config(2);
-        more_actors.learner = config.learner.clone();
-        assert!(resume(&more_actors).contains("it is of 1 actors, the config has 2"));
+        // Every key but the episode budget must be the checkpoint's, each difference named.
+        let mut other = config.clone();
+        other.learner.hidden = vec![5];
+        other.learner.learning_rate = 0.25;
+        other.seed = 7;
+        other.actors = 2;
+        let refusal = resume(&other);
+        for difference in [
+            "learner.hidden: [4] there, [5] now",
+            "learner.learning_rate: 0.0005 there, 0.25 now",
+            "seed: 0 there, 7 now",
+            "actors: 1 there, 2 now",
+        ] {
+            assert!(refusal.contains(difference), "{difference}: {refusal}");
+        }
+        assert!(refusal.contains("only --episodes may change"), "{refusal}");
+        let longer = TrainConfig { episodes: config.episodes + 10, ..config.clone() };
+        LearnerLoop::new(&spec, &longer, &run, ValidationMode::Inline, Start::Resume).unwrap();
         let path = run.path().join(RunDir::CHECKPOINT);
         let mut bytes = std::fs::read(&path).unwrap();
         let last = bytes.len() - 1;

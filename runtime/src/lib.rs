@@ -27,7 +27,7 @@ pub mod signals;
 mod single_process;
 mod supervisor;
 
-pub use config::{Preset, TrainConfig, merge};
+pub use config::{MemoryEstimate, Preset, TrainConfig, merge};
 pub use learner_loop::{ActorStatsSummary, ActorSummary, RunSummary, Start, ValidationRow};
 pub use observer::Observer;
 pub use processes::{ACTOR_PROCESS, LEARNER_PROCESS, ProcessArgs, actor_process, learner_process};

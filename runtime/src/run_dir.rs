@@ -10,6 +10,7 @@ use std::fs::{self, File, OpenOptions};
 use std::io::Write;
 use std::os::unix::fs::{DirBuilderExt, OpenOptionsExt};
 use std::path::{Path, PathBuf};
+use std::sync::Arc;
 
 use actor::QFunction;
 use anyhow::{Context, bail};
@@ -20,10 +21,13 @@ use serde::Serialize;
 use crate::UsageError;
 use crate::config::{TrainConfig, merge};
 
-/// A run's directory on disk.
+/// A run's directory on disk. One made by [`RunDir::create`] or [`RunDir::resume`] holds
+/// the run's lock (an exclusive `flock` on its `.lock` file) until its last clone is
+/// dropped, so no second launcher trains in it meanwhile.
 #[derive(Clone, Debug)]
 pub struct RunDir {
     path: PathBuf,
+    _lock: Option<Arc<File>>,
 }
 
 impl RunDir {
@@ -37,28 +41,51 @@ impl RunDir {
     pub const SUMMARY: &'static str = "summary.json";
     /// Name of the validation log.
     pub const VALIDATION: &'static str = "validation.csv";
+    /// Name of the file whose `flock` says a launcher is using the run.
+    pub const LOCK: &'static str = ".lock";
 
-    /// Creates the directory (which must not hold an earlier run) and writes the config
-    /// into it, so an unwritable place fails before training starts.
+    /// Creates the directory and writes the config into it, so an unwritable place fails
+    /// before training starts; holds the run's lock from before the first write.
     ///
     /// # Errors
-    /// A usage error if the directory holds a run already or cannot be written.
+    /// A usage error if the path is a symbolic link or not a directory, if the directory
+    /// holds a run already or anything else (it may exist if empty), if another launcher
+    /// holds it, or if it cannot be written.
     pub fn create(path: &Path, config: &TrainConfig) -> anyhow::Result<Self> {
         let refuse = |problem: String| UsageError(format!("--run-dir {}: {problem}", path.display()));
-        if path.join(Self::CONFIG).exists() {
-            Err(refuse("it holds a run already; choose another --run-dir, or --resume it".to_owned()))?;
-        }
-        if !path.exists() {
+        match fs::symlink_metadata(path) {
+            Ok(meta) if meta.file_type().is_symlink() => {
+                let target = fs::read_link(path).map_or_else(|_| "?".into(), |t| t.display().to_string());
+                Err(refuse(format!("it is a symbolic link (to {target}); name a directory of its own")))?;
+            }
+            Ok(meta) if !meta.is_dir() => Err(refuse("it is not a directory".to_owned()))?,
+            Ok(_) => check_holds_nothing(path).map_err(refuse)?,
             // Created private, so there is no moment when others may look in.
-            fs::DirBuilder::new()
+            Err(_) => fs::DirBuilder::new()
                 .recursive(true)
                 .mode(0o700)
                 .create(path)
-                .map_err(|e| refuse(format!("cannot create it: {e}")))?;
+                .map_err(|e| refuse(format!("cannot create it: {e}")))?,
         }
-        let run = Self { path: path.to_owned() };
+        let lock = lock(path).map_err(refuse)?;
+        // Checked again under the lock: a launcher that raced this one may have begun.
+        check_holds_nothing(path).map_err(refuse)?;
+        let run = Self { path: path.to_owned(), _lock: Some(Arc::new(lock)) };
         run.write_config(config).map_err(|e| refuse(format!("cannot write into it: {e:#}")))?;
         Ok(run)
+    }
+
+    /// The run in `path` to go on with, locked, and its config: one with a checkpoint
+    /// that has not finished, made with the config its `config.toml` says.
+    ///
+    /// # Errors
+    /// If another launcher holds it, it holds no run, a finished one, none with a
+    /// checkpoint, or a checkpoint of another config (naming each difference).
+    pub fn resume(path: &Path) -> anyhow::Result<(Self, TrainConfig)> {
+        let lock = lock(path).map_err(anyhow::Error::msg)?;
+        let run = Self { path: path.to_owned(), _lock: Some(Arc::new(lock)) };
+        let config = run.resumable()?;
+        Ok((run, config))
     }
 
     /// Writes `config` as the run's effective config.
@@ -70,24 +97,23 @@ impl RunDir {
         self.write(Self::CONFIG, text.as_bytes())
     }
 
-    /// An existing run directory.
+    /// An existing run directory, not locked: for reading a run, or for a process of a
+    /// run whose launcher holds the lock.
     pub fn open(path: &Path) -> Self {
-        Self { path: path.to_owned() }
+        Self { path: path.to_owned(), _lock: None }
     }
 
-    /// The config of a run that can be resumed: one with a checkpoint that has not
-    /// finished.
-    ///
-    /// # Errors
-    /// If the directory holds no run, a finished one, or none with a checkpoint.
-    pub fn resumable(&self) -> anyhow::Result<TrainConfig> {
+    fn resumable(&self) -> anyhow::Result<TrainConfig> {
         let config = self.config()?;
         if self.path.join(Self::SUMMARY).exists() && self.path.join(Self::MODEL).exists() {
             bail!("the run finished (it has {} and {}); nothing to resume", Self::MODEL, Self::SUMMARY);
         }
-        if !self.path.join(Self::CHECKPOINT).exists() {
+        let checkpoint = self.path.join(Self::CHECKPOINT);
+        if !checkpoint.exists() {
             bail!("the run has no {} yet (one is written at each validation)", Self::CHECKPOINT);
         }
+        let payload = read_sealed(&checkpoint, Sealed::Checkpoint)?;
+        check_made_with(&checkpoint, &payload, &config)?;
         Ok(config)
     }
 
@@ -103,13 +129,7 @@ impl RunDir {
     pub fn config(&self) -> anyhow::Result<TrainConfig> {
         let path = self.path.join(Self::CONFIG);
         let text = fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
-        let parsing = || format!("parsing {}", path.display());
-        let saved = toml::from_str(&text).with_context(parsing)?;
-        // Merged into nothing, so a config written before the learner's axes, naming its
-        // `learner.algorithm` instead, reads as the axes it meant; every key must be there.
-        let mut table = toml::Table::new();
-        merge(&mut table, saved).map_err(|e| anyhow::anyhow!("{}: {e}", parsing()))?;
-        table.try_into().with_context(parsing)
+        parse_config(&text).with_context(|| format!("parsing {}", path.display()))
     }
 
     /// A CSV writer appending to `validation.csv`, which holds exactly the `earlier`
@@ -185,13 +205,115 @@ impl RunDir {
             .with_context(|| format!("writing {}", temporary.display()))
             .and_then(|()| {
                 fs::rename(&temporary, &target).with_context(|| format!("renaming into {}", target.display()))
-            });
+            })
+            // The rename is durable once the directory is: until then a power cut may
+            // leave the old file (never a mix of both).
+            .and_then(|()| sync_directory(&self.path));
         if written.is_err() {
             // The old file stays whole; the partial one would only take space.
             drop(fs::remove_file(&temporary));
         }
         written
     }
+}
+
+/// A config as `config.toml` and checkpoints hold it. Merged into nothing, so a config
+/// written before the learner's axes, naming its `learner.algorithm` instead, reads as
+/// the axes it meant; every key must be there.
+pub(crate) fn parse_config(text: &str) -> anyhow::Result<TrainConfig> {
+    let saved = toml::from_str(text)?;
+    let mut table = toml::Table::new();
+    merge(&mut table, saved).map_err(anyhow::Error::msg)?;
+    Ok(table.try_into()?)
+}
+
+/// Checks that the checkpoint `payload` (of the file at `path`) was made with `config`,
+/// all but the episode budget, which `--resume --episodes` may change.
+///
+/// # Errors
+/// Naming each key whose value differs, with both values.
+pub(crate) fn check_made_with(path: &Path, payload: &[u8], config: &TrainConfig) -> anyhow::Result<()> {
+    // A checkpoint's first field is the TOML of its config (learner_loop.rs's
+    // `Checkpoint`), so it is read without decoding the rest.
+    let (text, _): (String, _) = postcard::take_from_bytes(payload)
+        .with_context(|| format!("{} does not begin with a config", path.display()))?;
+    let made_with =
+        parse_config(&text).with_context(|| format!("reading the config in {}", path.display()))?;
+    let differences = config_differences(&TrainConfig { episodes: config.episodes, ..made_with }, config);
+    if !differences.is_empty() {
+        bail!(
+            "{} was made with another config than {}: {}; only --episodes may change on --resume",
+            path.display(),
+            RunDir::CONFIG,
+            differences.join(", ")
+        );
+    }
+    Ok(())
+}
+
+/// Each key whose value differs between `before` and `now`, as `key: before → now`.
+fn config_differences(before: &TrainConfig, now: &TrainConfig) -> Vec<String> {
+    fn flat(prefix: &str, table: &toml::Table, out: &mut Vec<(String, String)>) {
+        for (key, value) in table {
+            match value {
+                toml::Value::Table(inner) => flat(&format!("{prefix}{key}."), inner, out),
+                value => out.push((format!("{prefix}{key}"), value.to_string())),
+            }
+        }
+    }
+    let keys = |config: &TrainConfig| {
+        let mut out = Vec::new();
+        flat("", &toml::Table::try_from(config).expect("a config serialises to TOML"), &mut out);
+        out.into_iter().collect::<std::collections::BTreeMap<_, _>>()
+    };
+    let (before, now) = (keys(before), keys(now));
+    now.iter()
+        .filter_map(|(key, value)| {
+            let old = before.get(key).map_or("(none)", String::as_str);
+            (old != value).then(|| format!("{key}: {old} there, {value} now"))
+        })
+        .collect()
+}
+
+/// Fails unless `path` holds nothing but a run's lock file.
+fn check_holds_nothing(path: &Path) -> Result<(), String> {
+    let entries = fs::read_dir(path).map_err(|e| format!("cannot read it: {e}"))?;
+    let mut names: Vec<String> = entries
+        .filter_map(Result::ok)
+        .map(|entry| entry.file_name().to_string_lossy().into_owned())
+        .filter(|name| name != RunDir::LOCK)
+        .collect();
+    names.sort();
+    if names.iter().any(|name| name == RunDir::CONFIG) {
+        return Err("it holds a run already; choose another --run-dir, or --resume it".to_owned());
+    }
+    match names.first() {
+        None => Ok(()),
+        Some(first) => Err(format!(
+            "it is not empty ({} entries, such as {first}) and holds no run; choose a new or empty directory",
+            names.len()
+        )),
+    }
+}
+
+/// Takes the exclusive lock of the run in `path`, which must be a directory.
+fn lock(path: &Path) -> Result<File, String> {
+    let file = private_file()
+        .custom_flags(libc::O_NOFOLLOW)
+        .open(path.join(RunDir::LOCK))
+        .map_err(|e| format!("cannot create its lock file {}: {e}", RunDir::LOCK))?;
+    file.try_lock().map_err(|e| match e {
+        fs::TryLockError::WouldBlock => {
+            "another launcher is using this run (it holds the run's lock); wait for it or stop it".to_owned()
+        }
+        fs::TryLockError::Error(e) => format!("cannot lock it: {e}"),
+    })?;
+    Ok(file)
+}
+
+/// Makes the entries of the directory `path` (a rename into it) durable.
+fn sync_directory(path: &Path) -> anyhow::Result<()> {
+    File::open(path).and_then(|dir| dir.sync_all()).with_context(|| format!("syncing {}", path.display()))
 }
 
 /// Options that create a file readable and writable by its owner only.
@@ -210,7 +332,8 @@ pub enum Sealed {
     /// A network (`model.bin`): burn's record, version 1.
     Model,
     /// A learner loop's state (`checkpoint.bin`): version 2 since the replay memory keeps
-    /// each transition's step count (n-step returns).
+    /// each transition's step count (n-step returns), 3 since it begins with the config it
+    /// was made with.
     Checkpoint,
 }
 
@@ -218,7 +341,7 @@ impl Sealed {
     fn version(self) -> u32 {
         match self {
             Self::Model => 1,
-            Self::Checkpoint => 2,
+            Self::Checkpoint => 3,
         }
     }
 }
@@ -243,6 +366,9 @@ pub fn read_sealed(path: &Path, kind: Sealed) -> anyhow::Result<Vec<u8>> {
     if version != ours {
         let hint = match (kind, version) {
             (Sealed::Checkpoint, 1) => " (a checkpoint from before n-step returns: its run cannot go on)",
+            (Sealed::Checkpoint, 2) => {
+                " (a checkpoint from before checkpoints kept their config: its run cannot go on)"
+            }
             _ => "",
         };
         bail!("{name} has format version {version}; this launcher reads version {ours}{hint}");
@@ -335,7 +461,7 @@ mod tests {
         run.write_sealed("old.bin", Sealed::Model, &payload).unwrap();
         let old = read_sealed(&dir.path().join("old.bin"), Sealed::Checkpoint).unwrap_err().to_string();
         assert!(
-            old.contains("format version 1; this launcher reads version 2 (a checkpoint from before"),
+            old.contains("format version 1; this launcher reads version 3 (a checkpoint from before"),
             "{old}"
         );
     }

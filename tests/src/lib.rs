@@ -224,3 +224,14 @@ pub fn alive(pid: u32) -> bool {
     std::fs::read_to_string(format!("/proc/{pid}/stat"))
         .is_ok_and(|stat| stat.rsplit(')').next().is_some_and(|rest| !rest.trim_start().starts_with('Z')))
 }
+
+/// Says that a test cannot run here, and why: a failure where `CI` is set (CI runs as
+/// root, with `mount` and `useradd`, so every test must run there), a loud note on stderr
+/// elsewhere, where the caller then ends without checking anything.
+///
+/// # Panics
+/// Where `CI` is set.
+pub fn cannot_run(reason: &str) {
+    assert!(std::env::var_os("CI").is_none(), "this test must run in CI, and cannot: {reason}");
+    eprintln!("NOT RUN (it runs in CI, where `CI` is set): {reason}");
+}

@@ -1,13 +1,14 @@
 //! A run belongs to the user who started it: another local user can neither read its
 //! files (the weights, the replay memory in the checkpoint) nor read or write its shared
-//! memory (to read weights or inject transitions). And Ctrl-C ends a run cleanly.
+//! memory (to read weights or inject transitions). Needs root (to make that user); it
+//! fails in CI if it cannot run (`integration_tests::cannot_run`).
 
 use std::os::unix::fs::PermissionsExt;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use integration_tests::{Running, alive, small_run};
+use integration_tests::{Running, cannot_run, small_run};
 use protocol::RunId;
 
 const LIMIT: Duration = Duration::from_secs(240);
@@ -18,11 +19,11 @@ struct OtherUser {
 }
 
 impl OtherUser {
-    /// Creates the user, or says on stderr why the test cannot and returns `None`.
+    /// Creates the user, or says why the test cannot ([`cannot_run`]) and returns `None`.
     fn create() -> Option<Self> {
         let uid = Command::new("id").arg("-u").output().ok()?;
         if String::from_utf8_lossy(&uid.stdout).trim() != "0" {
-            eprintln!("skipped: creating a second user needs root, and this test does not run as root");
+            cannot_run("creating a second user needs root, and this test does not run as root");
             return None;
         }
         let name = format!("rlprobe{}", std::process::id());
@@ -32,11 +33,11 @@ impl OtherUser {
         {
             Ok(out) if out.status.success() => Some(Self { name }),
             Ok(out) => {
-                eprintln!("skipped: useradd failed: {}", String::from_utf8_lossy(&out.stderr).trim());
+                cannot_run(&format!("useradd failed: {}", String::from_utf8_lossy(&out.stderr).trim()));
                 None
             }
             Err(e) => {
-                eprintln!("skipped: useradd cannot run: {e}");
+                cannot_run(&format!("useradd cannot run: {e}"));
                 None
             }
         }
@@ -61,7 +62,7 @@ impl Drop for OtherUser {
 }
 
 #[test]
-fn another_user_can_neither_read_nor_write_a_run_and_ctrl_c_ends_it_cleanly() {
+fn another_user_can_neither_read_nor_write_a_run() {
     let Some(other) = OtherUser::create() else { return };
     let dir = tempfile::tempdir().unwrap();
     // The temporary directory is the test's; the run directory inside is the launcher's.
@@ -71,8 +72,6 @@ fn another_user_can_neither_read_nor_write_a_run_and_ctrl_c_ends_it_cleanly() {
     args.extend(small_run(run.to_str().unwrap(), "100000", ["5", "2"]));
     let mut launcher = Running::start(&args);
     let run_id = RunId::new(&launcher.run_id(LIMIT)).unwrap();
-    let pids =
-        ["learner started", "actor 0 started", "actor 1 started"].map(|m| launcher.started_pid(LIMIT, m));
     launcher.wait_for(LIMIT, |_| run.join("checkpoint.bin").exists().then_some(()));
 
     let shared: Vec<PathBuf> = transport::shm::run_files(&run_id);
@@ -93,11 +92,7 @@ fn another_user_can_neither_read_nor_write_a_run_and_ctrl_c_ends_it_cleanly() {
     std::fs::set_permissions(&own, std::fs::Permissions::from_mode(0o666)).unwrap();
     assert!(other.may("-r", &own) && other.may("-w", &own), "the probe user cannot read an open file");
 
-    // Ctrl-C: the learner saves a checkpoint, everything stops, nothing is left.
     launcher.interrupt();
     let (status, log) = launcher.finish(LIMIT);
     assert_eq!(status.code(), Some(1), "{log}");
-    assert!(log.contains("interrupted;") && log.contains("launcher --resume"), "{log}");
-    assert!(pids.iter().all(|&pid| !alive(pid)), "{log}");
-    assert_eq!(transport::shm::run_files(&run_id), Vec::<PathBuf>::new(), "{log}");
 }

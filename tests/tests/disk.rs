@@ -1,12 +1,13 @@
 //! A full disk stops training with an error that names it, and loses no finished work:
-//! the newest checkpoint stays whole and the run resumes from it once there is room.
+//! the newest checkpoint stays whole and the run resumes from it once there is room. Needs
+//! root (to mount a small disk); it fails in CI if it cannot run (`integration_tests::cannot_run`).
 
 use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Duration;
 
-use integration_tests::{Running, number_after, small_run};
+use integration_tests::{Running, cannot_run, number_after, small_run};
 
 const LIMIT: Duration = Duration::from_secs(120);
 
@@ -17,7 +18,7 @@ struct SmallDisk {
 }
 
 impl SmallDisk {
-    /// Mounts one, or says on stderr why the test cannot and returns `None`.
+    /// Mounts one, or says why the test cannot ([`cannot_run`]) and returns `None`.
     fn mount(size: &str) -> Option<Self> {
         let dir = tempfile::tempdir().unwrap();
         let path = dir.path().join("disk");
@@ -29,14 +30,14 @@ impl SmallDisk {
         match mounted {
             Ok(out) if out.status.success() => Some(Self { path, _dir: dir }),
             Ok(out) => {
-                eprintln!(
-                    "skipped: cannot mount a small tmpfs: {}",
+                cannot_run(&format!(
+                    "cannot mount a small tmpfs: {}",
                     String::from_utf8_lossy(&out.stderr).trim()
-                );
+                ));
                 None
             }
             Err(e) => {
-                eprintln!("skipped: mount cannot run: {e}");
+                cannot_run(&format!("mount cannot run: {e}"));
                 None
             }
         }
