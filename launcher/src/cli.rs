@@ -57,12 +57,19 @@ pub struct ProcessArgs {
     /// The run's id on this host, which names its shared-memory services.
     #[arg(long)]
     pub run_id: String,
+    /// The launcher that starts the process.
+    #[arg(long)]
+    pub launcher_pid: u32,
 }
 
 impl ProcessArgs {
     /// The runtime's orders for the process.
     pub fn orders(&self) -> runtime::ProcessArgs {
-        runtime::ProcessArgs { run_dir: self.run_dir.clone(), run_id: self.run_id.clone() }
+        runtime::ProcessArgs {
+            run_dir: self.run_dir.clone(),
+            run_id: self.run_id.clone(),
+            launcher_pid: self.launcher_pid,
+        }
     }
 }
 
@@ -604,7 +611,16 @@ mod tests {
     #[test]
     fn the_runtimes_process_command_lines_parse() {
         for line in [
-            vec![runtime::LEARNER_PROCESS, "--run-dir", "r", "--run-id", "i", "--resume"],
+            vec![
+                runtime::LEARNER_PROCESS,
+                "--run-dir",
+                "r",
+                "--run-id",
+                "i",
+                "--launcher-pid",
+                "1",
+                "--resume",
+            ],
             vec![
                 runtime::ACTOR_PROCESS,
                 "--slot",
@@ -615,6 +631,8 @@ mod tests {
                 "r",
                 "--run-id",
                 "i",
+                "--launcher-pid",
+                "1",
             ],
         ] {
             let cli = Cli::try_parse_from([&["launcher"], line.as_slice()].concat()).unwrap();

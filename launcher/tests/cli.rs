@@ -430,3 +430,65 @@ fn sigterm_ends_a_single_process_run_with_a_checkpoint_to_resume() {
     assert_eq!(output.status.code(), Some(1), "{stderr}");
     assert!(stderr.contains("interrupted at episode") && stderr.contains("launcher --resume"), "{stderr}");
 }
+
+/// Files under the shared-memory roots whose names hold `needle`.
+fn shared_files_naming(needle: &str) -> Vec<String> {
+    ["/dev/shm", "/tmp/iceoryx2"]
+        .iter()
+        .flat_map(|root| walk(Path::new(root)))
+        .filter(|path| path.contains(needle))
+        .collect()
+}
+
+fn walk(dir: &Path) -> Vec<String> {
+    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
+    entries
+        .filter_map(Result::ok)
+        .flat_map(|entry| {
+            let path = entry.path();
+            let mut found = vec![path.display().to_string()];
+            if entry.file_type().is_ok_and(|t| t.is_dir()) {
+                found.extend(walk(&path));
+            }
+            found
+        })
+        .collect()
+}
+
+#[test]
+fn a_process_the_launcher_did_not_start_is_refused_before_it_joins() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    checkpointed_run(&run);
+    let validation_before = std::fs::read(run.join("validation.csv")).unwrap();
+    let run_id = format!("p{}-9", std::process::id());
+    let common = ["--run-dir", run.to_str().unwrap(), "--run-id", &run_id, "--launcher-pid", "1"];
+    let learner = [&["learner-process"][..], &common[..]].concat();
+    let actor = [&["actor-process", "--slot", "0"][..], &common[..]].concat();
+    let launch = run.join(".launch");
+    for (token, launch_file, expected) in [
+        (None, None, "no RLSHAPE_RUN_TOKEN given"),
+        (Some("00ff"), None, "is not being launched"),
+        (Some("00ff"), Some(format!("{run_id} 1234\n")), "RLSHAPE_RUN_TOKEN is not this launch's"),
+        (Some("00ff"), Some("p1-0 00ff\n".to_owned()), "is not the one launched"),
+        (Some("00ff"), Some(format!("{run_id} 00ff\n")), "the launcher (pid 1) is not this process's parent"),
+    ] {
+        match &launch_file {
+            Some(text) => std::fs::write(&launch, text).unwrap(),
+            None => drop(std::fs::remove_file(&launch)),
+        }
+        for args in [&learner, &actor] {
+            let mut command = Command::new(env!("CARGO_BIN_EXE_launcher"));
+            command.args(args).env_remove("RLSHAPE_RUN_TOKEN");
+            if let Some(token) = token {
+                command.env("RLSHAPE_RUN_TOKEN", token);
+            }
+            let output = command.output().unwrap();
+            let stderr = String::from_utf8_lossy(&output.stderr);
+            assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+            assert!(stderr.contains(expected), "{args:?}: expected '{expected}' in {stderr}");
+        }
+    }
+    assert_eq!(std::fs::read(run.join("validation.csv")).unwrap(), validation_before);
+    assert_eq!(shared_files_naming(&run_id), Vec::<String>::new());
+}

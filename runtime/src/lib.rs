@@ -30,7 +30,9 @@ mod supervisor;
 pub use config::{MemoryEstimate, Preset, TrainConfig, merge};
 pub use learner_loop::{ActorStatsSummary, ActorSummary, RunSummary, Start, ValidationRow};
 pub use observer::Observer;
-pub use processes::{ACTOR_PROCESS, LEARNER_PROCESS, ProcessArgs, actor_process, learner_process};
+pub use processes::{
+    ACTOR_PROCESS, HEARTBEAT_TIMEOUT, LEARNER_PROCESS, ProcessArgs, actor_process, learner_process,
+};
 pub use run_dir::{RunDir, default_run_dir, load_model, private_file};
 pub use single_process::train;
 pub use supervisor::supervise;

@@ -1,6 +1,6 @@
 //! The learner and actor processes of a distributed run: each joins the run's shared
 //! memory, drives its component loop, and exits when training ends, when the launcher
-//! says stop, on SIGINT/SIGTERM, or when the launcher's heartbeats stop.
+//! says stop, on SIGINT/SIGTERM, or when the launcher is gone.
 
 use std::time::{Duration, Instant};
 
@@ -22,16 +22,26 @@ pub const LEARNER_PROCESS: &str = "learner-process";
 /// DIR --run-id ID`.
 pub const ACTOR_PROCESS: &str = "actor-process";
 
-/// What a process of a distributed run is told by the supervisor that starts it.
+/// What a process of a distributed run is told by the supervisor that starts it; the
+/// run's token comes in the environment ([`RUN_TOKEN_VARIABLE`]).
 #[derive(Clone, Debug, PartialEq, Eq)]
 pub struct ProcessArgs {
     /// The run directory, holding `config.toml`.
     pub run_dir: std::path::PathBuf,
     /// The run's id on this host, which names its shared-memory services.
     pub run_id: String,
+    /// The launcher that started the process: its parent while it lives.
+    pub launcher_pid: u32,
 }
 
-/// A process that hears no heartbeat from the launcher for this long exits.
+/// The environment variable that hands a process its launch's token.
+pub const RUN_TOKEN_VARIABLE: &str = "RLSHAPE_RUN_TOKEN";
+/// The run directory's file (`rw-------`) of the current launch: its run id and token,
+/// which a process must match before it joins; removed when the launch ends.
+pub(crate) const LAUNCH_FILE: &str = ".launch";
+
+/// A process that hears no heartbeat from the launcher for this long says so, and goes on
+/// waiting while its launcher lives.
 pub const HEARTBEAT_TIMEOUT: Duration = Duration::from_secs(10);
 /// How often a busy process checks for signals and heartbeats.
 const CHECK_INTERVAL: Duration = Duration::from_millis(50);
@@ -47,6 +57,7 @@ struct Joined {
 
 fn join(args: &ProcessArgs, role: Role) -> anyhow::Result<Joined> {
     let run = RunDir::open(&args.run_dir);
+    check_launched(&run, args)?;
     let config = run.config()?;
     let spec = config.validate().map_err(|e| anyhow::anyhow!("{}: {e}", RunDir::CONFIG))?;
     let run_id = RunId::new(&args.run_id).map_err(anyhow::Error::msg)?;
@@ -56,33 +67,66 @@ fn join(args: &ProcessArgs, role: Role) -> anyhow::Result<Joined> {
     Ok(Joined { run, config, spec, link })
 }
 
+/// Refuses a process its launcher did not start for this launch of the run: a second
+/// learner started by hand would overwrite the live run's log, an actor of a made-up run
+/// id would leave shared memory no launch removes.
+///
+/// # Errors
+/// A usage error naming what does not match.
+fn check_launched(run: &RunDir, args: &ProcessArgs) -> anyhow::Result<()> {
+    let refuse = |why: &str| {
+        crate::UsageError(format!(
+            "{why}: the learner and actor processes are started by the launcher, one of each role per launch"
+        ))
+    };
+    let token =
+        std::env::var(RUN_TOKEN_VARIABLE).map_err(|_| refuse(&format!("no {RUN_TOKEN_VARIABLE} given")))?;
+    let launch = std::fs::read_to_string(run.path().join(LAUNCH_FILE))
+        .map_err(|_| refuse(&format!("{} is not being launched", run.path().display())))?;
+    match launch.split_whitespace().collect::<Vec<_>>()[..] {
+        [run_id, ours] if run_id == args.run_id && ours == token => {}
+        [run_id, _] if run_id != args.run_id => {
+            Err(refuse(&format!("run {} is not the one launched", args.run_id)))?
+        }
+        _ => Err(refuse(&format!("{RUN_TOKEN_VARIABLE} is not this launch's")))?,
+    }
+    if std::os::unix::process::parent_id() != args.launcher_pid {
+        Err(refuse(&format!("the launcher (pid {}) is not this process's parent", args.launcher_pid)))?;
+    }
+    Ok(())
+}
+
 /// Why a process stops on its own.
 enum Halt {
     /// SIGINT or SIGTERM: an orderly end.
     Signal,
-    /// No heartbeats: the launcher died, an error.
-    LauncherGone(Duration),
+    /// The launcher that started the process died (it has another parent now): an error.
+    LauncherGone(u32),
 }
 
 impl std::fmt::Display for Halt {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
             Halt::Signal => f.write_str("interrupted by a signal"),
-            Halt::LauncherGone(silence) => {
-                write!(f, "no heartbeat from the launcher for {} s; it is gone", silence.as_secs())
-            }
+            Halt::LauncherGone(pid) => write!(f, "the launcher (pid {pid}) is gone"),
         }
     }
 }
 
-/// Watches for the reasons a process must stop on its own.
+/// Watches for the reasons a process must stop on its own. A launcher that dies leaves
+/// its processes to another parent, which tells a dead launcher from a silent one: one
+/// stopped (SIGSTOP, Ctrl-Z) or starved for longer than [`HEARTBEAT_TIMEOUT`] is waited
+/// for, with a note, and the run goes on when it does. Parent ids cannot be fooled by pid
+/// reuse: the process's parent changes the moment the launcher dies.
 struct Watchdog {
     last_check: Instant,
+    launcher: u32,
+    noted_silence: bool,
 }
 
 impl Watchdog {
-    fn new() -> Self {
-        Self { last_check: Instant::now() }
+    fn new(launcher: u32) -> Self {
+        Self { last_check: Instant::now(), launcher, noted_silence: false }
     }
 
     /// Why the process must stop now, if it must.
@@ -91,9 +135,18 @@ impl Watchdog {
             return None;
         }
         self.last_check = Instant::now();
-        if since_heartbeat > HEARTBEAT_TIMEOUT {
-            return Some(Halt::LauncherGone(since_heartbeat));
+        if std::os::unix::process::parent_id() != self.launcher {
+            return Some(Halt::LauncherGone(self.launcher));
         }
+        let silent = since_heartbeat > HEARTBEAT_TIMEOUT;
+        if silent && !self.noted_silence {
+            eprintln!(
+                "no heartbeat from the launcher (pid {}) for {} s, but it is alive (stopped?); waiting for it",
+                self.launcher,
+                since_heartbeat.as_secs()
+            );
+        }
+        self.noted_silence = silent;
         link.termination_requested().then_some(Halt::Signal)
     }
 }
@@ -108,7 +161,7 @@ pub fn learner_process(args: &ProcessArgs, resume: bool) -> anyhow::Result<()> {
     let start = if resume { Start::Resume } else { Start::Fresh };
     let mut learner = LearnerLoop::new(&spec, &config, &run, ValidationMode::Background, start)?;
     learner.announce(&mut link)?;
-    let mut watchdog = Watchdog::new();
+    let mut watchdog = Watchdog::new(args.launcher_pid);
     while !learner.done() {
         let pumped = learner.pump(&mut link).map_err(|e| learner.stopped(&e))?;
         let reason = if pumped.stop {
@@ -138,9 +191,9 @@ pub fn actor_process(args: &ProcessArgs, slot: u32, incarnation: u32) -> anyhow:
     if slot >= config.actors {
         bail!("actor slot {slot} in a run of {} actors", config.actors);
     }
-    let Some(weights) = first_weights(&mut link)? else { return Ok(()) };
+    let mut watchdog = Watchdog::new(args.launcher_pid);
+    let Some(weights) = first_weights(&mut link, &mut watchdog)? else { return Ok(()) };
     let mut actor = ActorLoop::new(&spec, &config, slot, incarnation, &weights)?;
-    let mut watchdog = Watchdog::new();
     actor.drain(&mut link)?;
     while !actor.over() {
         match watchdog.check(&link, actor.since_heartbeat()) {
@@ -165,23 +218,27 @@ pub fn actor_process(args: &ProcessArgs, slot: u32, incarnation: u32) -> anyhow:
     Ok(())
 }
 
-/// Waits for the learner's first weights; `None` if the run ends first.
-fn first_weights(link: &mut ShmLink) -> anyhow::Result<Option<WeightSnapshot>> {
-    let started = Instant::now();
+/// Waits for the learner's first weights (a resumed learner may take a while to read its
+/// checkpoint); `None` if the run ends or the process is told to stop first.
+///
+/// # Errors
+/// The link, or a launcher that is gone.
+fn first_weights(link: &mut ShmLink, watchdog: &mut Watchdog) -> anyhow::Result<Option<WeightSnapshot>> {
+    let mut last_heartbeat = Instant::now();
     loop {
         while let Some(message) = link.receive()? {
             match message {
+                Message::Control(Control::Heartbeat) => last_heartbeat = Instant::now(),
                 Message::Weights(weights) => return Ok(Some(weights)),
                 Message::Control(Control::Stop) => return Ok(None),
                 Message::Status(status) if status.finished => return Ok(None),
                 _ => {}
             }
         }
-        if link.termination_requested() {
-            return Ok(None);
-        }
-        if started.elapsed() > HEARTBEAT_TIMEOUT {
-            bail!("no weights from the learner after {} s", HEARTBEAT_TIMEOUT.as_secs());
+        match watchdog.check(link, last_heartbeat.elapsed()) {
+            Some(halt @ Halt::LauncherGone(_)) => bail!("{halt}"),
+            Some(Halt::Signal) => return Ok(None),
+            None => {}
         }
         link.wait(IDLE_WAIT)?;
     }

@@ -15,7 +15,7 @@ use transport::{Link, Role};
 use crate::config::TrainConfig;
 use crate::learner_loop::{RunSummary, Start};
 use crate::observer::Observer;
-use crate::processes::{ACTOR_PROCESS, LEARNER_PROCESS};
+use crate::processes::{ACTOR_PROCESS, LAUNCH_FILE, LEARNER_PROCESS, RUN_TOKEN_VARIABLE};
 use crate::run_dir::RunDir;
 
 /// Heartbeats per [`crate::processes::HEARTBEAT_TIMEOUT`]: plenty.
@@ -59,6 +59,7 @@ struct Processes {
     run: RunDir,
     run_id: RunId,
     start: Start,
+    token: String,
 }
 
 impl Processes {
@@ -69,6 +70,11 @@ impl Processes {
             .arg(self.run.path())
             .arg("--run-id")
             .arg(self.run_id.as_str())
+            .arg("--launcher-pid")
+            .arg(std::process::id().to_string())
+            // In the environment, which only this user can read (/proc/PID/environ),
+            // not on the command line, which every user sees.
+            .env(RUN_TOKEN_VARIABLE, &self.token)
             .stdin(Stdio::null())
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
@@ -109,6 +115,14 @@ fn describe(status: ExitStatus) -> String {
     }
 }
 
+/// A secret the processes of one launch prove they belong to it with: 128 random bits.
+fn launch_token() -> anyhow::Result<String> {
+    let mut bytes = [0u8; 16];
+    std::io::Read::read_exact(&mut std::fs::File::open("/dev/urandom")?, &mut bytes)
+        .context("reading /dev/urandom for the run's token")?;
+    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
+}
+
 /// Waits up to `grace` for every child, then kills the rest.
 fn reap(children: &mut [&mut Child], grace: Duration) {
     let deadline = Instant::now() + grace;
@@ -140,11 +154,14 @@ pub fn supervise(
     shm::quiet_logs();
     remove_stale_runs(observer);
     let run_id = new_run_id();
+    let token = launch_token()?;
+    run.write(LAUNCH_FILE, format!("{run_id} {token}\n").as_bytes())?;
     let processes = Processes {
         exe: std::env::current_exe().context("finding this process's own executable")?,
         run: run.clone(),
         run_id: run_id.clone(),
         start,
+        token,
     };
     let outcome = {
         let mut link = ShmLink::join(&run_id, Role::Supervisor, config.actors as usize)?;
@@ -152,6 +169,8 @@ pub fn supervise(
         watch(config, &processes, &mut link, observer)
     };
     let removed = shm::remove_run_files(&run_id);
+    // Its processes are gone: nothing may join the run with its token any more.
+    drop(std::fs::remove_file(run.path().join(LAUNCH_FILE)));
     observer.finish();
     let summary = outcome?;
     removed.with_context(|| format!("removing the shared memory of run {run_id}"))?;

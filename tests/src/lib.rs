@@ -80,6 +80,11 @@ impl Running {
         }
     }
 
+    /// The launcher's pid.
+    pub fn pid(&self) -> u32 {
+        self.child.id()
+    }
+
     /// Sends the launcher SIGINT, as Ctrl-C would.
     ///
     /// # Panics

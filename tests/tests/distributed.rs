@@ -215,6 +215,32 @@ fn a_dead_launcher_takes_its_processes_with_it_and_the_next_launch_resumes() {
     assert_eq!(transport::shm::run_files(&run_id), Vec::<std::path::PathBuf>::new(), "{log}");
 }
 
+/// Ctrl-Z of the whole run (every process stopped), or a stopped learner, for longer
+/// than the heartbeat timeout: the processes wait for their launcher, which lives, and
+/// the run goes on to its end.
+#[test]
+fn a_run_stopped_longer_than_the_heartbeat_timeout_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut launcher = Running::start(&args(run.to_str().unwrap(), "60"));
+    let pids =
+        ["learner started", "actor 0 started", "actor 1 started"].map(|m| launcher.started_pid(LIMIT, m));
+    launcher.wait_for(LIMIT, |_| run.join("checkpoint.bin").exists().then_some(()));
+    let pause = runtime::HEARTBEAT_TIMEOUT + Duration::from_secs(2);
+    {
+        let _stopped = Paused::pause(pids[0]);
+        std::thread::sleep(pause);
+    }
+    {
+        let _stopped: Vec<Paused> = std::iter::once(launcher.pid()).chain(pids).map(Paused::pause).collect();
+        std::thread::sleep(pause);
+    }
+    let (status, log) = launcher.finish(LIMIT);
+    assert!(status.success(), "{log}");
+    assert!(!log.contains("is gone"), "{log}");
+    assert_one_row_per_interval(&validations(&run), 6);
+}
+
 /// Every process of a run SIGKILLed at once leaves its shared memory behind; the next
 /// launch (here, the resume) removes it.
 #[test]
