@@ -197,23 +197,39 @@ fn check(
     }
     // A refusal by the parser is a clean refusal too (clap prints it and exits 2).
     let Ok(cli) = Cli::try_parse_from(&argv) else { return Outcome::RefusedByTheParser };
-    let taken = match cli.command {
-        None => match crate::train::prepare(&cli.run) {
-            Ok(_) => {
-                assert!(run_dir.join("config.toml").exists(), "{argv:?} took the run without writing it");
-                std::fs::remove_dir_all(&run_dir).unwrap();
-                true
+    let result = match cli.command {
+        None => {
+            let prepared = crate::train::prepare(&cli.run);
+            match &prepared {
+                Ok(_) => {
+                    assert!(run_dir.join("config.toml").exists(), "{argv:?} took the run without writing it");
+                    std::fs::remove_dir_all(&run_dir).unwrap();
+                }
+                Err(err) => {
+                    assert!(
+                        !run_dir.exists(),
+                        "{argv:?} was refused ({err:#}) but left {}",
+                        run_dir.display()
+                    );
+                }
             }
-            Err(err) => {
-                assert!(!run_dir.exists(), "{argv:?} was refused ({err:#}) but left {}", run_dir.display());
-                false
-            }
-        },
-        Some(Command::Eval(args)) => crate::eval::plan(&args).is_ok(),
-        Some(Command::Rollout(args)) => crate::rollout::write(&args, &mut std::io::sink()).is_ok(),
+            prepared.map(drop)
+        }
+        Some(Command::Eval(args)) => crate::eval::plan(&args).map(drop),
+        Some(Command::Rollout(args)) => crate::rollout::write(&args, &mut std::io::sink()),
         Some(other) => panic!("{argv:?} parsed as {}", other.name()),
     };
-    if taken { Outcome::Taken } else { Outcome::Refused }
+    match result {
+        Ok(()) => Outcome::Taken,
+        Err(err) => {
+            // Exit code 2: bad input, as the README's exit-code contract says.
+            assert!(
+                err.downcast_ref::<runtime::UsageError>().is_some(),
+                "{argv:?}: {err:#} is not a usage error"
+            );
+            Outcome::Refused
+        }
+    }
 }
 
 #[test]

@@ -431,30 +431,6 @@ fn sigterm_ends_a_single_process_run_with_a_checkpoint_to_resume() {
     assert!(stderr.contains("interrupted at episode") && stderr.contains("launcher --resume"), "{stderr}");
 }
 
-/// Files under the shared-memory roots whose names hold `needle`.
-fn shared_files_naming(needle: &str) -> Vec<String> {
-    ["/dev/shm", "/tmp/iceoryx2"]
-        .iter()
-        .flat_map(|root| walk(Path::new(root)))
-        .filter(|path| path.contains(needle))
-        .collect()
-}
-
-fn walk(dir: &Path) -> Vec<String> {
-    let Ok(entries) = std::fs::read_dir(dir) else { return Vec::new() };
-    entries
-        .filter_map(Result::ok)
-        .flat_map(|entry| {
-            let path = entry.path();
-            let mut found = vec![path.display().to_string()];
-            if entry.file_type().is_ok_and(|t| t.is_dir()) {
-                found.extend(walk(&path));
-            }
-            found
-        })
-        .collect()
-}
-
 #[test]
 fn a_process_the_launcher_did_not_start_is_refused_before_it_joins() {
     let dir = tempfile::tempdir().unwrap();
@@ -490,5 +466,8 @@ fn a_process_the_launcher_did_not_start_is_refused_before_it_joins() {
         }
     }
     assert_eq!(std::fs::read(run.join("validation.csv")).unwrap(), validation_before);
-    assert_eq!(shared_files_naming(&run_id), Vec::<String>::new());
+    assert_eq!(
+        transport::shm::run_files(&protocol::RunId::new(&run_id).unwrap()),
+        Vec::<std::path::PathBuf>::new()
+    );
 }

@@ -3,7 +3,6 @@
 //! sends heartbeats, restarts actors that die, stops everything when training ends or
 //! on Ctrl-C, and removes the run's shared memory, and that of crashed earlier runs.
 
-use std::path::Path;
 use std::process::{Child, Command, ExitStatus, Stdio};
 use std::time::{Duration, Instant};
 
@@ -40,18 +39,46 @@ fn owner_pid(run: &RunId) -> Option<u32> {
     run.as_str().strip_prefix('p')?.split('-').next()?.parse().ok()
 }
 
-/// Removes the shared memory of runs whose launcher is no longer alive.
+/// Removes the shared memory of runs none of whose processes lives.
 fn remove_stale_runs(observer: &mut dyn Observer) {
     for run in shm::runs_on_host() {
-        let Some(pid) = owner_pid(&run) else { continue };
-        if Path::new(&format!("/proc/{pid}")).exists() {
-            continue;
-        }
-        match shm::remove_run_files(&run) {
-            Ok(n) => observer.note(&format!("removed {n} shared-memory files left by crashed run {run}")),
+        match shm::remove_if_stale(&run, owner_may_be_starting(&run)) {
+            Ok(Some(n)) => {
+                observer.note(&format!("removed {n} shared-memory files left by crashed run {run}"))
+            }
+            Ok(None) => {}
             Err(e) => observer.note(&format!("warning: cannot remove the files of stale run {run}: {e}")),
         }
     }
+}
+
+/// Whether the launcher a run id names lives and started before the run's first file
+/// (so it is that launcher, not a later process that got its pid), and may still be
+/// creating the run's first node.
+fn owner_may_be_starting(run: &RunId) -> bool {
+    let Some(started) = owner_pid(run).and_then(process_start) else { return false };
+    let oldest = shm::run_files(run)
+        .iter()
+        .filter_map(|path| std::fs::symlink_metadata(path).and_then(|meta| meta.modified()).ok())
+        .min();
+    oldest.is_none_or(|oldest| started <= oldest)
+}
+
+/// When process `pid` started, from `/proc` (its start in clock ticks after boot, at
+/// Linux's fixed USER_HZ of 100 per second, after the boot time of `/proc/stat`); whole
+/// seconds, rounded down.
+fn process_start(pid: u32) -> Option<std::time::SystemTime> {
+    let stat = std::fs::read_to_string(format!("/proc/{pid}/stat")).ok()?;
+    // Field 22; the fields after the command name, which may hold spaces, start at 3.
+    let ticks: u64 = stat.rsplit_once(')')?.1.split_whitespace().nth(19)?.parse().ok()?;
+    let boot: u64 = std::fs::read_to_string("/proc/stat")
+        .ok()?
+        .lines()
+        .find_map(|line| line.strip_prefix("btime "))?
+        .trim()
+        .parse()
+        .ok()?;
+    Some(std::time::UNIX_EPOCH + Duration::from_secs(boot + ticks / 100))
 }
 
 struct Processes {
@@ -169,6 +196,12 @@ pub fn supervise(
         watch(config, &processes, &mut link, observer)
     };
     let removed = shm::remove_run_files(&run_id);
+    for entry in shm::foreign_entries(&run_id) {
+        observer.note(&format!(
+            "warning: {} is named like this run's shared memory but is not its own; left as it is",
+            entry.display()
+        ));
+    }
     // Its processes are gone: nothing may join the run with its token any more.
     drop(std::fs::remove_file(run.path().join(LAUNCH_FILE)));
     observer.finish();

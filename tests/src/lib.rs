@@ -38,8 +38,17 @@ impl Running {
     /// # Panics
     /// If it cannot start.
     pub fn start(args: &[&str]) -> Self {
+        Self::start_with_env(args, &[])
+    }
+
+    /// Starts the launcher with `args` and the environment variables `env` added.
+    ///
+    /// # Panics
+    /// If it cannot start.
+    pub fn start_with_env(args: &[&str], env: &[(&str, &std::ffi::OsStr)]) -> Self {
         let mut child = Command::new(launcher_binary())
             .args(args)
+            .envs(env.iter().copied())
             .env("IOX2_LOG_LEVEL", "Error")
             .stdin(Stdio::null())
             .stdout(Stdio::null())

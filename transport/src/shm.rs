@@ -13,6 +13,7 @@
 //! the learner never overwrites: the actors' credit keeps it from filling.
 
 use std::collections::HashMap;
+use std::os::unix::fs::{DirBuilderExt, FileTypeExt, MetadataExt, PermissionsExt};
 use std::path::{Path, PathBuf};
 use std::time::{Duration, Instant};
 
@@ -55,12 +56,79 @@ pub fn quiet_logs() {
     set_log_level_from_env_or(LogLevel::Error);
 }
 
-/// Where iceoryx2 keeps its files on this host.
-fn resource_dirs() -> [PathBuf; 2] {
-    [PathBuf::from("/dev/shm"), PathBuf::from("/tmp/iceoryx2")]
+/// The directory of this user's runs' iceoryx2 nodes, services and sockets:
+/// `$XDG_RUNTIME_DIR/rlshape`, or `/tmp/rlshape-UID` where there is no runtime directory.
+/// Not iceoryx2's default `/tmp/iceoryx2`, which any local user may create first, fill
+/// with entries that break every later launch, or use to delete a run's sockets.
+pub fn private_root() -> PathBuf {
+    match std::env::var_os("XDG_RUNTIME_DIR").filter(|dir| !dir.is_empty()) {
+        Some(dir) => PathBuf::from(dir).join("rlshape"),
+        None => PathBuf::from(format!("/tmp/rlshape-{}", own_uid())),
+    }
 }
 
-/// Every file on the host whose name starts with `prefix`.
+/// This process's effective user id (the owner of its `/proc/self`).
+fn own_uid() -> u32 {
+    std::fs::metadata("/proc/self").map_or(u32::MAX, |meta| meta.uid())
+}
+
+/// Creates [`private_root`] (`rwx------`) if it is missing, and checks that it is this
+/// user's own directory, closed to others.
+///
+/// # Errors
+/// Naming the entry and what is wrong with it: a symbolic link, not a directory, another
+/// user's, or open to others.
+pub fn ensure_private_root() -> Result<PathBuf, TransportError> {
+    let root = private_root();
+    if let Err(e) = std::fs::DirBuilder::new().mode(0o700).create(&root)
+        && e.kind() != std::io::ErrorKind::AlreadyExists
+    {
+        return Err(TransportError::Shm(format!("cannot create {}: {e}", root.display())));
+    }
+    let meta = std::fs::symlink_metadata(&root)
+        .map_err(|e| TransportError::Shm(format!("cannot read {}: {e}", root.display())))?;
+    let problem = if meta.file_type().is_symlink() {
+        Some("is a symbolic link".to_owned())
+    } else if !meta.is_dir() {
+        Some("is not a directory".to_owned())
+    } else if meta.uid() != own_uid() {
+        Some(format!("belongs to uid {}, not to this user (uid {})", meta.uid(), own_uid()))
+    } else if meta.mode() & 0o077 != 0 {
+        Some(format!("is open to other users (mode {:o})", meta.mode() & 0o777))
+    } else {
+        None
+    };
+    match problem {
+        Some(problem) => Err(TransportError::Shm(format!(
+            "{} {problem}; it holds this user's shared-memory runs and must be the user's own \
+             rwx------ directory: remove it",
+            root.display()
+        ))),
+        None => Ok(root),
+    }
+}
+
+/// Where iceoryx2 keeps a run's files on this host: POSIX shared memory (which glibc's
+/// `shm_open` puts in iceoryx2's `SHARED_MEMORY_DIRECTORY` whatever the config says) and
+/// the private root.
+fn resource_dirs() -> [PathBuf; 2] {
+    let shm = String::from_utf8_lossy(iceoryx2_pal_configuration::SHARED_MEMORY_DIRECTORY).into_owned();
+    [PathBuf::from(shm), private_root()]
+}
+
+/// The iceoryx2 config of `run`: iceoryx2's own (its config file, where there is one)
+/// with the run's file prefix and this user's private root.
+fn run_config(run: &RunId) -> Result<Config, TransportError> {
+    let mut config = Config::global_config().clone();
+    config.global.prefix =
+        FileName::new(file_prefix(run).as_bytes()).map_err(|e| shm_error("the file prefix")(&e))?;
+    let root = format!("{}/", ensure_private_root()?.display());
+    let root = iceoryx2::prelude::Path::new(root.as_bytes()).map_err(|e| shm_error("the root path")(&e))?;
+    config.global.set_root_path(&root);
+    Ok(config)
+}
+
+/// Every entry on the host whose name starts with `prefix`.
 fn files_with_prefix(prefix: &str) -> Vec<PathBuf> {
     fn walk(dir: &Path, prefix: &str, found: &mut Vec<PathBuf>) {
         let Ok(entries) = std::fs::read_dir(dir) else { return };
@@ -80,19 +148,37 @@ fn files_with_prefix(prefix: &str) -> Vec<PathBuf> {
     found
 }
 
-/// The shared-memory files `run` has on this host.
+/// The shared-memory entries named like `run`'s on this host.
 pub fn run_files(run: &RunId) -> Vec<PathBuf> {
     files_with_prefix(&file_prefix(run))
 }
 
-/// Removes every shared-memory file of `run`, and the node directories that held only
-/// its files; call it only when no process of the run is alive. Returns how many files
-/// were removed.
+/// Whether `path` is what iceoryx2 makes for this user: a file or socket of its own, not
+/// a symbolic link, directory or another user's entry.
+fn is_own_entry(path: &Path) -> bool {
+    std::fs::symlink_metadata(path).is_ok_and(|meta| {
+        let kind = meta.file_type();
+        (kind.is_file() || kind.is_socket()) && meta.uid() == own_uid()
+    })
+}
+
+/// The entries named like `run`'s that are not its own (symbolic links, directories,
+/// other users' files): planted by someone else, never followed, changed or removed.
+pub fn foreign_entries(run: &RunId) -> Vec<PathBuf> {
+    run_files(run)
+        .into_iter()
+        .filter(|path| std::fs::symlink_metadata(path).is_ok() && !is_own_entry(path))
+        .collect()
+}
+
+/// Removes every shared-memory file of `run` that is its own (never a foreign entry,
+/// [`foreign_entries`]), and the node directories that held only its files; call it only
+/// when no process of the run is alive. Returns how many files were removed.
 ///
 /// # Errors
 /// If a file exists but cannot be removed.
 pub fn remove_run_files(run: &RunId) -> std::io::Result<usize> {
-    let files = run_files(run);
+    let files: Vec<PathBuf> = run_files(run).into_iter().filter(|path| is_own_entry(path)).collect();
     for file in &files {
         match std::fs::remove_file(file) {
             Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
@@ -101,7 +187,10 @@ pub fn remove_run_files(run: &RunId) -> std::io::Result<usize> {
     }
     for file in &files {
         let Some(dir) = file.parent() else { continue };
-        let resource_dir = resource_dirs().iter().any(|root| root == dir || root.join("nodes") == dir);
+        let resource_dir = resource_dirs().iter().any(|root| {
+            let nodes = root.join("nodes");
+            root == dir || nodes == dir || root.join("services") == dir
+        });
         if !resource_dir && std::fs::read_dir(dir).is_ok_and(|mut entries| entries.next().is_none()) {
             // Another process may have just put a file there; then the directory stays.
             drop(std::fs::remove_dir(dir));
@@ -112,17 +201,59 @@ pub fn remove_run_files(run: &RunId) -> std::io::Result<usize> {
 
 /// Takes group and others' access away from every file of `run`. iceoryx2 makes its
 /// node counter segment writable by every user, so users of one domain share it; a
-/// run's domain is its own, and its files stay its user's.
+/// run's domain is its own, and its files stay its user's. The mode is changed on the
+/// opened file (`fchmod`), opened without following a link, and only if it is this
+/// user's: a planted link or file is never touched.
 fn make_private(run: &RunId) {
-    use std::os::unix::fs::PermissionsExt;
-    for file in run_files(run) {
-        let Ok(meta) = std::fs::metadata(&file) else { continue };
-        let mode = meta.permissions().mode();
-        if mode & 0o077 != 0 {
-            // The file may be gone (a process of the run just left); then nothing is open.
-            drop(std::fs::set_permissions(&file, std::fs::Permissions::from_mode(mode & 0o700)));
+    use std::os::unix::fs::OpenOptionsExt;
+    for path in run_files(run) {
+        let Ok(meta) = std::fs::symlink_metadata(&path) else { continue };
+        if !meta.file_type().is_file() || meta.mode() & 0o077 == 0 {
+            continue;
+        }
+        let opened = std::fs::OpenOptions::new()
+            .read(true)
+            .custom_flags(libc::O_NOFOLLOW | libc::O_NONBLOCK)
+            .open(&path);
+        // The file may be gone (a process of the run just left); then nothing is open.
+        let Ok(file) = opened else { continue };
+        if let Ok(meta) = file.metadata()
+            && meta.is_file()
+            && meta.uid() == own_uid()
+        {
+            drop(file.set_permissions(std::fs::Permissions::from_mode(meta.mode() & 0o700)));
         }
     }
+}
+
+/// Removes what `run` left if none of its processes lives (iceoryx2 tells a live node
+/// by the lock it holds on its monitor file, which pid reuse cannot fool): the dead
+/// nodes' resources by iceoryx2's own cleanup, then the rest by name. A run without
+/// any node yet is left alone while `owner_starting` says its launcher may be creating it.
+/// Returns how many files were removed by name, or `None` if the run lives.
+///
+/// # Errors
+/// If the nodes cannot be listed or a file cannot be removed.
+pub fn remove_if_stale(run: &RunId, owner_starting: bool) -> Result<Option<usize>, TransportError> {
+    let config = run_config(run)?;
+    let (mut alive, mut nodes) = (false, 0);
+    Node::<ipc::Service>::list(&config, |state| {
+        nodes += 1;
+        match state {
+            NodeState::Alive(_) => alive = true,
+            // Best effort: what it leaves, the sweep by name below removes.
+            NodeState::Dead(view) => drop(view.try_remove_stale_resources()),
+            NodeState::Inaccessible(_) | NodeState::Undefined(_) => {}
+        }
+        CallbackProgression::Continue
+    })
+    .map_err(|e| shm_error("listing the nodes")(&e))?;
+    if alive || (nodes == 0 && owner_starting) {
+        return Ok(None);
+    }
+    remove_run_files(run)
+        .map(Some)
+        .map_err(|e| TransportError::Shm(format!("removing run {run}'s files: {e}")))
 }
 
 /// The runs that have shared-memory files on this host.
@@ -169,9 +300,18 @@ impl ShmLink {
     /// If a service cannot be created or opened, for example because a process of
     /// another build made it with other limits.
     pub fn join(run: &RunId, role: Role, actors: usize) -> Result<Self, TransportError> {
-        let mut config = Config::global_config().clone();
-        config.global.prefix =
-            FileName::new(file_prefix(run).as_bytes()).map_err(|e| shm_error("the file prefix")(&e))?;
+        let config = run_config(run)?;
+        // The supervisor makes the run, under a new id: anything named like it already
+        // was made by someone else. Later joiners never follow nor change such entries.
+        let foreign = if role == Role::Supervisor { foreign_entries(run) } else { Vec::new() };
+        if !foreign.is_empty() {
+            let names: Vec<String> = foreign.iter().map(|p| p.display().to_string()).collect();
+            return Err(TransportError::Shm(format!(
+                "entries named like run {run}'s are not its own (symbolic links, directories or \
+                 another user's files): {}; something else made them, so the run will not use them",
+                names.join(", ")
+            )));
+        }
         let node = NodeBuilder::new()
             .config(&config)
             .create::<ipc::Service>()
