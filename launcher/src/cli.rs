@@ -40,6 +40,9 @@ pub enum Command {
     /// Time the system stages (whole training runs, single-process and distributed),
     /// repeated, as a table and JSON.
     Bench(BenchArgs),
+    /// Write a run's trained network for other tools: safetensors (PyTorch's nn.Linear
+    /// names and shapes) or ONNX (the whole network, input scaling included).
+    Export(ExportArgs),
     /// The learner process of a distributed run (started by the launcher).
     #[command(hide = true)]
     LearnerProcess(LearnerProcessArgs),
@@ -108,6 +111,7 @@ impl Command {
             Self::Report(_) => "report",
             Self::Reproduce(_) => "reproduce",
             Self::Bench(_) => "bench",
+            Self::Export(_) => "export",
             Self::LearnerProcess(_) => "learner-process",
             Self::ActorProcess(_) => "actor-process",
         }
@@ -402,6 +406,29 @@ impl BenchArgs {
             figures: self.figures.clone(),
         }
     }
+}
+
+/// `launcher export`.
+#[derive(Debug, Args)]
+pub struct ExportArgs {
+    /// A finished run's directory (its model.bin and config.toml).
+    pub run_dir: PathBuf,
+    /// The file format.
+    #[arg(long, value_enum)]
+    pub format: ExportFormat,
+    /// The file to write (replaced if it exists).
+    #[arg(long)]
+    pub out: PathBuf,
+}
+
+/// The formats `export` writes.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum ExportFormat {
+    /// safetensors: each layer's weight and bias, PyTorch's names and shapes; the input
+    /// scaling and layout in the metadata.
+    Safetensors,
+    /// ONNX (opset 13): input `observation`, output `q_values`.
+    Onnx,
 }
 
 /// `launcher report`.

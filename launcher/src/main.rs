@@ -13,6 +13,7 @@
 mod bad_input;
 mod cli;
 mod eval;
+mod export;
 mod progress;
 mod rollout;
 mod train;
@@ -41,6 +42,7 @@ fn main() -> ExitCode {
         Some(Command::Report(args)) => lab::report(&args.dir, args.out.as_deref()).map(print_path),
         Some(Command::Reproduce(args)) => lab::reproduce(&args.options.lab()).map(print_path),
         Some(Command::Bench(args)) => lab::bench::run(&args.lab()),
+        Some(Command::Export(args)) => export::run(&args).map(print_path),
         Some(Command::LearnerProcess(args)) => runtime::learner_process(&args.process.orders(), args.resume),
         Some(Command::ActorProcess(args)) => {
             runtime::actor_process(&args.process.orders(), args.slot, args.incarnation)

@@ -471,3 +471,25 @@ fn a_process_the_launcher_did_not_start_is_refused_before_it_joins() {
         Vec::<std::path::PathBuf>::new()
     );
 }
+
+#[test]
+fn without_a_terminal_progress_is_one_plain_line_per_validation_interval() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let args =
+        ["--single-process", "--env", "mountaincar-v1", "--episodes", "60", "--validation-interval", "20"];
+    let output =
+        launcher(&[&args[..], &["--validation-episodes", "2", "--run-dir", run.to_str().unwrap()]].concat());
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    let lines: Vec<&str> = stderr.lines().filter(|line| line.starts_with("episode ")).collect();
+    assert_eq!(lines.len(), 3, "{stderr}");
+    for (line, episode) in lines.iter().zip(["20/60", "40/60", "60/60"]) {
+        assert!(line.starts_with(&format!("episode {episode}: ")), "{line}");
+        assert!(
+            line.contains(" steps/s, ") && line.contains(" updates/s, ε ") && line.contains(", ETA "),
+            "{line}"
+        );
+    }
+    assert!(lines[2].contains("last validation -"), "the newest validation's mean reward: {}", lines[2]);
+}

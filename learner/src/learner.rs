@@ -97,6 +97,8 @@ impl LearnerConfig {
 pub struct UpdateStats {
     /// The minibatch loss.
     pub loss: f32,
+    /// The mean online Q-value of the minibatch's taken actions, before the step.
+    pub q_taken: f32,
 }
 
 /// Training stopped because a number stopped being a number.
@@ -319,7 +321,7 @@ impl Learner {
         fn row(values: &[f32], width: usize, i: usize) -> &[f32] {
             &values[i * width..(i + 1) * width]
         }
-        let mut loss = 0.0;
+        let (mut loss, mut q_taken) = (0.0, 0.0);
         for i in 0..n {
             // Q-learning's evaluation has no Q_online(s') rows, and its rule reads none.
             let next_online = if rule.uses_online_next() { row(q.online, actions, n + i) } else { &[] };
@@ -327,7 +329,9 @@ impl Learner {
             // R + γ^k · bootstrap · V(s'): k is 1 for a 1-step transition, n for an n-step one.
             let target = b.rewards[i] + self.discounts[usize::from(b.steps[i])] * b.bootstrap[i] * next_value;
             let taken = usize::try_from(b.actions[i]).expect("actions are indices");
-            let td = row(q.online, actions, i)[taken] - target;
+            let q_online = row(q.online, actions, i)[taken];
+            q_taken += q_online;
+            let td = q_online - target;
             let (value, slope) = self.config.loss.value_and_slope(td);
             loss += b.weights[i] * value;
             self.errors[i] = td;
@@ -345,7 +349,7 @@ impl Learner {
         if self.updates.is_multiple_of(self.config.target_update) {
             self.trainer.copy_target();
         }
-        Ok(UpdateStats { loss })
+        Ok(UpdateStats { loss, q_taken: q_taken / n as f32 })
     }
 
     /// The online weights for the actors.

@@ -15,6 +15,8 @@ use protocol::{ActorCredit, ActorStats, Control, LearnerStatus, Message, Transit
 use serde::{Deserialize, Serialize};
 use transport::{Link, Rejected};
 
+use scalars::ScalarLog;
+
 use crate::config::TrainConfig;
 use crate::run_dir::{RunDir, Sealed, check_made_with, read_sealed};
 
@@ -129,6 +131,8 @@ struct LoopState {
     validations: Vec<ValidationRow>,
     summary: RunSummary,
     wall_seconds: f64,
+    /// Scalars in the run's scalar log when the checkpoint was taken.
+    scalars: u64,
 }
 
 /// How a learner loop begins.
@@ -194,6 +198,29 @@ pub struct LearnerLoop {
     last_heartbeat: Instant,
     inputs: usize,
     actions: usize,
+    scalars: ScalarLog,
+    window: ScalarWindow,
+    /// Per slot: weight versions its newest batch was behind, and its newest wait.
+    weights_lag: Vec<u64>,
+    waiting_seconds: Vec<f64>,
+}
+
+/// Updates between two rows of rates and means in the scalar log.
+const SCALARS_EVERY: u64 = 1000;
+
+/// What the scalar log's rates and means are taken over: the updates since its last row.
+struct ScalarWindow {
+    since: Instant,
+    env_steps: u64,
+    updates: u64,
+    loss: f64,
+    q_taken: f64,
+}
+
+impl ScalarWindow {
+    fn new(env_steps: u64, updates: u64) -> Self {
+        Self { since: Instant::now(), env_steps, updates, loss: 0.0, q_taken: 0.0 }
+    }
 }
 
 impl LearnerLoop {
@@ -227,6 +254,7 @@ impl LearnerLoop {
                         ..RunSummary::default()
                     },
                     wall_seconds: 0.0,
+                    scalars: 0,
                 };
                 (learner, progress)
             }
@@ -249,7 +277,16 @@ impl LearnerLoop {
                 )
             }
         };
+        let scalars = match start {
+            Start::Fresh => ScalarLog::create(run.path())?,
+            Start::Resume => ScalarLog::reopen(run.path(), saved.scalars)?,
+        };
+        let window = ScalarWindow::new(learner.env_steps(), learner.updates());
         Ok(Self {
+            scalars,
+            window,
+            weights_lag: vec![0; slots],
+            waiting_seconds: vec![0.0; slots],
             spec: *spec,
             config: config.clone(),
             run: run.clone(),
@@ -347,7 +384,7 @@ impl LearnerLoop {
                 break;
             }
             let Some(batch) = self.next_in_turn() else { break };
-            self.take(&batch);
+            self.take(&batch)?;
             self.train_owed(link)?;
             self.validate_if_due()?;
             self.publish_status(link, false)?;
@@ -398,7 +435,7 @@ impl LearnerLoop {
     }
 
     /// Takes a batch that fits the run into replay.
-    fn take(&mut self, batch: &TransitionBatch) {
+    fn take(&mut self, batch: &TransitionBatch) -> anyhow::Result<()> {
         let slot = batch.actor as usize;
         let (credit, actor) = (&mut self.credit[slot], &mut self.summary.actors[slot]);
         if credit.incarnation != batch.incarnation || !self.heard[slot] {
@@ -416,9 +453,16 @@ impl LearnerLoop {
         actor.batches += 1;
         actor.newest_weights_version = actor.newest_weights_version.max(batch.weights_version);
 
+        self.weights_lag[slot] = self.version.saturating_sub(batch.weights_version);
         self.learner.observe(batch);
         self.episodes += batch.finished_episodes.len() as u64;
+        let step = self.learner.env_steps();
+        for episode in &batch.finished_episodes {
+            self.scalars.add("charts/episodic_return", step, episode.total_reward)?;
+            self.scalars.add("charts/episodic_length", step, f64::from(episode.steps))?;
+        }
         self.owed_updates += self.config.replay_ratio * batch.len() as f64;
+        Ok(())
     }
 
     fn check(&self, batch: &TransitionBatch) -> Result<(), String> {
@@ -444,6 +488,9 @@ impl LearnerLoop {
     }
 
     fn record(&mut self, stats: &ActorStats) {
+        if let Some(waiting) = self.waiting_seconds.get_mut(stats.actor as usize) {
+            *waiting = stats.waiting_seconds;
+        }
         if let Some(actor) = self.summary.actors.get_mut(stats.actor as usize) {
             actor.last_stats = Some(ActorStatsSummary {
                 env_steps: stats.env_steps,
@@ -466,11 +513,43 @@ impl LearnerLoop {
 
     fn update(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
         self.learner.set_progress(self.episodes as f64 / self.config.episodes as f64);
-        self.learner.update()?;
+        let stats = self.learner.update()?;
+        self.window.loss += f64::from(stats.loss);
+        self.window.q_taken += f64::from(stats.q_taken);
+        if self.learner.updates().is_multiple_of(SCALARS_EVERY) {
+            self.log_rates()?;
+        }
         if self.learner.updates().is_multiple_of(self.config.sync_every) {
             self.version += 1;
             link.send(&Message::Weights(self.learner.snapshot(self.version)))?;
         }
+        Ok(())
+    }
+
+    /// Logs the window's means and rates, CleanRL's names, and each actor's lag and wait.
+    fn log_rates(&mut self) -> anyhow::Result<()> {
+        let (steps, updates) = (self.learner.env_steps(), self.learner.updates());
+        let w = &self.window;
+        let seconds = w.since.elapsed().as_secs_f64().max(1e-9);
+        let count = updates.saturating_sub(w.updates).max(1) as f64;
+        let rows = [
+            ("losses/td_loss".to_owned(), w.loss / count),
+            ("losses/q_values".to_owned(), w.q_taken / count),
+            ("charts/SPS".to_owned(), steps.saturating_sub(w.env_steps) as f64 / seconds),
+            ("charts/updates_per_second".to_owned(), updates.saturating_sub(w.updates) as f64 / seconds),
+            ("charts/epsilon".to_owned(), self.config.epsilon_at(steps)),
+        ];
+        let actors =
+            self.weights_lag.iter().zip(&self.waiting_seconds).enumerate().flat_map(|(slot, (lag, wait))| {
+                [
+                    (format!("actors/{slot}/weights_lag"), *lag as f64),
+                    (format!("actors/{slot}/waiting_seconds"), *wait),
+                ]
+            });
+        for (tag, value) in rows.into_iter().chain(actors) {
+            self.scalars.add(&tag, steps, value)?;
+        }
+        self.window = ScalarWindow::new(steps, updates);
         Ok(())
     }
 
@@ -547,6 +626,15 @@ impl LearnerLoop {
         fill(&mut row, &result);
         self.log.serialize(&row)?;
         self.log.flush()?;
+        // Every number of the row, as validation/NAME at the step it was taken at.
+        if let serde_json::Value::Object(fields) = serde_json::to_value(&row)? {
+            for (name, value) in fields {
+                if let Some(value) = value.as_f64() {
+                    self.scalars.add(&format!("validation/{name}"), row.env_steps, value)?;
+                }
+            }
+        }
+        self.scalars.flush()?;
         self.validations.push(row);
         Ok(())
     }
@@ -571,6 +659,7 @@ impl LearnerLoop {
         self.summary.weights_published = self.version + 1;
         self.summary.wall_seconds = self.wall_seconds();
         self.summary.last_validation = self.validations.last().cloned();
+        self.scalars.flush()?;
         let json = serde_json::to_string_pretty(&self.summary).context("serialising the summary")?;
         self.run.write(RunDir::SUMMARY, json.as_bytes())?;
         self.publish_status(link, true)?;
@@ -588,7 +677,9 @@ impl LearnerLoop {
         Ok(self.run.resume_hint())
     }
 
-    fn save_checkpoint(&self) -> anyhow::Result<()> {
+    fn save_checkpoint(&mut self) -> anyhow::Result<()> {
+        // On disk before the checkpoint counts them, so a resume finds them all.
+        self.scalars.flush()?;
         let checkpoint = Checkpoint {
             config: toml::to_string(&self.config).context("serialising the config")?,
             learner: self.learner.state()?,
@@ -600,6 +691,7 @@ impl LearnerLoop {
                 validations: self.validations.clone(),
                 summary: self.summary.clone(),
                 wall_seconds: self.wall_seconds(),
+                scalars: self.scalars.records(),
             },
         };
         let bytes = postcard::to_allocvec(&checkpoint).context("serialising the checkpoint")?;

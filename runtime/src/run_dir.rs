@@ -386,22 +386,29 @@ pub fn read_sealed(path: &Path, kind: Sealed) -> anyhow::Result<Vec<u8>> {
     Ok(payload)
 }
 
-/// The Q-function of a saved model, for evaluation.
+/// The weights of a saved model, as the learner publishes them.
 ///
 /// # Errors
 /// If the file is missing or does not hold a network of `layout`.
-pub fn load_model(path: &Path, layout: &NetworkLayout) -> anyhow::Result<QFunction> {
+pub fn load_snapshot(path: &Path, layout: &NetworkLayout) -> anyhow::Result<WeightSnapshot> {
     let bytes = read_sealed(path, Sealed::Model)?;
     let network = QNetwork::from_bytes(layout, bytes, &Backend::Flex.device())
         .with_context(|| format!("{} is not a model of this run's network", path.display()))?;
-    let snapshot = WeightSnapshot {
+    Ok(WeightSnapshot {
         version: 0,
         learner_updates: 0,
         env_steps: 0,
         layout: layout.clone(),
         parameters: network.parameters(),
-    };
-    QFunction::new(&snapshot).map_err(anyhow::Error::msg)
+    })
+}
+
+/// The Q-function of a saved model, for evaluation.
+///
+/// # Errors
+/// If the file is missing or does not hold a network of `layout`.
+pub fn load_model(path: &Path, layout: &NetworkLayout) -> anyhow::Result<QFunction> {
+    QFunction::new(&load_snapshot(path, layout)?).map_err(anyhow::Error::msg)
 }
 
 /// Where a run's files go by default: `runs/ENV-TIMESTAMP`.

@@ -249,3 +249,39 @@ pub fn cannot_run(reason: &str) {
     assert!(std::env::var_os("CI").is_none(), "this test must run in CI, and cannot: {reason}");
     eprintln!("NOT RUN (it runs in CI, where `CI` is set): {reason}");
 }
+
+/// The Python of a virtual environment with `packages` installed from PyPI, made (once,
+/// under the build's target directory, shared by the tests that ask) for tests that check
+/// files with the tools users read them with; `None`, said as [`cannot_run`] says it,
+/// where no environment can be made (no `python3 -m venv`, no registry).
+///
+/// # Panics
+/// Where `CI` is set and the environment cannot be made.
+pub fn python_with(packages: &[&str]) -> Option<PathBuf> {
+    let exe = std::env::current_exe().expect("the test knows its own path");
+    let target = exe.ancestors().nth(3).expect("tests run from target/<profile>/deps").to_owned();
+    let venv = target.join("python-venv");
+    std::fs::create_dir_all(&target).ok()?;
+    // One test at a time makes or extends it; the others wait here.
+    let lock = std::fs::File::create(target.join("python-venv.lock")).ok()?;
+    lock.lock().ok()?;
+    let python = venv.join("bin").join("python");
+    if !python.exists() {
+        let made = Command::new("python3").args(["-m", "venv"]).arg(&venv).output();
+        if !made.as_ref().is_ok_and(|out| out.status.success()) {
+            cannot_run(&format!("python3 -m venv {} failed: {made:?}", venv.display()));
+            return None;
+        }
+    }
+    let installed = Command::new(&python)
+        .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"])
+        .args(packages)
+        .output();
+    match installed {
+        Ok(out) if out.status.success() => Some(python),
+        other => {
+            cannot_run(&format!("pip install {packages:?} failed: {other:?}"));
+            None
+        }
+    }
+}
