@@ -638,30 +638,13 @@ mod tests {
     #[test]
     fn the_runtimes_process_command_lines_parse() {
         for line in [
-            vec![
-                runtime::LEARNER_PROCESS,
-                "--run-dir",
-                "r",
-                "--run-id",
-                "i",
-                "--launcher-pid",
-                "1",
-                "--resume",
-            ],
-            vec![
-                runtime::ACTOR_PROCESS,
-                "--slot",
-                "1",
-                "--incarnation",
-                "2",
-                "--run-dir",
-                "r",
-                "--run-id",
-                "i",
-                "--launcher-pid",
-                "1",
-            ],
+            format!("{} --run-dir r --run-id i --launcher-pid 1 --resume", runtime::LEARNER_PROCESS),
+            format!(
+                "{} --slot 1 --incarnation 2 --run-dir r --run-id i --launcher-pid 1",
+                runtime::ACTOR_PROCESS
+            ),
         ] {
+            let line: Vec<&str> = line.split_whitespace().collect();
             let cli = Cli::try_parse_from([&["launcher"], line.as_slice()].concat()).unwrap();
             assert_eq!(cli.command.map(|c| c.name()), Some(line[0]));
         }

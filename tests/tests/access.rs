@@ -70,12 +70,18 @@ impl Drop for OtherUser {
     }
 }
 
+/// A temporary directory the other user may enter (the run directories inside are the
+/// launcher's).
+fn open_tempdir() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+    dir
+}
+
 #[test]
 fn another_user_can_neither_read_nor_write_a_run() {
     let Some(other) = OtherUser::create() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    // The temporary directory is the test's; the run directory inside is the launcher's.
-    std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+    let dir = open_tempdir();
     let run = dir.path().join("run");
     let mut args = vec!["--actors", "2"];
     args.extend(small_run(run.to_str().unwrap(), "100000", ["5", "2"]));
@@ -115,8 +121,7 @@ fn another_user_can_neither_read_nor_write_a_run() {
 #[test]
 fn entries_another_user_plants_are_never_followed_changed_or_taken_as_the_runs() {
     let Some(other) = OtherUser::create() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    std::fs::set_permissions(dir.path(), std::fs::Permissions::from_mode(0o755)).unwrap();
+    let dir = open_tempdir();
     let runtime_dir = dir.path().join("runtime");
     std::fs::create_dir(&runtime_dir).unwrap();
     std::fs::set_permissions(&runtime_dir, std::fs::Permissions::from_mode(0o777)).unwrap();

@@ -97,6 +97,12 @@ fn killed_actors_are_restarted_and_the_run_completes() {
     let mut launcher = Running::start(&args(run.to_str().unwrap(), "150"));
     let mut victims =
         [launcher.started_pid(LIMIT, "actor 0 started"), launcher.started_pid(LIMIT, "actor 1 started")];
+    // Both first incarnations count only once the learner took their transitions: under
+    // load one actor can start after the other has sent a validation interval's worth.
+    for slot in 0..2 {
+        let heard = format!("actor {slot} incarnation 0: the learner takes its transitions");
+        launcher.wait_for(LIMIT, |line| (line == heard).then_some(()));
+    }
     // (slot, validations logged before the kill, the incarnation it is restarted as)
     for (slot, validations_first, incarnation) in [(1, 1, 1), (0, 2, 1), (1, 3, 2)] {
         launcher.wait_for(LIMIT, |_| (validations(&run).len() >= validations_first).then_some(()));
