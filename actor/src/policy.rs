@@ -49,3 +49,48 @@ impl Policy for EnergyPump {
         if observation[1] >= 0.0 { 2 } else { 0 }
     }
 }
+
+/// The temperature task's reference controller: it predicts the next inside temperature
+/// of each action exactly (the env's own law, `envs::tempreg`: Newton's cooling, three
+/// times faster with the window open, ±`POWER` from heater and cooler) and takes the
+/// cheapest action (fewest of heater and cooler on, then window shut) that lands within
+/// half the target band of its aim, or else the one that lands nearest. Its aim is the
+/// current target; with `preheat`, the next target once the countdown leaves just the
+/// steps that reaching the next band takes. What these earn under each reward structure
+/// tells what the dissertation's scores can be worth (docs/results).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Thermostat {
+    /// Move toward the next target before the switch.
+    pub preheat: bool,
+}
+
+impl Thermostat {
+    /// The inside temperature after `action` from `inside` with `outside` out there.
+    fn predict(inside: f64, outside: f64, action: usize) -> f64 {
+        use envs::tempreg::{COOLING, POWER, WINDOW_FACTOR};
+        let (heater, cooler, window) = (action & 4 != 0, action & 2 != 0, action & 1 != 0);
+        let k = if window { WINDOW_FACTOR * COOLING } else { COOLING };
+        inside + k * (inside - outside) + POWER * (f64::from(u8::from(heater)) - f64::from(u8::from(cooler)))
+    }
+}
+
+impl Policy for Thermostat {
+    fn act(&mut self, observation: &[f32]) -> usize {
+        use envs::tempreg::{
+            ACTIONS, OBS_COUNTDOWN, OBS_INSIDE, OBS_NEXT_TARGET, OBS_OUTSIDE, OBS_TARGET, POWER, TARGET_BAND,
+        };
+        let value = |k: usize| f64::from(observation[k]);
+        let (inside, outside, target, next) =
+            (value(OBS_INSIDE), value(OBS_OUTSIDE), value(OBS_TARGET), value(OBS_NEXT_TARGET));
+        // Steps the heater or cooler takes to bring the inside into the next band's inner half.
+        let needed = (((next - inside).abs() - TARGET_BAND / 2.0).max(0.0) / POWER).ceil();
+        let aim = if self.preheat && value(OBS_COUNTDOWN) <= needed { next } else { target };
+        let cost = |action: usize| (u8::from(action & 4 != 0) + u8::from(action & 2 != 0), action & 1);
+        let miss = |action: usize| (Self::predict(inside, outside, action) - aim).abs();
+        let mut actions: Vec<usize> = (0..ACTIONS).collect();
+        actions.sort_by_key(|&a| cost(a));
+        actions.iter().copied().find(|&a| miss(a) <= TARGET_BAND / 2.0).unwrap_or_else(|| {
+            actions.iter().copied().min_by(|&a, &b| miss(a).total_cmp(&miss(b))).expect("8 actions")
+        })
+    }
+}

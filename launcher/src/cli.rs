@@ -538,6 +538,12 @@ pub enum PolicyKind {
     Random,
     /// MountainCar only: push in the direction of the velocity.
     EnergyPump,
+    /// Temperature only: the reference controller holding the current target band
+    /// (exact one-step prediction, cheapest action that lands in the band's inner half).
+    Thermostat,
+    /// Temperature only: the reference controller that also preheats, aiming at the next
+    /// target once the countdown leaves just the steps reaching it takes.
+    PreheatThermostat,
 }
 
 impl PolicyKind {
@@ -546,6 +552,8 @@ impl PolicyKind {
         match self {
             Self::Random => "random",
             Self::EnergyPump => "energy-pump",
+            Self::Thermostat => "thermostat",
+            Self::PreheatThermostat => "preheat-thermostat",
         }
     }
 }

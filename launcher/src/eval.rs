@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use actor::{EnergyPump, Evaluation, QFunction, UniformRandom, evaluate};
+use actor::{EnergyPump, Evaluation, QFunction, Thermostat, UniformRandom, evaluate};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 use envs::{Env, EnvSpec, Family, MetricsReport, MountainCarReport, TempRegReport};
 use serde::Serialize;
@@ -89,6 +89,15 @@ pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
                 ))
                 .into());
             }
+            let thermostat = matches!(kind, PolicyKind::Thermostat | PolicyKind::PreheatThermostat);
+            if thermostat && spec.id.family() != Family::TempReg {
+                return Err(UsageError(format!(
+                    "--policy {} is a temperature policy; {} has no temperature to hold",
+                    kind.name(),
+                    spec.id
+                ))
+                .into());
+            }
             (spec, Evaluated::Fixed(kind))
         }
         (None, None) => unreachable!("clap requires --policy or --model"),
@@ -106,6 +115,12 @@ fn run_policy(spec: &EnvSpec, evaluated: &Evaluated, episodes: u64, seed: u64, t
             evaluate(spec, || UniformRandom::new(actions), episodes, seed, threads)
         }
         Evaluated::Fixed(PolicyKind::EnergyPump) => evaluate(spec, || EnergyPump, episodes, seed, threads),
+        Evaluated::Fixed(PolicyKind::Thermostat) => {
+            evaluate(spec, || Thermostat { preheat: false }, episodes, seed, threads)
+        }
+        Evaluated::Fixed(PolicyKind::PreheatThermostat) => {
+            evaluate(spec, || Thermostat { preheat: true }, episodes, seed, threads)
+        }
         Evaluated::Model { q, .. } => evaluate(spec, || q.as_ref().clone(), episodes, seed, threads),
     }
 }

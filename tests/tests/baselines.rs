@@ -81,3 +81,23 @@ fn temperature_metrics_agree_with_a_recount_from_observations() {
         assert!(in_target > 0, "{scenario}: the thermostat should hold the target sometimes");
     }
 }
+
+/// The temperature task's reference controllers hold what they are built for: the
+/// thermostat keeps the band on most steps and the preheating one also meets most switches
+/// (docs/results: with the dissertation's published scores, under each reward).
+#[test]
+fn the_thermostats_hold_the_band_and_the_preheating_one_meets_the_switches() {
+    use actor::Thermostat;
+    let spec = EnvSpec::standard(EnvId::TempRegV41);
+    let report = |preheat| {
+        let result = evaluate(&spec, || Thermostat { preheat }, 200, 0, 2);
+        let MetricsReport::TempReg(report) = result.metrics.report() else { panic!("temperature report") };
+        (report.control_score.unwrap(), report.preheat_score.unwrap(), result.training_reward.mean().unwrap())
+    };
+    let (hold, hold_preheat, hold_return) = report(false);
+    let (control, preheat, preheat_return) = report(true);
+    assert!(hold > 0.6 && hold_preheat < 0.1, "thermostat: control {hold}, preheat {hold_preheat}");
+    assert!(control > 0.5 && preheat > 0.5, "preheating thermostat: control {control}, preheat {preheat}");
+    // V4.1 pays for preheating: the preheating controller earns more.
+    assert!(preheat_return > hold_return, "{preheat_return} against {hold_return}");
+}
