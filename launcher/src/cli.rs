@@ -411,14 +411,36 @@ impl BenchArgs {
 /// `launcher export`.
 #[derive(Debug, Args)]
 pub struct ExportArgs {
-    /// A finished run's directory (its model.bin and config.toml).
+    /// A finished run's directory (its config.toml and networks).
     pub run_dir: PathBuf,
+    /// Which network.
+    #[arg(long, value_enum, default_value = "final")]
+    pub which: Which,
     /// The file format.
     #[arg(long, value_enum)]
     pub format: ExportFormat,
     /// The file to write (replaced if it exists).
     #[arg(long)]
     pub out: PathBuf,
+}
+
+/// Which of a run's networks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Which {
+    /// The network at the end of training (`model.bin`).
+    Final,
+    /// The network of the best validation (`best.bin`).
+    Best,
+}
+
+impl Which {
+    /// The file of a run directory that holds it.
+    pub fn file(self) -> &'static str {
+        match self {
+            Self::Final => runtime::RunDir::MODEL,
+            Self::Best => runtime::RunDir::BEST,
+        }
+    }
 }
 
 /// The formats `export` writes.
@@ -495,8 +517,11 @@ pub struct RolloutArgs {
     /// instead of taking --actions; each line then says its episode.
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Which network of the --model run [default: final].
+    #[arg(long, value_enum, requires = "model", conflicts_with = "actions")]
+    pub which: Option<Which>,
     /// Episodes to play with --model, episode k seeded by --seed + k.
-    #[arg(long, default_value_t = 1, requires = "model", value_parser = clap::value_parser!(u64).range(1..=1000))]
+    #[arg(long, default_value_t = 1, requires = "model", conflicts_with = "actions", value_parser = clap::value_parser!(u64).range(1..=1000))]
     pub episodes: u64,
 }
 
@@ -514,9 +539,13 @@ pub struct EvalArgs {
     /// A fixed policy to evaluate.
     #[arg(long, value_enum, required_unless_present = "model", conflicts_with = "model")]
     pub policy: Option<PolicyKind>,
-    /// A trained model to evaluate greedily: a run directory (its model.bin).
+    /// A trained model to evaluate greedily: a run directory (its model.bin, or best.bin
+    /// with --which best).
     #[arg(long)]
     pub model: Option<PathBuf>,
+    /// Which network of the --model run [default: final].
+    #[arg(long, value_enum, requires = "model", conflicts_with = "policy")]
+    pub which: Option<Which>,
     /// Episodes to run, each with its own seed derived from --seed.
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     pub episodes: u64,

@@ -8,7 +8,7 @@ use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 use envs::{Env, EnvSpec, Family, MetricsReport, MountainCarReport, TempRegReport};
 use serde::Serialize;
 
-use crate::cli::{EvalArgs, PolicyKind};
+use crate::cli::{EvalArgs, PolicyKind, Which};
 use runtime::{RunDir, UsageError, env_spec};
 
 /// What `eval --json` prints.
@@ -76,7 +76,7 @@ pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
             }
             let spec = env_spec(id, &args.scenario)?;
             let layout = config.network_layout(&spec);
-            let q = runtime::load_model(&dir.join(RunDir::MODEL), &layout)
+            let q = runtime::load_model(&dir.join(args.which.unwrap_or(Which::Final).file()), &layout)
                 .map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;
             (spec, Evaluated::Model { dir: dir.clone(), q: Box::new(q) })
         }

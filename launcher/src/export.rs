@@ -18,7 +18,7 @@ pub fn run(args: &ExportArgs) -> anyhow::Result<PathBuf> {
     let config = RunDir::open(dir).config().map_err(usage)?;
     let spec = env_spec(config.env, &config.scenario)?;
     let layout = config.network_layout(&spec);
-    let snapshot = runtime::load_snapshot(&dir.join(RunDir::MODEL), &layout).map_err(usage)?;
+    let snapshot = runtime::load_snapshot(&dir.join(args.which.file()), &layout).map_err(usage)?;
     let metadata = [
         ("env", config.env.to_string()),
         ("scenario", config.scenario.clone()),

@@ -9,7 +9,7 @@ use anyhow::Context;
 use envs::{AnyEnv, Env};
 use serde::Serialize;
 
-use crate::cli::RolloutArgs;
+use crate::cli::{RolloutArgs, Which};
 use runtime::{RunDir, UsageError, env_spec};
 
 #[derive(Serialize)]
@@ -72,8 +72,11 @@ pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             ))
             .into());
         }
-        let mut q = runtime::load_model(&dir.join(RunDir::MODEL), &config.network_layout(&spec))
-            .map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;
+        let mut q = runtime::load_model(
+            &dir.join(args.which.unwrap_or(Which::Final).file()),
+            &config.network_layout(&spec),
+        )
+        .map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;
         let started = args.start.is_some();
         for episode in 0..args.episodes {
             if episode > 0 || !started {

@@ -493,3 +493,42 @@ fn without_a_terminal_progress_is_one_plain_line_per_validation_interval() {
     }
     assert!(lines[2].contains("last validation -"), "the newest validation's mean reward: {}", lines[2]);
 }
+
+#[test]
+fn the_best_network_is_evaluated_played_and_exported_with_which_best() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let run_str = run.to_str().unwrap();
+    let train = ["--single-process", "--quiet", "--env", "mountaincar-v1", "--episodes", "4"];
+    let validation = ["--validation-interval", "2", "--validation-episodes", "1", "--hidden", "8"];
+    assert!(launcher(&[&train[..], &validation[..], &["--run-dir", run_str]].concat()).status.success());
+    assert!(run.join("best.bin").exists() && run.join("model.bin").exists());
+    let eval = stdout_lines(&launcher(&[
+        "eval",
+        "--model",
+        run_str,
+        "--which",
+        "best",
+        "--episodes",
+        "2",
+        "--json",
+    ]));
+    assert_eq!(eval[0]["policy"], "greedy");
+    let rollout = stdout_lines(&launcher(&[
+        "rollout",
+        "--env",
+        "mountaincar-v1",
+        "--model",
+        run_str,
+        "--which",
+        "best",
+    ]));
+    assert!(!rollout.is_empty());
+    let out = dir.path().join("best.onnx");
+    let exported =
+        launcher(&["export", run_str, "--which", "best", "--format", "onnx", "--out", out.to_str().unwrap()]);
+    assert!(exported.status.success() && out.exists());
+    let without_model =
+        launcher(&["eval", "--env", "mountaincar-v1", "--policy", "random", "--which", "best"]);
+    assert_eq!(without_model.status.code(), Some(2));
+}

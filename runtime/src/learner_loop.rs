@@ -10,7 +10,7 @@ use std::time::{Duration, Instant};
 use actor::{Evaluation, QFunction, evaluate};
 use anyhow::Context;
 use envs::{EnvSpec, MetricsReport, derive_seed};
-use learner::{Learner, LearnerState};
+use learner::{Backend, Learner, LearnerState, QNetwork};
 use protocol::{ActorCredit, ActorStats, Control, LearnerStatus, Message, TransitionBatch, WeightSnapshot};
 use serde::{Deserialize, Serialize};
 use transport::{Link, Rejected};
@@ -22,7 +22,7 @@ use crate::run_dir::{RunDir, Sealed, check_made_with, read_sealed};
 
 /// Seed streams of the run's components, apart from the actors' (0, 1, ...).
 const LEARNER_STREAM: u64 = 1 << 62;
-const VALIDATION_STREAM: u64 = 1 << 61;
+pub(crate) const VALIDATION_STREAM: u64 = 1 << 61;
 /// The longest the status goes unpublished, so the launcher's progress stays live.
 const STATUS_INTERVAL: Duration = Duration::from_millis(100);
 /// The longest one [`LearnerLoop::pump`] goes on while batches keep coming, so the
@@ -133,6 +133,8 @@ struct LoopState {
     wall_seconds: f64,
     /// Scalars in the run's scalar log when the checkpoint was taken.
     scalars: u64,
+    /// The best validation return so far, the one `best.bin` holds the network of.
+    best_reward: Option<f64>,
 }
 
 /// How a learner loop begins.
@@ -157,6 +159,8 @@ pub enum ValidationMode {
 struct Pending {
     row: ValidationRow,
     result: mpsc::Receiver<Evaluation>,
+    /// The validated network's parameters, kept as `best.bin` if it validates best.
+    parameters: Vec<f32>,
 }
 
 /// What one [`LearnerLoop::pump`] did.
@@ -200,6 +204,8 @@ pub struct LearnerLoop {
     actions: usize,
     scalars: ScalarLog,
     window: ScalarWindow,
+    /// The best validation return so far (`best.bin`'s).
+    best_reward: Option<f64>,
     /// Per slot: weight versions its newest batch was behind, and its newest wait.
     weights_lag: Vec<u64>,
     waiting_seconds: Vec<f64>,
@@ -255,6 +261,7 @@ impl LearnerLoop {
                     },
                     wall_seconds: 0.0,
                     scalars: 0,
+                    best_reward: None,
                 };
                 (learner, progress)
             }
@@ -283,6 +290,7 @@ impl LearnerLoop {
         };
         let window = ScalarWindow::new(learner.env_steps(), learner.updates());
         Ok(Self {
+            best_reward: saved.best_reward,
             scalars,
             window,
             weights_lag: vec![0; slots],
@@ -594,6 +602,7 @@ impl LearnerLoop {
             preheat_score: None,
         };
         let snapshot = self.learner.snapshot(self.version);
+        let parameters = snapshot.parameters.clone();
         let (spec, episodes) = (self.spec, self.config.validation_episodes);
         let seed = derive_seed(self.config.seed, VALIDATION_STREAM);
         let (sender, result) = mpsc::channel();
@@ -606,7 +615,7 @@ impl LearnerLoop {
             ValidationMode::Inline => work(self.validation_threads),
             ValidationMode::Background => drop(std::thread::spawn(move || work(1))),
         }
-        self.pending = Some(Pending { row, result });
+        self.pending = Some(Pending { row, result, parameters });
         self.collect_validation(self.mode == ValidationMode::Inline)
     }
 
@@ -621,9 +630,15 @@ impl LearnerLoop {
                 outcome => outcome.ok(),
             }
         };
-        let mut row = self.pending.take().expect("checked above").row;
+        let Pending { mut row, parameters, .. } = self.pending.take().expect("checked above");
         let result = result.context("the validation thread failed")?;
         fill(&mut row, &result);
+        if row.mean_reward.is_finite() && self.best_reward.is_none_or(|best| row.mean_reward > best) {
+            let layout = self.config.network_layout(&self.spec);
+            let network = QNetwork::from_parameters(&layout, &parameters, &Backend::Flex.device());
+            self.run.write_model(RunDir::BEST, &network)?;
+            self.best_reward = Some(row.mean_reward);
+        }
         self.log.serialize(&row)?;
         self.log.flush()?;
         // Every number of the row, as validation/NAME at the step it was taken at.
@@ -692,6 +707,7 @@ impl LearnerLoop {
                 summary: self.summary.clone(),
                 wall_seconds: self.wall_seconds(),
                 scalars: self.scalars.records(),
+                best_reward: self.best_reward,
             },
         };
         let bytes = postcard::to_allocvec(&checkpoint).context("serialising the checkpoint")?;

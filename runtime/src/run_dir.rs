@@ -35,6 +35,8 @@ impl RunDir {
     pub const CONFIG: &'static str = "config.toml";
     /// Name of the final model.
     pub const MODEL: &'static str = "model.bin";
+    /// Name of the model that validated best so far (the network that was validated).
+    pub const BEST: &'static str = "best.bin";
     /// Name of the newest checkpoint.
     pub const CHECKPOINT: &'static str = "checkpoint.bin";
     /// Name of the learner's account of the run.

@@ -74,3 +74,45 @@ pub fn train(
     observer.finish();
     Ok(summary)
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Preset;
+    use crate::run_dir::load_model;
+
+    struct Unwatched;
+
+    impl Observer for Unwatched {
+        fn status(&mut self, _: &protocol::LearnerStatus) {}
+        fn note(&mut self, _: &str) {}
+        fn finish(&mut self) {}
+    }
+
+    /// `best.bin` is the network of the best validation, bit for bit what was validated:
+    /// played under the validation's own seed and episodes it earns that row's return,
+    /// though later validations were worse.
+    #[test]
+    fn best_bin_holds_the_network_of_the_best_validation() {
+        let mut config = TrainConfig::preset(Preset::TempregBase, envs::EnvId::TempRegV41);
+        (config.episodes, config.validation_interval, config.validation_episodes) = (16, 2, 3);
+        (config.learner.hidden, config.learner.batch_size, config.learner.memory_size) = (vec![8], 16, 2000);
+        config.seed = 2;
+        let spec = config.validate().unwrap();
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::create(&dir.path().join("run"), &config).unwrap();
+        train(&spec, &config, &run, Start::Fresh, Some(1), &mut Unwatched).unwrap();
+        let mut log = csv::Reader::from_path(run.path().join(RunDir::VALIDATION)).unwrap();
+        let rows: Vec<crate::ValidationRow> = log.deserialize().collect::<Result<_, _>>().unwrap();
+        let best = rows.iter().map(|r| r.mean_reward).fold(f64::NEG_INFINITY, f64::max);
+        assert!(rows.last().unwrap().mean_reward < best, "the last validation must be worse here: {rows:?}");
+        let layout = config.network_layout(&spec);
+        let q = load_model(&run.path().join(RunDir::BEST), &layout).unwrap();
+        let seed = envs::derive_seed(config.seed, crate::learner_loop::VALIDATION_STREAM);
+        let replayed = actor::evaluate(&spec, || q.clone(), config.validation_episodes, seed, 1);
+        assert_eq!(replayed.training_reward.mean(), Some(best));
+        let last = load_model(&run.path().join(RunDir::MODEL), &layout).unwrap();
+        let final_played = actor::evaluate(&spec, || last.clone(), config.validation_episodes, seed, 1);
+        assert_ne!(final_played.training_reward.mean(), Some(best), "model.bin is the final network");
+    }
+}
