@@ -179,6 +179,7 @@ pub struct BucketReport {
 pub struct TempRegMetrics {
     control: MeanStat,
     preheat: MeanStat,
+    preheat_1deg: MeanStat,
     heater: MeanStat,
     cooler: MeanStat,
     window: MeanStat,
@@ -193,6 +194,7 @@ impl TempRegMetrics {
         self.control.push(f64::from(e.in_target_steps) / steps);
         if e.switches > 0 {
             self.preheat.push(f64::from(e.preheated_switches) / f64::from(e.switches));
+            self.preheat_1deg.push(f64::from(e.preheated_switches_1deg) / f64::from(e.switches));
         }
         self.heater.push(f64::from(e.heater_steps) / steps);
         self.cooler.push(f64::from(e.cooler_steps) / steps);
@@ -203,6 +205,7 @@ impl TempRegMetrics {
     fn merge(&mut self, o: &Self) {
         self.control.merge(&o.control);
         self.preheat.merge(&o.preheat);
+        self.preheat_1deg.merge(&o.preheat_1deg);
         self.heater.merge(&o.heater);
         self.cooler.merge(&o.cooler);
         self.window.merge(&o.window);
@@ -216,6 +219,7 @@ impl TempRegMetrics {
             control_score_stderr: self.control.std_error(),
             preheat_score: self.preheat.mean(),
             preheat_score_stderr: self.preheat.std_error(),
+            preheat_score_1deg: self.preheat_1deg.mean(),
             heater: self.heater.mean(),
             cooler: self.cooler.mean(),
             window: self.window.mean(),
@@ -235,6 +239,8 @@ pub struct TempRegReport {
     pub preheat_score: Option<f64>,
     /// Standard error of `preheat_score` across episodes.
     pub preheat_score_stderr: Option<f64>,
+    /// Share of switches after which the inside was within 1.0 of the new target.
+    pub preheat_score_1deg: Option<f64>,
     /// Share of steps with the heater on.
     pub heater: Option<f64>,
     /// Share of steps with the cooler on.
@@ -384,6 +390,7 @@ mod tests {
             in_target_steps: 144,
             switches: 12,
             preheated_switches: 9,
+            preheated_switches_1deg: 12,
             heater_steps: 72,
             cooler_steps: 36,
             window_steps: 288,
@@ -393,13 +400,14 @@ mod tests {
             in_target_steps: 0,
             switches: 12,
             preheated_switches: 3,
+            preheated_switches_1deg: 6,
             heater_steps: 0,
             cooler_steps: 0,
             window_steps: 0,
         });
         let r = m.report();
         assert!(close(r.control_score, 0.25));
-        assert!(close(r.preheat_score, 0.5));
+        assert!(close(r.preheat_score, 0.5) && close(r.preheat_score_1deg, 0.75));
         assert!(close(r.heater, 0.125) && close(r.cooler, 0.0625) && close(r.window, 0.5));
         assert!(close(r.energy_per_step, 0.5 * (72.0 + 36.0) / 288.0 / 2.0));
         assert!(close(r.control_score_stderr, 0.25));

@@ -345,6 +345,9 @@ pub struct TempRegEpisode {
     pub switches: u32,
     /// Switches after which the inside temperature was within 0.5 of the new target.
     pub preheated_switches: u32,
+    /// Switches after which it was within 1.0 of the new target (the dissertation's
+    /// sample episodes count switches "within 1°").
+    pub preheated_switches_1deg: u32,
     /// Steps with the heater on.
     pub heater_steps: u32,
     /// Steps with the cooler on.
@@ -528,7 +531,9 @@ impl Env for TempReg {
         e.window_steps += u32::from(components.window);
         if self.schedule.advance(&mut self.rng) {
             e.switches += 1;
-            e.preheated_switches += u32::from((self.inside - self.schedule.target).abs() <= TARGET_BAND);
+            let miss = (self.inside - self.schedule.target).abs();
+            e.preheated_switches += u32::from(miss <= TARGET_BAND);
+            e.preheated_switches_1deg += u32::from(miss <= 2.0 * TARGET_BAND);
         }
         self.components = components;
         let truncated = e.steps >= self.params.episode_steps;

@@ -196,6 +196,7 @@ fn tempreg_rows(table: &mut Table, r: &TempRegReport) {
         "preheating score".to_owned(),
         percent_with_error(r.preheat_score, r.preheat_score_stderr),
     ]);
+    table.add_row(vec!["preheating within 1°".to_owned(), percent(r.preheat_score_1deg)]);
     table.add_row(vec!["heater on".to_owned(), percent(r.heater)]);
     table.add_row(vec!["cooler on".to_owned(), percent(r.cooler)]);
     table.add_row(vec!["window open".to_owned(), percent(r.window)]);

@@ -53,6 +53,7 @@ fn summary<'py>(py: Python<'py>, episode: &EpisodeSummary) -> PyResult<Bound<'py
             dict.set_item("in_target_steps", e.in_target_steps)?;
             dict.set_item("switches", e.switches)?;
             dict.set_item("preheated_switches", e.preheated_switches)?;
+            dict.set_item("preheated_switches_1deg", e.preheated_switches_1deg)?;
             dict.set_item("heater_steps", e.heater_steps)?;
             dict.set_item("cooler_steps", e.cooler_steps)?;
             dict.set_item("window_steps", e.window_steps)?;
