@@ -272,7 +272,8 @@ fn bad_training_input_fails_before_a_run_directory_exists() {
         (vec!["--run-dir", &under_a_file], "cannot create it"),
         (vec!["--run-dir", &not_empty], "it is not empty (1 entries, such as notes.txt) and holds no run"),
         (vec!["--run-dir", &link], "it is a symbolic link"),
-        (vec!["--resume", "/nonexistent/run"], "--resume /nonexistent/run"),
+        (vec!["--resume", "/nonexistent/run"], "--resume /nonexistent/run: it holds no run (no config.toml)"),
+        (vec!["--resume", &not_empty], "it holds no run (no config.toml)"),
         (vec!["--resume", &unfinished], "missing field"),
         (vec!["--resume", &no_checkpoint], "the run has no checkpoint.bin yet"),
         (

@@ -84,6 +84,11 @@ impl RunDir {
     /// If another launcher holds it, it holds no run, a finished one, none with a
     /// checkpoint, or a checkpoint of another config (naming each difference).
     pub fn resume(path: &Path) -> anyhow::Result<(Self, TrainConfig)> {
+        // Checked before the lock file is made: nothing is written into a directory that
+        // holds no run.
+        if !path.join(Self::CONFIG).is_file() {
+            bail!("it holds no run (no {})", Self::CONFIG);
+        }
         let lock = lock(path).map_err(anyhow::Error::msg)?;
         let run = Self { path: path.to_owned(), _lock: Some(Arc::new(lock)) };
         let config = run.resumable()?;
