@@ -196,6 +196,9 @@ fn a_dead_launcher_takes_its_processes_with_it_and_the_next_launch_resumes() {
     let run_id = launcher.run_id(LIMIT);
     let pids =
         ["actor 0 started", "actor 1 started", "learner started"].map(|m| launcher.started_pid(LIMIT, m));
+    // Killed while it trains: a launcher killed before its learner joined leaves a learner
+    // that refuses to start (its parent is no longer the launcher), with nothing to save.
+    launcher.wait_for(LIMIT, |_| run.join("checkpoint.bin").exists().then_some(()));
     launcher.kill();
     let deadline = std::time::Instant::now() + Duration::from_secs(30);
     while pids.iter().any(|&pid| alive(pid)) {
