@@ -29,7 +29,7 @@ pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
             if let Some(episodes) = args.episodes {
                 config.episodes = episodes;
             }
-            let spec = config.validate().map_err(|e| usage(e.to_string()))?;
+            let spec = config.validate_to_start().map_err(|e| usage(e.to_string()))?;
             if args.episodes.is_some() {
                 run.write_config(&config)?;
             }

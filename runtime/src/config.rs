@@ -159,7 +159,7 @@ impl TrainConfig {
     /// The config of a `file` (TOML, optional) and an `overlay` of keys, such as the
     /// command line's flags: the preset (the overlay's `preset`, the file's, or the
     /// final one of the env), the file's keys over it, the overlay's keys over both, then
-    /// [`TrainConfig::validate`].
+    /// [`TrainConfig::validate_to_start`].
     ///
     /// # Errors
     /// A usage error naming the file or key and the problem.
@@ -175,7 +175,7 @@ impl TrainConfig {
             None => UsageError(problem),
         };
         let config = Self::from_table(table).map_err(in_file)?.overlay(overlay).map_err(UsageError)?;
-        let spec = config.validate()?;
+        let spec = config.validate_to_start()?;
         Ok((config, spec))
     }
 
@@ -277,6 +277,18 @@ impl TrainConfig {
                 )));
             }
         }
+        Ok(spec)
+    }
+
+    /// [`TrainConfig::validate`], then the memory the run will hold checked against what
+    /// this machine has free now. For whoever starts a run (a fresh one or a resume): a
+    /// process of a run already started must not compare the run's needs with what the
+    /// run itself already took.
+    ///
+    /// # Errors
+    /// A usage error naming the first bad value, or both amounts.
+    pub fn validate_to_start(&self) -> Result<EnvSpec, UsageError> {
+        let spec = self.validate()?;
         let needed = self.memory_estimate(&spec);
         if let Some(available) = available_memory()
             && needed.total() > available
@@ -571,7 +583,7 @@ pub(crate) mod tests {
         let refusal = |change: &dyn Fn(&mut TrainConfig)| {
             let mut c = base.clone();
             change(&mut c);
-            c.validate().unwrap_err().0
+            c.validate_to_start().unwrap_err().0
         };
         assert!(
             refusal(&|c| c.learner.memory_size = 1 << 31).contains("memory_size must be in 1..=1073741824")

@@ -256,10 +256,13 @@ pub fn remove_if_stale(run: &RunId, owner_starting: bool) -> Result<Option<usize
         .map_err(|e| TransportError::Shm(format!("removing run {run}'s files: {e}")))
 }
 
-/// The runs that have shared-memory files on this host.
+/// The runs that have shared-memory files of this user on this host.
 pub fn runs_on_host() -> Vec<RunId> {
+    // Only this user's: another user's runs are theirs to clean up, and their files are
+    // not this user's to remove.
     let mut runs: Vec<RunId> = files_with_prefix("rlshape_")
         .iter()
+        .filter(|path| is_own_entry(path))
         .filter_map(|path| {
             let name = path.file_name()?.to_str()?;
             RunId::new(name.strip_prefix("rlshape_")?.split('_').next()?).ok()
