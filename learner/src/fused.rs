@@ -4,21 +4,26 @@
 //! autodiff issues a few hundred tensor operations, each with its own allocation and
 //! dispatch. The tests check it against burn's autodiff, update for update.
 
-use kernels::{Matrix, dot, multiply, transpose};
+use kernels::{Matrix, multiply, transpose};
 use protocol::NetworkLayout;
 use serde::{Deserialize, Serialize};
 
 use crate::replay::SampledBatch;
+use crate::rows;
 use crate::trainer::{Evaluation, Trainer};
 
 /// A layer with at most this many inputs (observation values) is computed row by row:
 /// gemm's packing and microkernels waste most of their work on a dimension of 2 or 3.
 /// Measured here, the temperature task's 9 inputs go faster through gemm.
-const NARROW_INPUTS: usize = 4;
+const NARROW_INPUTS: usize = rows::FEW_INPUTS;
 /// gemm's AVX-512 microkernel makes six output columns at a time; a layer with fewer
 /// outputs wastes half of it or more, so its forward pass takes dot products instead.
 /// Measured here: 3 outputs (MountainCar) faster as dot products, 8 faster through gemm.
 const GEMM_COLUMNS: usize = 6;
+
+/// Rows of a minibatch that go through the network together when only their Q-values
+/// are wanted: 128 rows of 256 activations are 128 KB, which stays in L2 with the weights.
+const BLOCK: usize = 128;
 
 /// How a layer's products are computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -38,6 +43,10 @@ enum Shape {
 struct Graph {
     net: kernels::Graph,
     shapes: Vec<Shape>,
+    /// For a first layer of few inputs whose one reader has few outputs, that reader:
+    /// the layer's deltas are computed from the reader's as its gradient reads them
+    /// ([`rows::Deltas::OfReader`]), never stored.
+    deltas_from_reader: Vec<Option<usize>>,
     arch: pulp::Arch,
 }
 
@@ -68,8 +77,17 @@ impl Graph {
                     Shape::Wide
                 }
             })
+            .collect::<Vec<_>>();
+        let deltas_from_reader = (0..net.layers.len())
+            .map(|s| {
+                let mut readers = (0..net.layers.len()).filter(|&l| net.layers[l].source == Some(s));
+                let reader = readers.next().filter(|_| readers.next().is_none())?;
+                let first_of_few_inputs = shapes[s] == Shape::NarrowInput && net.layers[s].source.is_none();
+                (first_of_few_inputs && matches!(shapes[reader], Shape::NarrowOutput { .. }))
+                    .then_some(reader)
+            })
             .collect();
-        Self { net, shapes, arch: pulp::Arch::new() }
+        Self { net, shapes, deltas_from_reader, arch: pulp::Arch::new() }
     }
 
     fn pass(&self, capacity: usize) -> Pass {
@@ -95,51 +113,82 @@ impl Graph {
         }
     }
 
-    /// Every layer's output for the first `rows` rows of `input` (scaled observations).
+    /// Every layer's output for the first `rows` rows of `input` (scaled observations),
+    /// kept in `pass` for the backward pass.
     fn forward(&self, parameters: &[f32], input: &[f32], rows: usize, pass: &mut Pass) {
-        self.arch.dispatch(Forward { graph: self, parameters, input, rows, pass });
+        self.arch.dispatch(Forward { graph: self, parameters, input, rows, pass, q: None });
+    }
+
+    /// The Q-values alone of `rows` rows of `input`, into `q`: the rows go through the
+    /// whole network [`BLOCK`] at a time in `block`, so their activations, which no
+    /// backward pass reads, stay in cache instead of making a round trip to memory.
+    fn forward_q(&self, parameters: &[f32], input: &[f32], rows: usize, block: &mut Pass, q: &mut [f32]) {
+        self.arch.dispatch(Forward { graph: self, parameters, input, rows, pass: block, q: Some(q) });
     }
 
     #[inline(always)]
-    fn forward_body(&self, parameters: &[f32], input: &[f32], rows: usize, pass: &mut Pass) {
+    fn forward_blocks<S: pulp::Simd>(
+        &self,
+        simd: S,
+        parameters: &[f32],
+        input: &[f32],
+        rows: usize,
+        block: &mut Pass,
+        q: &mut [f32],
+    ) {
+        self.transpose_narrow(parameters, block);
+        let (inputs, actions) = (self.net.inputs, self.net.actions);
+        for first in (0..rows).step_by(BLOCK) {
+            let n = BLOCK.min(rows - first);
+            self.forward_body(simd, parameters, &input[first * inputs..][..n * inputs], n, block);
+            q[first * actions..][..n * actions].copy_from_slice(self.q(block, n));
+        }
+    }
+
+    /// Writes the weights of narrow-output layers output-major into `pass`, which the
+    /// dot products of their forward pass and their backward pass read.
+    #[inline(always)]
+    fn transpose_narrow(&self, parameters: &[f32], pass: &mut Pass) {
+        for (l, (layer, shape)) in self.net.layers.iter().zip(&self.shapes).enumerate() {
+            if let Shape::NarrowOutput { .. } = shape {
+                transpose(layer.weights(parameters), layer.inputs, layer.outputs, &mut pass.transposed[l]);
+            }
+        }
+    }
+
+    /// Every layer's output for the first `rows` rows of `input`, with `pass`'s narrow
+    /// weights transposed already ([`Graph::transpose_narrow`]).
+    #[inline(always)]
+    fn forward_body<S: pulp::Simd>(
+        &self,
+        simd: S,
+        parameters: &[f32],
+        input: &[f32],
+        rows: usize,
+        pass: &mut Pass,
+    ) {
         for (l, (layer, &shape)) in self.net.layers.iter().zip(&self.shapes).enumerate() {
             let (done, rest) = pass.outputs.split_at_mut(l);
             let y = &mut rest[0][..rows * layer.outputs];
             let x = self.net.input_of(layer, input, done, rows);
             let (weights, bias) = (layer.weights(parameters), layer.bias(parameters));
             let (outputs, inputs) = (layer.outputs, layer.inputs);
-            if let Shape::NarrowOutput { .. } = shape {
-                // The dot products below and the backward pass read the weights output-major.
-                transpose(weights, inputs, outputs, &mut pass.transposed[l]);
-            }
             match shape {
                 Shape::NarrowOutput { gemm_forward: false } => {
-                    for (y, x) in y.chunks_exact_mut(outputs).zip(x.chunks_exact(inputs)) {
-                        for ((y, w), b) in y.iter_mut().zip(pass.transposed[l].chunks_exact(inputs)).zip(bias)
-                        {
-                            *y = b + dot(x, w);
-                        }
-                    }
+                    rows::few_outputs_forward(simd, x, &pass.transposed[l], bias, y, layer.relu);
                 }
-                Shape::NarrowInput => {
-                    for (y, x) in y.chunks_exact_mut(outputs).zip(x.chunks_exact(inputs)) {
-                        y.copy_from_slice(bias);
-                        for (&x, w) in x.iter().zip(weights.chunks_exact(outputs)) {
-                            axpy(y, x, w);
-                        }
-                    }
-                }
+                Shape::NarrowInput => rows::few_inputs_forward(simd, x, weights, bias, y, layer.relu),
                 Shape::Wide | Shape::NarrowOutput { gemm_forward: true } => {
                     for row in y.chunks_exact_mut(outputs) {
                         row.copy_from_slice(bias);
                     }
                     let weights = Matrix::rows(weights, inputs, outputs);
                     multiply(y, Matrix::rows(x, rows, inputs), weights, true);
+                    if layer.relu {
+                        // Not `max`, which turns NaN into 0 and would hide a diverged network.
+                        y.iter_mut().for_each(|v| *v = if *v < 0.0 { 0.0 } else { *v });
+                    }
                 }
-            }
-            if layer.relu {
-                // Not `max`, which turns NaN into 0 and would hide a diverged network.
-                y.iter_mut().for_each(|v| *v = if *v < 0.0 { 0.0 } else { *v });
             }
         }
         if let Some((value, advantage)) = self.net.dueling {
@@ -186,7 +235,7 @@ impl Graph {
     /// The gradient of the loss with respect to every parameter, from the first `rows`
     /// rows of the last forward pass and the output deltas of [`Graph::seed_output_deltas`].
     #[inline(always)]
-    fn backward(&self, backward: Backward<'_>, rows: usize, gradient: &mut [f32]) {
+    fn backward<S: pulp::Simd>(&self, simd: S, backward: Backward<'_>, rows: usize, gradient: &mut [f32]) {
         let Backward { parameters, input, pass, deltas, written, scratch } = backward;
         written.fill(false);
         match self.net.dueling {
@@ -196,9 +245,12 @@ impl Graph {
         for (l, (layer, &shape)) in self.net.layers.iter().zip(&self.shapes).enumerate().rev() {
             debug_assert!(written[l], "layer {l} feeds the output");
             let (before, rest) = deltas.split_at_mut(l);
-            let delta = &mut rest[0][..rows * layer.outputs];
+            let (own, later) = rest.split_first_mut().expect("every layer has deltas");
+            let delta = &mut own[..rows * layer.outputs];
+            // A first layer of few inputs takes the ReLU's slope as it reads its deltas.
+            let relu_in_gradient = shape == Shape::NarrowInput && layer.source.is_none();
             // Every reader of this layer has added its part: dL/dy becomes dL/d(pre-ReLU).
-            if layer.relu {
+            if layer.relu && !relu_in_gradient {
                 for (d, y) in delta.iter_mut().zip(&pass.outputs[l]) {
                     *d = if *y > 0.0 { *d } else { 0.0 };
                 }
@@ -222,35 +274,50 @@ impl Graph {
                     transpose(sums, outputs, inputs, weight_gradient);
                 }
                 Shape::NarrowInput => {
-                    weight_gradient.fill(0.0);
-                    for (d, x) in deltas_by_row.clone().zip(x.chunks_exact(inputs)) {
-                        for (&x, g) in x.iter().zip(weight_gradient.chunks_exact_mut(outputs)) {
-                            axpy(g, x, d);
-                        }
-                    }
+                    let relu_of = relu_in_gradient.then(|| &pass.outputs[l][..rows * outputs]);
+                    let deltas = match self.deltas_from_reader[l] {
+                        Some(reader) => rows::Deltas::OfReader {
+                            deltas: &later[reader - l - 1][..rows * self.net.layers[reader].outputs],
+                            transposed: &pass.transposed[reader],
+                        },
+                        None => rows::Deltas::Stored(delta),
+                    };
+                    let bias_gradient = &mut rest[..outputs];
+                    rows::few_inputs_backward(simd, x, deltas, relu_of, rows, weight_gradient, bias_gradient);
                 }
                 Shape::Wide => {
                     let delta = Matrix::rows(delta, rows, outputs);
                     multiply(weight_gradient, Matrix::rows(x, rows, inputs).t(), delta, false);
                 }
             }
-            let bias_gradient = &mut rest[..outputs];
-            bias_gradient.fill(0.0);
-            for d in deltas_by_row.clone() {
-                axpy(bias_gradient, 1.0, d);
+            if shape != Shape::NarrowInput {
+                let bias_gradient = &mut rest[..outputs];
+                bias_gradient.fill(0.0);
+                for d in deltas_by_row.clone() {
+                    axpy(bias_gradient, 1.0, d);
+                }
             }
             let Some(s) = layer.source else { continue };
             let input_delta = &mut before[s][..rows * inputs];
-            if matches!(shape, Shape::NarrowOutput { .. }) {
-                if !written[s] {
-                    input_delta.fill(0.0);
-                }
+            if self.deltas_from_reader[s] == Some(l) {
+                // Layer s computes them from this layer's as it reads them.
+            } else if matches!(shape, Shape::NarrowOutput { .. }) {
                 let transposed = &pass.transposed[l];
                 for (dx, d) in input_delta.chunks_exact_mut(inputs).zip(deltas_by_row) {
+                    // The first part a row gets is written, not added to zeros: one pass
+                    // over the deltas instead of two.
+                    let mut fresh = !written[s];
                     for (&d, w) in d.iter().zip(transposed.chunks_exact(inputs)) {
                         if d != 0.0 {
-                            axpy(dx, d, w);
+                            if std::mem::take(&mut fresh) {
+                                dx.iter_mut().zip(w).for_each(|(dx, w)| *dx = d * w);
+                            } else {
+                                axpy(dx, d, w);
+                            }
                         }
+                    }
+                    if fresh {
+                        dx.fill(0.0);
                     }
                 }
             } else {
@@ -271,14 +338,24 @@ struct Forward<'a> {
     input: &'a [f32],
     rows: usize,
     pass: &'a mut Pass,
+    /// Where the Q-values alone go, the rows a block at a time; `None` keeps every
+    /// layer's output in `pass`.
+    q: Option<&'a mut [f32]>,
 }
 
 impl pulp::WithSimd for Forward<'_> {
     type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
-        self.graph.forward_body(self.parameters, self.input, self.rows, self.pass);
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
+        let Self { graph, parameters, input, rows, pass, q } = self;
+        match q {
+            Some(q) => graph.forward_blocks(simd, parameters, input, rows, pass, q),
+            None => {
+                graph.transpose_narrow(parameters, pass);
+                graph.forward_body(simd, parameters, input, rows, pass);
+            }
+        }
     }
 }
 
@@ -294,7 +371,7 @@ impl pulp::WithSimd for Descend<'_> {
     type Output = ();
 
     #[inline(always)]
-    fn with_simd<S: pulp::Simd>(self, _: S) {
+    fn with_simd<S: pulp::Simd>(self, simd: S) {
         let Self { trainer: t, actions, slopes, learning_rate } = self;
         t.graph.seed_output_deltas(actions, slopes, &mut t.deltas);
         let backward = Backward {
@@ -305,7 +382,7 @@ impl pulp::WithSimd for Descend<'_> {
             written: &mut t.written,
             scratch: &mut t.scratch,
         };
-        t.graph.backward(backward, slopes.len(), &mut t.gradient);
+        t.graph.backward(simd, backward, slopes.len(), &mut t.gradient);
         t.adam.step(&mut t.online, &t.gradient, learning_rate);
     }
 }
@@ -385,8 +462,14 @@ pub(crate) struct FusedTrainer {
     adam: Adam,
     /// Scaled s, then scaled s', `2 × batch` rows.
     input: Vec<f32>,
+    /// Every layer's output for s, which the backward pass reads.
     online_pass: Pass,
-    target_pass: Pass,
+    /// A block of rows of s' on their way to Q ([`Graph::forward_q`]).
+    block: Pass,
+    /// The online network's Q of s, then of s'.
+    online_q: Vec<f32>,
+    /// The target network's Q of s'.
+    target_q: Vec<f32>,
     deltas: Vec<Vec<f32>>,
     written: Vec<bool>,
     scratch: Vec<f32>,
@@ -432,8 +515,10 @@ impl FusedTrainer {
         Self {
             gradient: vec![0.0; online.len()],
             input: vec![0.0; 2 * batch_size * graph.net.inputs],
-            online_pass: graph.pass(2 * batch_size),
-            target_pass: graph.pass(batch_size),
+            online_pass: graph.pass(batch_size),
+            block: graph.pass(BLOCK),
+            online_q: vec![0.0; 2 * batch_size * graph.net.actions],
+            target_q: vec![0.0; batch_size * graph.net.actions],
             deltas: graph.net.layers.iter().map(|layer| vec![0.0; batch_size * layer.outputs]).collect(),
             written: vec![false; graph.net.layers.len()],
             scratch: vec![
@@ -455,15 +540,18 @@ impl Trainer for FusedTrainer {
         let (current, next) = self.input.split_at_mut(n * inputs);
         self.graph.net.scale(&batch.observations, current);
         self.graph.net.scale(&batch.next_observations, &mut next[..n * inputs]);
-        // s and s' stacked: one pass gives Q(s) to train and DDQN's Q_online(s').
-        let rows = if double { 2 * n } else { n };
-        self.graph.forward(&self.online, &self.input, rows, &mut self.online_pass);
-        self.graph.forward(&self.target, &self.input[n * inputs..], n, &mut self.target_pass);
-        self.evaluated = true;
-        Evaluation {
-            online: self.graph.q(&self.online_pass, rows),
-            next_target: self.graph.q(&self.target_pass, n),
+        let (next, actions) = (&self.input[n * inputs..][..n * inputs], self.graph.net.actions);
+        self.graph.forward(&self.online, &self.input, n, &mut self.online_pass);
+        let (current_q, next_q) = self.online_q.split_at_mut(n * actions);
+        current_q.copy_from_slice(self.graph.q(&self.online_pass, n));
+        if double {
+            // DDQN's picker: the online network's Q of s'.
+            self.graph.forward_q(&self.online, next, n, &mut self.block, &mut next_q[..n * actions]);
         }
+        self.graph.forward_q(&self.target, next, n, &mut self.block, &mut self.target_q[..n * actions]);
+        self.evaluated = true;
+        let rows = if double { 2 * n } else { n };
+        Evaluation { online: &self.online_q[..rows * actions], next_target: &self.target_q[..n * actions] }
     }
 
     fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64) {

@@ -477,6 +477,10 @@ mod tests {
                     );
                 }
             }
+            // Rows that leave a remainder after the row blocks of the narrow loops (7 and
+            // 14 rows), and widths that leave a remainder after their vectors.
+            let odd_batch = LearnerConfig { batch_size: 7, hidden: vec![20], ..config(algorithm) };
+            assert_same_updates(odd_batch, &layout(), &transitions());
             let wide = NetworkLayout::scaled(&[(-1.0, 1.0); 20], vec![24], 18, false);
             let wide_config = LearnerConfig { hidden: vec![24], ..config(algorithm) };
             assert_same_updates(wide_config, &wide, &spread_transitions(20, 18, 32));

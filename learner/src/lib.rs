@@ -32,6 +32,7 @@ mod learner;
 mod loss;
 mod network;
 mod replay;
+mod rows;
 mod target;
 mod trainer;
 
