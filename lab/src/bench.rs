@@ -48,6 +48,17 @@ struct Stage {
     /// Whether its time is set against the end-to-end target's 300k env steps.
     timed_per_300k: bool,
     grid: Option<Cell>,
+    /// Its place among the replay-ratio-1 runs set against the single process.
+    against_single: Option<Against>,
+}
+
+/// A replay-ratio-1 stage of the distributed-versus-single-process comparison.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Against {
+    /// The single process, the reference.
+    Reference,
+    /// The distributed mode with this many actors.
+    Actors(usize),
 }
 
 /// Where a stage of the scaling grid sits in it.
@@ -60,7 +71,15 @@ struct Cell {
 impl Stage {
     fn new(name: impl Into<String>, flags: &[&str], episodes: [u32; 2]) -> Self {
         let flags = flags.iter().map(|&f| f.to_owned()).collect();
-        Self { name: name.into(), flags, episodes, target: None, timed_per_300k: false, grid: None }
+        Self {
+            name: name.into(),
+            flags,
+            episodes,
+            target: None,
+            timed_per_300k: false,
+            grid: None,
+            against_single: None,
+        }
     }
 
     fn target(self, target: &'static str) -> Self {
@@ -77,20 +96,19 @@ impl Stage {
 /// The end-to-end stages.
 fn system_stages() -> Vec<Stage> {
     let free = "≥ 1 M env steps/s";
-    let timed = |stage: Stage| Stage { timed_per_300k: true, ..stage };
-    vec![
-        timed(
-            Stage::new(
-                "MCV1 final preset, single process, replay ratio 1",
-                &["--single-process"],
-                [1500, 10],
-            )
-            .target("≤ 157 s per 300k env steps (1/5 of PyTorch's 785 s)"),
-        ),
-        timed(
-            Stage::new("MCV1 final preset, 2 actors, replay ratio 1", &["--actors", "2"], [1500, 10])
-                .target("as the single process"),
-        ),
+    let timed =
+        |stage: Stage, against| Stage { timed_per_300k: true, against_single: Some(against), ..stage };
+    let single =
+        Stage::new("MCV1 final preset, single process, replay ratio 1", &["--single-process"], [1500, 10])
+            .target("≤ 157 s per 300k env steps (1/5 of PyTorch's 785 s)");
+    let mut stages = vec![timed(single, Against::Reference)];
+    for actors in DISTRIBUTED_ACTORS {
+        let (name, count) =
+            (format!("MCV1 final preset, {}, replay ratio 1", counted(actors, "actor")), actors.to_string());
+        let stage = Stage::new(name, &["--actors", &count], [1500, 10]).target("as the single process");
+        stages.push(timed(stage, Against::Actors(actors)));
+    }
+    stages.extend([
         Stage::new(
             "replay ratio 0, 1 actor × 64 envs",
             &["--actors", "1", "--replay-ratio", "0", "--envs-per-actor", "64"],
@@ -103,8 +121,12 @@ fn system_stages() -> Vec<Stage> {
             [100_000, 200],
         )
         .target(free),
-    ]
+    ]);
+    stages
 }
+
+/// Actor counts of the distributed stages set against the single process.
+const DISTRIBUTED_ACTORS: [usize; 3] = [1, 2, 4];
 
 /// Actors and envs per actor of the scaling grid.
 const SCALING_ACTORS: [usize; 3] = [1, 2, 4];
@@ -133,6 +155,8 @@ struct Run {
     env_steps: u64,
     updates: u64,
     wall_seconds: f64,
+    /// The learner's process (the whole run in a single process).
+    process_cpu_seconds: Option<f64>,
 }
 
 /// Median and range of one quantity over a stage's runs.
@@ -164,6 +188,17 @@ struct StageResult {
     updates_per_second: Spread,
     /// For the stages set against the end-to-end target.
     seconds_per_300k_env_steps: Option<Spread>,
+    /// The learner process's CPU seconds over its wall seconds: 1 when it had a core to
+    /// itself the whole run (in a single process: the whole run's).
+    learner_cpu_share: Option<Spread>,
+}
+
+/// The distributed mode's env steps/s over the single process's, run for run: the
+/// ratio of the runs of one round, which ran minutes apart, then their median and range.
+#[derive(Debug, Serialize)]
+struct AgainstSingle {
+    actors: usize,
+    ratio: Spread,
 }
 
 #[derive(Debug, Serialize)]
@@ -181,6 +216,8 @@ struct Report {
     scaling: bool,
     repeats: u64,
     stages: Vec<StageResult>,
+    /// At replay ratio 1, per actor count.
+    distributed_over_single: Vec<AgainstSingle>,
 }
 
 /// Runs every stage `repeats` times, prints the table and writes the JSON.
@@ -204,18 +241,27 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
     let plan = if args.scaling { scaling_stages() } else { system_stages() };
     // Ctrl-C is then caught by the job pool, which stops the run under way.
     runtime::signals::termination_requested();
-    let mut stages = Vec::new();
-    for (k, stage) in plan.into_iter().enumerate() {
-        let flags = stage.args(args.quick);
-        let mut runs = Vec::new();
-        for repeat in 0..repeats {
+    // Round by round, every stage once per round: runs set against each other ran
+    // minutes apart, not a stage's worth of runs apart (this machine drifts by 20–30%).
+    let mut runs: Vec<Vec<Run>> = plan.iter().map(|_| Vec::new()).collect();
+    for repeat in 0..repeats {
+        for (k, stage) in plan.iter().enumerate() {
             let what = format!("bench: {} (run {} of {repeats})", stage.name, repeat + 1);
             let dir = scratch.path().join(format!("stage-{k}-run-{repeat}"));
-            runs.push(train(what, &flags, &dir).with_context(|| format!("stage {:?}", stage.name))?);
+            let run = train(what, &stage.args(args.quick), &dir)
+                .with_context(|| format!("stage {:?}", stage.name))?;
+            runs[k].push(run);
         }
+    }
+    let distributed_over_single = against_single(&plan, &runs);
+    let mut stages = Vec::new();
+    for (stage, runs) in plan.into_iter().zip(runs) {
+        let flags = stage.args(args.quick);
         let rate = |count: fn(&Run) -> u64| {
             Spread::of(runs.iter().map(|r| count(r) as f64 / r.wall_seconds).collect())
         };
+        let shares: Option<Vec<f64>> =
+            runs.iter().map(|r| r.process_cpu_seconds.map(|cpu| cpu / r.wall_seconds)).collect();
         stages.push(StageResult {
             name: stage.name.clone(),
             command: format!("launcher {} --validation-episodes 0", flags.join(" ")),
@@ -228,6 +274,7 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
                     runs.iter().map(|r| r.wall_seconds * TARGET_ENV_STEPS / r.env_steps as f64).collect(),
                 )
             }),
+            learner_cpu_share: shares.map(Spread::of),
             runs,
         });
     }
@@ -238,6 +285,7 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
         scaling: args.scaling,
         repeats,
         stages,
+        distributed_over_single,
     };
     print_table(&report);
     // The results first: a figure that cannot be drawn must not lose them.
@@ -250,6 +298,25 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
         println!("figures: {}", files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "));
     }
     Ok(())
+}
+
+/// Each distributed stage's env steps/s over the single process's of the same round.
+fn against_single(plan: &[Stage], runs: &[Vec<Run>]) -> Vec<AgainstSingle> {
+    let rate = |run: &Run| run.env_steps as f64 / run.wall_seconds;
+    let Some(reference) = plan.iter().position(|s| s.against_single == Some(Against::Reference)) else {
+        return Vec::new();
+    };
+    plan.iter()
+        .zip(runs)
+        .filter_map(|(stage, distributed)| match stage.against_single {
+            Some(Against::Actors(actors)) => {
+                let rounds = distributed.iter().zip(&runs[reference]);
+                let ratios = rounds.map(|(d, s)| rate(d) / rate(s)).collect();
+                Some(AgainstSingle { actors, ratio: Spread::of(ratios) })
+            }
+            _ => None,
+        })
+        .collect()
 }
 
 /// A file made and removed in `dir`: it takes files, found before any run, and an earlier
@@ -310,7 +377,14 @@ fn print_table(report: &Report) {
     );
     let mut table = Table::new();
     table.load_style(UTF8_FULL_CONDENSED);
-    table.set_header(["stage", "env steps/s", "updates/s", "s per 300k env steps", "target"]);
+    table.set_header([
+        "stage",
+        "env steps/s",
+        "updates/s",
+        "s per 300k env steps",
+        "learner CPU share",
+        "target",
+    ]);
     let cell = |s: Spread, digits: usize| {
         let unit = |v: f64| if v >= 1e5 { format!("{:.2} M", v / 1e6) } else { format!("{v:.digits$}") };
         format!("{} ({}–{})", unit(s.median), unit(s.min), unit(s.max))
@@ -321,11 +395,24 @@ fn print_table(report: &Report) {
             cell(stage.env_steps_per_second, 0),
             cell(stage.updates_per_second, 0),
             stage.seconds_per_300k_env_steps.map_or_else(|| "–".to_owned(), |s| cell(s, 1)),
+            stage.learner_cpu_share.map_or_else(|| "–".to_owned(), |s| share(s)),
             stage.target.unwrap_or("–").to_owned(),
         ]);
     }
     println!("{table}");
     println!("median (range) over the runs; each run's time is its learner's wall time from summary.json");
+    for against in &report.distributed_over_single {
+        println!(
+            "distributed over single process, replay ratio 1, {}: {} (env steps/s, run for run)",
+            counted(against.actors, "actor"),
+            share(against.ratio)
+        );
+    }
+}
+
+/// A ratio's median and range, two decimals.
+fn share(s: Spread) -> String {
+    format!("{:.2} ({:.2}–{:.2})", s.median, s.min, s.max)
 }
 
 /// "1 actor", "4 actors".

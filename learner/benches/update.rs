@@ -1,9 +1,13 @@
 //! Gradient steps per second: one DDQN update (sample, two forwards, loss, backward,
 //! Adam) for the dissertation's two networks, on each backend, on one learner thread;
-//! and the fused update on 3-step transitions, which must cost what 1-step ones do.
+//! the fused update on 3-step transitions, which must cost what 1-step ones do; and the
+//! rate gemm reaches on the temperature network's widest product, the peak the updates'
+//! arithmetic is set against. Criterion's throughput of an update is its floating-point
+//! operations per second ([`update_flops`]; "elem/s" reads as FLOP/s).
 
-use criterion::{Criterion, criterion_group, criterion_main};
+use criterion::{Criterion, Throughput, criterion_group, criterion_main};
 use envs::{derive_seed, rng_from_seed};
+use kernels::{Matrix, multiply};
 use learner::{Backend, Learner, LearnerConfig, Loss, Network, ReplayKind, TargetRule};
 use protocol::{NetworkLayout, TransitionBatch};
 use rand::RngExt;
@@ -44,6 +48,16 @@ fn learner(
     learner
 }
 
+/// The multiply-adds (two operations each) of one DDQN update of a plain network,
+/// counted as dense products: three forward passes over the batch (online over s and s',
+/// target over s'), the weight gradients, and the input deltas of every layer but the
+/// first. Biases, ReLUs, the loss and Adam are left out (a few per cent here).
+fn update_flops(widths: &[usize], batch: usize) -> u64 {
+    let products: Vec<usize> = widths.windows(2).map(|w| w[0] * w[1]).collect();
+    let all: usize = products.iter().sum();
+    (2 * batch * (5 * all - products[0])) as u64
+}
+
 fn updates(c: &mut Criterion) {
     let mut group = c.benchmark_group("ddqn_update");
     group.sample_size(30);
@@ -52,6 +66,8 @@ fn updates(c: &mut Criterion) {
             ("2-256-3/batch-512", 2, vec![256], 3, 512),
             ("9-128-128-8/batch-256", 9, vec![128, 128], 8, 256),
         ] {
+            let widths = [&[inputs][..], &hidden, &[actions]].concat();
+            group.throughput(Throughput::Elements(update_flops(&widths, batch)));
             let mut learner = learner(inputs, hidden.clone(), actions, batch, backend, 1);
             group.bench_function(format!("{backend:?}/{name}"), |b| b.iter(|| learner.update().unwrap()));
             if backend == Backend::Fused {
@@ -64,5 +80,26 @@ fn updates(c: &mut Criterion) {
     group.finish();
 }
 
-criterion_group!(benches, updates);
+/// gemm on one thread, as the fused trainer calls it, for the 128 × 128 layer of the
+/// temperature network over a batch of s and s' (512 rows) and over 128 rows (a block
+/// of the Q-only pass).
+fn gemm_peak(c: &mut Criterion) {
+    let mut group = c.benchmark_group("gemm");
+    group.sample_size(30);
+    for rows in [512, 128] {
+        let (inner, columns) = (128, 128);
+        let a: Vec<f32> = (0..rows * inner).map(|i| (i % 7) as f32 * 0.1).collect();
+        let b: Vec<f32> = (0..inner * columns).map(|i| (i % 5) as f32 * 0.1).collect();
+        let mut out = vec![0.0; rows * columns];
+        group.throughput(Throughput::Elements((2 * rows * inner * columns) as u64));
+        group.bench_function(format!("{rows}x{inner}x{columns}"), |bench| {
+            bench.iter(|| {
+                multiply(&mut out, Matrix::rows(&a, rows, inner), Matrix::rows(&b, inner, columns), true)
+            })
+        });
+    }
+    group.finish();
+}
+
+criterion_group!(benches, updates, gemm_peak);
 criterion_main!(benches);

@@ -109,6 +109,17 @@ pub struct RunSummary {
     pub last_validation: Option<ValidationRow>,
 }
 
+/// `summary.json`: the [`RunSummary`] and what is not carried over a resume.
+#[derive(Serialize)]
+struct SummaryFile<'a> {
+    #[serde(flatten)]
+    summary: &'a RunSummary,
+    /// CPU seconds of the process that wrote it, all its threads, since it started: the
+    /// learner's process, or the whole run in `--single-process`; over its
+    /// `wall_seconds` (a run not resumed), the share of a core it had.
+    process_cpu_seconds: Option<f64>,
+}
+
 /// `checkpoint.bin`: the learner loop's whole state, so `--resume` goes on where it
 /// stopped. The actors are not in it: those of a resumed run start new episodes, and
 /// the episodes that were under way are lost.
@@ -675,7 +686,8 @@ impl LearnerLoop {
         self.summary.wall_seconds = self.wall_seconds();
         self.summary.last_validation = self.validations.last().cloned();
         self.scalars.flush()?;
-        let json = serde_json::to_string_pretty(&self.summary).context("serialising the summary")?;
+        let file = SummaryFile { summary: &self.summary, process_cpu_seconds: crate::cpu::process_seconds() };
+        let json = serde_json::to_string_pretty(&file).context("serialising the summary")?;
         self.run.write(RunDir::SUMMARY, json.as_bytes())?;
         self.publish_status(link, true)?;
         Ok(self.summary)

@@ -19,6 +19,7 @@
 
 mod actor_loop;
 mod config;
+mod cpu;
 mod learner_loop;
 mod observer;
 mod processes;

@@ -43,7 +43,7 @@ fn the_quick_bench_runs_every_stage_and_writes_its_json() {
     assert!(report["machine"]["cores"].as_u64().unwrap() >= 1);
     assert!(!report["revision"].as_str().unwrap().is_empty());
     let stages = report["stages"].as_array().unwrap();
-    assert_eq!(stages.len(), 4);
+    assert_eq!(stages.len(), 6);
     for stage in stages {
         let name = stage["name"].as_str().unwrap();
         assert!(stdout.contains(name), "the table lacks {name}");
@@ -69,6 +69,25 @@ fn the_quick_bench_runs_every_stage_and_writes_its_json() {
     // Replay ratio 1 stages make updates; replay ratio 0 ones let the actors run free.
     assert!(stages[0]["runs"][0]["updates"].as_u64().unwrap() > 0);
     assert!(stdout.contains("revision"));
+    // The learner's CPU share is its process's CPU seconds over its wall seconds.
+    for stage in stages {
+        let run = &stage["runs"][0];
+        let cpu = run["process_cpu_seconds"].as_f64().expect("Linux keeps schedstat");
+        let share = stage["learner_cpu_share"]["median"].as_f64().unwrap();
+        assert_eq!(share, cpu / run["wall_seconds"].as_f64().unwrap(), "{stage}");
+        assert!(cpu > 0.0, "{stage}");
+    }
+    // Each distributed replay-ratio-1 stage over the single process, run for run, printed.
+    let single = &stages[0];
+    let rate = |stage: &Value| stage["env_steps_per_second"]["median"].as_f64().unwrap();
+    let against = report["distributed_over_single"].as_array().unwrap();
+    assert_eq!(against.iter().map(|a| a["actors"].as_u64().unwrap()).collect::<Vec<_>>(), [1, 2, 4]);
+    for (a, stage) in against.iter().zip(&stages[1..4]) {
+        assert!(stage["name"].as_str().unwrap().contains(&format!("{} actor", a["actors"])), "{stage}");
+        assert_eq!(a["ratio"]["median"].as_f64().unwrap(), rate(stage) / rate(single));
+        let line = format!("distributed over single process, replay ratio 1, {} actor", a["actors"]);
+        assert!(stdout.contains(&line), "{stdout}");
+    }
 }
 
 #[test]

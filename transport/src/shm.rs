@@ -35,10 +35,15 @@ pub const SPARE_SLOTS: usize = 4;
 pub const TO_LEARNER_BUFFER: usize = 256;
 /// First message size the publishers reserve for; larger ones grow the segment.
 const INITIAL_MESSAGE_BYTES: usize = 64 * 1024;
-/// How long [`Link::wait`] polls before it blocks on the wake event: an answer that
-/// comes within it is seen in about a microsecond instead of after a wake-up of the
-/// thread (tens of microseconds here), and an idle process spins only this long.
-const SPIN_BEFORE_BLOCKING: Duration = Duration::from_micros(50);
+/// How long [`Link::wait`] of an actor or the learner polls before it blocks on the
+/// wake event, giving its core to any other process there between polls. A message that
+/// comes within it is seen at once instead of after a wake-up, and, above all, its
+/// sender's notification finds nobody asleep: waking a sleeping process cost the sender
+/// 5–15 µs per message here, and at replay ratio 1 an actor's credit comes every other
+/// update (about 300 µs for MountainCar's network), so an actor that slept after 50 µs
+/// of polling made every status the learner sent a wake-up (docs/perf/README.md,
+/// "Waiting without wake-ups"). An idle process polls only this long per wait.
+const POLL_BEFORE_BLOCKING: Duration = Duration::from_millis(1);
 /// How long a batch for the learner is retried while no learner subscribes.
 const DELIVERY_PATIENCE: Duration = Duration::from_secs(2);
 /// How often publishers look for new subscribers, which is when a subscriber that
@@ -481,14 +486,17 @@ impl Link for ShmLink {
     }
 
     fn wait(&mut self, timeout: Duration) -> Result<(), TransportError> {
-        let spin_until = Instant::now() + SPIN_BEFORE_BLOCKING.min(timeout);
-        while Instant::now() < spin_until {
+        // The launcher watches and answers nothing in a hurry: it does not poll.
+        let poll = if self.role == Role::Supervisor { Duration::ZERO } else { POLL_BEFORE_BLOCKING };
+        let poll_until = Instant::now() + poll.min(timeout);
+        while Instant::now() < poll_until {
             for subscriber in &self.subscribers {
                 if subscriber.has_samples().map_err(|e| shm_error("polling")(&e))? {
                     return Ok(());
                 }
             }
-            std::hint::spin_loop();
+            // Not a spin: the other actors that share this core run meanwhile.
+            std::thread::yield_now();
         }
         match &self.listener {
             Some(listener) => {
