@@ -395,7 +395,7 @@ fn print_table(report: &Report) {
             cell(stage.env_steps_per_second, 0),
             cell(stage.updates_per_second, 0),
             stage.seconds_per_300k_env_steps.map_or_else(|| "–".to_owned(), |s| cell(s, 1)),
-            stage.learner_cpu_share.map_or_else(|| "–".to_owned(), |s| share(s)),
+            stage.learner_cpu_share.map_or_else(|| "–".to_owned(), share),
             stage.target.unwrap_or("–").to_owned(),
         ]);
     }

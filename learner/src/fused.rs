@@ -175,9 +175,12 @@ impl Graph {
             let (outputs, inputs) = (layer.outputs, layer.inputs);
             match shape {
                 Shape::NarrowOutput { gemm_forward: false } => {
-                    rows::few_outputs_forward(simd, x, &pass.transposed[l], bias, y, layer.relu);
+                    let linear = rows::Linear { weights: &pass.transposed[l], bias, relu: layer.relu };
+                    rows::few_outputs_forward(simd, linear, x, y);
                 }
-                Shape::NarrowInput => rows::few_inputs_forward(simd, x, weights, bias, y, layer.relu),
+                Shape::NarrowInput => {
+                    rows::few_inputs_forward(simd, rows::Linear { weights, bias, relu: layer.relu }, x, y);
+                }
                 Shape::Wide | Shape::NarrowOutput { gemm_forward: true } => {
                     for row in y.chunks_exact_mut(outputs) {
                         row.copy_from_slice(bias);

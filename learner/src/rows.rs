@@ -23,38 +23,42 @@ fn relu_scalar(v: f32) -> f32 {
 /// The most inputs [`few_inputs_forward`] takes.
 pub(crate) const FEW_INPUTS: usize = 4;
 
-/// `y = b + x · W` for each row of `x` (`inputs` values, at most [`FEW_INPUTS`]), with
-/// `W` `inputs × outputs` row-major, and a ReLU after when `relu`: each output vector is
-/// built in a register from the row's few inputs and written once.
+/// A linear layer as the forward loops read it.
+#[derive(Clone, Copy)]
+pub(crate) struct Linear<'a> {
+    /// `inputs × outputs` row-major for [`few_inputs_forward`]; output-major
+    /// (`outputs × inputs`) for [`few_outputs_forward`].
+    pub(crate) weights: &'a [f32],
+    pub(crate) bias: &'a [f32],
+    /// Whether a ReLU follows.
+    pub(crate) relu: bool,
+}
+
+impl Linear<'_> {
+    #[inline(always)]
+    fn activate(&self, v: f32) -> f32 {
+        if self.relu { relu_scalar(v) } else { v }
+    }
+}
+
+/// `y = b + x · W` for each row of `x` (`inputs` values, at most [`FEW_INPUTS`]), and the
+/// layer's ReLU: each output vector is built in a register from the row's few inputs and
+/// written once.
 #[inline(always)]
-pub(crate) fn few_inputs_forward<S: Simd>(
-    simd: S,
-    x: &[f32],
-    weights: &[f32],
-    bias: &[f32],
-    y: &mut [f32],
-    relu_after: bool,
-) {
-    let inputs = weights.len() / bias.len();
-    match inputs {
-        1 => few_inputs_forward_of::<S, 1>(simd, x, weights, bias, y, relu_after),
-        2 => few_inputs_forward_of::<S, 2>(simd, x, weights, bias, y, relu_after),
-        3 => few_inputs_forward_of::<S, 3>(simd, x, weights, bias, y, relu_after),
-        4 => few_inputs_forward_of::<S, 4>(simd, x, weights, bias, y, relu_after),
-        _ => panic!("a layer of {inputs} inputs is not one of few inputs"),
+pub(crate) fn few_inputs_forward<S: Simd>(simd: S, layer: Linear<'_>, x: &[f32], y: &mut [f32]) {
+    match layer.weights.len() / layer.bias.len() {
+        1 => few_inputs_forward_of::<S, 1>(simd, layer, x, y),
+        2 => few_inputs_forward_of::<S, 2>(simd, layer, x, y),
+        3 => few_inputs_forward_of::<S, 3>(simd, layer, x, y),
+        4 => few_inputs_forward_of::<S, 4>(simd, layer, x, y),
+        inputs => panic!("a layer of {inputs} inputs is not one of few inputs"),
     }
 }
 
 /// [`few_inputs_forward`] for `N` inputs, its loop over them unrolled.
 #[inline(always)]
-fn few_inputs_forward_of<S: Simd, const N: usize>(
-    simd: S,
-    x: &[f32],
-    weights: &[f32],
-    bias: &[f32],
-    y: &mut [f32],
-    relu_after: bool,
-) {
+fn few_inputs_forward_of<S: Simd, const N: usize>(simd: S, layer: Linear<'_>, x: &[f32], y: &mut [f32]) {
+    let Linear { weights, bias, .. } = layer;
     let outputs = bias.len();
     assert_eq!(weights.len(), N * outputs, "a layer of {N} inputs");
     let (bias_vectors, _) = S::as_simd_f32s(bias);
@@ -68,12 +72,11 @@ fn few_inputs_forward_of<S: Simd, const N: usize>(
             for k in 0..N {
                 sum = simd.mul_add_f32s(splat[k], rows[k][c], sum);
             }
-            *out = if relu_after { relu(simd, sum) } else { sum };
+            *out = if layer.relu { relu(simd, sum) } else { sum };
         }
         let start = outputs - y_tail.len();
         for (j, out) in (start..).zip(y_tail.iter_mut()) {
-            let sum = (0..N).fold(bias[j], |sum, k| sum + x[k] * weights[k * outputs + j]);
-            *out = if relu_after { relu_scalar(sum) } else { sum };
+            *out = layer.activate((0..N).fold(bias[j], |sum, k| sum + x[k] * weights[k * outputs + j]));
         }
     }
 }
@@ -83,22 +86,14 @@ const ROWS: usize = 4;
 /// Outputs whose dot products it runs together: with [`ROWS`], 16 independent sums.
 const GROUP: usize = 4;
 
-/// `y = b + x · W` for each row of `x`, with `W` given output-major (`transposed`,
-/// `outputs × inputs`), and a ReLU after when `relu`: dot products, those of [`ROWS`]
-/// rows and up to [`GROUP`] outputs at once, so their sums are independent chains of
-/// multiply-adds rather than one.
+/// `y = b + x · W` for each row of `x`, with the layer's weights output-major, and its
+/// ReLU: dot products, those of [`ROWS`] rows and up to [`GROUP`] outputs at once, so
+/// their sums are independent chains of multiply-adds rather than one.
 #[inline(always)]
-pub(crate) fn few_outputs_forward<S: Simd>(
-    simd: S,
-    x: &[f32],
-    transposed: &[f32],
-    bias: &[f32],
-    y: &mut [f32],
-    relu_after: bool,
-) {
-    let outputs = bias.len();
-    let inputs = transposed.len() / outputs;
-    let dots = Dots { transposed, bias, inputs, relu_after };
+pub(crate) fn few_outputs_forward<S: Simd>(simd: S, layer: Linear<'_>, x: &[f32], y: &mut [f32]) {
+    let outputs = layer.bias.len();
+    let dots = Dots { layer, inputs: layer.weights.len() / outputs };
+    let inputs = dots.inputs;
     let mut blocks = y.chunks_exact_mut(ROWS * outputs).zip(x.chunks_exact(ROWS * inputs));
     for (y, x) in &mut blocks {
         dots.block::<S, ROWS>(simd, x, y);
@@ -109,19 +104,17 @@ pub(crate) fn few_outputs_forward<S: Simd>(
     }
 }
 
-/// A layer's output-major weights and bias, for [`few_outputs_forward`].
+/// A layer of few outputs, for [`few_outputs_forward`].
 struct Dots<'a> {
-    transposed: &'a [f32],
-    bias: &'a [f32],
+    layer: Linear<'a>,
     inputs: usize,
-    relu_after: bool,
 }
 
 impl Dots<'_> {
     /// The outputs of `R` rows.
     #[inline(always)]
     fn block<S: Simd, const R: usize>(&self, simd: S, x: &[f32], y: &mut [f32]) {
-        let outputs = self.bias.len();
+        let outputs = self.layer.bias.len();
         let mut first = 0;
         while first < outputs {
             match outputs - first {
@@ -143,11 +136,12 @@ impl Dots<'_> {
         first: usize,
         y: &mut [f32],
     ) {
-        let (inputs, outputs) = (self.inputs, self.bias.len());
+        let (inputs, outputs, Linear { weights: transposed, bias, .. }) =
+            (self.inputs, self.layer.bias.len(), self.layer);
         let rows: [(&[S::f32s], &[f32]); R] =
             std::array::from_fn(|r| S::as_simd_f32s(&x[r * inputs..][..inputs]));
         let weights: [(&[S::f32s], &[f32]); G] =
-            std::array::from_fn(|g| S::as_simd_f32s(&self.transposed[(first + g) * inputs..][..inputs]));
+            std::array::from_fn(|g| S::as_simd_f32s(&transposed[(first + g) * inputs..][..inputs]));
         let mut sums = [[simd.splat_f32s(0.0); G]; R];
         for c in 0..rows[0].0.len() {
             for g in 0..G {
@@ -160,8 +154,8 @@ impl Dots<'_> {
         for r in 0..R {
             for g in 0..G {
                 let tail: f32 = rows[r].1.iter().zip(weights[g].1).map(|(x, w)| x * w).sum();
-                let value = self.bias[first + g] + simd.reduce_sum_f32s(sums[r][g]) + tail;
-                y[r * outputs + first + g] = if self.relu_after { relu_scalar(value) } else { value };
+                let value = bias[first + g] + simd.reduce_sum_f32s(sums[r][g]) + tail;
+                y[r * outputs + first + g] = self.layer.activate(value);
             }
         }
     }
