@@ -4,8 +4,10 @@
 //!
 //! Its own crate so that the actor, which must not link burn, and the learner use one
 //! inference [`Graph`] (layer walk, input scaling, duelling streams), one matrix
-//! product, one dot product and one argmax, and the workspace's only `unsafe` (the call into
-//! gemm, in [`multiply`]) stays in one small file behind checked shapes.
+//! product and one argmax, and the workspace's only `unsafe` (the call into gemm, in
+//! [`multiply`]) stays in one small file behind checked shapes. The [`dot`] product is the
+//! actors' (a few observations at a time); the trainer's narrow layers, a minibatch at a
+//! time, have their own loops (`learner/src/rows.rs`).
 
 mod graph;
 mod matmul;
