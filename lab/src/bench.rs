@@ -45,10 +45,9 @@ struct Stage {
     /// Episodes at the full and at the quick budget.
     episodes: [u32; 2],
     target: Option<&'static str>,
-    /// Whether its time is set against the end-to-end target's 300k env steps.
-    timed_per_300k: bool,
     grid: Option<Cell>,
-    /// Its place among the replay-ratio-1 runs set against the single process.
+    /// Its place among the replay-ratio-1 runs set against the single process, which are
+    /// also the ones whose time is set against the end-to-end target's 300k env steps.
     against_single: Option<Against>,
 }
 
@@ -71,15 +70,7 @@ struct Cell {
 impl Stage {
     fn new(name: impl Into<String>, flags: &[&str], episodes: [u32; 2]) -> Self {
         let flags = flags.iter().map(|&f| f.to_owned()).collect();
-        Self {
-            name: name.into(),
-            flags,
-            episodes,
-            target: None,
-            timed_per_300k: false,
-            grid: None,
-            against_single: None,
-        }
+        Self { name: name.into(), flags, episodes, target: None, grid: None, against_single: None }
     }
 
     fn target(self, target: &'static str) -> Self {
@@ -96,8 +87,7 @@ impl Stage {
 /// The end-to-end stages.
 fn system_stages() -> Vec<Stage> {
     let free = "≥ 1 M env steps/s";
-    let timed =
-        |stage: Stage, against| Stage { timed_per_300k: true, against_single: Some(against), ..stage };
+    let timed = |stage: Stage, against| Stage { against_single: Some(against), ..stage };
     let single =
         Stage::new("MCV1 final preset, single process, replay ratio 1", &["--single-process"], [1500, 10])
             .target("≤ 157 s per 300k env steps (1/5 of PyTorch's 785 s)");
@@ -269,7 +259,7 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
             grid: stage.grid,
             env_steps_per_second: rate(|r| r.env_steps),
             updates_per_second: rate(|r| r.updates),
-            seconds_per_300k_env_steps: stage.timed_per_300k.then(|| {
+            seconds_per_300k_env_steps: stage.against_single.is_some().then(|| {
                 Spread::of(
                     runs.iter().map(|r| r.wall_seconds * TARGET_ENV_STEPS / r.env_steps as f64).collect(),
                 )

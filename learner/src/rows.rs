@@ -1,9 +1,10 @@
-//! The fused trainer's forward loops over narrow layers (a handful of inputs, or a
-//! handful of outputs), written with pulp's vectors of the width the machine has, and
-//! fused multiply-adds. gemm's packing wastes most of its work on a dimension of 2 or 3
-//! (see `fused.rs`), and loops left to the compiler here made a chain of dependent
-//! additions per dot product (one accumulator) and a pass over the whole minibatch's
-//! activations per input and for the ReLU.
+//! The fused trainer's loops over narrow layers (a handful of inputs, or a handful of
+//! outputs): the forward pass of both kinds and the gradient of a layer of few inputs,
+//! written with pulp's vectors of the width the machine has, and fused multiply-adds.
+//! gemm's packing wastes most of its work on a dimension of 2 or 3 (see `fused.rs`), and
+//! loops left to the compiler here made a chain of dependent additions per dot product
+//! (one accumulator) and a pass over the whole minibatch's activations per input, for the
+//! ReLU and for its slope (docs/perf/README.md, "Narrow layers at the limit of memory").
 
 use pulp::Simd;
 
