@@ -37,4 +37,4 @@ pub use evaluate::{Evaluation, evaluate};
 pub use exploration::{Exploration, LinearSchedule, apex_epsilon};
 pub use policy::{EnergyPump, Policy, Thermostat, UniformRandom};
 pub use qfunction::QFunction;
-pub use training::{NStep, TrainingActor};
+pub use training::{NStep, TimeLimit, TrainingActor};

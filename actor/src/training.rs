@@ -4,17 +4,47 @@
 use envs::{AnyEnv, Env, EnvRng, EnvSpec, derive_seed, rng_from_seed};
 use protocol::{FinishedEpisode, TransitionBatch, WeightSnapshot};
 use rand::RngExt;
+use serde::{Deserialize, Serialize};
 
 use crate::adder::{Adder, StepEnd};
 use crate::qfunction::QFunction;
 
-/// The returns an actor's transitions carry: `n`-step, discounted by `gamma`.
+/// The returns an actor's transitions carry: `n`-step, discounted by `gamma`, and
+/// whether an episode cut short by its time limit bootstraps.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct NStep {
     /// Rewards summed per transition (1: plain transitions).
     pub n: usize,
     /// The discount factor γ.
     pub gamma: f64,
+    /// What a transition that reaches a time limit bootstraps from.
+    pub time_limit: TimeLimit,
+}
+
+/// What the transitions that reach an episode's time limit bootstrap from. SPEC says
+/// "truncated ones do"; many DQN codes of the dissertation's time (and Gym's `done`
+/// before its `truncated` flag) ended the return there instead.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum TimeLimit {
+    /// SPEC: the value of the last observation, as for any other step.
+    #[default]
+    Bootstrap,
+    /// Nothing: the time limit is treated as a terminal state.
+    Terminal,
+}
+
+impl TimeLimit {
+    /// Every reading.
+    pub const ALL: [Self; 2] = [Self::Bootstrap, Self::Terminal];
+
+    /// The name in configs and flags.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Bootstrap => "bootstrap",
+            Self::Terminal => "terminal",
+        }
+    }
 }
 
 /// Steps `envs` copies of one env with epsilon-greedy actions.
@@ -31,6 +61,7 @@ pub struct TrainingActor {
     greedy_actions: Vec<usize>,
     q: QFunction,
     adder: Adder,
+    time_limit: TimeLimit,
     weights_version: u64,
     rng: EnvRng,
     env_steps: u64,
@@ -74,6 +105,7 @@ impl TrainingActor {
             next_observation: vec![0.0; observation_len],
             q: QFunction::new(weights)?,
             adder: Adder::new(copies, observation_len, returns.n, returns.gamma),
+            time_limit: returns.time_limit,
             weights_version: weights.version,
             rng: rng_from_seed(derive_seed(actor_seed, u64::MAX)),
             env_steps: 0,
@@ -140,10 +172,10 @@ impl TrainingActor {
             let action = self.actions[k];
             let step = env.step(action);
             env.observe(&mut self.next_observation);
-            let end = match (step.terminated, step.truncated) {
-                (true, _) => StepEnd::Terminated,
-                (false, true) => StepEnd::Truncated,
-                (false, false) => StepEnd::Running,
+            let end = match (step.terminated, step.truncated, self.time_limit) {
+                (true, _, _) | (false, true, TimeLimit::Terminal) => StepEnd::Terminated,
+                (false, true, TimeLimit::Bootstrap) => StepEnd::Truncated,
+                (false, false, _) => StepEnd::Running,
             };
             let action = u8::try_from(action).expect("envs have fewer than 256 actions");
             self.adder.add(k, observation, action, step.reward, &self.next_observation, end, batch);
@@ -167,9 +199,8 @@ mod tests {
 
     /// 64 env copies act in one batched call; each greedy env must take the action the
     /// Q-function gives its observation alone, and exploration must leave the rest random.
-    #[test]
-    fn batched_greedy_actions_are_each_observations_own() {
-        let spec = EnvSpec::new(envs::EnvId::TempRegV41, "standard").unwrap();
+    /// Fixed weights of the temperature network.
+    fn tempreg_weights() -> WeightSnapshot {
         let layout = protocol::NetworkLayout::scaled(
             &envs::Family::TempReg.observation_ranges(),
             vec![128, 128],
@@ -178,8 +209,40 @@ mod tests {
         );
         let parameters =
             (0..layout.parameter_count()).map(|i| ((i * 7919) % 1000) as f32 / 1000.0 - 0.5).collect();
-        let weights = WeightSnapshot { version: 3, learner_updates: 0, env_steps: 0, layout, parameters };
-        let mut actor = TrainingActor::new(&spec, 0, 64, 7, &weights, NStep { n: 1, gamma: 0.99 }).unwrap();
+        WeightSnapshot { version: 3, learner_updates: 0, env_steps: 0, layout, parameters }
+    }
+
+    /// A temperature episode ends at its time limit: its last transition bootstraps
+    /// under SPEC's reading and is terminal under the other, and nothing else changes.
+    #[test]
+    fn the_time_limit_bootstraps_or_ends_the_return_as_configured() {
+        let spec = EnvSpec::standard(envs::EnvId::TempRegV41);
+        let batches = TimeLimit::ALL.map(|time_limit| {
+            let returns = NStep { n: 3, gamma: 0.99, time_limit };
+            let mut actor = TrainingActor::new(&spec, 0, 2, 7, &tempreg_weights(), returns).unwrap();
+            let mut batch = TransitionBatch::new(0, actor.observation_len());
+            for _ in 0..300 {
+                actor.step(0.3, &mut batch);
+            }
+            batch
+        });
+        let [bootstrap, terminal] = &batches;
+        assert_eq!(bootstrap.finished_episodes.len(), 2);
+        assert!(bootstrap.terminated.iter().all(|&t| !t));
+        // Each env copy's last three transitions reach the limit (3-step returns).
+        assert_eq!(terminal.terminated.iter().filter(|&&t| t).count(), 2 * 3);
+        assert_eq!(
+            (&terminal.observations, &terminal.rewards),
+            (&bootstrap.observations, &bootstrap.rewards)
+        );
+    }
+
+    #[test]
+    fn batched_greedy_actions_are_each_observations_own() {
+        let spec = EnvSpec::new(envs::EnvId::TempRegV41, "standard").unwrap();
+        let weights = tempreg_weights();
+        let returns = NStep { n: 1, gamma: 0.99, time_limit: TimeLimit::Bootstrap };
+        let mut actor = TrainingActor::new(&spec, 0, 64, 7, &weights, returns).unwrap();
         let mut alone = QFunction::new(&weights).unwrap();
         for (epsilon, greedy_share) in [(0.0, 1.0), (0.5, 0.5)] {
             let mut batch = TransitionBatch::new(0, actor.observation_len());

@@ -7,6 +7,7 @@ use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{Env, Step};
+use crate::reading::{Reading, RecordScope, RecordStart};
 use crate::seeding::{EnvRng, rng_from_seed};
 
 /// Gymnasium's speed limit, the same in every scenario.
@@ -160,11 +161,25 @@ impl Mcv2Records {
         Self { best_speed: 0.0, furthest: start_progress }
     }
 
+    /// Records no step can beat before it sets them: the [`RecordStart::FirstStep`] reading.
+    fn unset() -> Self {
+        Self { best_speed: f64::INFINITY, furthest: f64::INFINITY }
+    }
+
+    /// True until a step has set them, under the [`RecordStart::FirstStep`] reading.
+    fn is_unset(&self) -> bool {
+        self.best_speed == f64::INFINITY
+    }
+
     /// Bonus for reaching `velocity` and `progress` (position measured towards the
     /// goal); each record is compared before it is updated.
     pub fn bonus(&mut self, velocity: f64, progress: f64) -> f64 {
-        let mut bonus = 0.0;
         let speed = velocity.abs();
+        if self.is_unset() {
+            (self.best_speed, self.furthest) = (speed, progress);
+            return 0.0;
+        }
+        let mut bonus = 0.0;
         if speed > self.best_speed {
             bonus += Self::BONUS;
         }
@@ -198,11 +213,22 @@ pub struct MountainCar {
     velocity: f64,
     episode: MountainCarEpisode,
     records: Mcv2Records,
+    reading: Reading,
 }
 
 impl MountainCar {
     /// Builds the env and starts a first episode drawn from `seed`.
     pub fn new(params: MountainCarParams, reward: MountainCarReward, seed: u64) -> Self {
+        Self::with_reading(params, reward, Reading::default(), seed)
+    }
+
+    /// [`MountainCar::new`] with MCV2's records read as `reading` says.
+    pub fn with_reading(
+        params: MountainCarParams,
+        reward: MountainCarReward,
+        reading: Reading,
+        seed: u64,
+    ) -> Self {
         let mut env = Self {
             params,
             reward,
@@ -211,8 +237,11 @@ impl MountainCar {
             velocity: 0.0,
             episode: MountainCarEpisode { start_position: 0.0, steps: 0, reached_goal: false },
             records: Mcv2Records::new(0.0),
+            reading,
         };
         env.reset();
+        // Records that last the whole training start from the first episode's start.
+        env.records = env.fresh_records();
         env
     }
 
@@ -254,7 +283,17 @@ impl MountainCar {
         self.position = position;
         self.velocity = velocity;
         self.episode = MountainCarEpisode { start_position: position, steps: 0, reached_goal: false };
-        self.records = Mcv2Records::new(self.progress());
+        if self.reading.mcv2_records == RecordScope::Episode {
+            self.records = self.fresh_records();
+        }
+    }
+
+    /// The records of a new episode (or, with [`RecordScope::Training`], of the env).
+    fn fresh_records(&self) -> Mcv2Records {
+        match self.reading.mcv2_record_start {
+            RecordStart::Start => Mcv2Records::new(self.progress()),
+            RecordStart::FirstStep => Mcv2Records::unset(),
+        }
     }
 
     /// Position measured in the direction of the goal.
@@ -499,6 +538,50 @@ mod tests {
         // Neither.
         assert_eq!(records.bonus(0.0, -0.5), 0.0);
         assert_eq!(records, Mcv2Records { best_speed: 0.02, furthest: -0.48 });
+    }
+
+    /// Under the training-long reading, a second episode that repeats the first one's
+    /// moves beats no record; under SPEC's it earns the same bonuses again.
+    #[test]
+    fn mcv2_records_over_training_carry_across_episodes() {
+        let returns = |scope: RecordScope| {
+            let reading = Reading { mcv2_records: scope, ..Reading::default() };
+            let mut env = MountainCar::with_reading(
+                MountainCarScenario::Standard.params(),
+                MountainCarReward::V2,
+                reading,
+                0,
+            );
+            let mut episode = || {
+                env.reset_to(-0.5, 0.0).unwrap();
+                (0..20).map(|_| env.step(2).reward).sum::<f64>()
+            };
+            [episode(), episode()]
+        };
+        let [first, again] = returns(RecordScope::Episode);
+        assert!(first > -20.0 + 3.0 && (again - first).abs() < 1e-12, "{first} {again}");
+        let [first_training, second_training] = returns(RecordScope::Training);
+        assert!((first_training - first).abs() < 1e-12, "{first_training}");
+        assert_eq!(second_training, -20.0);
+    }
+
+    /// Under the first-step reading, the first step sets the records and earns nothing.
+    #[test]
+    fn mcv2_records_set_by_the_first_step_pay_from_the_second() {
+        let reading = Reading { mcv2_record_start: RecordStart::FirstStep, ..Reading::default() };
+        let mut env = MountainCar::with_reading(
+            MountainCarScenario::Standard.params(),
+            MountainCarReward::V2,
+            reading,
+            0,
+        );
+        env.reset_to(-0.5, 0.0).unwrap();
+        assert_eq!(env.step(2).reward, -1.0);
+        let second = env.step(2).reward;
+        assert!((second - (-0.8)).abs() < 1e-12, "{second}");
+        let mut spec = standard(MountainCarReward::V2);
+        spec.reset_to(-0.5, 0.0).unwrap();
+        assert!((spec.step(2).reward - (-0.8)).abs() < 1e-12);
     }
 
     #[test]

@@ -8,6 +8,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::env::{Env, Step};
 use crate::mountain_car::{MountainCar, MountainCarEpisode, MountainCarReward, MountainCarScenario};
+use crate::reading::Reading;
 use crate::tempreg::{TempReg, TempRegEpisode, TempRegReward, TempRegScenario};
 
 /// The five env ids: an environment together with its reward structure.
@@ -141,6 +142,16 @@ pub enum SpecError {
         /// The rejected name.
         name: String,
     },
+    /// A reading of a rule the env does not have.
+    #[error("{key} is a reading of {applies_to}'s reward, not of {env}'s; leave it at its default")]
+    ReadingDoesNotApply {
+        /// The env asked for.
+        env: EnvId,
+        /// The reading's config key.
+        key: &'static str,
+        /// The env whose rule it reads.
+        applies_to: EnvId,
+    },
 }
 
 /// An env id with a scenario: everything needed to build an env.
@@ -150,6 +161,8 @@ pub struct EnvSpec {
     pub id: EnvId,
     /// Test scenario.
     pub scenario: Scenario,
+    /// How the rules the dissertation leaves open are read (SPEC's unless chosen).
+    pub reading: Reading,
 }
 
 impl EnvSpec {
@@ -167,7 +180,30 @@ impl EnvSpec {
                 *TempRegScenario::ALL.iter().find(|s| s.name() == scenario).ok_or_else(unknown)?,
             ),
         };
-        Ok(Self { id, scenario })
+        Ok(Self { id, scenario, reading: Reading::default() })
+    }
+
+    /// The spec with its open rules read as `reading` says.
+    ///
+    /// # Errors
+    /// If `reading` changes a rule this env does not have (V4.1's bonus, MCV2's records).
+    pub fn with_reading(self, reading: Reading) -> Result<Self, SpecError> {
+        let defaults = Reading::default();
+        let variants = [
+            (reading.bonus_step != defaults.bonus_step, "bonus_step", EnvId::TempRegV41),
+            (reading.mcv2_records != defaults.mcv2_records, "mcv2_records", EnvId::MountainCarV2),
+            (
+                reading.mcv2_record_start != defaults.mcv2_record_start,
+                "mcv2_record_start",
+                EnvId::MountainCarV2,
+            ),
+        ];
+        for (changed, key, applies_to) in variants {
+            if changed && self.id != applies_to {
+                return Err(SpecError::ReadingDoesNotApply { env: self.id, key, applies_to });
+            }
+        }
+        Ok(Self { reading, ..self })
     }
 
     /// The env on its standard scenario.
@@ -184,7 +220,7 @@ impl EnvSpec {
                 } else {
                     MountainCarReward::V2
                 };
-                AnyEnv::MountainCar(MountainCar::new(s.params(), reward, seed))
+                AnyEnv::MountainCar(MountainCar::with_reading(s.params(), reward, self.reading, seed))
             }
             (EnvId::TempRegV40 | EnvId::TempRegV41 | EnvId::TempRegV42, Scenario::TempReg(s)) => {
                 let reward = match self.id {
@@ -192,7 +228,7 @@ impl EnvSpec {
                     EnvId::TempRegV41 => TempRegReward::V41,
                     _ => TempRegReward::V42,
                 };
-                AnyEnv::TempReg(TempReg::new(s.params(), reward, seed))
+                AnyEnv::TempReg(TempReg::with_reading(s.params(), reward, self.reading, seed))
             }
             _ => unreachable!("EnvSpec::new pairs every id with a scenario of its own family"),
         }
@@ -293,6 +329,21 @@ mod tests {
             assert_eq!(id.name().parse::<EnvId>(), Ok(id));
             assert_eq!(id.to_string(), id.name());
         }
+    }
+
+    #[test]
+    fn a_reading_of_another_envs_rule_is_refused_by_name() {
+        let shows_1 = Reading { bonus_step: crate::BonusStep::Shows1, ..Reading::default() };
+        let err = EnvSpec::standard(EnvId::TempRegV40).with_reading(shows_1).unwrap_err().to_string();
+        assert!(
+            err.contains("bonus_step") && err.contains("tempreg-v4.1") && err.contains("tempreg-v4.0"),
+            "{err}"
+        );
+        assert_eq!(EnvSpec::standard(EnvId::TempRegV41).with_reading(shows_1).unwrap().reading, shows_1);
+        let training = Reading { mcv2_records: crate::RecordScope::Training, ..Reading::default() };
+        let err = EnvSpec::standard(EnvId::MountainCarV1).with_reading(training).unwrap_err().to_string();
+        assert!(err.contains("mcv2_records") && err.contains("mountaincar-v2"), "{err}");
+        assert!(EnvSpec::standard(EnvId::MountainCarV2).with_reading(training).is_ok());
     }
 
     #[test]

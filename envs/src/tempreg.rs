@@ -9,6 +9,7 @@ use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{Env, Step};
+use crate::reading::{BonusStep, Reading};
 use crate::seeding::{EnvRng, rng_from_seed};
 
 /// Number of actions: every (heater, cooler, window) combination.
@@ -229,8 +230,13 @@ pub enum TempRegReward {
 }
 
 impl TempRegReward {
-    /// The reward of one step.
+    /// The reward of one step, under SPEC's reading.
     pub fn reward(self, s: &RewardInputs) -> f64 {
+        self.reward_paying_on(s, BonusStep::default())
+    }
+
+    /// The reward of one step, V4.1's +20 paid on the step `bonus` names.
+    pub fn reward_paying_on(self, s: &RewardInputs, bonus: BonusStep) -> f64 {
         let d = (s.inside_after - s.target).abs();
         let dn = (s.inside_after - s.next_target).abs();
         let hold = if d <= TARGET_BAND { 0.0 } else { -d };
@@ -262,7 +268,7 @@ impl TempRegReward {
             }
             Self::V41 => {
                 let energy = -0.5 * f64::from(heater) - 0.5 * f64::from(cooler) + 0.5 * f64::from(window);
-                let task = if s.countdown == 1 && dn <= 1.0 { 20.0 } else { hold };
+                let task = if s.countdown == bonus.countdown() && dn <= 1.0 { 20.0 } else { hold };
                 energy + task
             }
             Self::V42 => hold,
@@ -361,6 +367,7 @@ pub struct TempRegEpisode {
 pub struct TempReg {
     params: TempRegParams,
     reward: TempRegReward,
+    bonus_step: BonusStep,
     rng: EnvRng,
     climate: usize,
     noise: f64,
@@ -377,6 +384,14 @@ impl TempReg {
     /// # Panics
     /// If the parameters are inconsistent (see [`TempRegParams::validate`]).
     pub fn new(params: TempRegParams, reward: TempRegReward, seed: u64) -> Self {
+        Self::with_reading(params, reward, Reading::default(), seed)
+    }
+
+    /// [`TempReg::new`] with V4.1's +20 paid as `reading` says.
+    ///
+    /// # Panics
+    /// If the parameters are inconsistent (see [`TempRegParams::validate`]).
+    pub fn with_reading(params: TempRegParams, reward: TempRegReward, reading: Reading, seed: u64) -> Self {
         if let Err(problem) = params.validate() {
             panic!("invalid temperature-regulation parameters: {problem}");
         }
@@ -385,6 +400,7 @@ impl TempReg {
         let mut env = Self {
             params,
             reward,
+            bonus_step: reading.bonus_step,
             rng,
             climate: 0,
             noise: 0.0,
@@ -521,7 +537,7 @@ impl Env for TempReg {
             countdown: self.schedule.countdown,
             components,
         };
-        let reward = self.reward.reward(&inputs);
+        let reward = self.reward.reward_paying_on(&inputs, self.bonus_step);
 
         let e = &mut self.episode;
         e.steps += 1;
@@ -644,6 +660,48 @@ mod tests {
         assert!(close(r.reward(&inputs(20.0, 16.5, 1, 0)), -3.5));
         // Within 1 of the next target but not at countdown 1: holding term.
         assert!(close(r.reward(&inputs(20.0, 16.0, 2, 0)), -4.0));
+    }
+
+    #[test]
+    fn v41_bonus_on_the_step_whose_observation_shows_1() {
+        let r = TempRegReward::V41;
+        assert_eq!(r.reward_paying_on(&inputs(20.0, 16.0, 2, 0), BonusStep::Shows1), 20.0);
+        assert!(close(r.reward_paying_on(&inputs(20.0, 16.0, 1, 0), BonusStep::Shows1), -4.0));
+        assert_eq!(r.reward_paying_on(&inputs(20.0, 16.0, 1, 0), BonusStep::TakenAt1), 20.0);
+    }
+
+    /// In the env, each reading pays its +20 only where the observation says: before
+    /// the step (SPEC) or after it (the `shows-1` reading) the countdown shows 1.
+    #[test]
+    fn v41_env_pays_the_bonus_where_its_reading_says() {
+        for bonus_step in BonusStep::ALL {
+            let reading = Reading { bonus_step, ..Reading::default() };
+            let mut env =
+                TempReg::with_reading(TempRegScenario::Standard.params(), TempRegReward::V41, reading, 3);
+            let mut obs = [0.0f32; OBSERVATION_LEN];
+            let mut paid = 0;
+            for episode in 0..20 {
+                env.reset();
+                for t in 0..288 {
+                    env.observe(&mut obs);
+                    let before = obs[OBS_COUNTDOWN];
+                    // Heat, cool or hold by turns, so some steps land within 1° of the next target.
+                    let step = env.step([0, 4, 2][(t / 7 + episode) % 3]);
+                    env.observe(&mut obs);
+                    if step.reward >= 19.0 {
+                        paid += 1;
+                        let shown =
+                            if bonus_step == BonusStep::TakenAt1 { before } else { obs[OBS_COUNTDOWN] };
+                        assert_eq!(
+                            shown, 1.0,
+                            "{bonus_step:?} paid at countdown {before} -> {}",
+                            obs[OBS_COUNTDOWN]
+                        );
+                    }
+                }
+            }
+            assert!(paid > 0, "{bonus_step:?}: no bonus in 20 episodes");
+        }
     }
 
     #[test]

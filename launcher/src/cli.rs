@@ -5,10 +5,10 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use serde::Serialize;
 use std::path::PathBuf;
 
-use actor::Exploration;
-use envs::EnvId;
+use actor::{Exploration, TimeLimit};
+use envs::{BonusStep, EnvId, RecordScope, RecordStart};
 use learner::{Algorithm, Network, ReplayKind, TargetRule};
-use runtime::{Preset, UsageError};
+use runtime::{ObservationScaling, Preset, UsageError};
 
 /// Train and evaluate DQN-family agents on the dissertation's shaped-reward tasks.
 #[derive(Debug, Parser)]
@@ -245,6 +245,33 @@ pub struct RunArgs {
     /// Greedy episodes per validation, 0 for none [default: 100].
     #[arg(long)]
     pub validation_episodes: Option<u64>,
+    /// Variant: how the network scales its inputs: SPEC's ranges onto [-1, 1], raw values,
+    /// or SPEC's with the temperature countdown raw [default: spec].
+    #[arg(long, value_parser = named_parser(ObservationScaling::ALL, ObservationScaling::name))]
+    pub observation_scaling: Option<ObservationScaling>,
+    /// Variant: what transitions that reach a time limit bootstrap from: the last
+    /// observation's value, or nothing [default: bootstrap].
+    #[arg(long, value_parser = named_parser(TimeLimit::ALL, TimeLimit::name))]
+    pub time_limit: Option<TimeLimit>,
+    /// Variant (tempreg-v4.1): V4.1's +20 paid on the step taken at countdown 1, or on the
+    /// step whose observation shows 1 [default: taken-at-1].
+    #[arg(long, value_parser = named_parser(BonusStep::ALL, BonusStep::name))]
+    pub bonus_step: Option<BonusStep>,
+    /// Variant (mountaincar-v2): MCV2's records kept per episode or over the whole
+    /// training [default: episode].
+    #[arg(long, value_parser = named_parser(RecordScope::ALL, RecordScope::name))]
+    pub mcv2_records: Option<RecordScope>,
+    /// Variant (mountaincar-v2): MCV2's records start at speed 0 and the start position,
+    /// or are set by the first step [default: start].
+    #[arg(long, value_parser = named_parser(RecordStart::ALL, RecordStart::name))]
+    pub mcv2_record_start: Option<RecordStart>,
+    /// Variant: Adam's ε [default: 1e-5, burn's; PyTorch's is 1e-8].
+    #[arg(long, allow_hyphen_values = true)]
+    pub adam_epsilon: Option<f64>,
+    /// Variant: transitions the memory holds before updates start, if more than a batch
+    /// [default: 0, a batch].
+    #[arg(long)]
+    pub learning_starts: Option<usize>,
     /// Threads of each validation with --single-process (the result does not depend on
     /// it) [default: all cores].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
@@ -255,7 +282,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` takes from the run instead.
-const TRAINING_FLAGS: [&str; 31] = [
+const TRAINING_FLAGS: [&str; 38] = [
     "actors",
     "env",
     "scenario",
@@ -287,6 +314,13 @@ const TRAINING_FLAGS: [&str; 31] = [
     "exploration",
     "validation_interval",
     "validation_episodes",
+    "observation_scaling",
+    "time_limit",
+    "bonus_step",
+    "mcv2_records",
+    "mcv2_record_start",
+    "adam_epsilon",
+    "learning_starts",
 ];
 
 /// The value a flag gives a config key: none when the flag is absent, an error when no
@@ -296,7 +330,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 30] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 37] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -317,6 +351,11 @@ impl RunArgs {
             ("sync_every", "sync_every", value(&self.sync_every)),
             ("validation_interval", "validation_interval", value(&self.validation_interval)),
             ("validation_episodes", "validation_episodes", value(&self.validation_episodes)),
+            ("observation_scaling", "observation_scaling", value(&self.observation_scaling)),
+            ("time_limit", "time_limit", value(&self.time_limit)),
+            ("bonus_step", "bonus_step", value(&self.bonus_step)),
+            ("mcv2_records", "mcv2_records", value(&self.mcv2_records)),
+            ("mcv2_record_start", "mcv2_record_start", value(&self.mcv2_record_start)),
             ("algo", "learner.algorithm", value(&self.algo)),
             ("target", "learner.target", value(&self.target)),
             ("network", "learner.network", value(&self.network)),
@@ -331,6 +370,8 @@ impl RunArgs {
             ("per_beta", "learner.per_beta", value(&self.per_beta)),
             ("hidden", "learner.hidden", value(&self.hidden)),
             ("backend", "learner.backend", value(&self.backend)),
+            ("adam_epsilon", "learner.adam_epsilon", value(&self.adam_epsilon)),
+            ("learning_starts", "learner.learning_starts", value(&self.learning_starts)),
         ]
     }
 
@@ -632,7 +673,9 @@ mod tests {
         --validation-interval 3 --validation-episodes 4 --algo per --target q-learning \
         --network dueling --replay prioritized --loss huber --lr 0.01 --gamma 0.9 \
         --batch-size 8 --memory-size 80 --target-update 9 --per-tau 0.6 --per-beta 0.4 \
-        --hidden 8,4 --backend flex";
+        --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
+        --bonus-step taken-at-1 --mcv2-records episode --mcv2-record-start start \
+        --adam-epsilon 1e-8 --learning-starts 50";
 
     fn keys(table: &toml::Table, prefix: &str, found: &mut Vec<String>) {
         for (key, value) in table {
@@ -663,6 +706,15 @@ mod tests {
             assert_eq!(refused, flag != "episodes", "--resume and --{flag} (it sets {key})");
         }
         assert_eq!((config.learner.per_tau, config.eps_start, config.learner.hidden), (0.6, 0.9, vec![8, 4]));
+        assert_eq!(
+            (
+                config.observation_scaling,
+                config.time_limit,
+                config.learner.adam_epsilon,
+                config.learner.learning_starts
+            ),
+            (ObservationScaling::None, TimeLimit::Terminal, 1e-8, 50)
+        );
     }
 
     #[test]

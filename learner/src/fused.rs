@@ -386,7 +386,7 @@ impl pulp::WithSimd for Descend<'_> {
             scratch: &mut t.scratch,
         };
         t.graph.backward(simd, backward, slopes.len(), &mut t.gradient);
-        t.adam.step(&mut t.online, &t.gradient, learning_rate);
+        t.adam.step(&mut t.online, &t.gradient, learning_rate, t.adam_epsilon);
     }
 }
 
@@ -407,10 +407,10 @@ struct Backward<'a> {
     scratch: &'a mut [f32],
 }
 
-/// burn's `AdamConfig` defaults, which its backends train with.
+/// burn's `AdamConfig` defaults, which its backends train with (ε is the config's
+/// `adam_epsilon`, burn's 1e-5 unless chosen).
 const BETA_1: f32 = 0.9;
 const BETA_2: f32 = 0.999;
-const EPSILON: f32 = 1e-5;
 
 /// Adam's moments, updated with burn's arithmetic (its bias correction folded into the
 /// step size, ε scaled by the second moment's correction).
@@ -427,11 +427,11 @@ impl Adam {
     }
 
     #[inline(always)]
-    fn step(&mut self, parameters: &mut [f32], gradient: &[f32], learning_rate: f32) {
+    fn step(&mut self, parameters: &mut [f32], gradient: &[f32], learning_rate: f32, epsilon: f32) {
         self.time += 1;
         let correction_2 = (1.0 - BETA_2.powi(self.time)).sqrt();
         let factor = correction_2 / (1.0 - BETA_1.powi(self.time));
-        let epsilon = EPSILON * correction_2;
+        let epsilon = epsilon * correction_2;
         let n = parameters.len();
         let (m, v) = (&mut self.first_moment[..n], &mut self.second_moment[..n]);
         let g = &gradient[..n];
@@ -463,6 +463,7 @@ pub(crate) struct FusedTrainer {
     target: Vec<f32>,
     gradient: Vec<f32>,
     adam: Adam,
+    adam_epsilon: f32,
     /// Scaled s, then scaled s', `2 × batch` rows.
     input: Vec<f32>,
     /// Every layer's output for s, which the backward pass reads.
@@ -482,9 +483,14 @@ pub(crate) struct FusedTrainer {
 
 impl FusedTrainer {
     /// A trainer whose online and target networks both start at `parameters`.
-    pub(crate) fn new(layout: &NetworkLayout, parameters: Vec<f32>, batch_size: usize) -> Self {
+    pub(crate) fn new(
+        layout: &NetworkLayout,
+        parameters: Vec<f32>,
+        batch_size: usize,
+        adam_epsilon: f32,
+    ) -> Self {
         let adam = Adam::new(parameters.len());
-        Self::with_state(layout, parameters.clone(), parameters, adam, batch_size)
+        Self::with_state(layout, parameters.clone(), parameters, adam, batch_size, adam_epsilon)
     }
 
     /// A trainer resumed from its parameters and the bytes of [`Trainer::optimizer_state`].
@@ -494,6 +500,7 @@ impl FusedTrainer {
         target: Vec<f32>,
         optimizer: &[u8],
         batch_size: usize,
+        adam_epsilon: f32,
     ) -> Result<Self, String> {
         let adam: Adam =
             postcard::from_bytes(optimizer).map_err(|e| format!("unreadable Adam state: {e}"))?;
@@ -504,7 +511,7 @@ impl FusedTrainer {
                 online.len()
             ));
         }
-        Ok(Self::with_state(layout, online, target, adam, batch_size))
+        Ok(Self::with_state(layout, online, target, adam, batch_size, adam_epsilon))
     }
 
     fn with_state(
@@ -513,6 +520,7 @@ impl FusedTrainer {
         target: Vec<f32>,
         adam: Adam,
         batch_size: usize,
+        adam_epsilon: f32,
     ) -> Self {
         let graph = Graph::new(layout);
         Self {
@@ -533,6 +541,7 @@ impl FusedTrainer {
             online,
             target,
             adam,
+            adam_epsilon,
         }
     }
 }
@@ -608,12 +617,12 @@ mod tests {
         adam.first_moment = vec![1.05 * f32::MIN_POSITIVE, 1.0];
         adam.second_moment = vec![1.0001 * f32::MIN_POSITIVE, 1.0];
         let mut parameters = vec![0.5, 0.5];
-        adam.step(&mut parameters, &[0.0, 0.0], 1e-3);
+        adam.step(&mut parameters, &[0.0, 0.0], 1e-3, 1e-5);
         assert_eq!(adam.first_moment, [0.0, BETA_1]);
         assert_eq!(adam.second_moment, [0.0, BETA_2]);
         assert_eq!(parameters[0], 0.5, "a zero moment makes no step");
         for _ in 0..10_000 {
-            adam.step(&mut parameters, &[0.0, 0.0], 1e-3);
+            adam.step(&mut parameters, &[0.0, 0.0], 1e-3, 1e-5);
             let moments = adam.first_moment.iter().chain(&adam.second_moment);
             assert!(moments.clone().all(|m| !m.is_subnormal()), "{moments:?}");
         }

@@ -69,6 +69,18 @@ pub struct LearnerConfig {
     pub hidden: Vec<usize>,
     /// Tensor backend.
     pub backend: Backend,
+    /// Adam's ε: burn's default 1e-5 (PyTorch's and Keras's are 1e-8 and 1e-7).
+    #[serde(default = "burn_adam_epsilon")]
+    pub adam_epsilon: f64,
+    /// Transitions the memory holds before updates start; the batch size when smaller
+    /// (SPEC: updates start once the memory holds a batch).
+    #[serde(default)]
+    pub learning_starts: usize,
+}
+
+/// burn's `AdamConfig` default ε, which configs written before the key get.
+fn burn_adam_epsilon() -> f64 {
+    1e-5
 }
 
 impl LearnerConfig {
@@ -166,8 +178,18 @@ impl Learner {
         let mut rng = rng_from_seed(seed);
         let parameters = initial_parameters(&layout, &mut rng);
         let trainer: Box<dyn Trainer> = match config.backend {
-            Backend::Fused => Box::new(FusedTrainer::new(&layout, parameters, config.batch_size)),
-            burn => Box::new(BurnTrainer::new(&layout, &parameters, burn.device().autodiff())),
+            Backend::Fused => Box::new(FusedTrainer::new(
+                &layout,
+                parameters,
+                config.batch_size,
+                config.adam_epsilon as f32,
+            )),
+            burn => Box::new(BurnTrainer::new(
+                &layout,
+                &parameters,
+                burn.device().autodiff(),
+                config.adam_epsilon as f32,
+            )),
         };
         let replay = if config.replay == ReplayKind::Prioritized {
             Replay::prioritized(config.memory_size, layout.inputs, config.per_tau, config.per_beta)
@@ -222,8 +244,15 @@ impl Learner {
                 let online = parameters(state.online, "online")?;
                 let target = parameters(state.target, "target")?;
                 Box::new(
-                    FusedTrainer::restore(&layout, online, target, &state.optimizer, config.batch_size)
-                        .map_err(StateError)?,
+                    FusedTrainer::restore(
+                        &layout,
+                        online,
+                        target,
+                        &state.optimizer,
+                        config.batch_size,
+                        config.adam_epsilon as f32,
+                    )
+                    .map_err(StateError)?,
                 )
             }
             burn => Box::new(
@@ -233,6 +262,7 @@ impl Learner {
                     state.target,
                     state.optimizer,
                     burn.device().autodiff(),
+                    config.adam_epsilon as f32,
                 )
                 .map_err(StateError)?,
             ),
@@ -295,9 +325,10 @@ impl Learner {
         self.env_steps += batch.len() as u64;
     }
 
-    /// True once the memory holds a batch, the point where updates start.
+    /// True once the memory holds a batch (and `learning_starts` transitions), the point
+    /// where updates start.
     pub fn ready(&self) -> bool {
-        self.replay.len() >= self.config.batch_size
+        self.replay.len() >= self.config.batch_size.max(self.config.learning_starts)
     }
 
     /// Moves PER's β along its schedule: `progress` 0 is the start of the run, 1 its end.
@@ -384,6 +415,8 @@ mod tests {
             per_beta: 0.5,
             hidden: vec![8],
             backend: Backend::Fused,
+            adam_epsilon: 1e-5,
+            learning_starts: 0,
         }
     }
 
@@ -499,6 +532,44 @@ mod tests {
                 &spread_transitions(9, 8, 512),
             );
         }
+    }
+
+    /// Adam's ε reaches both trainers: at PyTorch's 1e-8 they still agree, and the
+    /// parameters differ from those at burn's 1e-5.
+    #[test]
+    fn adam_epsilon_is_each_trainers_own() {
+        let pytorch = LearnerConfig { adam_epsilon: 1e-8, hidden: vec![20], ..config(Algorithm::Ddqn) };
+        assert_same_updates(pytorch, &layout(), &transitions());
+        let trained = |adam_epsilon: f64, backend: Backend| {
+            let config = LearnerConfig { adam_epsilon, backend, hidden: vec![20], ..config(Algorithm::Ddqn) };
+            let mut learner = Learner::new(config, &layout(), 9);
+            learner.observe(&transitions());
+            for _ in 0..6 {
+                learner.update().unwrap();
+            }
+            online_parameters(&learner)
+        };
+        for backend in BACKENDS {
+            assert_ne!(trained(1e-8, backend), trained(1e-5, backend), "{backend:?}");
+        }
+    }
+
+    #[test]
+    fn updates_start_once_the_memory_holds_learning_starts() {
+        let later = LearnerConfig { learning_starts: 10, ..config(Algorithm::Ddqn) };
+        let mut learner = Learner::new(later, &layout(), 1);
+        let mut one = TransitionBatch::new(0, 2);
+        for i in 0..10 {
+            assert!(!learner.ready(), "ready after {i} transitions");
+            one.clear();
+            one.push(&[0.1, 0.2], 1, -1.0, &[0.2, 0.3], false, 1);
+            learner.observe(&one);
+        }
+        assert!(learner.ready());
+        // Without the key, a batch (4) is enough.
+        let mut spec = Learner::new(config(Algorithm::Ddqn), &layout(), 1);
+        spec.observe(&transitions());
+        assert!(spec.ready());
     }
 
     #[test]

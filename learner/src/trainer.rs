@@ -60,10 +60,10 @@ pub(crate) struct BurnTrainer {
 
 impl BurnTrainer {
     /// Both networks at `parameters`, on `device` (an autodiff device).
-    pub(crate) fn new(layout: &NetworkLayout, parameters: &[f32], device: Device) -> Self {
+    pub(crate) fn new(layout: &NetworkLayout, parameters: &[f32], device: Device, adam_epsilon: f32) -> Self {
         let online = QNetwork::from_parameters(layout, parameters, &device);
         let target = online.valid();
-        Self::with_state(device, online, target, AdamConfig::new().init())
+        Self::with_state(device, online, target, AdamConfig::new().with_epsilon(adam_epsilon).init())
     }
 
     /// A trainer resumed from burn records of both networks and of Adam.
@@ -73,6 +73,7 @@ impl BurnTrainer {
         target: Vec<u8>,
         optimizer: Vec<u8>,
         device: Device,
+        adam_epsilon: f32,
     ) -> Result<Self, String> {
         let network = |bytes: Vec<u8>, device: &Device, which: &str| {
             QNetwork::from_bytes(layout, bytes, device)
@@ -82,7 +83,8 @@ impl BurnTrainer {
         let target = network(target, &device.clone().inner(), "target")?;
         let record = OptimizerRecord::from_bytes(Bytes::from_bytes_vec(optimizer))
             .map_err(|e| format!("the optimiser state is unreadable: {e}"))?;
-        Ok(Self::with_state(device, online, target, AdamConfig::new().init().load_record(record)))
+        let adam = AdamConfig::new().with_epsilon(adam_epsilon).init().load_record(record);
+        Ok(Self::with_state(device, online, target, adam))
     }
 
     fn with_state(device: Device, online: QNetwork, target: QNetwork, optimizer: ModuleOptimizer) -> Self {

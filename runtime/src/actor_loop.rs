@@ -83,7 +83,7 @@ impl ActorLoop {
             (0, 0) => config.seed,
             (k, steps) => derive_seed(derive_seed(config.seed, RESTART_STREAM + u64::from(k)), steps),
         };
-        let returns = NStep { n: config.n_step, gamma: config.learner.gamma };
+        let returns = NStep { n: config.n_step, gamma: config.learner.gamma, time_limit: config.time_limit };
         let actor = TrainingActor::new(spec, slot, config.envs_per_actor, seed, weights, returns)
             .map_err(anyhow::Error::msg)?;
         let mut outgoing = TransitionBatch::new(slot, actor.observation_len());

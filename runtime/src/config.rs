@@ -4,8 +4,8 @@
 
 use std::path::Path;
 
-use actor::{Exploration, LinearSchedule};
-use envs::{Env, EnvId, EnvSpec, Family};
+use actor::{Exploration, LinearSchedule, TimeLimit};
+use envs::{BonusStep, Env, EnvId, EnvSpec, Family, Reading, RecordScope, RecordStart};
 use learner::{Algorithm, Backend, LearnerConfig, Loss, Network, ReplayKind};
 use protocol::NetworkLayout;
 use serde::{Deserialize, Serialize};
@@ -100,8 +100,63 @@ pub struct TrainConfig {
     pub validation_interval: u64,
     /// Greedy episodes per validation (0: no validation).
     pub validation_episodes: u64,
+    /// How the network scales its inputs (a variant; SPEC's ranges by default).
+    #[serde(default)]
+    pub observation_scaling: ObservationScaling,
+    /// What transitions that reach a time limit bootstrap from (a variant).
+    #[serde(default)]
+    pub time_limit: TimeLimit,
+    /// The step V4.1's +20 is paid on (a variant, tempreg-v4.1 only).
+    #[serde(default)]
+    pub bonus_step: BonusStep,
+    /// How long MCV2's records last (a variant, mountaincar-v2 only).
+    #[serde(default)]
+    pub mcv2_records: RecordScope,
+    /// What MCV2's records start from (a variant, mountaincar-v2 only).
+    #[serde(default)]
+    pub mcv2_record_start: RecordStart,
     /// The learner's parameters.
     pub learner: LearnerConfig,
+}
+
+/// How the network scales each observation value before its first layer. SPEC fixes
+/// ranges mapped onto [-1, 1]; the seed does not say whether its networks scaled at all.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum ObservationScaling {
+    /// SPEC: each value's standard range onto [-1, 1].
+    #[default]
+    Spec,
+    /// The raw values (temperatures in degrees, the countdown in steps).
+    None,
+    /// SPEC's scaling but the temperature task's countdown raw, in steps.
+    RawCountdown,
+}
+
+impl ObservationScaling {
+    /// Every reading.
+    pub const ALL: [Self; 3] = [Self::Spec, Self::None, Self::RawCountdown];
+
+    /// The name in configs and flags.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Spec => "spec",
+            Self::None => "none",
+            Self::RawCountdown => "raw-countdown",
+        }
+    }
+
+    /// The `(low, high)` range each value of `family`'s observations is mapped from onto
+    /// [-1, 1]; (-1, 1) leaves a value as it is.
+    fn ranges(self, family: Family) -> Vec<(f32, f32)> {
+        let mut ranges = family.observation_ranges();
+        match self {
+            Self::Spec => {}
+            Self::None => ranges.fill((-1.0, 1.0)),
+            Self::RawCountdown => ranges[envs::tempreg::OBS_COUNTDOWN] = (-1.0, 1.0),
+        }
+        ranges
+    }
 }
 
 impl TrainConfig {
@@ -138,6 +193,11 @@ impl TrainConfig {
             sync_every: 1,
             validation_interval: 50,
             validation_episodes: 100,
+            observation_scaling: ObservationScaling::Spec,
+            time_limit: TimeLimit::Bootstrap,
+            bonus_step: BonusStep::TakenAt1,
+            mcv2_records: RecordScope::Episode,
+            mcv2_record_start: RecordStart::Start,
             learner: LearnerConfig {
                 target: rule,
                 network,
@@ -152,6 +212,8 @@ impl TrainConfig {
                 per_beta: 0.5,
                 hidden: if mountaincar { vec![256] } else { vec![128, 128] },
                 backend: Backend::Fused,
+                adam_epsilon: 1e-5,
+                learning_starts: 0,
             },
         }
     }
@@ -213,14 +275,24 @@ impl TrainConfig {
     }
 
     /// The network shape for `spec`: the hidden layers and the env's fixed input
-    /// scaling, mapping each standard range onto [-1, 1].
+    /// scaling, mapping each standard range onto [-1, 1] (unless `observation_scaling`
+    /// says otherwise).
     pub fn network_layout(&self, spec: &EnvSpec) -> NetworkLayout {
         NetworkLayout::scaled(
-            &spec.id.family().observation_ranges(),
+            &self.observation_scaling.ranges(spec.id.family()),
             self.learner.hidden.clone(),
             spec.build(0).action_count(),
             self.learner.network == Network::Dueling,
         )
+    }
+
+    /// How the env reads the rules the dissertation leaves open.
+    pub fn reading(&self) -> Reading {
+        Reading {
+            bonus_step: self.bonus_step,
+            mcv2_records: self.mcv2_records,
+            mcv2_record_start: self.mcv2_record_start,
+        }
     }
 
     /// The linear ε schedule of the config's `eps_*` keys.
@@ -239,13 +311,23 @@ impl TrainConfig {
     /// # Errors
     /// A usage error.
     pub fn validate(&self) -> Result<EnvSpec, UsageError> {
-        let spec = EnvSpec::new(self.env, &self.scenario).map_err(|e| UsageError(e.to_string()))?;
+        let spec = EnvSpec::new(self.env, &self.scenario)
+            .and_then(|spec| spec.with_reading(self.reading()))
+            .map_err(|e| UsageError(e.to_string()))?;
         if self.preset.family() != self.env.family() {
             return Err(UsageError(format!("preset {:?} does not fit {}", self.preset, self.env)));
         }
+        if self.observation_scaling == ObservationScaling::RawCountdown
+            && self.env.family() != Family::TempReg
+        {
+            return Err(UsageError(format!(
+                "observation_scaling raw-countdown is for the temperature task's countdown; {} has none",
+                self.env
+            )));
+        }
         let l = &self.learner;
         let bounded = |value: u64, max: u64| (1..=max).contains(&value);
-        let checks: [(bool, &str, &str); 22] = [
+        let checks: [(bool, &str, &str); 24] = [
             (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
             (bounded(self.actors.into(), MAX_ACTORS), "actors", "in 1..=1024"),
             (bounded(self.envs_per_actor as u64, MAX_ENVS_PER_ACTOR), "envs_per_actor", "in 1..=1024"),
@@ -268,6 +350,8 @@ impl TrainConfig {
             (l.hidden.len() <= MAX_LAYERS, "hidden", "at most 16 layers"),
             (l.hidden.iter().all(|&h| bounded(h as u64, MAX_WIDTH)), "hidden", "widths in 1..=65536"),
             (self.eps_decay_steps <= MAX_STEPS, "eps_decay_steps", "at most 2^53"),
+            (l.adam_epsilon > 0.0 && l.adam_epsilon <= 1.0, "adam_epsilon", "in (0, 1]"),
+            (l.learning_starts <= l.memory_size, "learning_starts", "at most memory_size"),
         ];
         for (ok, field, range) in checks {
             if !ok {
@@ -470,6 +554,86 @@ pub(crate) mod tests {
         let mut file = tempfile::NamedTempFile::new().unwrap();
         std::io::Write::write_all(&mut file, text.as_bytes()).unwrap();
         file
+    }
+
+    #[test]
+    fn observation_scaling_variants_set_the_networks_input_scaling() {
+        let mut config = TrainConfig::preset(Preset::TempregBase, EnvId::TempRegV41);
+        let spec = config.validate().unwrap();
+        let scaled = config.network_layout(&spec);
+        assert!((scaled.input_scale[envs::tempreg::OBS_COUNTDOWN] - 2.0 / 23.0).abs() < 1e-7);
+        config.observation_scaling = ObservationScaling::None;
+        let raw = config.network_layout(&spec);
+        assert!(raw.input_offset.iter().all(|&o| o == 0.0) && raw.input_scale.iter().all(|&s| s == 1.0));
+        config.observation_scaling = ObservationScaling::RawCountdown;
+        let countdown = config.network_layout(&spec);
+        for k in 0..scaled.inputs {
+            let expected = if k == envs::tempreg::OBS_COUNTDOWN {
+                (0.0, 1.0)
+            } else {
+                (scaled.input_offset[k], scaled.input_scale[k])
+            };
+            assert_eq!((countdown.input_offset[k], countdown.input_scale[k]), expected, "input {k}");
+        }
+        let mut mountaincar = TrainConfig::preset(Preset::MountaincarFinal, EnvId::MountainCarV1);
+        mountaincar.observation_scaling = ObservationScaling::RawCountdown;
+        let err = mountaincar.validate().unwrap_err().to_string();
+        assert!(err.contains("raw-countdown") && err.contains("mountaincar-v1"), "{err}");
+    }
+
+    /// The env readings travel from a config file into the spec every process builds
+    /// its envs from; one for another env's rule is refused by name.
+    #[test]
+    fn env_readings_reach_the_spec_and_fit_their_env() {
+        let file = write("env = \"tempreg-v4.1\"\nbonus_step = \"shows-1\"\ntime_limit = \"terminal\"\n");
+        let (config, spec) = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap();
+        assert_eq!((spec.reading.bonus_step, config.time_limit), (BonusStep::Shows1, TimeLimit::Terminal));
+        let file = write(
+            "env = \"mountaincar-v2\"\nmcv2_records = \"training\"\nmcv2_record_start = \"first-step\"\n",
+        );
+        let (_, spec) = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap();
+        assert_eq!(
+            (spec.reading.mcv2_records, spec.reading.mcv2_record_start),
+            (RecordScope::Training, RecordStart::FirstStep)
+        );
+        let file = write("env = \"tempreg-v4.0\"\nbonus_step = \"shows-1\"\n");
+        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
+        assert!(err.contains("bonus_step") && err.contains("tempreg-v4.1"), "{err}");
+        let file = write("[learner]\nadam_epsilon = 0.0\n");
+        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
+        assert!(err.contains("adam_epsilon must be in (0, 1]"), "{err}");
+        let file = write("[learner]\nlearning_starts = 60000\nmemory_size = 57600\n");
+        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
+        assert!(err.contains("learning_starts must be at most memory_size"), "{err}");
+    }
+
+    /// Flags parse a variant by its `name`, configs by serde: the two spellings agree.
+    #[test]
+    fn variant_names_are_their_config_values() {
+        fn agree<T: Serialize + Copy>(all: &[T], name: fn(T) -> &'static str) {
+            for &value in all {
+                assert_eq!(toml::Value::try_from(value).unwrap().as_str(), Some(name(value)));
+            }
+        }
+        agree(&ObservationScaling::ALL, ObservationScaling::name);
+        agree(&TimeLimit::ALL, TimeLimit::name);
+        agree(&BonusStep::ALL, BonusStep::name);
+        agree(&RecordScope::ALL, RecordScope::name);
+        agree(&RecordStart::ALL, RecordStart::name);
+    }
+
+    /// A run directory's config.toml from before the variant keys reads as SPEC's readings.
+    #[test]
+    fn a_config_without_the_variant_keys_reads_as_spec() {
+        let config = TrainConfig::preset(Preset::TempregFinal, EnvId::TempRegV41);
+        let mut table = toml::Table::try_from(&config).unwrap();
+        for key in ["observation_scaling", "time_limit", "bonus_step", "mcv2_records", "mcv2_record_start"] {
+            assert!(table.remove(key).is_some(), "{key}");
+        }
+        let learner = table.get_mut("learner").and_then(toml::Value::as_table_mut).unwrap();
+        assert!(learner.remove("adam_epsilon").is_some() && learner.remove("learning_starts").is_some());
+        let old: TrainConfig = toml::from_str(&toml::to_string(&table).unwrap()).unwrap();
+        assert_eq!(old, config);
     }
 
     #[test]

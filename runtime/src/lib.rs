@@ -28,7 +28,7 @@ pub mod signals;
 mod single_process;
 mod supervisor;
 
-pub use config::{MemoryEstimate, Preset, TrainConfig, merge};
+pub use config::{MemoryEstimate, ObservationScaling, Preset, TrainConfig, merge};
 pub use learner_loop::{ActorStatsSummary, ActorSummary, RunSummary, Start, ValidationRow};
 pub use observer::Observer;
 pub use processes::{

@@ -1,0 +1,101 @@
+//! Readings of the env rules the dissertation leaves open. Each default is SPEC's
+//! reading (`../shared/SPEC.md`); each other value is a variant to test whether a gap
+//! to the published numbers hinges on it (`docs/choices.md`, Variants).
+
+use serde::{Deserialize, Serialize};
+
+/// The env rules a run reads one way or another; the default is SPEC's everywhere.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Reading {
+    /// When V4.1 pays its +20.
+    pub bonus_step: BonusStep,
+    /// How long MCV2's records last.
+    pub mcv2_records: RecordScope,
+    /// What MCV2's records start from.
+    pub mcv2_record_start: RecordStart,
+}
+
+/// The step on which V4.1's +20 for being within 1° of the next target is paid. The
+/// seed says "at time 1 before the switch", which fits both.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum BonusStep {
+    /// SPEC: the step taken when the countdown shows 1, the one that causes the switch.
+    #[default]
+    #[serde(rename = "taken-at-1")]
+    TakenAt1,
+    /// The step before, whose new observation shows countdown 1.
+    #[serde(rename = "shows-1")]
+    Shows1,
+}
+
+impl BonusStep {
+    /// Every reading.
+    pub const ALL: [Self; 2] = [Self::TakenAt1, Self::Shows1];
+
+    /// The name in configs and flags.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::TakenAt1 => "taken-at-1",
+            Self::Shows1 => "shows-1",
+        }
+    }
+
+    /// The countdown, as it stood when the action was taken, of the step that is paid.
+    pub fn countdown(self) -> u32 {
+        match self {
+            Self::TakenAt1 => 1,
+            Self::Shows1 => 2,
+        }
+    }
+}
+
+/// How long MCV2's best-speed and furthest-point records last. The seed's "a new highest
+/// absolute velocity" and "a new furthest distance towards the goal" do not say over what.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RecordScope {
+    /// SPEC: records start afresh with every episode.
+    #[default]
+    Episode,
+    /// Records carry over from episode to episode of an env copy, so bonuses grow rare.
+    Training,
+}
+
+impl RecordScope {
+    /// Every reading.
+    pub const ALL: [Self; 2] = [Self::Episode, Self::Training];
+
+    /// The name in configs and flags.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Episode => "episode",
+            Self::Training => "training",
+        }
+    }
+}
+
+/// What MCV2's records are before their first step.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum RecordStart {
+    /// SPEC: best speed 0 and furthest point the start position, so the first step that
+    /// moves earns the speed bonus.
+    #[default]
+    Start,
+    /// The first step's speed and progress set the records and earn nothing.
+    FirstStep,
+}
+
+impl RecordStart {
+    /// Every reading.
+    pub const ALL: [Self; 2] = [Self::Start, Self::FirstStep];
+
+    /// The name in configs and flags.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Start => "start",
+            Self::FirstStep => "first-step",
+        }
+    }
+}
