@@ -67,7 +67,6 @@ fn updates(c: &mut Criterion) {
         for (name, inputs, hidden, actions, batch) in [
             ("2-256-3/batch-512", 2, vec![256], 3, 512),
             ("9-128-128-8/batch-256", 9, vec![128, 128], 8, 256),
-            ("9-128-128-8/batch-64", 9, vec![128, 128], 8, 64),
         ] {
             let widths = [&[inputs][..], &hidden, &[actions]].concat();
             group.throughput(Throughput::Elements(update_flops(&widths, batch)));
@@ -89,7 +88,7 @@ fn updates(c: &mut Criterion) {
 fn gemm_peak(c: &mut Criterion) {
     let mut group = c.benchmark_group("gemm");
     group.sample_size(30);
-    for rows in [512, 128, 64] {
+    for rows in [512, 128] {
         let (inner, columns) = (128, 128);
         let a: Vec<f32> = (0..rows * inner).map(|i| (i % 7) as f32 * 0.1).collect();
         let b: Vec<f32> = (0..inner * columns).map(|i| (i % 5) as f32 * 0.1).collect();
