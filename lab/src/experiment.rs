@@ -529,72 +529,93 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
 
     if let Some(generalization) = &definition.generalization {
         let mut tests = Vec::new();
-        // A configuration that shares another's runs shares its representative agent
-        // too, and gets copies of that agent's tests once they have run.
+        // Every finished seed's final and best agents are tested; the representative's
+        // final agent also plays the sample episodes. A configuration that shares
+        // another's runs shares its agents too, and gets copies of their tests once
+        // they have run.
         for summary in summaries.iter().filter(|s| !s.shares_runs()) {
-            let Some(seed) = summary.aggregate.representative else { continue };
-            let dir = experiment.join(&summary.label);
-            std::fs::create_dir_all(dir.join("generalization"))?;
-            for scenario in &generalization.scenarios {
-                let model: OsString = experiment.join(&summary.runs_in).join(format!("seed-{seed}")).into();
-                let samples = dir.join("generalization").join(test_file(seed, scenario, "episodes.jsonl"));
-                if !samples.exists() {
-                    let args: Vec<OsString> = vec![
-                        "rollout".into(),
-                        "--env".into(),
-                        summary.env.clone().into(),
-                        "--scenario".into(),
-                        scenario.into(),
-                        "--model".into(),
-                        model.clone(),
-                        "--episodes".into(),
-                        SAMPLE_EPISODES.to_string().into(),
-                    ];
-                    tests.push(Job {
-                        what: format!("{} seed {seed}: sample episodes on {scenario}", summary.label),
-                        args,
-                        log: dir.join("generalization").join(test_file(seed, scenario, "episodes.log")),
-                        stdout_to: Some(samples),
-                    });
+            let dir = experiment.join(&summary.label).join("generalization");
+            std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
+            for &seed in &summary.aggregate.seeds {
+                let run = experiment.join(&summary.runs_in).join(format!("seed-{seed}"));
+                for scenario in &generalization.scenarios {
+                    if summary.aggregate.representative == Some(seed) {
+                        let samples = dir.join(test_file(seed, scenario, "episodes.jsonl"));
+                        if !up_to_date(&samples, &run.join(RunDir::MODEL)) {
+                            let args: Vec<OsString> = vec![
+                                "rollout".into(),
+                                "--env".into(),
+                                summary.env.clone().into(),
+                                "--scenario".into(),
+                                scenario.into(),
+                                "--model".into(),
+                                run.clone().into(),
+                                "--episodes".into(),
+                                SAMPLE_EPISODES.to_string().into(),
+                            ];
+                            tests.push(Job {
+                                what: format!("{} seed {seed}: sample episodes on {scenario}", summary.label),
+                                args,
+                                log: dir.join(test_file(seed, scenario, "episodes.log")),
+                                stdout_to: Some(samples),
+                            });
+                        }
+                    }
+                    for which in Agent::ALL {
+                        let model = run.join(which.file());
+                        let out = dir.join(test_file(seed, scenario, &which.extension("json")));
+                        if !model.exists() || up_to_date(&out, &model) {
+                            continue;
+                        }
+                        let args: Vec<OsString> = vec![
+                            "eval".into(),
+                            "--model".into(),
+                            run.clone().into(),
+                            "--which".into(),
+                            which.name().into(),
+                            "--scenario".into(),
+                            scenario.into(),
+                            "--episodes".into(),
+                            generalization.episodes.to_string().into(),
+                            "--threads".into(),
+                            "1".into(),
+                            "--json".into(),
+                        ];
+                        tests.push(Job {
+                            what: format!(
+                                "{} seed {seed}'s {} agent on {scenario}",
+                                summary.label,
+                                which.name()
+                            ),
+                            args,
+                            log: dir.join(test_file(seed, scenario, &which.extension("log"))),
+                            stdout_to: Some(out),
+                        });
+                    }
                 }
-                let out = dir.join("generalization").join(test_file(seed, scenario, "json"));
-                if out.exists() {
-                    continue;
-                }
-                let args: Vec<OsString> = vec![
-                    "eval".into(),
-                    "--model".into(),
-                    model,
-                    "--scenario".into(),
-                    scenario.into(),
-                    "--episodes".into(),
-                    generalization.episodes.to_string().into(),
-                    "--threads".into(),
-                    "1".into(),
-                    "--json".into(),
-                ];
-                tests.push(Job {
-                    what: format!("{} seed {seed} on {scenario}", summary.label),
-                    args,
-                    log: dir.join("generalization").join(test_file(seed, scenario, "log")),
-                    stdout_to: Some(out),
-                });
             }
         }
         let bar = progress_bar(tests.len(), args.quiet);
         failures.extend(run_jobs(tests, parallel, &bar)?);
         bar.finish_and_clear();
         for summary in summaries.iter().filter(|s| s.shares_runs()) {
-            let Some(seed) = summary.aggregate.representative else { continue };
             let from = experiment.join(&summary.runs_in).join("generalization");
             let to = experiment.join(&summary.label).join("generalization");
             std::fs::create_dir_all(&to).with_context(|| format!("creating {}", to.display()))?;
-            for scenario in &generalization.scenarios {
-                for file in [test_file(seed, scenario, "json"), test_file(seed, scenario, "episodes.jsonl")] {
-                    let source = from.join(&file);
-                    if source.exists() {
-                        std::fs::copy(&source, to.join(&file))
-                            .with_context(|| format!("copying {} into {}", source.display(), to.display()))?;
+            for &seed in &summary.aggregate.seeds {
+                for scenario in &generalization.scenarios {
+                    let mut files: Vec<String> = Agent::ALL
+                        .iter()
+                        .map(|which| test_file(seed, scenario, &which.extension("json")))
+                        .collect();
+                    files.push(test_file(seed, scenario, "episodes.jsonl"));
+                    for file in files {
+                        let source = from.join(&file);
+                        if source.exists() {
+                            std::fs::copy(&source, to.join(&file)).with_context(|| {
+                                format!("copying {} into {}", source.display(), to.display())
+                            })?;
+                        }
                     }
                 }
             }
@@ -661,7 +682,7 @@ fn write_summary(
 }
 
 /// The keys of an `eval --json` object that `generalization.csv` keeps, in its column order.
-const TEST_KEYS: [&str; 14] = [
+const TEST_KEYS: [&str; 15] = [
     "episodes",
     "mean_training_reward",
     "mean_reward",
@@ -676,15 +697,76 @@ const TEST_KEYS: [&str; 14] = [
     "window",
     "energy_per_step",
     "mean_training_reward_stderr",
+    "preheat_score_1deg",
 ];
 
-/// The name of a representative agent's test file on `scenario`, e.g.
-/// `seed-3-steep.json`; `kind` is the extension (`json`, `log`, `episodes.jsonl`, ...).
+/// The metrics of the tests that `generalization-seeds.csv` spreads across seeds.
+const SEED_TEST_KEYS: [&str; 9] = [
+    "mean_reward",
+    "success_rate",
+    "control_score",
+    "preheat_score",
+    "preheat_score_1deg",
+    "heater",
+    "cooler",
+    "window",
+    "energy_per_step",
+];
+
+/// The name of a seed's test file on `scenario`, e.g. `seed-3-steep.json`; `kind` is the
+/// extension (`json`, `best.json`, `log`, `episodes.jsonl`, ...).
 fn test_file(seed: u64, scenario: &str, kind: &str) -> String {
     format!("seed-{seed}-{scenario}.{kind}")
 }
 
-/// `generalization.csv`: a row per configuration and scenario from the tests' JSON.
+/// The agents of a run that are tested: the network it ended with and the one of its
+/// best validation.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Agent {
+    Final,
+    Best,
+}
+
+impl Agent {
+    const ALL: [Self; 2] = [Self::Final, Self::Best];
+
+    /// As `eval --which` takes it.
+    fn name(self) -> &'static str {
+        match self {
+            Self::Final => "final",
+            Self::Best => "best",
+        }
+    }
+
+    /// Its file in the run directory.
+    fn file(self) -> &'static str {
+        match self {
+            Self::Final => RunDir::MODEL,
+            Self::Best => RunDir::BEST,
+        }
+    }
+
+    /// The extension of its test files: the final agent's as before best agents were
+    /// tested, so earlier experiment directories keep their tests.
+    fn extension(self, kind: &str) -> String {
+        match self {
+            Self::Final => kind.to_owned(),
+            Self::Best => format!("best.{kind}"),
+        }
+    }
+}
+
+/// True when `output` exists and was written after `input` last changed (a run
+/// retrained since its test has a newer model, and is tested again).
+fn up_to_date(output: &Path, input: &Path) -> bool {
+    let modified = |path: &Path| std::fs::metadata(path).and_then(|m| m.modified()).ok();
+    matches!((modified(output), modified(input)), (Some(out), Some(input)) if out >= input)
+}
+
+/// `generalization.csv`: a row per configuration and scenario from its representative
+/// agent's tests (the dissertation's protocol); `generalization-seeds.csv`: a row per
+/// configuration, agent (final or best) and scenario with each metric's mean and
+/// sample deviation across the seeds' tests.
 fn write_generalization(
     experiment: &Path,
     summaries: &[ConfigurationSummary],
@@ -713,7 +795,49 @@ fn write_generalization(
             out.write_record(&record)?;
         }
     }
-    RunDir::open(experiment).write("generalization.csv", &out.into_inner().context("writing the tests")?)
+    RunDir::open(experiment).write("generalization.csv", &out.into_inner().context("writing the tests")?)?;
+
+    let mut out = csv::Writer::from_writer(Vec::new());
+    let mut header: Vec<String> = ["label", "env", "agent", "scenario", "seeds"].map(str::to_owned).to_vec();
+    header.extend(SEED_TEST_KEYS.iter().flat_map(|key| [format!("{key}_mean"), format!("{key}_std")]));
+    out.write_record(&header)?;
+    for summary in summaries {
+        for which in Agent::ALL {
+            for scenario in &generalization.scenarios {
+                let mut tests = Vec::new();
+                for &seed in &summary.aggregate.seeds {
+                    let path = experiment.join(&summary.label).join("generalization").join(test_file(
+                        seed,
+                        scenario,
+                        &which.extension("json"),
+                    ));
+                    let Ok(text) = std::fs::read_to_string(&path) else { continue };
+                    let test: serde_json::Value =
+                        serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
+                    tests.push(test);
+                }
+                if tests.is_empty() {
+                    continue;
+                }
+                let mut record = vec![
+                    summary.label.clone(),
+                    summary.env.clone(),
+                    which.name().to_owned(),
+                    scenario.clone(),
+                    tests.len().to_string(),
+                ];
+                for key in SEED_TEST_KEYS {
+                    let values: Vec<f64> = tests.iter().filter_map(|t| t[key].as_f64()).collect();
+                    let spread = aggregate::Spread::of(&values);
+                    record.push(spread.map_or_else(String::new, |s| s.mean.to_string()));
+                    record.push(spread.and_then(|s| s.std).map_or_else(String::new, |s| s.to_string()));
+                }
+                out.write_record(&record)?;
+            }
+        }
+    }
+    RunDir::open(experiment)
+        .write("generalization-seeds.csv", &out.into_inner().context("writing the tests across seeds")?)
 }
 
 #[cfg(test)]

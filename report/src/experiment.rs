@@ -1,6 +1,6 @@
 //! An experiment directory as `launcher experiment` leaves it, read back from its files:
 //! `summary.json` (name, title), `summary.csv`, each configuration's `curve.csv`,
-//! `generalization.csv` and the tests' JSON.
+//! `generalization.csv`, `generalization-seeds.csv` and the tests' JSON.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -46,6 +46,9 @@ pub struct Experiment {
     pub configurations: Vec<Configuration>,
     /// The rows of `generalization.csv` (none without tests).
     pub tests: Vec<Row>,
+    /// The rows of `generalization-seeds.csv`: every seed's final and best agents
+    /// across seeds (none without tests, or from before every seed was tested).
+    pub seed_tests: Vec<Row>,
 }
 
 impl Experiment {
@@ -70,12 +73,15 @@ impl Experiment {
             .collect::<anyhow::Result<_>>()?;
         let tests_path = dir.join("generalization.csv");
         let tests = if tests_path.exists() { read_csv(&tests_path)? } else { Vec::new() };
+        let seeds_path = dir.join("generalization-seeds.csv");
+        let seed_tests = if seeds_path.exists() { read_csv(&seeds_path)? } else { Vec::new() };
         Ok(Self {
             title: text_of("title").unwrap_or_else(|| name.clone()),
             name,
             dir: dir.to_owned(),
             configurations,
             tests,
+            seed_tests,
         })
     }
 

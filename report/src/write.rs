@@ -258,6 +258,9 @@ fn tests_section(
         }
     }
     md.push('\n');
+    if !experiment.seed_tests.is_empty() {
+        seed_tests_table(experiment, mountaincar, &episodes, md);
+    }
     samples_section(experiment, figure_dir, md, figures_written)?;
     if mountaincar {
         for scenario in experiment.scenarios() {
@@ -295,6 +298,66 @@ fn tests_section(
         }
     }
     Ok(())
+}
+
+/// Every seed's final agent and the agent of its best validation, on each scenario:
+/// each metric's mean ± standard deviation across seeds.
+fn seed_tests_table(experiment: &Experiment, mountaincar: bool, episodes: &str, md: &mut String) {
+    let _ = writeln!(
+        md,
+        "Every seed's agents, final (the network the run ended with) and best (the network of its best \
+         validation), {episodes} greedy episodes per scenario (mean ± std across seeds):\n"
+    );
+    if mountaincar {
+        md.push_str(
+            "| configuration | agent | scenario | seeds | MCV1 score | success | dissertation |\n|---|---|---|---|---|---|---|\n",
+        );
+    } else {
+        md.push_str(
+            "| configuration | agent | scenario | seeds | control | preheating | preheating ±1° | heater | cooler | window | energy per step | dissertation |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        );
+    }
+    for t in &experiment.seed_tests {
+        let field = |k: &str| t.get(k).cloned().unwrap_or_default();
+        let spread = |k: &str, share: bool| {
+            with_spread(number(t, &format!("{k}_mean")), number(t, &format!("{k}_std")), share)
+        };
+        let published = dissertation::published(&field("env"), &field("scenario")).unwrap_or("");
+        let _ = write!(
+            md,
+            "| {} | {} | {} | {} |",
+            field("label"),
+            field("agent"),
+            field("scenario"),
+            field("seeds")
+        );
+        if mountaincar {
+            let _ = writeln!(
+                md,
+                " {} | {} | {published} |",
+                spread("mean_reward", false),
+                spread("success_rate", true)
+            );
+        } else {
+            let energy = match (number(t, "energy_per_step_mean"), number(t, "energy_per_step_std")) {
+                (Some(m), Some(s)) => format!("{m:.3} ± {s:.3}"),
+                (Some(m), None) => format!("{m:.3}"),
+                (None, _) => String::new(),
+            };
+            let _ = writeln!(
+                md,
+                " {} | {} | {} | {} | {} | {} | {energy} | {published} |",
+                spread("control_score", true),
+                spread("preheat_score", true),
+                spread("preheat_score_1deg", true),
+                spread("heater", true),
+                spread("cooler", true),
+                spread("window", true),
+            );
+        }
+    }
+    md.push('\n');
 }
 
 /// Grids of each representative agent's sample episodes per scenario: the position over

@@ -117,6 +117,40 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
         }
     }
 
+    // Every seed's final and best agents are tested, and the spread across seeds is
+    // the mean and sample deviation of those tests.
+    let across = table(&root.join("generalization-seeds.csv"));
+    assert_eq!(across.len(), 2 * 2 * 2, "two configurations, two agents, two scenarios");
+    for row in &across {
+        let extension = if row["agent"] == "best" { "best.json" } else { "json" };
+        let tests: Vec<serde_json::Value> = (1..=3)
+            .map(|seed| {
+                let path = root
+                    .join(&row["label"])
+                    .join(format!("generalization/seed-{seed}-{}.{extension}", row["scenario"]));
+                serde_json::from_str(
+                    &std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display())),
+                )
+                .unwrap()
+            })
+            .collect();
+        assert_eq!(row["seeds"], "3");
+        for metric in ["mean_reward", "success_rate"] {
+            let values: Vec<f64> = tests.iter().map(|t| t[metric].as_f64().unwrap()).collect();
+            let (mean, std) = mean_and_sample_std(&values);
+            let case = format!("{} {} {} {metric}", row["label"], row["agent"], row["scenario"]);
+            assert!(close(number(&row[&format!("{metric}_mean")]), mean), "{case}");
+            assert!(close(number(&row[&format!("{metric}_std")]), std), "{case}");
+        }
+    }
+    let output =
+        Command::new(launcher_binary()).arg("report").arg(&root).output().expect("the launcher runs");
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let report = std::fs::read_to_string(root.join("report/report.md")).unwrap();
+    let first = &across[0];
+    let row = format!("| {} | {} | {} | 3 |", first["label"], first["agent"], first["scenario"]);
+    assert!(report.contains("Every seed's agents") && report.contains(&row), "{row} in\n{report}");
+
     // Again: nothing to do. Then with one run cut short after its checkpoint: only it runs,
     // from the checkpoint, and its log has each validation once.
     let output = experiment(&file, &out);
