@@ -206,6 +206,14 @@ impl EnvSpec {
         Ok(Self { reading, ..self })
     }
 
+    /// The most steps an episode of this scenario takes (its time limit).
+    pub fn step_limit(&self) -> u32 {
+        match self.scenario {
+            Scenario::MountainCar(s) => s.params().max_steps,
+            Scenario::TempReg(s) => s.params().episode_steps,
+        }
+    }
+
     /// The env on its standard scenario.
     pub fn standard(id: EnvId) -> Self {
         Self::new(id, "standard").expect("every env has a standard scenario")
@@ -329,6 +337,13 @@ mod tests {
             assert_eq!(id.name().parse::<EnvId>(), Ok(id));
             assert_eq!(id.to_string(), id.name());
         }
+    }
+
+    #[test]
+    fn the_step_limit_is_the_scenarios() {
+        assert_eq!(EnvSpec::standard(EnvId::MountainCarV1).step_limit(), 200);
+        assert_eq!(EnvSpec::new(EnvId::MountainCarV2, "extended").unwrap().step_limit(), 400);
+        assert_eq!(EnvSpec::standard(EnvId::TempRegV41).step_limit(), 288);
     }
 
     #[test]

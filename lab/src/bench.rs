@@ -16,7 +16,7 @@ use report::figures::Bars;
 
 use runtime::UsageError;
 
-use crate::pool::{Job, run_jobs};
+use crate::pool::{Job, Tally, run_jobs};
 
 /// What to bench and where the results go.
 #[derive(Clone, Debug, Default, PartialEq, Eq)]
@@ -323,8 +323,8 @@ fn train(what: String, flags: &[String], dir: &Path) -> anyhow::Result<Run> {
     args.extend(["--validation-episodes", "0", "--quiet", "--run-dir"].map(OsString::from));
     args.push(dir.into());
     let log = dir.with_extension("log");
-    let job = Job { what, args, log: log.clone(), stdout_to: None };
-    if let Some(failure) = run_jobs(vec![job], 1, &ProgressBar::hidden())?.pop() {
+    let job = Job { what, work: 0.0, args, log: log.clone(), stdout_to: None };
+    if let Some(failure) = run_jobs(vec![job], 1, &ProgressBar::hidden(), &mut Tally::default())?.pop() {
         let stderr = std::fs::read_to_string(&log).unwrap_or_default();
         bail!("the run failed ({}): {}", failure.status, stderr.trim());
     }

@@ -29,7 +29,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
 use crate::aggregate::{self, Aggregate};
-use crate::pool::{Job, run_jobs};
+use crate::pool::{Job, Tally, run_jobs};
 use runtime::{RunDir, TrainConfig, UsageError, merge, private_file};
 
 /// How experiments run.
@@ -325,6 +325,7 @@ fn training_job(
     }
     Ok(Some(Job {
         what: format!("{} seed {seed}", configuration.label),
+        work: training_work(&configuration.config)?,
         args,
         log: dir.join(format!("seed-{seed}.log")),
         stdout_to: None,
@@ -366,7 +367,10 @@ const DISSERTATION: [(&str, &str); 6] = [
 /// # Errors
 /// Usage errors before any work; failed runs after all the others ran.
 pub fn run(file: &Path, options: &ExperimentOptions) -> anyhow::Result<PathBuf> {
-    run_definition(Definition::read(file)?, options)
+    let definition = Definition::read(file)?;
+    let mut tally = Tally::default();
+    plan(&definition, options, &mut tally)?;
+    run_definition(definition, options, &mut tally)
 }
 
 /// Runs every experiment of the dissertation, then writes their report; returns the
@@ -380,11 +384,15 @@ pub fn reproduce(options: &ExperimentOptions) -> anyhow::Result<PathBuf> {
         .map(|(file, text)| Definition::parse(text).map_err(|e| anyhow::anyhow!("experiments/{file}: {e}")))
         .collect::<anyhow::Result<Vec<_>>>()?;
     let started = Instant::now();
+    let mut tally = Tally::default();
+    for definition in &definitions {
+        plan(definition, options, &mut tally)?;
+    }
     let mut failed = Vec::new();
     let mut done = Vec::new();
     for definition in definitions {
         let name = definition.name.clone();
-        match run_definition(definition, options) {
+        match run_definition(definition, options, &mut tally) {
             Ok(dir) => done.push(dir),
             Err(e) => {
                 eprintln!("experiment {name} failed: {e:#}");
@@ -425,7 +433,12 @@ pub fn report(dir: &Path, out: Option<&Path>) -> anyhow::Result<PathBuf> {
 ///
 /// # Errors
 /// Usage errors before any work; failed runs after all the others ran.
-fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyhow::Result<PathBuf> {
+/// The definition as `args` adjust it (`--seeds`, `--quick`), its directory's name and
+/// its configurations.
+fn adjusted(
+    mut definition: Definition,
+    args: &ExperimentOptions,
+) -> anyhow::Result<(Definition, String, Vec<Configuration>)> {
     if let Some(seeds) = args.seeds {
         definition.seeds = seeds;
     }
@@ -440,6 +453,43 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
     if args.quick {
         configurations.iter_mut().for_each(|c| quick(&mut c.config));
     }
+    Ok((definition, name, configurations))
+}
+
+/// Counts into `tally` the training runs of `definition` that have not finished, each
+/// with its estimated cost ([`training_work`]); touches no file.
+///
+/// # Errors
+/// A usage error for a definition that does not expand into configurations.
+fn plan(definition: &Definition, args: &ExperimentOptions, tally: &mut Tally) -> anyhow::Result<()> {
+    let (definition, name, configurations) = adjusted(definition.clone(), args)?;
+    for configuration in configurations.iter().filter(|c| !c.shares_runs()) {
+        for seed in 1..=definition.seeds {
+            let run = args.out.join(&name).join(&configuration.label).join(format!("seed-{seed}"));
+            if run_state(&run) != RunState::Finished {
+                tally.plan(training_work(&configuration.config)?);
+            }
+        }
+    }
+    Ok(())
+}
+
+/// A training run's cost, estimated from above as the multiply-adds of its updates and
+/// of its actors' forward passes: env steps (every episode at its time limit) × the
+/// network's parameters × (5 passes of a batch per update × the replay ratio + 1).
+fn training_work(config: &TrainConfig) -> anyhow::Result<f64> {
+    let spec = config.validate()?;
+    let steps = config.episodes as f64 * f64::from(spec.step_limit());
+    let parameters = config.network_layout(&spec).parameter_count() as f64;
+    Ok(steps * parameters * (5.0 * config.replay_ratio * config.learner.batch_size as f64 + 1.0))
+}
+
+fn run_definition(
+    definition: Definition,
+    args: &ExperimentOptions,
+    tally: &mut Tally,
+) -> anyhow::Result<PathBuf> {
+    let (definition, name, configurations) = adjusted(definition, args)?;
     let experiment = args.out.join(&name);
     std::fs::create_dir_all(&experiment).map_err(|e| {
         UsageError(format!("--out {}: cannot create {}: {e}", args.out.display(), experiment.display()))
@@ -496,7 +546,7 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
         experiment.display()
     );
     let bar = progress_bar(jobs.len(), args.quiet);
-    let mut failures = run_jobs(jobs, parallel, &bar)?;
+    let mut failures = run_jobs(jobs, parallel, &bar, tally)?;
     bar.finish_and_clear();
 
     let mut summaries = Vec::new();
@@ -555,6 +605,7 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
                             ];
                             tests.push(Job {
                                 what: format!("{} seed {seed}: sample episodes on {scenario}", summary.label),
+                                work: 0.0,
                                 args,
                                 log: dir.join(test_file(seed, scenario, "episodes.log")),
                                 stdout_to: Some(samples),
@@ -587,6 +638,7 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
                                 summary.label,
                                 which.name()
                             ),
+                            work: 0.0,
                             args,
                             log: dir.join(test_file(seed, scenario, &which.extension("log"))),
                             stdout_to: Some(out),
@@ -596,7 +648,7 @@ fn run_definition(mut definition: Definition, args: &ExperimentOptions) -> anyho
             }
         }
         let bar = progress_bar(tests.len(), args.quiet);
-        failures.extend(run_jobs(tests, parallel, &bar)?);
+        failures.extend(run_jobs(tests, parallel, &bar, tally)?);
         bar.finish_and_clear();
         for summary in summaries.iter().filter(|s| s.shares_runs()) {
             let from = experiment.join(&summary.runs_in).join("generalization");

@@ -17,4 +17,4 @@ mod pool;
 
 pub use bench::BenchOptions;
 pub use experiment::{ExperimentOptions, report, reproduce};
-pub use pool::{Failure, Job, run_jobs};
+pub use pool::{Failure, Job, Tally, run_jobs};

@@ -20,6 +20,9 @@ const POLL_INTERVAL: Duration = Duration::from_millis(100);
 pub struct Job {
     /// What it is, in words, for progress lines and failures.
     pub what: String,
+    /// Its estimated cost, in the units of a [`Tally`]; 0 for a job no tally counts
+    /// (a test, a bench stage).
+    pub work: f64,
     /// Its command line after the executable.
     pub args: Vec<OsString>,
     /// Where its stderr goes (appended).
@@ -45,6 +48,56 @@ impl std::fmt::Display for Failure {
     }
 }
 
+/// The training runs one invocation has to do, across experiments: how many are done
+/// and left, and the time left estimated from the pace so far (the work done per second
+/// of this invocation, each run weighed by its estimated cost).
+#[derive(Clone, Debug)]
+pub struct Tally {
+    runs: usize,
+    done: usize,
+    work: f64,
+    work_done: f64,
+    started: Instant,
+}
+
+impl Default for Tally {
+    fn default() -> Self {
+        Self { runs: 0, done: 0, work: 0.0, work_done: 0.0, started: Instant::now() }
+    }
+}
+
+impl Tally {
+    /// Counts a run still to do, of cost `work`.
+    pub fn plan(&mut self, work: f64) {
+        self.runs += 1;
+        self.work += work;
+    }
+
+    /// Counts a run of cost `work` as done; returns the progress line.
+    fn finished(&mut self, work: f64) -> String {
+        self.done += 1;
+        self.work_done += work;
+        let left = self.runs.saturating_sub(self.done);
+        let mut line = format!("runs: {} done, {left} left", self.done);
+        if left > 0 && self.work_done > 0.0 {
+            let seconds =
+                self.started.elapsed().as_secs_f64() * (self.work - self.work_done).max(0.0) / self.work_done;
+            line.push_str(&format!(", about {} left at this pace", duration(seconds)));
+        }
+        line
+    }
+}
+
+/// `seconds` as hours and minutes, or minutes, or seconds.
+fn duration(seconds: f64) -> String {
+    let minutes = (seconds / 60.0).round() as u64;
+    match minutes {
+        _ if seconds < 60.0 => format!("{seconds:.0} s"),
+        0..60 => format!("{minutes} min"),
+        _ => format!("{} h {} min", minutes / 60, minutes % 60),
+    }
+}
+
 struct Running {
     job: Job,
     child: Child,
@@ -52,15 +105,20 @@ struct Running {
 }
 
 /// Runs `jobs`, `parallel` at a time, telling `bar` (a hidden bar prints its lines on
-/// stderr); returns the jobs that failed. Call `runtime::signals::termination_requested`
+/// stderr) and `tally` (of each job with work); returns the jobs that failed. Call `runtime::signals::termination_requested`
 /// once before, so a signal is caught rather than fatal.
 ///
 /// # Errors
 /// If a child cannot start, or on SIGINT/SIGTERM (forwarded to the children, which save
 /// checkpoints): the finished work stays, and the same command goes on with the rest.
-pub fn run_jobs(jobs: Vec<Job>, parallel: usize, bar: &ProgressBar) -> anyhow::Result<Vec<Failure>> {
+pub fn run_jobs(
+    jobs: Vec<Job>,
+    parallel: usize,
+    bar: &ProgressBar,
+    tally: &mut Tally,
+) -> anyhow::Result<Vec<Failure>> {
     let mut running: Vec<Running> = Vec::new();
-    let outcome = drive(jobs, parallel.max(1), bar, &mut running);
+    let outcome = drive(jobs, parallel.max(1), bar, tally, &mut running);
     if outcome.is_err() {
         // Whatever stopped the pool stops the runs too (each saves a checkpoint), so
         // no run goes on unwatched while the next invocation starts it again.
@@ -79,6 +137,7 @@ fn drive(
     jobs: Vec<Job>,
     parallel: usize,
     bar: &ProgressBar,
+    tally: &mut Tally,
     running: &mut Vec<Running>,
 ) -> anyhow::Result<Vec<Failure>> {
     let exe = std::env::current_exe().context("finding this process's own executable")?;
@@ -133,9 +192,16 @@ fn drive(
             if status.success() && kept.is_ok() {
                 say(bar, &format!("finished {} in {seconds:.0} s", done.job.what));
             } else {
-                let failure = Failure { what: done.job.what, log: done.job.log, status: status.to_string() };
+                let failure = Failure {
+                    what: done.job.what.clone(),
+                    log: done.job.log.clone(),
+                    status: status.to_string(),
+                };
                 say(bar, &format!("failed: {failure}"));
                 failures.push(failure);
+            }
+            if done.job.work > 0.0 {
+                say(bar, &tally.finished(done.job.work));
             }
         }
         std::thread::sleep(POLL_INTERVAL);
@@ -154,4 +220,26 @@ fn say(bar: &ProgressBar, line: &str) {
 fn partial(path: &Path) -> PathBuf {
     let name = path.file_name().map_or_else(Default::default, |n| n.to_string_lossy().into_owned());
     path.with_file_name(format!(".{name}.partial"))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_tally_counts_runs_and_weighs_the_time_left_by_their_work() {
+        let mut tally = Tally::default();
+        for work in [1.0, 1.0, 2.0] {
+            tally.plan(work);
+        }
+        tally.started = Instant::now() - Duration::from_secs(600);
+        // A quarter of the work in 10 minutes: three quarters left take 30.
+        assert_eq!(tally.finished(1.0), "runs: 1 done, 2 left, about 30 min left at this pace");
+        tally.finished(1.0);
+        assert_eq!(tally.finished(2.0), "runs: 3 done, 0 left");
+        assert_eq!(
+            (duration(42.0), duration(120.0), duration(3720.0)),
+            ("42 s".into(), "2 min".into(), "1 h 2 min".into())
+        );
+    }
 }

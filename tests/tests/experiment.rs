@@ -67,6 +67,10 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
     assert!(stderr.contains("2 configurations × 3 seeds = 6 runs (6 to do)"), "{stderr}");
+    assert!(
+        stderr.contains("runs: 1 done, 5 left, about ") && stderr.contains("runs: 6 done, 0 left"),
+        "{stderr}"
+    );
     let root = out.join("tiny");
     assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), root.to_str().unwrap());
 

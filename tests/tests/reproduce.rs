@@ -29,6 +29,15 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
         .expect("the launcher runs");
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
+    // One tally of training runs across all the experiments: its first line counts the
+    // runs of every experiment, each of which says how many it has to do.
+    let to_do: usize = stderr
+        .lines()
+        .filter_map(|l| l.split_once(" runs (")?.1.split_once(" to do)")?.0.parse::<usize>().ok())
+        .sum();
+    assert!(to_do > 20, "{stderr}");
+    assert!(stderr.contains(&format!("runs: 1 done, {} left, about ", to_do - 1)), "{stderr}");
+    assert!(stderr.contains(&format!("runs: {to_do} done, 0 left")), "{stderr}");
     let markdown = out.join("report/report.md");
     assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), markdown.to_str().unwrap());
     let report = std::fs::read_to_string(&markdown).unwrap();
