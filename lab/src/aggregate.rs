@@ -130,6 +130,34 @@ pub fn read_validations(path: &Path) -> anyhow::Result<Vec<ValidationRow>> {
     log.deserialize().collect::<Result<_, _>>().with_context(|| format!("parsing {}", path.display()))
 }
 
+/// The training episode (counted from 1, in the order the learner received them) in
+/// which a MountainCar run first reached the goal: the first episode shorter than the
+/// `step_limit` in the run's `scalars.csv` (one that reaches the goal on the limit step
+/// itself counts as not reaching it); `None` if none did.
+///
+/// # Errors
+/// If the file is missing or malformed.
+pub fn first_goal_episode(scalars: &Path, step_limit: u32) -> anyhow::Result<Option<u64>> {
+    let mut log =
+        csv::Reader::from_path(scalars).with_context(|| format!("reading {}", scalars.display()))?;
+    let mut episode = 0;
+    for row in log.records() {
+        let row = row.with_context(|| format!("parsing {}", scalars.display()))?;
+        if row.get(2) != Some("charts/episodic_length") {
+            continue;
+        }
+        episode += 1;
+        let length: f64 = row
+            .get(3)
+            .and_then(|v| v.parse().ok())
+            .with_context(|| format!("{}: an episode length that is no number", scalars.display()))?;
+        if length < f64::from(step_limit) {
+            return Ok(Some(episode));
+        }
+    }
+    Ok(None)
+}
+
 /// The curve as CSV: `episode`, `seeds`, then `METRIC_mean` and `METRIC_std` for each
 /// metric the env has (an empty std where a point has one seed).
 pub fn curve_csv(aggregate: &Aggregate) -> anyhow::Result<Vec<u8>> {
@@ -167,6 +195,27 @@ mod tests {
             control_score: None,
             preheat_score: None,
         }
+    }
+
+    #[test]
+    fn the_first_goal_is_the_first_episode_under_the_step_limit() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("scalars.csv");
+        let log = |lengths: &[u32]| {
+            let mut text = String::from("wall_time,step,tag,value\n");
+            for (k, length) in lengths.iter().enumerate() {
+                text.push_str(&format!(
+                    "1.0,{k},charts/episodic_return,-{length}\n1.0,{k},charts/episodic_length,{length}\n"
+                ));
+            }
+            std::fs::write(&path, text).unwrap();
+        };
+        log(&[200, 200, 157, 200, 120]);
+        assert_eq!(first_goal_episode(&path, 200).unwrap(), Some(3));
+        log(&[200, 200]);
+        assert_eq!(first_goal_episode(&path, 200).unwrap(), None);
+        std::fs::write(&path, "wall_time,step,tag,value\n1.0,0,charts/episodic_length,long\n").unwrap();
+        assert!(first_goal_episode(&path, 200).unwrap_err().to_string().contains("no number"));
     }
 
     #[test]

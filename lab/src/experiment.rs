@@ -577,6 +577,7 @@ fn run_definition(
         });
     }
 
+    write_first_goals(&experiment, &configurations, &summaries)?;
     if let Some(generalization) = &definition.generalization {
         let mut tests = Vec::new();
         // Every finished seed's final and best agents are tested; the representative's
@@ -769,6 +770,41 @@ const SEED_TEST_KEYS: [&str; 9] = [
 /// extension (`json`, `best.json`, `log`, `episodes.jsonl`, ...).
 fn test_file(seed: u64, scenario: &str, kind: &str) -> String {
     format!("seed-{seed}-{scenario}.{kind}")
+}
+
+/// `first-goal.csv` for the MountainCar configurations: per finished seed, the training
+/// episode that first reached the goal ([`aggregate::first_goal_episode`]; empty if
+/// none did) and the episodes trained.
+fn write_first_goals(
+    experiment: &Path,
+    configurations: &[Configuration],
+    summaries: &[ConfigurationSummary],
+) -> anyhow::Result<()> {
+    let mut out = csv::Writer::from_writer(Vec::new());
+    out.write_record(["label", "env", "seed", "episodes", "first_goal_episode"])?;
+    let mut rows = 0;
+    for (configuration, summary) in configurations.iter().zip(summaries) {
+        let spec = configuration.config.validate()?;
+        if spec.id.family() != envs::Family::MountainCar {
+            continue;
+        }
+        for &seed in &summary.aggregate.seeds {
+            let run = experiment.join(&configuration.runs_in).join(format!("seed-{seed}"));
+            let first = aggregate::first_goal_episode(&run.join(scalars::CSV), spec.step_limit())?;
+            out.write_record([
+                summary.label.clone(),
+                summary.env.clone(),
+                seed.to_string(),
+                configuration.config.episodes.to_string(),
+                first.map_or_else(String::new, |e| e.to_string()),
+            ])?;
+            rows += 1;
+        }
+    }
+    if rows == 0 {
+        return Ok(());
+    }
+    RunDir::open(experiment).write("first-goal.csv", &out.into_inner().context("writing the first goals")?)
 }
 
 /// The agents of a run that are tested: the network it ended with and the one of its

@@ -1,6 +1,6 @@
 //! An experiment directory as `launcher experiment` leaves it, read back from its files:
 //! `summary.json` (name, title), `summary.csv`, each configuration's `curve.csv`,
-//! `generalization.csv`, `generalization-seeds.csv` and the tests' JSON.
+//! `generalization.csv`, `generalization-seeds.csv`, `first-goal.csv` and the tests' JSON.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -49,6 +49,9 @@ pub struct Experiment {
     /// The rows of `generalization-seeds.csv`: every seed's final and best agents
     /// across seeds (none without tests, or from before every seed was tested).
     pub seed_tests: Vec<Row>,
+    /// The rows of `first-goal.csv`: each MountainCar seed's first training episode
+    /// that reached the goal (none for the temperature task).
+    pub first_goals: Vec<Row>,
 }
 
 impl Experiment {
@@ -75,6 +78,8 @@ impl Experiment {
         let tests = if tests_path.exists() { read_csv(&tests_path)? } else { Vec::new() };
         let seeds_path = dir.join("generalization-seeds.csv");
         let seed_tests = if seeds_path.exists() { read_csv(&seeds_path)? } else { Vec::new() };
+        let goals_path = dir.join("first-goal.csv");
+        let first_goals = if goals_path.exists() { read_csv(&goals_path)? } else { Vec::new() };
         Ok(Self {
             title: text_of("title").unwrap_or_else(|| name.clone()),
             name,
@@ -82,6 +87,7 @@ impl Experiment {
             configurations,
             tests,
             seed_tests,
+            first_goals,
         })
     }
 

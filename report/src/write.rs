@@ -141,6 +141,9 @@ fn section(
         let _ = writeln!(md, "![{title}](figures/{stem_name}.svg)\n");
     }
     training_table(experiment, md);
+    if !experiment.first_goals.is_empty() {
+        first_goal_table(experiment, md);
+    }
     if !experiment.tests.is_empty() {
         tests_section(experiment, figure_dir, md, figures_written)?;
     }
@@ -203,6 +206,43 @@ fn training_table(experiment: &Experiment, md: &mut String) {
             let _ = write!(md, " {} |", if dissertation::chosen(family, &c.label) { "✓" } else { "" });
         }
         md.push('\n');
+    }
+    md.push('\n');
+}
+
+/// Per configuration, when its seeds first reached the goal in training: how many did,
+/// and the median, the quartiles and the range of their first-goal episodes.
+fn first_goal_table(experiment: &Experiment, md: &mut String) {
+    md.push_str(
+        "First goal in training (the first training episode shorter than the step limit, counted from 1; \
+         quartiles by the nearest rank, over the seeds that reached it):\n\n\
+         | configuration | seeds | reached the goal | median episode | quartiles | earliest | latest |\n\
+         |---|---|---|---|---|---|---|\n",
+    );
+    for c in &experiment.configurations {
+        let rows: Vec<_> =
+            experiment.first_goals.iter().filter(|r| r.get("label") == Some(&c.label)).collect();
+        let mut reached: Vec<u64> =
+            rows.iter().filter_map(|r| r.get("first_goal_episode").and_then(|e| e.parse().ok())).collect();
+        reached.sort_unstable();
+        let rank = |q: f64| reached[((q * reached.len() as f64).ceil() as usize).clamp(1, reached.len()) - 1];
+        let (median, quartiles, earliest, latest) = if reached.is_empty() {
+            Default::default()
+        } else {
+            (
+                rank(0.5).to_string(),
+                format!("{}–{}", rank(0.25), rank(0.75)),
+                reached[0].to_string(),
+                reached[reached.len() - 1].to_string(),
+            )
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {median} | {quartiles} | {earliest} | {latest} |",
+            c.label,
+            rows.len(),
+            reached.len()
+        );
     }
     md.push('\n');
 }
@@ -470,6 +510,36 @@ mod tests {
         assert_eq!(counted(1, "configuration"), "1 configuration");
         assert_eq!(counted(31, "configuration"), "31 configurations");
         assert_eq!(counted(0, "seed"), "0 seeds");
+    }
+
+    /// Eight seeds, two that never reached the goal: the median, quartiles and range of
+    /// the six that did, by the nearest rank.
+    #[test]
+    fn first_goals_are_summarised_over_the_seeds_that_reached_it() {
+        let row = |pairs: &[(&str, &str)]| -> Row {
+            pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect()
+        };
+        let first_goals = ["40", "", "310", "95", "", "120", "77", "500"]
+            .iter()
+            .enumerate()
+            .map(|(k, e)| {
+                row(&[("label", "spec"), ("seed", &(k + 1).to_string()), ("first_goal_episode", e)])
+            })
+            .collect();
+        let configuration = Configuration { label: "spec".into(), summary: Row::new(), curve: Vec::new() };
+        let experiment = Experiment {
+            name: "x".into(),
+            title: "x".into(),
+            dir: PathBuf::new(),
+            configurations: vec![configuration],
+            tests: Vec::new(),
+            seed_tests: Vec::new(),
+            first_goals,
+        };
+        let mut md = String::new();
+        first_goal_table(&experiment, &mut md);
+        // Reached: 40 77 95 120 310 500.
+        assert!(md.contains("| spec | 8 | 6 | 95 | 77–310 | 40 | 500 |"), "{md}");
     }
 
     #[test]

@@ -147,6 +147,21 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
             assert!(close(number(&row[&format!("{metric}_std")]), std), "{case}");
         }
     }
+    // Each seed's first goal is the first training episode its scalars log shows shorter
+    // than MountainCar's 200 steps.
+    let goals = table(&root.join("first-goal.csv"));
+    assert_eq!(goals.len(), 6);
+    let mut reached = std::collections::HashMap::new();
+    for goal in &goals {
+        let scalars = table(&root.join(&goal["label"]).join(format!("seed-{}/scalars.csv", goal["seed"])));
+        let first = scalars
+            .iter()
+            .filter(|r| r["tag"] == "charts/episodic_length")
+            .position(|r| number(&r["value"]) < 200.0)
+            .map_or_else(String::new, |k| (k + 1).to_string());
+        assert_eq!(goal["first_goal_episode"], first, "{goal:?}");
+        *reached.entry(goal["label"].clone()).or_insert(0) += usize::from(!first.is_empty());
+    }
     let output =
         Command::new(launcher_binary()).arg("report").arg(&root).output().expect("the launcher runs");
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
@@ -154,6 +169,10 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
     let first = &across[0];
     let row = format!("| {} | {} | {} | 3 |", first["label"], first["agent"], first["scenario"]);
     assert!(report.contains("Every seed's agents") && report.contains(&row), "{row} in\n{report}");
+    for (label, reached) in &reached {
+        let row = format!("| {label} | 3 | {reached} |");
+        assert!(report.contains(&row), "{row} in\n{report}");
+    }
 
     // Again: nothing to do. Then with one run cut short after its checkpoint: only it runs,
     // from the checkpoint, and its log has each validation once.
