@@ -10,6 +10,7 @@
 
 pub mod dissertation;
 mod experiment;
+pub mod fidelity;
 pub mod figures;
 mod write;
 

@@ -54,6 +54,9 @@ pub fn write(experiments: &[Experiment], out: &Path) -> anyhow::Result<Written> 
          published value stands beside it where it gives one. Figures are SVG here and PNG beside \
          them; the CSV files they come from are in each experiment's directory.\n\n",
     );
+    if let Some(fidelity) = crate::fidelity::section(experiments) {
+        md.push_str(&fidelity);
+    }
     let mut figures_written = Vec::new();
     for experiment in experiments {
         section(experiment, &figure_dir, &mut md, &mut figures_written)?;
@@ -271,7 +274,7 @@ fn tests_section(
     }
     for t in &experiment.tests {
         let field = |k: &str| t.get(k).cloned().unwrap_or_default();
-        let published = dissertation::published(&field("env"), &field("scenario")).unwrap_or("");
+        let published = dissertation::published(&field("env"), &field("scenario")).unwrap_or_default();
         if mountaincar {
             let _ = writeln!(
                 md,
@@ -363,7 +366,7 @@ fn seed_tests_table(experiment: &Experiment, mountaincar: bool, episodes: &str, 
         let spread = |k: &str, share: bool| {
             with_spread(number(t, &format!("{k}_mean")), number(t, &format!("{k}_std")), share)
         };
-        let published = dissertation::published(&field("env"), &field("scenario")).unwrap_or("");
+        let published = dissertation::published(&field("env"), &field("scenario")).unwrap_or_default();
         let _ = write!(
             md,
             "| {} | {} | {} | {} |",

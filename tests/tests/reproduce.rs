@@ -41,6 +41,28 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
     let markdown = out.join("report/report.md");
     assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), markdown.to_str().unwrap());
     let report = std::fs::read_to_string(&markdown).unwrap();
+
+    // The fidelity table: its count line counts its rows, and every row has a verdict.
+    let fidelity =
+        report.split("## Fidelity").nth(1).expect("a fidelity section").split("\n## ").next().unwrap();
+    let counts: Vec<usize> = fidelity
+        .lines()
+        .find_map(|l| l.strip_prefix("Fidelity: "))
+        .expect("the count line")
+        .split(|c: char| !c.is_ascii_digit())
+        .filter_map(|n| n.parse().ok())
+        .collect();
+    let rows: Vec<&str> =
+        fidelity.lines().filter(|l| l.starts_with("| ") && !l.starts_with("| published")).collect();
+    assert_eq!(counts.len(), 4, "{fidelity}");
+    assert_eq!((counts[0] + counts[1] + counts[2], counts[3]), (rows.len(), rows.len()), "{fidelity}");
+    assert!(rows.len() > 40, "the quick tests measure every test row: {fidelity}");
+    for row in &rows {
+        assert!(
+            ["reproduced |", "better |", "worse |", "differs |"].iter().any(|v| row.ends_with(v)),
+            "{row}"
+        );
+    }
     let html = std::fs::read_to_string(out.join("report/report.html")).unwrap();
     assert!(html.contains("<table>"));
 

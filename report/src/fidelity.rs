@@ -1,0 +1,284 @@
+//! The fidelity table: every published number of [`dissertation`] beside ours, read
+//! from the experiments' CSV files, with a verdict: reproduced (within our spread across
+//! seeds or the reading's margin), better or worse (docs/choices.md, Fidelity).
+
+use std::fmt::Write as _;
+
+use crate::dissertation::{self, At, Better, Reading};
+use crate::experiment::{Experiment, Row};
+use crate::write::with_spread;
+
+/// Ours for one reading: a mean, its spread (the standard deviation across seeds, or a
+/// single agent's standard error over its test episodes) and what the spread is of.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Ours {
+    /// The mean.
+    pub mean: f64,
+    /// The spread, where there is one.
+    pub spread: Option<f64>,
+    /// "5 seeds", or "seed 3 (± s.e.)" for a representative agent's test alone.
+    pub of: String,
+}
+
+/// How a published number compares with ours.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Verdict {
+    /// Within the larger of our spread and the reading's margin.
+    Reproduced,
+    /// Outside it, the better way.
+    Better,
+    /// Outside it, the worse way (or, for a description of behaviour, different).
+    Worse,
+}
+
+impl Verdict {
+    fn name(self, better: Better) -> &'static str {
+        match (self, better) {
+            (Self::Reproduced, _) => "reproduced",
+            (Self::Better, _) => "better",
+            (Self::Worse, Better::Neither) => "differs",
+            (Self::Worse, _) => "worse",
+        }
+    }
+}
+
+/// The verdict on `reading` given `ours`.
+pub fn verdict(reading: &Reading, ours: &Ours) -> Verdict {
+    let difference = ours.mean - reading.value;
+    if difference.abs() <= ours.spread.unwrap_or(0.0).max(reading.margin) + 1e-12 {
+        return Verdict::Reproduced;
+    }
+    match reading.better {
+        Better::Higher if difference > 0.0 => Verdict::Better,
+        Better::Lower if difference < 0.0 => Verdict::Better,
+        _ => Verdict::Worse,
+    }
+}
+
+/// Ours for `reading`, from the experiment it names (or that experiment's `--quick`
+/// twin) among `experiments`; `None` where they do not have it.
+pub fn ours(experiments: &[Experiment], reading: &Reading) -> Option<Ours> {
+    let quick = format!("{}-quick", reading.experiment);
+    let experiment = experiments.iter().find(|e| e.name == reading.experiment || e.name == quick)?;
+    let configuration = experiment.configurations.iter().find(|c| c.label == reading.label)?;
+    let number = |row: &Row, key: &str| row.get(key).and_then(|v| v.parse::<f64>().ok());
+    let metric = reading.metric;
+    match reading.at {
+        At::Test(scenario) => {
+            let matches = |row: &Row| {
+                row.get("label").map(String::as_str) == Some(reading.label)
+                    && row.get("scenario").map(String::as_str) == Some(scenario)
+            };
+            if let Some(row) = experiment
+                .seed_tests
+                .iter()
+                .find(|r| matches(r) && r.get("agent").map(String::as_str) == Some("final"))
+            {
+                return Some(Ours {
+                    mean: number(row, &format!("{metric}_mean"))?,
+                    spread: number(row, &format!("{metric}_std")),
+                    of: format!("{} seeds", row.get("seeds")?),
+                });
+            }
+            let row = experiment.tests.iter().find(|r| matches(r))?;
+            Some(Ours {
+                mean: number(row, metric)?,
+                spread: number(row, &format!("{metric}_stderr")),
+                of: format!("seed {} (± s.e.)", row.get("seed")?),
+            })
+        }
+        At::Episode(_) | At::Peak | At::End => {
+            let mean_of = |row: &Row| number(row, &format!("{metric}_mean"));
+            let curve = &configuration.curve;
+            let row = match reading.at {
+                At::Episode(episode) => {
+                    curve.iter().find(|r| number(r, "episode") == Some(f64::from(episode)))?
+                }
+                At::Peak => curve.iter().filter(|r| mean_of(r).is_some()).max_by(|a, b| {
+                    mean_of(a)
+                        .unwrap_or(f64::NEG_INFINITY)
+                        .total_cmp(&mean_of(b).unwrap_or(f64::NEG_INFINITY))
+                })?,
+                _ => curve.last()?,
+            };
+            Some(Ours {
+                mean: mean_of(row)?,
+                spread: number(row, &format!("{metric}_std")),
+                of: format!("{} seeds", row.get("seeds")?),
+            })
+        }
+    }
+}
+
+/// Every published reading, the figures' after the tests'.
+pub fn readings() -> impl Iterator<Item = &'static Reading> {
+    dissertation::READINGS.iter().chain(dissertation::FIGURE_READINGS.iter())
+}
+
+/// The fidelity section of a report of `experiments`: its count line, then a row per
+/// reading they measure; `None` if they measure none.
+pub fn section(experiments: &[Experiment]) -> Option<String> {
+    let measured: Vec<(&Reading, Ours, Verdict)> = readings()
+        .filter_map(|r| {
+            let ours = ours(experiments, r)?;
+            let verdict = verdict(r, &ours);
+            Some((r, ours, verdict))
+        })
+        .collect();
+    if measured.is_empty() {
+        return None;
+    }
+    let count = |v: Verdict| measured.iter().filter(|(_, _, verdict)| *verdict == v).count();
+    let mut md = String::from("## Fidelity\n\n");
+    let _ = writeln!(
+        md,
+        "Fidelity: {} reproduced, {} better, {} worse of {} published rows",
+        count(Verdict::Reproduced),
+        count(Verdict::Better),
+        count(Verdict::Worse),
+        measured.len()
+    );
+    let unmeasured = readings().count() - measured.len();
+    let _ = writeln!(
+        md,
+        "\n(Of the dissertation's {} numbers, {unmeasured} are not measured by the experiments of this \
+         report. \"Worse\" counts the component use that differs; a row is reproduced within the larger \
+         of our spread and its margin: the printed number's rounding, the dissertation's ±2% on its \
+         temperature shares, or 10 for a figure read in words.)\n",
+        readings().count()
+    );
+    md.push_str("| published | where | config | at | dissertation | ours | of | verdict |\n|---|---|---|---|---|---|---|---|\n");
+    for (reading, ours, verdict) in &measured {
+        let share = !matches!(reading.metric, "mean_reward" | "energy_per_step");
+        let shown = |value: f64, spread: Option<f64>| match reading.metric {
+            "energy_per_step" => match spread {
+                Some(s) => format!("{value:.3} ± {s:.3}"),
+                None => format!("{value:.3}"),
+            },
+            _ => with_spread(Some(value), spread, share),
+        };
+        let at = match reading.at {
+            At::Test(scenario) => format!("test, {scenario}"),
+            At::Episode(episode) => format!("curve, episode {episode}"),
+            At::Peak => "curve, peak".to_owned(),
+            At::End => "curve, end".to_owned(),
+        };
+        let _ = writeln!(
+            md,
+            "| {} {} | {} | {}/{} | {at} | {} | {} | {} | {} |",
+            reading.env,
+            reading.metric,
+            reading.source,
+            reading.experiment,
+            reading.label,
+            shown(reading.value, None),
+            shown(ours.mean, ours.spread),
+            ours.of,
+            verdict.name(reading.better)
+        );
+    }
+    md.push('\n');
+    Some(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn reading(value: f64, margin: f64, better: Better) -> Reading {
+        Reading { value, margin, better, ..dissertation::READINGS[0] }
+    }
+
+    fn ours(mean: f64, spread: Option<f64>) -> Ours {
+        Ours { mean, spread, of: "5 seeds".into() }
+    }
+
+    #[test]
+    fn verdicts_take_the_larger_of_the_spread_and_the_margin() {
+        let score = reading(-123.0, 0.5, Better::Higher);
+        assert_eq!(verdict(&score, &ours(-125.0, Some(3.0))), Verdict::Reproduced);
+        assert_eq!(verdict(&score, &ours(-123.4, None)), Verdict::Reproduced);
+        assert_eq!(verdict(&score, &ours(-130.0, Some(3.0))), Verdict::Worse);
+        assert_eq!(verdict(&score, &ours(-110.0, Some(3.0))), Verdict::Better);
+        let energy = reading(0.34, 0.005, Better::Lower);
+        assert_eq!(verdict(&energy, &ours(0.30, Some(0.01))), Verdict::Better);
+        let window = reading(0.65, 0.02, Better::Neither);
+        assert_eq!(verdict(&window, &ours(0.80, Some(0.01))), Verdict::Worse);
+        assert_eq!(Verdict::Worse.name(Better::Neither), "differs");
+    }
+
+    fn row(pairs: &[(&str, &str)]) -> Row {
+        pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect()
+    }
+
+    /// An experiment with every seed's tests, one with the representative's only and a
+    /// curve: each number of the section is the CSV cell it reads, and the count line
+    /// counts the rows.
+    #[test]
+    fn the_section_reads_each_number_from_its_csv_cell() {
+        let configuration = |label: &str, curve: Vec<Row>| crate::Configuration {
+            label: label.into(),
+            summary: Row::new(),
+            curve,
+        };
+        let mountaincar = Experiment {
+            name: "final-mountaincar".into(),
+            title: String::new(),
+            dir: Default::default(),
+            configurations: vec![
+                configuration("mcv1", Vec::new()),
+                configuration(
+                    "mcv2",
+                    vec![
+                        row(&[
+                            ("episode", "50"),
+                            ("seeds", "5"),
+                            ("mean_reward_mean", "-170"),
+                            ("mean_reward_std", "12"),
+                        ]),
+                        row(&[
+                            ("episode", "100"),
+                            ("seeds", "5"),
+                            ("mean_reward_mean", "-140"),
+                            ("mean_reward_std", "9"),
+                        ]),
+                    ],
+                ),
+            ],
+            tests: vec![row(&[
+                ("label", "mcv1"),
+                ("seed", "3"),
+                ("scenario", "standard"),
+                ("mean_reward", "-122.5"),
+                ("mean_reward_stderr", "0.7"),
+                ("success_rate", "0.918"),
+            ])],
+            seed_tests: vec![row(&[
+                ("label", "mcv1"),
+                ("agent", "final"),
+                ("scenario", "steep"),
+                ("seeds", "5"),
+                ("mean_reward_mean", "-150.3"),
+                ("mean_reward_std", "4"),
+                ("success_rate_mean", "0.9"),
+                ("success_rate_std", "0.06"),
+            ])],
+            first_goals: Vec::new(),
+        };
+        let md = section(&[mountaincar]).unwrap();
+        // mcv1 standard (score, success) from the representative's test; mcv1 steep (score,
+        // success) from every seed's; mcv2's curve at 50 and 100 and its peak.
+        assert!(md.contains("Fidelity: 2 reproduced, 1 better, 3 worse of 6 published rows"), "{md}");
+        for line in [
+            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, standard | -123.0 | -122.5 ± 0.7 | seed 3 (± s.e.) | reproduced |",
+            "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, standard | 100.0% | 91.8% | seed 3 (± s.e.) | worse |",
+            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -150.3 ± 4.0 | 5 seeds | worse |",
+            "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, steep | 95.5% | 90.0% ± 6.0 | 5 seeds | reproduced |",
+            "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 50 | -150.0 | -170.0 ± 12.0 | 5 seeds | worse |",
+            "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 100 | -190.0 | -140.0 ± 9.0 | 5 seeds | better |",
+        ] {
+            assert!(md.contains(line), "{line}\nnot in\n{md}");
+        }
+        assert!(section(&[]).is_none());
+    }
+}
