@@ -232,7 +232,7 @@ pub fn published(env: &str, scenario: &str) -> Option<String> {
         });
     }
     let mut text = format!("{}% / {}%", percent(value("control_score")?), percent(value("preheat_score")?));
-    let components = ["heater", "cooler", "window"].map(|m| value(m));
+    let components = ["heater", "cooler", "window"].map(&value);
     let energy = value("energy_per_step").map(|e| format!("{e:.2}"));
     match (components, energy) {
         ([Some(h), Some(c), Some(w)], Some(e)) => {
