@@ -429,10 +429,6 @@ pub fn report(dir: &Path, out: Option<&Path>) -> anyhow::Result<PathBuf> {
     Ok(written.markdown)
 }
 
-/// Runs one experiment; returns its directory.
-///
-/// # Errors
-/// Usage errors before any work; failed runs after all the others ran.
 /// The definition as `args` adjust it (`--seeds`, `--quick`), its directory's name and
 /// its configurations.
 fn adjusted(
@@ -484,6 +480,11 @@ fn training_work(config: &TrainConfig) -> anyhow::Result<f64> {
     Ok(steps * parameters * (5.0 * config.replay_ratio * config.learner.batch_size as f64 + 1.0))
 }
 
+/// Runs one experiment, counting its training runs into `tally` as they end; returns its
+/// directory.
+///
+/// # Errors
+/// Usage errors before any work; failed runs after all the others ran.
 fn run_definition(
     definition: Definition,
     args: &ExperimentOptions,
