@@ -24,12 +24,20 @@ pub enum Preset {
     TempregBase,
     /// Temperature final parameters (DDQN).
     TempregFinal,
+    /// The temperature final parameters with the raw observations as the network's
+    /// inputs, the reading that comes nearest the dissertation (docs/results, issue 19).
+    TempregFinalRaw,
 }
 
 impl Preset {
     /// Every preset, in the order the command line lists them.
-    pub const ALL: [Self; 4] =
-        [Self::MountaincarBase, Self::MountaincarFinal, Self::TempregBase, Self::TempregFinal];
+    pub const ALL: [Self; 5] = [
+        Self::MountaincarBase,
+        Self::MountaincarFinal,
+        Self::TempregBase,
+        Self::TempregFinal,
+        Self::TempregFinalRaw,
+    ];
 
     /// The preset called `name` on the command line and in configs.
     pub fn from_name(name: &str) -> Option<Self> {
@@ -51,13 +59,14 @@ impl Preset {
             Self::MountaincarFinal => "mountaincar-final",
             Self::TempregBase => "tempreg-base",
             Self::TempregFinal => "tempreg-final",
+            Self::TempregFinalRaw => "tempreg-final-raw",
         }
     }
 
     fn family(self) -> Family {
         match self {
             Self::MountaincarBase | Self::MountaincarFinal => Family::MountainCar,
-            Self::TempregBase | Self::TempregFinal => Family::TempReg,
+            Self::TempregBase | Self::TempregFinal | Self::TempregFinalRaw => Family::TempReg,
         }
     }
 }
@@ -167,13 +176,13 @@ impl TrainConfig {
             Preset::MountaincarBase => (5e-4, 0.01, 20_000, 20_000, 128, 1000),
             Preset::MountaincarFinal => (5e-4, 0.05, 50_000, 100_000, 512, 1000),
             Preset::TempregBase => (1e-4, 0.01, 57_600, 28_800, 128, 1440),
-            Preset::TempregFinal => (2.5e-4, 0.001, 28_800, 57_600, 256, 14_400),
+            Preset::TempregFinal | Preset::TempregFinalRaw => (2.5e-4, 0.001, 28_800, 57_600, 256, 14_400),
         };
         // The dissertation's final choice; the base presets are for every algorithm.
         let (rule, network, replay) = Algorithm::Ddqn.axes();
         let episodes = match (preset, env) {
             (Preset::MountaincarFinal, EnvId::MountainCarV2) => 1350,
-            (Preset::TempregFinal, EnvId::TempRegV40) => 1000,
+            (Preset::TempregFinal | Preset::TempregFinalRaw, EnvId::TempRegV40) => 1000,
             _ => 1500,
         };
         Self {
@@ -193,7 +202,11 @@ impl TrainConfig {
             sync_every: 1,
             validation_interval: 50,
             validation_episodes: 100,
-            observation_scaling: ObservationScaling::Spec,
+            observation_scaling: if preset == Preset::TempregFinalRaw {
+                ObservationScaling::None
+            } else {
+                ObservationScaling::Spec
+            },
             time_limit: TimeLimit::Bootstrap,
             bonus_step: BonusStep::TakenAt1,
             mcv2_records: RecordScope::Episode,
@@ -554,6 +567,22 @@ pub(crate) mod tests {
         let mut file = tempfile::NamedTempFile::new().unwrap();
         std::io::Write::write_all(&mut file, text.as_bytes()).unwrap();
         file
+    }
+
+    #[test]
+    fn the_raw_input_preset_is_the_final_one_with_raw_observations() {
+        for env in [EnvId::TempRegV40, EnvId::TempRegV41] {
+            let raw = TrainConfig::preset(Preset::TempregFinalRaw, env);
+            assert_eq!(raw.observation_scaling, ObservationScaling::None);
+            let spec = TrainConfig::preset(Preset::TempregFinal, env);
+            let as_final = TrainConfig {
+                preset: Preset::TempregFinal,
+                observation_scaling: ObservationScaling::Spec,
+                ..raw
+            };
+            assert_eq!(as_final, spec);
+        }
+        assert_eq!(Preset::from_name("tempreg-final-raw"), Some(Preset::TempregFinalRaw));
     }
 
     #[test]
