@@ -6,7 +6,7 @@ use std::fmt::Write as _;
 
 use crate::dissertation::{self, At, Better, Reading};
 use crate::experiment::{Experiment, Row};
-use crate::write::with_spread;
+use crate::format::{energy, with_spread};
 
 /// Ours for one reading: a mean, its spread (the standard deviation across seeds, or a
 /// single agent's standard error over its test episodes) and what the spread is of.
@@ -151,10 +151,7 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
     for (reading, ours, verdict) in &measured {
         let share = !matches!(reading.metric, "mean_reward" | "energy_per_step");
         let shown = |value: f64, spread: Option<f64>| match reading.metric {
-            "energy_per_step" => match spread {
-                Some(s) => format!("{value:.3} ± {s:.3}"),
-                None => format!("{value:.3}"),
-            },
+            "energy_per_step" => energy(Some(value), spread),
             _ => with_spread(Some(value), spread, share),
         };
         let at = match reading.at {

@@ -12,7 +12,9 @@ pub mod dissertation;
 mod experiment;
 pub mod fidelity;
 pub mod figures;
+mod format;
 mod write;
 
 pub use experiment::{Configuration, Experiment, Row, find, read_csv};
-pub use write::{Written, counted, with_spread, write};
+pub use format::with_spread;
+pub use write::{Written, counted, write};

@@ -8,6 +8,7 @@ use anyhow::Context;
 use crate::dissertation;
 use crate::experiment::{Configuration, Experiment, Row};
 use crate::figures::{self, Bars, Panel, Series};
+use crate::format::{energy, with_spread};
 
 /// What [`write`] wrote.
 #[derive(Clone, Debug, PartialEq)]
@@ -18,18 +19,6 @@ pub struct Written {
     pub html: PathBuf,
     /// Every figure file (PNG and SVG).
     pub figures: Vec<PathBuf>,
-}
-
-/// `mean ± std` as the report prints it: one decimal, or as a percentage with one
-/// decimal for shares; the mean alone where there is no deviation. Empty for no mean.
-pub fn with_spread(mean: Option<f64>, spread: Option<f64>, share: bool) -> String {
-    let scale = if share { 100.0 } else { 1.0 };
-    let unit = if share { "%" } else { "" };
-    match (mean, spread) {
-        (Some(m), Some(s)) => format!("{:.1}{unit} ± {:.1}", m * scale, s * scale),
-        (Some(m), None) => format!("{:.1}{unit}", m * scale),
-        (None, _) => String::new(),
-    }
 }
 
 fn number(row: &Row, key: &str) -> Option<f64> {
@@ -296,7 +285,7 @@ fn tests_section(
                 share("heater"),
                 share("cooler"),
                 share("window"),
-                number(t, "energy_per_step").map_or_else(String::new, |e| format!("{e:.3}")),
+                energy(number(t, "energy_per_step"), None),
             );
         }
     }
@@ -383,11 +372,7 @@ fn seed_tests_table(experiment: &Experiment, mountaincar: bool, episodes: &str, 
                 spread("success_rate", true)
             );
         } else {
-            let energy = match (number(t, "energy_per_step_mean"), number(t, "energy_per_step_std")) {
-                (Some(m), Some(s)) => format!("{m:.3} ± {s:.3}"),
-                (Some(m), None) => format!("{m:.3}"),
-                (None, _) => String::new(),
-            };
+            let energy = energy(number(t, "energy_per_step_mean"), number(t, "energy_per_step_std"));
             let _ = writeln!(
                 md,
                 " {} | {} | {} | {} | {} | {} | {energy} | {published} |",
@@ -499,14 +484,6 @@ pub fn counted(count: usize, noun: &str) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn values_are_printed_with_one_decimal_and_shares_as_percentages() {
-        assert_eq!(with_spread(Some(-123.456), Some(2.04), false), "-123.5 ± 2.0");
-        assert_eq!(with_spread(Some(0.5213), Some(0.004), true), "52.1% ± 0.4");
-        assert_eq!(with_spread(Some(1.0), None, true), "100.0%");
-        assert_eq!(with_spread(None, Some(1.0), false), "");
-    }
 
     #[test]
     fn counts_agree_with_their_nouns() {
