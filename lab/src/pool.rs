@@ -49,21 +49,18 @@ impl std::fmt::Display for Failure {
 }
 
 /// The training runs one invocation has to do, across experiments: how many are done
-/// and left, and the time left estimated from the pace so far (the work done per second
-/// of this invocation, each run weighed by its estimated cost).
-#[derive(Clone, Debug)]
+/// and left, and the time left estimated from the pace so far: the seconds per unit of
+/// work that the finished runs took (each run weighed by its estimated cost), times the
+/// work left, over the runs that go at a time. Timing each run on its own keeps the
+/// estimate steady while runs overlap (a clock over the whole invocation counts none of
+/// the work of the runs still going).
+#[derive(Clone, Debug, Default)]
 pub struct Tally {
     runs: usize,
     done: usize,
     work: f64,
     work_done: f64,
-    started: Instant,
-}
-
-impl Default for Tally {
-    fn default() -> Self {
-        Self { runs: 0, done: 0, work: 0.0, work_done: 0.0, started: Instant::now() }
-    }
+    seconds_done: f64,
 }
 
 impl Tally {
@@ -73,15 +70,17 @@ impl Tally {
         self.work += work;
     }
 
-    /// Counts a run of cost `work` as done; returns the progress line.
-    fn finished(&mut self, work: f64) -> String {
+    /// Counts a run of cost `work` as done after `seconds`, with `parallel` runs going
+    /// at a time; returns the progress line.
+    fn finished(&mut self, work: f64, seconds: f64, parallel: usize) -> String {
         self.done += 1;
         self.work_done += work;
+        self.seconds_done += seconds;
         let left = self.runs.saturating_sub(self.done);
         let mut line = format!("runs: {} done, {left} left", self.done);
         if left > 0 && self.work_done > 0.0 {
-            let seconds =
-                self.started.elapsed().as_secs_f64() * (self.work - self.work_done).max(0.0) / self.work_done;
+            let per_work = self.seconds_done / self.work_done;
+            let seconds = per_work * (self.work - self.work_done).max(0.0) / parallel.max(1) as f64;
             line.push_str(&format!(", about {} left at this pace", duration(seconds)));
         }
         line
@@ -201,7 +200,7 @@ fn drive(
                 failures.push(failure);
             }
             if done.job.work > 0.0 {
-                say(bar, &tally.finished(done.job.work));
+                say(bar, &tally.finished(done.job.work, seconds, parallel));
             }
         }
         std::thread::sleep(POLL_INTERVAL);
@@ -229,14 +228,15 @@ mod tests {
     #[test]
     fn a_tally_counts_runs_and_weighs_the_time_left_by_their_work() {
         let mut tally = Tally::default();
-        for work in [1.0, 1.0, 2.0] {
+        for work in [1.0, 1.0, 2.0, 4.0] {
             tally.plan(work);
         }
-        tally.started = Instant::now() - Duration::from_secs(600);
-        // A quarter of the work in 10 minutes: three quarters left take 30.
-        assert_eq!(tally.finished(1.0), "runs: 1 done, 2 left, about 30 min left at this pace");
-        tally.finished(1.0);
-        assert_eq!(tally.finished(2.0), "runs: 3 done, 0 left");
+        // The first run took 10 minutes for one unit: seven units left, two at a time.
+        assert_eq!(tally.finished(1.0, 600.0, 2), "runs: 1 done, 3 left, about 35 min left at this pace");
+        // The second, beside it, as long: the same pace, six units left.
+        assert_eq!(tally.finished(1.0, 600.0, 2), "runs: 2 done, 2 left, about 30 min left at this pace");
+        tally.finished(2.0, 1200.0, 2);
+        assert_eq!(tally.finished(4.0, 2400.0, 2), "runs: 4 done, 0 left");
         assert_eq!(
             (duration(42.0), duration(120.0), duration(3720.0)),
             ("42 s".into(), "2 min".into(), "1 h 2 min".into())
