@@ -87,37 +87,64 @@ fn write_record(out: &mut impl Write, event: &Event) -> std::io::Result<()> {
 /// If it cannot be read, a record is truncated, a checksum fails or an event does not
 /// decode; each names the file and the record.
 pub fn read_events(path: &Path) -> anyhow::Result<Vec<Scalar>> {
+    let (scalars, damage) = read_events_to_damage(path)?;
+    match damage {
+        Some(damage) => Err(damage),
+        None => Ok(scalars),
+    }
+}
+
+/// The scalars of the event file at `path` up to its first damaged record, and that
+/// damage if there is one (the tail a full disk or a kill cut short).
+///
+/// # Errors
+/// If the file cannot be read.
+fn read_events_to_damage(path: &Path) -> anyhow::Result<(Vec<Scalar>, Option<anyhow::Error>)> {
     let bytes = fs::read(path).with_context(|| format!("reading {}", path.display()))?;
     let mut scalars = Vec::new();
     let (mut at, mut record) = (0, 0);
     while at < bytes.len() {
-        let damaged = |what: &str| anyhow::anyhow!("{}: record {record} {what}", path.display());
-        let header = bytes.get(at..at + 12).ok_or_else(|| damaged("is truncated"))?;
-        let (length, length_crc) = header.split_at(8);
-        if masked_crc(length) != u32::from_le_bytes(length_crc.try_into().expect("4 bytes")) {
-            return Err(damaged("has a damaged length"));
-        }
-        let length = usize::try_from(u64::from_le_bytes(length.try_into().expect("8 bytes")))?;
-        let end = (at + 12).checked_add(length).ok_or_else(|| damaged("is too long"))?;
-        let data = bytes.get(at + 12..end).ok_or_else(|| damaged("is truncated"))?;
-        let crc = bytes.get(end..end + 4).ok_or_else(|| damaged("is truncated"))?;
-        if masked_crc(data) != u32::from_le_bytes(crc.try_into().expect("4 bytes")) {
-            return Err(damaged("fails its checksum"));
-        }
-        let event = Event::decode(data).map_err(|e| damaged(&format!("does not decode: {e}")))?;
-        for value in event.summary.iter().flat_map(|s| &s.value) {
-            if let Some(simple) = value.simple_value {
-                scalars.push(Scalar {
-                    wall_time: event.wall_time,
-                    step: event.step,
-                    tag: value.tag.clone(),
-                    value: simple,
-                });
+        match read_record(&bytes, at) {
+            Ok((event, next)) => {
+                for value in event.summary.iter().flat_map(|s| &s.value) {
+                    if let Some(simple) = value.simple_value {
+                        scalars.push(Scalar {
+                            wall_time: event.wall_time,
+                            step: event.step,
+                            tag: value.tag.clone(),
+                            value: simple,
+                        });
+                    }
+                }
+                (at, record) = (next, record + 1);
+            }
+            Err(what) => {
+                return Ok((scalars, Some(anyhow::anyhow!("{}: record {record} {what}", path.display()))));
             }
         }
-        (at, record) = (end + 4, record + 1);
     }
-    Ok(scalars)
+    Ok((scalars, None))
+}
+
+/// The event of the record at `at` in `bytes` and where the next record starts, or what
+/// is wrong with it.
+fn read_record(bytes: &[u8], at: usize) -> Result<(Event, usize), String> {
+    let truncated = || "is truncated".to_owned();
+    let header = bytes.get(at..at + 12).ok_or_else(truncated)?;
+    let (length, length_crc) = header.split_at(8);
+    if masked_crc(length) != u32::from_le_bytes(length_crc.try_into().expect("4 bytes")) {
+        return Err("has a damaged length".to_owned());
+    }
+    let length = usize::try_from(u64::from_le_bytes(length.try_into().expect("8 bytes")))
+        .map_err(|_| "is too long".to_owned())?;
+    let end = (at + 12).checked_add(length).ok_or_else(|| "is too long".to_owned())?;
+    let data = bytes.get(at + 12..end).ok_or_else(truncated)?;
+    let crc = bytes.get(end..end + 4).ok_or_else(truncated)?;
+    if masked_crc(data) != u32::from_le_bytes(crc.try_into().expect("4 bytes")) {
+        return Err("fails its checksum".to_owned());
+    }
+    let event = Event::decode(data).map_err(|e| format!("does not decode: {e}"))?;
+    Ok((event, end + 4))
 }
 
 /// The event file of the run in `run`, if it has one.
@@ -161,16 +188,22 @@ impl ScalarLog {
     }
 
     /// The log of a resumed run: both files keep exactly their first `keep` scalars (those
-    /// written before the checkpoint the run resumes from; later ones come again).
+    /// written before the checkpoint the run resumes from; later ones come again, so a
+    /// damaged record after them is dropped with them).
     ///
     /// # Errors
-    /// If the files cannot be read or written, or hold fewer than `keep` scalars.
+    /// If the files cannot be read or written, or hold fewer than `keep` whole scalars.
     pub fn reopen(run: &Path, keep: u64) -> anyhow::Result<Self> {
-        let mut kept = match event_file(run) {
-            Some(path) => read_events(&path)?,
-            None => Vec::new(),
+        // Damage after the kept scalars (a record cut short when the disk filled or the
+        // process was killed) is in what the resumed run writes again.
+        let (mut kept, damage) = match event_file(run) {
+            Some(path) => read_events_to_damage(&path)?,
+            None => (Vec::new(), None),
         };
         if (kept.len() as u64) < keep {
+            if let Some(damage) = damage {
+                return Err(damage.context(format!("the checkpoint counted {keep} scalars")));
+            }
             bail!("the scalar log has {} scalars, the checkpoint counted {keep}", kept.len());
         }
         kept.truncate(usize::try_from(keep)?);
@@ -320,5 +353,14 @@ mod tests {
         assert!(err.contains("record 4 fails its checksum"), "{err}");
         fs::write(&path, &bytes[..bytes.len() - 2]).unwrap();
         assert!(read_events(&path).unwrap_err().to_string().contains("record 4 is truncated"));
+        // A run resumed from a checkpoint before the cut record drops it and goes on; one
+        // that needs the cut record is refused, naming it.
+        let err = ScalarLog::reopen(dir.path(), 4).err().unwrap();
+        assert!(format!("{err:#}").contains("record 4 is truncated"), "{err:#}");
+        let mut log = ScalarLog::reopen(dir.path(), 3).unwrap();
+        log.add("charts/SPS", 40, 40.0).unwrap();
+        log.flush().unwrap();
+        let steps: Vec<i64> = read_events(&path).unwrap().iter().map(|s| s.step).collect();
+        assert_eq!(steps, [0, 1, 2, 40]);
     }
 }
