@@ -197,8 +197,6 @@ impl TrainingActor {
 mod tests {
     use super::*;
 
-    /// 64 env copies act in one batched call; each greedy env must take the action the
-    /// Q-function gives its observation alone, and exploration must leave the rest random.
     /// Fixed weights of the temperature network.
     fn tempreg_weights() -> WeightSnapshot {
         let layout = protocol::NetworkLayout::scaled(
@@ -212,8 +210,9 @@ mod tests {
         WeightSnapshot { version: 3, learner_updates: 0, env_steps: 0, layout, parameters }
     }
 
-    /// A temperature episode ends at its time limit: its last transition bootstraps
-    /// under SPEC's reading and is terminal under the other, and nothing else changes.
+    /// A temperature episode ends at its time limit: the transitions that reach it
+    /// bootstrap under SPEC's reading and are terminal under the other, and nothing else
+    /// changes.
     #[test]
     fn the_time_limit_bootstraps_or_ends_the_return_as_configured() {
         let spec = EnvSpec::standard(envs::EnvId::TempRegV41);
@@ -237,6 +236,8 @@ mod tests {
         );
     }
 
+    /// 64 env copies act in one batched call; each greedy env must take the action the
+    /// Q-function gives its observation alone, and exploration must leave the rest random.
     #[test]
     fn batched_greedy_actions_are_each_observations_own() {
         let spec = EnvSpec::new(envs::EnvId::TempRegV41, "standard").unwrap();
