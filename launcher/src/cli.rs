@@ -43,6 +43,9 @@ pub enum Command {
     /// Write a run's trained network for other tools: safetensors (PyTorch's nn.Linear
     /// names and shapes) or ONNX (the whole network, input scaling included).
     Export(ExportArgs),
+    /// Join a listening learner's run from another host with actors only, by the ticket
+    /// (`join.toml`) its run directory holds; they run until the run ends.
+    Join(JoinArgs),
     /// The learner process of a distributed run (started by the launcher).
     #[command(hide = true)]
     LearnerProcess(LearnerProcessArgs),
@@ -85,6 +88,22 @@ pub struct LearnerProcessArgs {
     /// Go on from the run directory's checkpoint.
     #[arg(long)]
     pub resume: bool,
+    /// Also take actors of other hosts on this Zenoh endpoint.
+    #[arg(long)]
+    pub listen: Option<String>,
+}
+
+/// `launcher join`.
+#[derive(Debug, Args)]
+pub struct JoinArgs {
+    /// The ticket: the learner's `RUN_DIR/join.toml`, copied to this host.
+    pub ticket: PathBuf,
+    /// Actors to run on this host.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    pub actors: u32,
+    /// Env copies per actor [default: the run's].
+    #[arg(long)]
+    pub envs_per_actor: Option<usize>,
 }
 
 /// An actor process's orders.
@@ -112,6 +131,7 @@ impl Command {
             Self::Reproduce(_) => "reproduce",
             Self::Bench(_) => "bench",
             Self::Export(_) => "export",
+            Self::Join(_) => "join",
             Self::LearnerProcess(_) => "learner-process",
             Self::ActorProcess(_) => "actor-process",
         }
@@ -143,9 +163,23 @@ pub struct RunArgs {
     /// config.toml (so no training flag but --episodes, a new budget, may be given).
     #[arg(long, value_name = "RUN_DIR", conflicts_with_all = TRAINING_FLAGS)]
     pub resume: Option<PathBuf>,
-    /// Actor components, each stepping --envs-per-actor env copies [preset: 1].
-    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=1024))]
+    /// Actor components on this host, each stepping --envs-per-actor env copies; 0 with
+    /// --listen for a learner that takes remote actors only [preset: 1].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1024))]
     pub actors: Option<u32>,
+    /// Actor slots for other hosts' actors, which `launcher join` fills [default: 4 with
+    /// --listen, else 0].
+    #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1024))]
+    pub remote_actors: Option<u32>,
+    /// Take actors of other hosts on this Zenoh endpoint (tcp/ADDRESS:PORT or
+    /// tls/ADDRESS:PORT) and write the ticket they join with, RUN_DIR/join.toml; local
+    /// actors keep shared memory [default: no listener].
+    #[arg(long, value_name = "ENDPOINT", conflicts_with = "single_process")]
+    pub listen: Option<String>,
+    /// Let --listen take an address other hosts can reach (not loopback only): whoever
+    /// reaches it with the ticket can feed the learner.
+    #[arg(long, requires = "listen")]
+    pub listen_beyond_loopback: bool,
     /// Environment and reward structure [default: tempreg-v4.1, or the --config file's].
     #[arg(long, value_parser = env_id_parser())]
     pub env: Option<EnvId>,
@@ -282,8 +316,9 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` takes from the run instead.
-const TRAINING_FLAGS: [&str; 38] = [
+const TRAINING_FLAGS: [&str; 39] = [
     "actors",
+    "remote_actors",
     "env",
     "scenario",
     "preset",
@@ -330,7 +365,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 37] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 38] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -341,6 +376,7 @@ impl RunArgs {
             ("seed", "seed", value(&self.seed)),
             ("episodes", "episodes", value(&self.episodes)),
             ("actors", "actors", value(&self.actors)),
+            ("remote_actors", "remote_actors", value(&self.remote_actors)),
             ("envs_per_actor", "envs_per_actor", value(&self.envs_per_actor)),
             ("exploration", "exploration", value(&self.exploration)),
             ("eps_start", "eps_start", value(&self.eps_start)),
@@ -668,7 +704,7 @@ mod tests {
     /// Every flag that sets a config key, with a value.
     const EVERY_CONFIG_FLAG: &str = "launcher \
         --env mountaincar-v1 --preset mountaincar-base --scenario steep --seed 3 --episodes 4 \
-        --actors 2 --envs-per-actor 2 --exploration apex --eps-start 0.9 \
+        --actors 2 --remote-actors 1 --envs-per-actor 2 --exploration apex --eps-start 0.9 \
         --eps-min 0.1 --eps-decay-steps 10 --replay-ratio 0.5 --n-step 3 --sync-every 2 \
         --validation-interval 3 --validation-episodes 4 --algo per --target q-learning \
         --network dueling --replay prioritized --loss huber --lr 0.01 --gamma 0.9 \

@@ -1,7 +1,8 @@
 //! `launcher`: the one command of the project. It turns flags into work: the main job
 //! trains an agent (a learner and actor processes under a supervisor, or everything in
 //! one thread with `--single-process`), `eval` evaluates fixed policies and trained
-//! models, `rollout` prints exact trajectories; the hidden `learner-process` and
+//! models, `rollout` prints exact trajectories, `join` runs actors for a learner on
+//! another host; the hidden `learner-process` and
 //! `actor-process` subcommands are the distributed run's processes; `experiment`,
 //! `report` and `reproduce` run the dissertation's comparisons, `bench` times the system.
 //!
@@ -14,6 +15,7 @@ mod bad_input;
 mod cli;
 mod eval;
 mod export;
+mod join;
 mod progress;
 mod rollout;
 mod train;
@@ -43,7 +45,10 @@ fn main() -> ExitCode {
         Some(Command::Reproduce(args)) => lab::reproduce(&args.options.lab()).map(print_path),
         Some(Command::Bench(args)) => lab::bench::run(&args.lab()),
         Some(Command::Export(args)) => export::run(&args).map(print_path),
-        Some(Command::LearnerProcess(args)) => runtime::learner_process(&args.process.orders(), args.resume),
+        Some(Command::Join(args)) => join::run(&args),
+        Some(Command::LearnerProcess(args)) => {
+            runtime::learner_process(&args.process.orders(), args.resume, args.listen.as_deref())
+        }
         Some(Command::ActorProcess(args)) => {
             runtime::actor_process(&args.process.orders(), args.slot, args.incarnation)
         }

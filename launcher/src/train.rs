@@ -7,6 +7,9 @@ use runtime::{RunDir, Start, TrainConfig, UsageError};
 use crate::cli::RunArgs;
 use crate::progress::Progress;
 
+/// Remote actor slots of a run that listens, unless `--remote-actors` says otherwise.
+const DEFAULT_REMOTE_ACTORS: i64 = 4;
+
 /// A run ready to train: its config, checked, and its directory, locked.
 pub struct Prepared {
     config: TrainConfig,
@@ -22,6 +25,9 @@ pub struct Prepared {
 /// # Errors
 /// Usage errors.
 pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
+    if let Some(endpoint) = &args.listen {
+        runtime::check_endpoint(endpoint, args.listen_beyond_loopback)?;
+    }
     Ok(match &args.resume {
         Some(path) => {
             let usage = |e: String| UsageError(format!("--resume {}: {e}", path.display()));
@@ -36,7 +42,11 @@ pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
             Prepared { config, spec, run, start: Start::Resume }
         }
         None => {
-            let (config, spec) = TrainConfig::resolve(args.config.as_deref(), args.overlay()?)?;
+            let mut overlay = args.overlay()?;
+            if args.listen.is_some() && args.remote_actors.is_none() {
+                overlay.insert("remote_actors".into(), DEFAULT_REMOTE_ACTORS.into());
+            }
+            let (config, spec) = TrainConfig::resolve(args.config.as_deref(), overlay)?;
             let path = args.run_dir.clone().unwrap_or_else(|| runtime::default_run_dir(&config));
             let run = RunDir::create(&path, &config)?;
             Prepared { config, spec, run, start: Start::Fresh }
@@ -50,10 +60,15 @@ pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
 /// Usage errors before any work; training and file errors after.
 pub fn run(args: &RunArgs) -> anyhow::Result<()> {
     let Prepared { config, spec, run, start } = prepare(args)?;
-    let mode = if args.single_process {
-        "in this process".to_owned()
-    } else {
-        format!("with {} actor processes", config.actors)
+    let mode = match (&args.listen, args.single_process) {
+        (_, true) => "in this process".to_owned(),
+        (None, false) => format!("with {} actor processes", config.actors),
+        (Some(endpoint), false) => format!(
+            "with {} actor processes and {} remote actor slots on {endpoint} (ticket: {})",
+            config.actors,
+            config.remote_actors,
+            run.path().join(runtime::TICKET).display()
+        ),
     };
     let verb = if start == Start::Resume { "resuming" } else { "training" };
     eprintln!(
@@ -68,7 +83,7 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
         let threads = args.validation_threads.map(|t| t as usize);
         runtime::train(&spec, &config, &run, start, threads, &mut progress)?
     } else {
-        runtime::supervise(&config, &run, start, &mut progress)?
+        runtime::supervise(&config, &run, start, args.listen.as_deref(), &mut progress)?
     };
     if let Some(last) = &summary.last_validation {
         eprintln!("last validation (episode {}): mean reward {:.2}", last.episode, last.mean_reward);

@@ -19,6 +19,7 @@
 
 use serde::{Deserialize, Serialize};
 
+pub mod join;
 pub mod services;
 pub mod wire;
 

@@ -35,6 +35,12 @@ impl RunId {
     pub fn service(&self, channel: Channel) -> String {
         format!("rlshape/{}/{}", self.0, channel.name())
     }
+
+    /// Where actors on other hosts ask this run's learner for slots
+    /// ([`crate::join`]).
+    pub fn join_service(&self) -> String {
+        format!("rlshape/{}/join", self.0)
+    }
 }
 
 impl fmt::Display for RunId {
@@ -94,6 +100,7 @@ mod tests {
         assert_eq!(run.service(Channel::Weights), "rlshape/r12-ab/weights");
         let names: std::collections::HashSet<_> = Channel::ALL.iter().map(|c| run.service(*c)).collect();
         assert_eq!(names.len(), Channel::ALL.len());
+        assert!(!names.contains(&run.join_service()));
     }
 
     #[test]

@@ -61,6 +61,9 @@ pub struct ActorLoop {
     stop: bool,
     last_stats: Instant,
     last_heartbeat: Instant,
+    /// When the learner last took transitions of this actor, or when it had none in
+    /// flight.
+    last_credit: Instant,
 }
 
 impl ActorLoop {
@@ -92,7 +95,7 @@ impl ActorLoop {
             actor,
             slot,
             incarnation,
-            actors: config.actors,
+            actors: config.slots(),
             exploration: config.exploration,
             schedule: config.epsilon_schedule(),
             outgoing,
@@ -107,6 +110,7 @@ impl ActorLoop {
             stop: false,
             last_stats: Instant::now(),
             last_heartbeat: Instant::now(),
+            last_credit: Instant::now(),
         })
     }
 
@@ -125,8 +129,10 @@ impl ActorLoop {
                     self.finished |= status.finished;
                     if let Some(credit) = status.consumed.get(self.slot as usize)
                         && credit.incarnation == self.incarnation
+                        && credit.transitions > self.consumed
                     {
                         self.consumed = credit.transitions;
+                        self.last_credit = Instant::now();
                     }
                 }
                 Message::Control(Control::Stop) => self.stop = true,
@@ -178,6 +184,10 @@ impl ActorLoop {
         let Message::Transitions(batch) = message else { unreachable!("built as transitions above") };
         self.outgoing = batch;
         sent?;
+        if self.sent == self.consumed {
+            // Nothing was owed until now: the wait for credit starts here.
+            self.last_credit = Instant::now();
+        }
         self.sent += self.outgoing.len() as u64;
         self.outgoing.clear();
         Ok(())
@@ -217,6 +227,12 @@ impl ActorLoop {
     /// Time since the launcher's last heartbeat (or since the start).
     pub fn since_heartbeat(&self) -> Duration {
         self.last_heartbeat.elapsed()
+    }
+
+    /// How long the learner has taken none of the transitions this actor has in flight
+    /// (zero with none in flight).
+    pub fn since_credit(&self) -> Duration {
+        if self.sent > self.consumed { self.last_credit.elapsed() } else { Duration::ZERO }
     }
 }
 

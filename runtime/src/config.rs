@@ -85,8 +85,12 @@ pub struct TrainConfig {
     pub seed: u64,
     /// Training episodes (summed over all env copies).
     pub episodes: u64,
-    /// Actor components.
+    /// Actor components on the learner's host.
     pub actors: u32,
+    /// Actor slots for actors on other hosts, after the local ones; a run that listens
+    /// (`--listen`) gives them to joining hosts.
+    #[serde(default)]
+    pub remote_actors: u32,
     /// Env copies each actor steps.
     pub envs_per_actor: usize,
     /// How actors explore.
@@ -192,6 +196,7 @@ impl TrainConfig {
             seed: 0,
             episodes,
             actors: 1,
+            remote_actors: 0,
             envs_per_actor: 1,
             exploration: Exploration::Linear,
             eps_start: 1.0,
@@ -316,7 +321,12 @@ impl TrainConfig {
     /// The exploration rate a run reports when the learner has `env_steps` (the mean
     /// over actors for Ape-X exploration).
     pub fn epsilon_at(&self, env_steps: u64) -> f64 {
-        self.exploration.mean_epsilon(&self.epsilon_schedule(), self.actors, env_steps)
+        self.exploration.mean_epsilon(&self.epsilon_schedule(), self.slots(), env_steps)
+    }
+
+    /// Actor slots of the run: the local actors', then the remote ones'.
+    pub fn slots(&self) -> u32 {
+        self.actors.saturating_add(self.remote_actors)
     }
 
     /// Checks every value; the first problem found names its field and allowed range.
@@ -340,9 +350,11 @@ impl TrainConfig {
         }
         let l = &self.learner;
         let bounded = |value: u64, max: u64| (1..=max).contains(&value);
-        let checks: [(bool, &str, &str); 24] = [
+        let checks: [(bool, &str, &str); 26] = [
             (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
-            (bounded(self.actors.into(), MAX_ACTORS), "actors", "in 1..=1024"),
+            (u64::from(self.actors) <= MAX_ACTORS, "actors", "in 0..=1024"),
+            (u64::from(self.remote_actors) <= MAX_ACTORS, "remote_actors", "in 0..=1024"),
+            (self.slots() >= 1, "actors", "at least 1 when remote_actors is 0"),
             (bounded(self.envs_per_actor as u64, MAX_ENVS_PER_ACTOR), "envs_per_actor", "in 1..=1024"),
             ((0.0..=1.0).contains(&self.eps_start), "eps_start", "in [0, 1]"),
             ((0.0..=self.eps_start).contains(&self.eps_min), "eps_min", "in [0, eps_start]"),

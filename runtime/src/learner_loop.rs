@@ -118,6 +118,9 @@ struct SummaryFile<'a> {
     /// learner's process, or the whole run in `--single-process`; over its
     /// `wall_seconds` (a run not resumed), the share of a core it had.
     process_cpu_seconds: Option<f64>,
+    /// Per actor slot: the host it ran on (the learner's for local slots, the joining
+    /// host's for remote ones; empty for a remote slot nobody took).
+    actor_hosts: &'a [String],
 }
 
 /// `checkpoint.bin`: the learner loop's whole state, so `--resume` goes on where it
@@ -201,6 +204,8 @@ pub struct LearnerLoop {
     expected_sequence: Vec<u64>,
     inbox: Vec<VecDeque<TransitionBatch>>,
     turn: usize,
+    /// Per slot: the host it runs on, for `summary.json`.
+    hosts: Vec<String>,
     summary: RunSummary,
     next_validation: u64,
     pending: Option<Pending>,
@@ -255,7 +260,7 @@ impl LearnerLoop {
         start: Start,
     ) -> anyhow::Result<Self> {
         let layout = config.network_layout(spec);
-        let slots = config.actors as usize;
+        let slots = config.slots() as usize;
         let (learner, saved) = match start {
             Start::Fresh => {
                 let learner =
@@ -320,6 +325,13 @@ impl LearnerLoop {
             expected_sequence: vec![0; slots],
             inbox: vec![VecDeque::new(); slots],
             turn: 0,
+            hosts: (0..slots)
+                .map(
+                    |slot| {
+                        if slot < config.actors as usize { crate::remote::host_name() } else { String::new() }
+                    },
+                )
+                .collect(),
             summary: saved.summary,
             next_validation: saved.next_validation,
             pending: None,
@@ -376,6 +388,15 @@ impl LearnerLoop {
             self.episodes,
             self.run.resume_hint()
         )
+    }
+
+    /// Notes the hosts that remote slots were given to (`(slot, host)`), for the summary.
+    pub fn note_remote_hosts(&mut self, hosts: &[(u32, String)]) {
+        for (slot, host) in hosts {
+            if let Some(entry) = self.hosts.get_mut(*slot as usize) {
+                entry.clone_from(host);
+            }
+        }
     }
 
     /// True once the episode budget is spent.
@@ -485,8 +506,12 @@ impl LearnerLoop {
     }
 
     fn check(&self, batch: &TransitionBatch) -> Result<(), String> {
-        if batch.actor >= self.config.actors {
-            return Err(format!("actor slot {} in a run of {} actors", batch.actor, self.config.actors));
+        if batch.actor >= self.config.slots() {
+            return Err(format!(
+                "actor slot {} in a run of {} actor slots",
+                batch.actor,
+                self.config.slots()
+            ));
         }
         if batch.observation_len != self.inputs {
             return Err(format!(
@@ -686,7 +711,11 @@ impl LearnerLoop {
         self.summary.wall_seconds = self.wall_seconds();
         self.summary.last_validation = self.validations.last().cloned();
         self.scalars.flush()?;
-        let file = SummaryFile { summary: &self.summary, process_cpu_seconds: crate::cpu::process_seconds() };
+        let file = SummaryFile {
+            summary: &self.summary,
+            process_cpu_seconds: crate::cpu::process_seconds(),
+            actor_hosts: &self.hosts,
+        };
         let json = serde_json::to_string_pretty(&file).context("serialising the summary")?;
         self.run.write(RunDir::SUMMARY, json.as_bytes())?;
         self.publish_status(link, true)?;

@@ -20,20 +20,24 @@
 mod actor_loop;
 mod config;
 mod cpu;
+mod joiner;
 mod learner_loop;
 mod observer;
 mod processes;
+mod remote;
 mod run_dir;
 pub mod signals;
 mod single_process;
 mod supervisor;
 
 pub use config::{MemoryEstimate, ObservationScaling, Preset, TrainConfig, merge};
+pub use joiner::{JoinOrders, RemoteActorEnd, join};
 pub use learner_loop::{ActorStatsSummary, ActorSummary, RunSummary, Start, ValidationRow};
 pub use observer::Observer;
 pub use processes::{
     ACTOR_PROCESS, HEARTBEAT_TIMEOUT, LEARNER_PROCESS, ProcessArgs, actor_process, learner_process,
 };
+pub use remote::{TICKET, Ticket, check_endpoint, host_name};
 pub use run_dir::{RunDir, default_run_dir, load_model, load_snapshot, private_file};
 pub use single_process::train;
 pub use supervisor::supervise;

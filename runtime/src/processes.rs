@@ -6,17 +6,18 @@ use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use envs::EnvSpec;
-use protocol::{Control, Message, RunId, WeightSnapshot};
+use protocol::{Control, LearnerStatus, Message, RunId, WeightSnapshot};
 use transport::shm::ShmLink;
 use transport::{Link, Role};
 
 use crate::actor_loop::ActorLoop;
 use crate::config::TrainConfig;
 use crate::learner_loop::{LearnerLoop, Start, ValidationMode};
+use crate::remote::Listener;
 use crate::run_dir::RunDir;
 
 /// The subcommand of the supervisor's executable that runs a learner process, with
-/// `--run-dir DIR --run-id ID [--resume]`.
+/// `--run-dir DIR --run-id ID [--resume] [--listen ENDPOINT]`.
 pub const LEARNER_PROCESS: &str = "learner-process";
 /// The subcommand that runs an actor process, with `--slot N --incarnation K --run-dir
 /// DIR --run-id ID`.
@@ -96,19 +97,27 @@ fn check_launched(run: &RunDir, args: &ProcessArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Why a process stops on its own.
-enum Halt {
+/// Why an actor or a process stops.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum Halt {
+    /// Training is over, or the launcher said stop.
+    RunOver,
     /// SIGINT or SIGTERM: an orderly end.
     Signal,
     /// The launcher that started the process died (it has another parent now): an error.
     LauncherGone(u32),
+    /// A remote actor heard nothing of the learner for too long (killed, cut off, or it
+    /// gave the actor's slot away): it asks for a slot again.
+    LearnerLost,
 }
 
 impl std::fmt::Display for Halt {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
+            Halt::RunOver => f.write_str("the run finished"),
             Halt::Signal => f.write_str("interrupted by a signal"),
             Halt::LauncherGone(pid) => write!(f, "the launcher (pid {pid}) is gone"),
+            Halt::LearnerLost => f.write_str("lost the learner"),
         }
     }
 }
@@ -130,7 +139,7 @@ impl Watchdog {
     }
 
     /// Why the process must stop now, if it must.
-    fn check(&mut self, link: &ShmLink, since_heartbeat: Duration) -> Option<Halt> {
+    fn check(&mut self, link: &impl Link, since_heartbeat: Duration) -> Option<Halt> {
         if self.last_check.elapsed() < CHECK_INTERVAL {
             return None;
         }
@@ -152,14 +161,22 @@ impl Watchdog {
 }
 
 /// [`LEARNER_PROCESS`]: trains until the episode budget is spent, from the run's
-/// checkpoint if `resume`.
+/// checkpoint if `resume`; with `listen`, actors on other hosts join there too.
 ///
 /// # Errors
-/// Training faults, files, the link, or an interruption (which saves a checkpoint).
-pub fn learner_process(args: &ProcessArgs, resume: bool) -> anyhow::Result<()> {
+/// Training faults, files, the link, the endpoint, or an interruption (which saves a
+/// checkpoint).
+pub fn learner_process(args: &ProcessArgs, resume: bool, listen: Option<&str>) -> anyhow::Result<()> {
     let Joined { run, config, spec, mut link } = join(args, Role::Learner)?;
     let start = if resume { Start::Resume } else { Start::Fresh };
     let mut learner = LearnerLoop::new(&spec, &config, &run, ValidationMode::Background, start)?;
+    let run_id = RunId::new(&args.run_id).map_err(anyhow::Error::msg)?;
+    let listener = listen
+        .map(|endpoint| {
+            Listener::open(&run, &config, endpoint, &run_id)
+                .with_context(|| format!("listening on {endpoint}"))
+        })
+        .transpose()?;
     learner.announce(&mut link)?;
     let mut watchdog = Watchdog::new(args.launcher_pid);
     while !learner.done() {
@@ -177,7 +194,14 @@ pub fn learner_process(args: &ProcessArgs, resume: bool) -> anyhow::Result<()> {
             link.wait(IDLE_WAIT)?;
         }
     }
+    if let Some(listener) = &listener {
+        learner.note_remote_hosts(&listener.hosts());
+    }
     learner.finish(&mut link)?;
+    // The gateway repeats the final status to remote actors before it stops.
+    if let Some(listener) = listener {
+        listener.close()?;
+    }
     Ok(())
 }
 
@@ -192,13 +216,48 @@ pub fn actor_process(args: &ProcessArgs, slot: u32, incarnation: u32) -> anyhow:
         bail!("actor slot {slot} in a run of {} actors", config.actors);
     }
     let mut watchdog = Watchdog::new(args.launcher_pid);
-    let Some(weights) = first_weights(&mut link, &mut watchdog)? else { return Ok(()) };
-    let mut actor = ActorLoop::new(&spec, &config, slot, incarnation, &weights)?;
-    actor.drain(&mut link)?;
+    let mut halt = |link: &ShmLink, silence: Silence| watchdog.check(link, silence.heartbeat);
+    drive_actor(&mut link, &spec, &config, slot, incarnation, &mut halt)?;
+    Ok(())
+}
+
+/// How long an actor has heard nothing of what it waits for.
+#[derive(Clone, Copy, Debug, Default)]
+pub(crate) struct Silence {
+    /// Since the launcher's last heartbeat.
+    pub(crate) heartbeat: Duration,
+    /// Since the learner last took transitions the actor has in flight.
+    pub(crate) credit: Duration,
+}
+
+/// Asked now and then by an actor: whether it must stop, given its link and its silence.
+pub(crate) type HaltCheck<'a, L> = dyn FnMut(&L, Silence) -> Option<Halt> + 'a;
+
+/// Actor `slot` (restarted `incarnation` times before) over `link`, on any transport:
+/// waits for the first weights, then steps envs until training is over or `halt` says
+/// stop. Returns why it ended ([`Halt::RunOver`], [`Halt::Signal`] or
+/// [`Halt::LearnerLost`]).
+///
+/// # Errors
+/// The link, weights that do not fit the env, or a halt that is an error.
+pub(crate) fn drive_actor<L: Link>(
+    link: &mut L,
+    spec: &EnvSpec,
+    config: &TrainConfig,
+    slot: u32,
+    incarnation: u32,
+    halt: &mut HaltCheck<'_, L>,
+) -> anyhow::Result<Halt> {
+    let weights = match first_weights(link, halt)? {
+        Ok(weights) => weights,
+        Err(halt) => return Ok(halt),
+    };
+    let mut actor = ActorLoop::new(spec, config, slot, incarnation, &weights)?;
+    actor.drain(link)?;
     while !actor.over() {
-        match watchdog.check(&link, actor.since_heartbeat()) {
+        match halt(link, Silence { heartbeat: actor.since_heartbeat(), credit: actor.since_credit() }) {
             Some(halt @ Halt::LauncherGone(_)) => bail!("{halt}"),
-            Some(Halt::Signal) => break,
+            Some(halt) => return Ok(halt),
             None => {}
         }
         if actor.may_step() {
@@ -206,38 +265,42 @@ pub fn actor_process(args: &ProcessArgs, slot: u32, incarnation: u32) -> anyhow:
         }
         // Weights and credit are read when a batch goes out, not at every step.
         if actor.batch_full() || !actor.may_step() {
-            actor.flush(&mut link)?;
-            actor.drain(&mut link)?;
+            actor.flush(link)?;
+            actor.drain(link)?;
             if !actor.may_step() && !actor.over() {
-                actor.wait(&mut link, IDLE_WAIT)?;
-                actor.drain(&mut link)?;
+                actor.wait(link, IDLE_WAIT)?;
+                actor.drain(link)?;
             }
         }
-        actor.report(&mut link)?;
+        actor.report(link)?;
     }
-    Ok(())
+    Ok(Halt::RunOver)
 }
 
 /// Waits for the learner's first weights (a resumed learner may take a while to read its
-/// checkpoint); `None` if the run ends or the process is told to stop first.
+/// checkpoint), or for why the actor stops before they come.
 ///
 /// # Errors
 /// The link, or a launcher that is gone.
-fn first_weights(link: &mut ShmLink, watchdog: &mut Watchdog) -> anyhow::Result<Option<WeightSnapshot>> {
+fn first_weights<L: Link>(
+    link: &mut L,
+    halt: &mut HaltCheck<'_, L>,
+) -> anyhow::Result<Result<WeightSnapshot, Halt>> {
     let mut last_heartbeat = Instant::now();
     loop {
         while let Some(message) = link.receive()? {
             match message {
                 Message::Control(Control::Heartbeat) => last_heartbeat = Instant::now(),
-                Message::Weights(weights) => return Ok(Some(weights)),
-                Message::Control(Control::Stop) => return Ok(None),
-                Message::Status(status) if status.finished => return Ok(None),
+                Message::Weights(weights) => return Ok(Ok(weights)),
+                Message::Control(Control::Stop) | Message::Status(LearnerStatus { finished: true, .. }) => {
+                    return Ok(Err(Halt::RunOver));
+                }
                 _ => {}
             }
         }
-        match watchdog.check(link, last_heartbeat.elapsed()) {
+        match halt(link, Silence { heartbeat: last_heartbeat.elapsed(), credit: Duration::ZERO }) {
             Some(halt @ Halt::LauncherGone(_)) => bail!("{halt}"),
-            Some(Halt::Signal) => return Ok(None),
+            Some(halt) => return Ok(Err(halt)),
             None => {}
         }
         link.wait(IDLE_WAIT)?;

@@ -11,6 +11,7 @@ use protocol::{Control, LearnerStatus, Message, RunId};
 use transport::shm::{self, ShmLink};
 use transport::{Link, Role};
 
+use crate::UsageError;
 use crate::config::TrainConfig;
 use crate::learner_loop::{RunSummary, Start};
 use crate::observer::Observer;
@@ -87,6 +88,7 @@ struct Processes {
     run_id: RunId,
     start: Start,
     token: String,
+    listen: Option<String>,
 }
 
 impl Processes {
@@ -113,6 +115,9 @@ impl Processes {
         let mut role = vec![LEARNER_PROCESS.to_owned()];
         if self.start == Start::Resume {
             role.push("--resume".to_owned());
+        }
+        if let Some(endpoint) = &self.listen {
+            role.extend(["--listen".to_owned(), endpoint.clone()]);
         }
         self.spawn(&role)
     }
@@ -142,14 +147,6 @@ fn describe(status: ExitStatus) -> String {
     }
 }
 
-/// A secret the processes of one launch prove they belong to it with: 128 random bits.
-fn launch_token() -> anyhow::Result<String> {
-    let mut bytes = [0u8; 16];
-    std::io::Read::read_exact(&mut std::fs::File::open("/dev/urandom")?, &mut bytes)
-        .context("reading /dev/urandom for the run's token")?;
-    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
-}
-
 /// Waits up to `grace` for every child, then kills the rest.
 fn reap(children: &mut [&mut Child], grace: Duration) {
     let deadline = Instant::now() + grace;
@@ -167,7 +164,9 @@ fn reap(children: &mut [&mut Child], grace: Duration) {
 
 /// Runs training as one learner and `config.actors` actor processes, each this process's
 /// own executable started with [`LEARNER_PROCESS`] or [`ACTOR_PROCESS`] (the executable
-/// must hand those to [`crate::learner_process`] and [`crate::actor_process`]).
+/// must hand those to [`crate::learner_process`] and [`crate::actor_process`]). With
+/// `listen`, the learner also takes actors of other hosts there (`config.remote_actors`
+/// slots; the ticket for them is the run directory's [`crate::TICKET`]).
 ///
 /// # Errors
 /// If a process cannot start, the learner fails, an actor keeps dying, or the run is
@@ -176,12 +175,23 @@ pub fn supervise(
     config: &TrainConfig,
     run: &RunDir,
     start: Start,
+    listen: Option<&str>,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<RunSummary> {
+    match (listen, config.remote_actors) {
+        (Some(_), 0) => {
+            Err(UsageError("--listen needs remote actor slots: remote_actors must be at least 1".into()))?
+        }
+        (None, remote @ 1..) => Err(UsageError(format!(
+            "the run has {remote} remote actor slots, which only a listening learner fills: give --listen ENDPOINT"
+        )))?,
+        _ => {}
+    }
     shm::quiet_logs();
     remove_stale_runs(observer);
     let run_id = new_run_id();
-    let token = launch_token()?;
+    // The secret the processes of one launch prove they belong to it with.
+    let token = crate::remote::random_token()?;
     run.write(LAUNCH_FILE, format!("{run_id} {token}\n").as_bytes())?;
     let processes = Processes {
         exe: std::env::current_exe().context("finding this process's own executable")?,
@@ -189,6 +199,7 @@ pub fn supervise(
         run_id: run_id.clone(),
         start,
         token,
+        listen: listen.map(str::to_owned),
     };
     let outcome = {
         let mut link = ShmLink::join(&run_id, Role::Supervisor, config.actors as usize)?;
@@ -226,7 +237,7 @@ fn watch(
     }
     let mut last_heartbeat: Option<Instant> = None;
     let mut finished = false;
-    let mut heard = vec![None; actors.len()];
+    let mut heard = vec![None; config.slots() as usize];
     let learner_status = loop {
         if last_heartbeat.is_none_or(|t| t.elapsed() >= HEARTBEAT_INTERVAL) {
             link.send(&Message::Control(Control::Heartbeat))?;

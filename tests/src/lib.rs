@@ -1,6 +1,9 @@
 //! Cross-crate and multi-process tests of the whole system; the tests live under
 //! `tests/tests/`, and this library holds what the multi-process ones share: finding
-//! the launcher binary and running it with a time bound while reading its log.
+//! the launcher binary and running it with a time bound while reading its log, and
+//! [`hosts`], two "hosts" on this machine for the network tests.
+
+pub mod hosts;
 
 use std::io::{BufRead, BufReader};
 use std::path::PathBuf;
@@ -46,9 +49,17 @@ impl Running {
     /// # Panics
     /// If it cannot start.
     pub fn start_with_env(args: &[&str], env: &[(&str, &std::ffi::OsStr)]) -> Self {
-        let mut child = Command::new(launcher_binary())
-            .args(args)
-            .envs(env.iter().copied())
+        let mut command = Command::new(launcher_binary());
+        command.args(args).envs(env.iter().copied());
+        Self::spawn(command)
+    }
+
+    /// Starts `command` (one that runs the launcher, perhaps through `ip netns exec`).
+    ///
+    /// # Panics
+    /// If it cannot start.
+    pub fn spawn(mut command: Command) -> Self {
+        let mut child = command
             .env("IOX2_LOG_LEVEL", "Error")
             .stdin(Stdio::null())
             .stdout(Stdio::null())

@@ -8,10 +8,13 @@
 //! | actor | transitions, actor stats | weights, learner status, control |
 //! | learner | weights, learner status | transitions, actor stats, control |
 //! | supervisor | control | learner status |
+//! | gateway | transitions, actor stats (of remote actors) | weights, learner status, control |
 //!
-//! Two implementations: [`local`] over crossbeam channels, for the single-process mode
-//! and tests, and [`shm`] over iceoryx2 shared memory, one service per
-//! [`protocol::Channel`], named by the run. Bytes that are not a message are dropped
+//! Three implementations: [`local`] over crossbeam channels, for the single-process mode
+//! and tests, [`shm`] over iceoryx2 shared memory, one service per
+//! [`protocol::Channel`], named by the run, and [`network`] over Zenoh, for actors on
+//! other hosts, whose gateway on the learner's host joins the shared memory as one more
+//! role. Bytes that are not a message are dropped
 //! and counted in [`Rejected`], never passed on and never a panic.
 
 use std::collections::BTreeMap;
@@ -20,6 +23,7 @@ use std::time::Duration;
 use protocol::{Channel, DecodeError, Message};
 
 pub mod local;
+pub mod network;
 pub mod shm;
 
 /// Which end of the run a link serves.
@@ -31,13 +35,16 @@ pub enum Role {
     Learner,
     /// The launcher watching the run.
     Supervisor,
+    /// The learner host's bridge to actors on other hosts ([`network::Gateway`]): on
+    /// shared memory it speaks for them as an actor does.
+    Gateway,
 }
 
 impl Role {
     /// Channels this role publishes on.
     pub fn sends(self) -> &'static [Channel] {
         match self {
-            Role::Actor(_) => &[Channel::ToLearner],
+            Role::Actor(_) | Role::Gateway => &[Channel::ToLearner],
             Role::Learner => &[Channel::Weights, Channel::Status],
             Role::Supervisor => &[Channel::Control],
         }
@@ -46,7 +53,7 @@ impl Role {
     /// Channels this role subscribes to, the most urgent first.
     pub fn hears(self) -> &'static [Channel] {
         match self {
-            Role::Actor(_) => &[Channel::Control, Channel::Status, Channel::Weights],
+            Role::Actor(_) | Role::Gateway => &[Channel::Control, Channel::Status, Channel::Weights],
             Role::Learner => &[Channel::Control, Channel::ToLearner],
             Role::Supervisor => &[Channel::Status],
         }
@@ -73,6 +80,9 @@ pub enum TransportError {
     /// The shared-memory layer failed.
     #[error("shared memory: {0}")]
     Shm(String),
+    /// The network layer (Zenoh) failed, or a learner refused to let a host join.
+    #[error("network: {0}")]
+    Network(String),
 }
 
 /// Bytes dropped because they were not a valid message, by reason.
@@ -89,9 +99,15 @@ pub struct Rejected {
 impl Rejected {
     /// Counts one rejection.
     pub fn count(&mut self, error: DecodeError) {
-        self.total += 1;
-        *self.by_reason.entry(error.reason()).or_default() += 1;
+        self.count_reason(error.reason());
         self.last = Some(error);
+    }
+
+    /// Counts one rejection of a message that decoded but may not pass (for example
+    /// from an actor slot nobody was given).
+    pub fn count_reason(&mut self, reason: &'static str) {
+        self.total += 1;
+        *self.by_reason.entry(reason).or_default() += 1;
     }
 }
 

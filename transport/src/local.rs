@@ -20,6 +20,7 @@ enum RoleKey {
     Actor(u32),
     Learner,
     Supervisor,
+    Gateway,
 }
 
 impl From<Role> for RoleKey {
@@ -28,6 +29,7 @@ impl From<Role> for RoleKey {
             Role::Actor(n) => RoleKey::Actor(n),
             Role::Learner => RoleKey::Learner,
             Role::Supervisor => RoleKey::Supervisor,
+            Role::Gateway => RoleKey::Gateway,
         }
     }
 }

@@ -333,20 +333,22 @@ impl ShmLink {
                 ServiceName::new(&run.service(channel)).map_err(|e| shm_error("a service name")(&e))?;
             let builder = node.service_builder(&name).publish_subscribe::<Bytes>().max_nodes(max_nodes);
             let builder = match channel {
+                // One more publisher and subscriber than the run's own processes: a
+                // gateway to actors on other hosts.
                 Channel::ToLearner => builder
-                    .max_publishers(slots)
+                    .max_publishers(slots + 1)
                     .max_subscribers(2)
                     .subscriber_max_buffer_size(TO_LEARNER_BUFFER)
                     .enable_safe_overflow(false),
                 Channel::Weights | Channel::Status => builder
                     .max_publishers(2)
-                    .max_subscribers(slots + 2)
+                    .max_subscribers(slots + 3)
                     .subscriber_max_buffer_size(1)
                     .history_size(1)
                     .enable_safe_overflow(true),
                 _ => builder
                     .max_publishers(2)
-                    .max_subscribers(slots + 2)
+                    .max_subscribers(slots + 3)
                     .subscriber_max_buffer_size(16)
                     .enable_safe_overflow(true),
             };
@@ -393,7 +395,8 @@ impl ShmLink {
         let listener = match role {
             Role::Actor(_) => Some(Channel::WakeActors),
             Role::Learner => Some(Channel::WakeLearner),
-            Role::Supervisor => None,
+            // The gateway polls both sides; the launcher waits on the node.
+            Role::Supervisor | Role::Gateway => None,
         }
         .map(|channel| {
             event_service(channel)?.listener_builder().create().map_err(|e| shm_error("a listener")(&e))

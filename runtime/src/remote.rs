@@ -1,0 +1,258 @@
+//! Actors on other hosts, the learner's side: it listens and writes a ticket, another
+//! host joins with it ([`crate::joiner`]; `transport::network` moves the messages).
+//!
+//! ```text
+//! learner's host: launcher --listen tcp/ADDR:PORT ──▶ RUN_DIR/join.toml (rw-------)
+//!                   learner process: Gateway (shared memory ⇄ Zenoh), slot grants
+//! other host:     launcher join join.toml --actors N ──▶ asks for N slots, gets the
+//!                   run's config, runs N actor threads over Zenoh until the run ends
+//! ```
+//!
+//! The ticket holds the endpoint, the run's network id and a user and password, all made
+//! when the run is created and kept by a resume, so joiners waiting on a learner that was
+//! killed connect again when it is resumed. Anyone with the ticket can send the learner
+//! transitions: it is copied to other hosts as a secret (as `kubeadm join`'s token is).
+
+use std::path::Path;
+
+use anyhow::Context;
+use protocol::RunId;
+use serde::{Deserialize, Serialize};
+use transport::network::{self, Credentials, Gateway, Session};
+
+use crate::UsageError;
+use crate::config::TrainConfig;
+use crate::run_dir::RunDir;
+
+/// The run directory's ticket for joining hosts.
+pub const TICKET: &str = "join.toml";
+/// The run directory's file of the users the listener accepts, for Zenoh.
+const USERS: &str = ".join-users";
+/// How long the session stays open after the gateway's last message, for Zenoh to send
+/// it (the final status tells remote actors that the run is over).
+const LAST_WORDS: std::time::Duration = std::time::Duration::from_millis(200);
+/// The user name of joining hosts (the password is what is secret).
+const JOIN_USER: &str = "actors";
+
+/// What a host needs to join a run: `join.toml`.
+#[derive(Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct Ticket {
+    /// Where the learner listens, as Zenoh writes endpoints (`tcp/10.0.0.2:7447`).
+    pub endpoint: String,
+    /// The run's id on the network, which names its key expressions.
+    pub run: String,
+    /// The user joiners authenticate as.
+    pub user: String,
+    /// Their password.
+    pub password: String,
+}
+
+impl std::fmt::Debug for Ticket {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        // The password never reaches a log.
+        f.debug_struct("Ticket")
+            .field("endpoint", &self.endpoint)
+            .field("run", &self.run)
+            .finish_non_exhaustive()
+    }
+}
+
+impl Ticket {
+    pub(crate) fn credentials(&self) -> Credentials {
+        Credentials { user: self.user.clone(), password: self.password.clone() }
+    }
+
+    pub(crate) fn run_id(&self) -> anyhow::Result<RunId> {
+        RunId::new(&self.run).map_err(|e| UsageError(format!("the ticket's run: {e}")).into())
+    }
+
+    /// Reads a ticket.
+    ///
+    /// # Errors
+    /// A usage error naming the file and what is wrong with it.
+    pub fn read(path: &Path) -> anyhow::Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .map_err(|e| UsageError(format!("cannot read the ticket {}: {e}", path.display())))?;
+        let ticket: Ticket = toml::from_str(&text)
+            .map_err(|e| UsageError(format!("{} is not a join ticket: {e}", path.display())))?;
+        ticket.run_id()?;
+        Ok(ticket)
+    }
+}
+
+/// Whether `endpoint` (Zenoh's `proto/address:port`) is on this host's loopback only.
+fn is_loopback(endpoint: &str) -> bool {
+    let address = endpoint.split_once('/').map_or(endpoint, |(_, address)| address);
+    let host = address.rsplit_once(':').map_or(address, |(host, _)| host);
+    let host = host.trim_start_matches('[').trim_end_matches(']');
+    host == "localhost" || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
+}
+
+/// Checks a `--listen` endpoint: TCP or TLS, and anything but loopback only when
+/// `beyond_loopback` says so explicitly.
+///
+/// # Errors
+/// A usage error naming the endpoint and the fix.
+pub fn check_endpoint(endpoint: &str, beyond_loopback: bool) -> Result<(), UsageError> {
+    let Some((protocol, address)) = endpoint.split_once('/') else {
+        return Err(UsageError(format!(
+            "--listen {endpoint:?} must be PROTOCOL/ADDRESS:PORT, e.g. tcp/127.0.0.1:7447"
+        )));
+    };
+    if !matches!(protocol, "tcp" | "tls") {
+        return Err(UsageError(format!(
+            "--listen {endpoint:?}: the protocol must be tcp or tls, not {protocol:?}"
+        )));
+    }
+    if address.rsplit_once(':').is_none_or(|(_, port)| port.parse::<u16>().is_err()) {
+        return Err(UsageError(format!(
+            "--listen {endpoint:?} needs a port, e.g. {protocol}/127.0.0.1:7447"
+        )));
+    }
+    if !is_loopback(endpoint) && !beyond_loopback {
+        return Err(UsageError(format!(
+            "--listen {endpoint:?} is reachable from other hosts: anyone who can reach it and holds the \
+             ticket can feed the learner; add --listen-beyond-loopback to mean it"
+        )));
+    }
+    Ok(())
+}
+
+/// A secret: 128 random bits, in hex.
+///
+/// # Errors
+/// If `/dev/urandom` cannot be read.
+pub(crate) fn random_token() -> anyhow::Result<String> {
+    let mut bytes = [0u8; 16];
+    std::io::Read::read_exact(&mut std::fs::File::open("/dev/urandom")?, &mut bytes)
+        .context("reading /dev/urandom for a secret")?;
+    Ok(bytes.iter().map(|b| format!("{b:02x}")).collect())
+}
+
+/// The run's ticket for `endpoint`: the one in the run directory (a resumed run keeps its
+/// network id and credentials, for joiners that wait), or a new one, written `rw-------`.
+///
+/// # Errors
+/// If the ticket cannot be read or written, or randomness cannot be had.
+fn ticket_for(run: &RunDir, endpoint: &str) -> anyhow::Result<Ticket> {
+    let path = run.path().join(TICKET);
+    let ticket = match Ticket::read(&path) {
+        Ok(old) => Ticket { endpoint: endpoint.to_owned(), ..old },
+        Err(_) if !path.exists() => Ticket {
+            endpoint: endpoint.to_owned(),
+            run: format!("n{}", &random_token()?[..16]),
+            user: JOIN_USER.to_owned(),
+            password: random_token()?,
+        },
+        Err(e) => return Err(e),
+    };
+    let text = toml::to_string(&ticket).context("writing the ticket")?;
+    run.write(TICKET, text.as_bytes())?;
+    Ok(ticket)
+}
+
+/// The learner host's network side: its session and gateway.
+pub(crate) struct Listener {
+    gateway: Gateway,
+    _session: Session,
+}
+
+impl Listener {
+    /// Listens on `endpoint` for `run`, whose local processes share memory as `local_run`,
+    /// and writes the ticket.
+    ///
+    /// # Errors
+    /// If the endpoint cannot be listened on, or the ticket not written.
+    pub(crate) fn open(
+        run: &RunDir,
+        config: &TrainConfig,
+        endpoint: &str,
+        local_run: &RunId,
+    ) -> anyhow::Result<Self> {
+        let ticket = ticket_for(run, endpoint)?;
+        let session = network::listen(endpoint, &ticket.credentials(), &run.path().join(USERS))?;
+        let config_text = toml::to_string(config).context("encoding the config for joiners")?;
+        let gateway = Gateway::start(
+            &session,
+            &ticket.run_id()?,
+            local_run,
+            config.actors as usize,
+            config.actors..config.slots(),
+            config_text,
+        )?;
+        Ok(Self { gateway, _session: session })
+    }
+
+    /// The hosts that held remote slots, by slot.
+    pub(crate) fn hosts(&self) -> Vec<(u32, String)> {
+        self.gateway.hosts()
+    }
+
+    /// Stops the gateway, which repeats what the learner sent last, and gives Zenoh
+    /// [`LAST_WORDS`] to send it.
+    ///
+    /// # Errors
+    /// What stopped the gateway early, if something did.
+    pub(crate) fn close(self) -> anyhow::Result<()> {
+        let report = self.gateway.finish()?;
+        std::thread::sleep(LAST_WORDS);
+        if report.refused.total > 0 || report.refused_joins > 0 {
+            eprintln!(
+                "network: {} messages from remote actors refused ({:?}), {} requests for slots refused",
+                report.refused.total, report.refused.by_reason, report.refused_joins
+            );
+        }
+        Ok(())
+    }
+}
+
+/// This host's name, for the run's summary.
+pub fn host_name() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map_or_else(|_| "unknown".to_owned(), |name| name.trim().to_owned())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn listening_beyond_loopback_is_a_choice() {
+        check_endpoint("tcp/127.0.0.1:7447", false).unwrap();
+        check_endpoint("tcp/[::1]:7447", false).unwrap();
+        check_endpoint("tcp/localhost:7447", false).unwrap();
+        let open = check_endpoint("tcp/0.0.0.0:7447", false).unwrap_err();
+        assert!(open.0.contains("--listen-beyond-loopback"), "{open}");
+        check_endpoint("tcp/0.0.0.0:7447", true).unwrap();
+        for (bad, says) in [
+            ("127.0.0.1:7447", "PROTOCOL/ADDRESS"),
+            ("udp/127.0.0.1:1", "tcp or tls"),
+            ("tcp/127.0.0.1", "port"),
+        ] {
+            let error = check_endpoint(bad, true).unwrap_err();
+            assert!(error.0.contains(says), "{bad}: {error}");
+        }
+    }
+
+    #[test]
+    fn a_ticket_is_kept_across_launches_and_private() {
+        use std::os::unix::fs::PermissionsExt;
+        let dir = tempfile::tempdir().unwrap();
+        let run = RunDir::open(dir.path());
+        let first = ticket_for(&run, "tcp/127.0.0.1:1").unwrap();
+        let again = ticket_for(&run, "tcp/127.0.0.1:2").unwrap();
+        assert_eq!(
+            (again.run.as_str(), again.password.as_str()),
+            (first.run.as_str(), first.password.as_str())
+        );
+        assert_eq!(again.endpoint, "tcp/127.0.0.1:2");
+        let path = dir.path().join(TICKET);
+        assert_eq!(Ticket::read(&path).unwrap(), again);
+        assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o600);
+        assert!(!format!("{again:?}").contains(&again.password));
+        std::fs::write(&path, "endpoint = 1").unwrap();
+        let broken = Ticket::read(&path).unwrap_err().to_string();
+        assert!(broken.contains("is not a join ticket"), "{broken}");
+    }
+}

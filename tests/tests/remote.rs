@@ -1,0 +1,118 @@
+//! Actors on another host, on this host's loopback: a listening learner with a local
+//! actor, and `launcher join` with the ticket. The network namespace tests (each "host"
+//! with its own network and shared memory) build on these.
+
+use std::path::Path;
+use std::time::{Duration, Instant};
+
+use integration_tests::{Running, small_run};
+use serde_json::Value;
+
+const LIMIT: Duration = Duration::from_secs(240);
+
+/// A loopback endpoint on a port that was free a moment ago.
+fn free_endpoint() -> String {
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    format!("tcp/127.0.0.1:{port}")
+}
+
+/// Waits for the ticket the listening learner writes.
+fn wait_for_ticket(run: &Path) -> std::path::PathBuf {
+    let ticket = run.join("join.toml");
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !ticket.exists() {
+        assert!(Instant::now() < deadline, "no ticket in {}", run.display());
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    ticket
+}
+
+/// Trains with `local` actor processes and `remote` slots that one joiner fills; returns
+/// the run's summary and the joiner's log.
+fn train_with_a_joiner(dir: &Path, local: &str, remote: &str, episodes: &str) -> (Value, String) {
+    use std::os::unix::fs::PermissionsExt;
+    let run = dir.join("run");
+    let run_arg = run.to_str().unwrap();
+    let endpoint = free_endpoint();
+    let mut args = vec!["--actors", local, "--remote-actors", remote, "--listen", &endpoint, "--seed", "3"];
+    args.extend(small_run(run_arg, episodes, ["50", "3"]));
+    let learner = Running::start(&args);
+    let ticket = wait_for_ticket(&run);
+    assert_eq!(std::fs::metadata(&ticket).unwrap().permissions().mode() & 0o777, 0o600);
+    let joiner = Running::start(&["join", ticket.to_str().unwrap(), "--actors", remote]);
+
+    let (status, log) = learner.finish(LIMIT);
+    assert!(status.success(), "{log}");
+    let (status, joined) = joiner.finish(Duration::from_secs(30));
+    assert!(status.success(), "{joined}");
+    assert_eq!(joined.matches("the run finished").count(), remote.parse::<usize>().unwrap(), "{joined}");
+    let summary = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    (summary, joined)
+}
+
+/// Every slot of the run sent transitions, and each has its host.
+fn assert_every_slot_fed(summary: &Value, slots: usize) {
+    let actors = summary["actors"].as_array().unwrap();
+    assert_eq!(actors.len(), slots, "{summary}");
+    for (slot, actor) in actors.iter().enumerate() {
+        assert!(actor["transitions"].as_u64().unwrap() > 0, "slot {slot} sent nothing: {summary}");
+        assert_eq!(actor["sequence_gaps"].as_u64(), Some(0), "slot {slot}: {summary}");
+    }
+    let hosts = summary["actor_hosts"].as_array().unwrap();
+    assert_eq!(hosts.len(), slots, "{summary}");
+    assert!(hosts.iter().all(|host| !host.as_str().unwrap().is_empty()), "{summary}");
+}
+
+#[test]
+fn a_learner_without_local_actors_trains_on_remote_ones() {
+    let dir = tempfile::tempdir().unwrap();
+    let (summary, joined) = train_with_a_joiner(dir.path(), "0", "2", "60");
+    assert!(joined.contains("joined: slots 0, 1 of 2"), "{joined}");
+    assert_every_slot_fed(&summary, 2);
+    assert_eq!(summary["episodes"].as_u64(), Some(60));
+}
+
+#[test]
+fn remote_actors_and_a_local_one_feed_one_learner() {
+    let dir = tempfile::tempdir().unwrap();
+    // Long enough that the joiner connects (well under a second here) before the local
+    // actor alone has finished the run.
+    let (summary, joined) = train_with_a_joiner(dir.path(), "1", "2", "400");
+    assert!(joined.contains("joined: slots 1, 2 of 3"), "{joined}");
+    assert_every_slot_fed(&summary, 3);
+}
+
+#[test]
+fn a_joiner_with_a_wrong_password_is_refused_and_the_run_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let run_arg = run.to_str().unwrap();
+    let endpoint = free_endpoint();
+    let mut args = vec!["--actors", "1", "--listen", &endpoint, "--seed", "4"];
+    args.extend(small_run(run_arg, "20", ["10", "3"]));
+    let learner = Running::start(&args);
+    let ticket = std::fs::read_to_string(wait_for_ticket(&run)).unwrap();
+    let forged = dir.path().join("forged.toml");
+    let password = ticket.lines().find(|l| l.starts_with("password")).unwrap();
+    std::fs::write(&forged, ticket.replace(password, "password = \"guessed\"")).unwrap();
+
+    let joiner = Running::start(&["join", forged.to_str().unwrap(), "--actors", "1"]);
+    let (status, joined) = joiner.finish(Duration::from_secs(60));
+    assert!(!status.success(), "{joined}");
+    assert!(joined.contains("did not let this host in"), "{joined}");
+
+    let (status, log) = learner.finish(LIMIT);
+    assert!(status.success(), "{log}");
+}
+
+#[test]
+fn listening_beyond_loopback_must_be_meant() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let mut args = vec!["--listen", "tcp/0.0.0.0:7447"];
+    args.extend(small_run(run.to_str().unwrap(), "5", ["10", "0"]));
+    let (status, log) = Running::start(&args).finish(Duration::from_secs(30));
+    assert_eq!(status.code(), Some(2), "{log}");
+    assert!(log.contains("--listen-beyond-loopback"), "{log}");
+    assert!(!run.exists(), "a refused run leaves no directory");
+}
