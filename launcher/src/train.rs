@@ -36,6 +36,7 @@ pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
                 config.episodes = episodes;
             }
             let spec = config.validate_to_start().map_err(|e| usage(e.to_string()))?;
+            runtime::check_listening(&config, args.listen.as_deref()).map_err(|e| usage(e.to_string()))?;
             if args.episodes.is_some() {
                 run.write_config(&config)?;
             }
@@ -47,6 +48,7 @@ pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
                 overlay.insert("remote_actors".into(), DEFAULT_REMOTE_ACTORS.into());
             }
             let (config, spec) = TrainConfig::resolve(args.config.as_deref(), overlay)?;
+            runtime::check_listening(&config, args.listen.as_deref())?;
             let path = args.run_dir.clone().unwrap_or_else(|| runtime::default_run_dir(&config));
             let run = RunDir::create(&path, &config)?;
             Prepared { config, spec, run, start: Start::Fresh }

@@ -37,7 +37,7 @@ pub use observer::Observer;
 pub use processes::{
     ACTOR_PROCESS, HEARTBEAT_TIMEOUT, LEARNER_PROCESS, ProcessArgs, actor_process, learner_process,
 };
-pub use remote::{TICKET, Ticket, check_endpoint, host_name};
+pub use remote::{TICKET, Ticket, check_endpoint, check_listening, host_name};
 pub use run_dir::{RunDir, default_run_dir, load_model, load_snapshot, private_file};
 pub use single_process::train;
 pub use supervisor::supervise;

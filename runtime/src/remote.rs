@@ -89,7 +89,7 @@ fn is_loopback(endpoint: &str) -> bool {
     host == "localhost" || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
 }
 
-/// Checks a `--listen` endpoint: TCP or TLS, and anything but loopback only when
+/// Checks a `--listen` endpoint: TCP, and anything but loopback only when
 /// `beyond_loopback` says so explicitly.
 ///
 /// # Errors
@@ -100,9 +100,9 @@ pub fn check_endpoint(endpoint: &str, beyond_loopback: bool) -> Result<(), Usage
             "--listen {endpoint:?} must be PROTOCOL/ADDRESS:PORT, e.g. tcp/127.0.0.1:7447"
         )));
     };
-    if !matches!(protocol, "tcp" | "tls") {
+    if protocol != "tcp" {
         return Err(UsageError(format!(
-            "--listen {endpoint:?}: the protocol must be tcp or tls, not {protocol:?}"
+            "--listen {endpoint:?}: the protocol must be tcp, not {protocol:?} (TLS is not offered yet)"
         )));
     }
     if address.rsplit_once(':').is_none_or(|(_, port)| port.parse::<u16>().is_err()) {
@@ -117,6 +117,24 @@ pub fn check_endpoint(endpoint: &str, beyond_loopback: bool) -> Result<(), Usage
         )));
     }
     Ok(())
+}
+
+/// Checks that a run's remote actor slots and its listener go together: slots only a
+/// listening learner fills, and a listener only with slots to give.
+///
+/// # Errors
+/// A usage error saying which is missing.
+pub fn check_listening(config: &TrainConfig, listen: Option<&str>) -> Result<(), UsageError> {
+    match (listen, config.remote_actors) {
+        (Some(_), 0) => {
+            Err(UsageError("--listen needs remote actor slots: remote_actors must be at least 1".into()))
+        }
+        (None, remote @ 1..) => Err(UsageError(format!(
+            "the run has {remote} remote actor slots, which only a listening learner fills: give --listen ENDPOINT \
+             (not with --single-process)"
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// A secret: 128 random bits, in hex.
@@ -227,7 +245,8 @@ mod tests {
         check_endpoint("tcp/0.0.0.0:7447", true).unwrap();
         for (bad, says) in [
             ("127.0.0.1:7447", "PROTOCOL/ADDRESS"),
-            ("udp/127.0.0.1:1", "tcp or tls"),
+            ("udp/127.0.0.1:1", "must be tcp"),
+            ("tls/127.0.0.1:1", "not offered yet"),
             ("tcp/127.0.0.1", "port"),
         ] {
             let error = check_endpoint(bad, true).unwrap_err();

@@ -11,7 +11,6 @@ use protocol::{Control, LearnerStatus, Message, RunId};
 use transport::shm::{self, ShmLink};
 use transport::{Link, Role};
 
-use crate::UsageError;
 use crate::config::TrainConfig;
 use crate::learner_loop::{RunSummary, Start};
 use crate::observer::Observer;
@@ -178,15 +177,7 @@ pub fn supervise(
     listen: Option<&str>,
     observer: &mut dyn Observer,
 ) -> anyhow::Result<RunSummary> {
-    match (listen, config.remote_actors) {
-        (Some(_), 0) => {
-            Err(UsageError("--listen needs remote actor slots: remote_actors must be at least 1".into()))?
-        }
-        (None, remote @ 1..) => Err(UsageError(format!(
-            "the run has {remote} remote actor slots, which only a listening learner fills: give --listen ENDPOINT"
-        )))?,
-        _ => {}
-    }
+    crate::remote::check_listening(config, listen)?;
     shm::quiet_logs();
     remove_stale_runs(observer);
     let run_id = new_run_id();

@@ -116,3 +116,17 @@ fn listening_beyond_loopback_must_be_meant() {
     assert!(log.contains("--listen-beyond-loopback"), "{log}");
     assert!(!run.exists(), "a refused run leaves no directory");
 }
+
+#[test]
+fn a_missing_or_broken_ticket_is_a_usage_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let broken = dir.path().join("join.toml");
+    std::fs::write(&broken, "endpoint = 7447\n").unwrap();
+    let missing = dir.path().join("nothing.toml");
+    for (ticket, says) in [(&missing, "cannot read the ticket"), (&broken, "is not a join ticket")] {
+        let (status, log) =
+            Running::start(&["join", ticket.to_str().unwrap()]).finish(Duration::from_secs(30));
+        assert_eq!(status.code(), Some(2), "{log}");
+        assert!(log.contains(says), "{log}");
+    }
+}

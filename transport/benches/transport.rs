@@ -1,17 +1,80 @@
-//! Throughput and latency of the shared-memory transport, between threads that each
-//! hold their own link (the same shared-memory path processes take).
+//! Throughput and latency of the shared-memory and the network transports, between
+//! threads that each hold their own link (the same paths processes take; the network's
+//! over TCP on loopback, between a listening and a connecting Zenoh session).
 //!
-//! `cargo bench -p transport --bench transport`: for batches of 64 and 1024
-//! MountainCar transitions and 1 and 2 publishing actors, transitions/s and MB/s from
-//! encode to decoded message; then the one-way latency of a one-transition batch,
-//! half of a ping-pong round trip with both sides blocking on their wake events.
+//! `cargo bench -p transport --bench transport`: per transport, for batches of 64 and
+//! 1024 MountainCar transitions and 1 and 2 publishing actors, transitions/s and MB/s from
+//! encode to decoded message; then the one-way latency of a one-transition batch, half of
+//! a ping-pong round trip with both sides blocking in their waits.
 
 use std::sync::Barrier;
 use std::time::{Duration, Instant};
 
 use protocol::{LearnerStatus, Message, RunId, TransitionBatch};
+use transport::network::{self, Credentials, Session, ZenohLink};
 use transport::shm::{self, ShmLink};
 use transport::{Link, Role};
+
+/// The transport a measurement runs over.
+enum Transport {
+    SharedMemory,
+    /// A listening and a connecting session on loopback.
+    Zenoh {
+        learner: Session,
+        actors: Session,
+    },
+}
+
+impl Transport {
+    fn name(&self) -> &'static str {
+        match self {
+            Transport::SharedMemory => "shared memory",
+            Transport::Zenoh { .. } => "Zenoh, TCP loopback",
+        }
+    }
+
+    /// The learner's end: on the network the gateway's side, which hears transitions and
+    /// sends status as the learner does.
+    fn learner(&self, run: &RunId, actors: u32) -> Box<dyn Link> {
+        match self {
+            Transport::SharedMemory => Box::new(ShmLink::join(run, Role::Learner, actors as usize).unwrap()),
+            Transport::Zenoh { learner, .. } => Box::new(ZenohLink::host(learner, run).unwrap()),
+        }
+    }
+
+    fn actor(&self, run: &RunId, slot: u32, actors: u32) -> Box<dyn Link> {
+        match self {
+            Transport::SharedMemory => {
+                Box::new(ShmLink::join(run, Role::Actor(slot), actors as usize).unwrap())
+            }
+            Transport::Zenoh { actors, .. } => Box::new(ZenohLink::actor(actors, run, slot).unwrap()),
+        }
+    }
+
+    fn clean_up(&self, run: &RunId) {
+        if let Transport::SharedMemory = self {
+            shm::remove_run_files(run).unwrap();
+        }
+    }
+
+    /// Lets subscriptions reach the other session before the clock starts (Zenoh keeps no
+    /// history: what is sent before they arrive is nobody's).
+    fn settle(&self) {
+        if let Transport::Zenoh { .. } = self {
+            std::thread::sleep(Duration::from_millis(200));
+        }
+    }
+}
+
+/// Two sessions on a loopback port, the second connected to the first.
+fn zenoh_pair(users: &std::path::Path) -> Transport {
+    let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
+    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let credentials = Credentials { user: "bench".into(), password: "bench".into() };
+    let learner = network::listen(&endpoint, &credentials, users).unwrap();
+    let actors = network::connect(&endpoint, &credentials).unwrap();
+    Transport::Zenoh { learner, actors }
+}
 
 const REPEATS: usize = 5;
 
@@ -30,7 +93,13 @@ fn median(mut values: Vec<f64>) -> f64 {
 }
 
 /// Seconds to move `messages` batches of `transitions` from each of `actors` publishers.
-fn throughput_once(run: &RunId, actors: u32, transitions: usize, messages: usize) -> (f64, usize) {
+fn throughput_once(
+    transport: &Transport,
+    run: &RunId,
+    actors: u32,
+    transitions: usize,
+    messages: usize,
+) -> (f64, usize) {
     let mut encoded = Vec::new();
     Message::Transitions(batch(0, transitions)).encode(&mut encoded);
     let bytes = encoded.len();
@@ -41,7 +110,7 @@ fn throughput_once(run: &RunId, actors: u32, transitions: usize, messages: usize
     let done = Barrier::new(actors as usize + 1);
     let seconds = std::thread::scope(|scope| {
         let learner = scope.spawn(|| {
-            let mut link = ShmLink::join(run, Role::Learner, actors as usize).unwrap();
+            let mut link = transport.learner(run, actors);
             start.wait();
             let (mut received, expected) = (0, messages * actors as usize);
             while received < expected {
@@ -61,8 +130,9 @@ fn throughput_once(run: &RunId, actors: u32, transitions: usize, messages: usize
         for actor in 0..actors {
             let (start, done) = (&start, &done);
             scope.spawn(move || {
-                let mut link = ShmLink::join(run, Role::Actor(actor), actors as usize).unwrap();
+                let mut link = transport.actor(run, actor, actors);
                 let message = Message::Transitions(batch(actor, transitions));
+                transport.settle();
                 start.wait();
                 for _ in 0..messages {
                     link.send(&message).unwrap();
@@ -77,11 +147,11 @@ fn throughput_once(run: &RunId, actors: u32, transitions: usize, messages: usize
     (seconds, bytes)
 }
 
-fn latency_once(run: &RunId, round_trips: usize) -> Vec<f64> {
+fn latency_once(transport: &Transport, run: &RunId, round_trips: usize) -> Vec<f64> {
     std::thread::scope(|scope| {
         let (ready_tx, ready_rx) = std::sync::mpsc::channel();
         scope.spawn(move || {
-            let mut link = ShmLink::join(run, Role::Learner, 1).unwrap();
+            let mut link = transport.learner(run, 1);
             ready_tx.send(()).unwrap();
             let mut answered = 0;
             while answered < round_trips {
@@ -97,7 +167,8 @@ fn latency_once(run: &RunId, round_trips: usize) -> Vec<f64> {
             }
         });
         ready_rx.recv().unwrap();
-        let mut link = ShmLink::join(run, Role::Actor(0), 1).unwrap();
+        let mut link = transport.actor(run, 0, 1);
+        transport.settle();
         let mut message = batch(0, 1);
         let mut one_way = Vec::with_capacity(round_trips);
         for sequence in 0..round_trips as u64 {
@@ -119,7 +190,16 @@ fn latency_once(run: &RunId, round_trips: usize) -> Vec<f64> {
 
 fn main() {
     shm::quiet_logs();
+    let users = std::env::temp_dir().join(format!("bench-users-{}", std::process::id()));
+    for transport in [Transport::SharedMemory, zenoh_pair(&users)] {
+        measure(&transport);
+    }
+    drop(std::fs::remove_file(users));
+}
+
+fn measure(transport: &Transport) {
     let run = |name: &str| RunId::new(&format!("bench-{}-{name}", std::process::id())).unwrap();
+    println!("\n{}:\n", transport.name());
     println!(
         "| publishers | transitions/batch | bytes/batch | transitions/s (median of {REPEATS}) | MB/s | spread |"
     );
@@ -130,8 +210,8 @@ fn main() {
             let mut bytes = 0;
             for k in 0..REPEATS {
                 let id = run(&format!("t{actors}-{transitions}-{k}"));
-                let (seconds, b) = throughput_once(&id, actors, transitions, messages);
-                shm::remove_run_files(&id).unwrap();
+                let (seconds, b) = throughput_once(transport, &id, actors, transitions, messages);
+                transport.clean_up(&id);
                 bytes = b;
                 rates.push((messages * actors as usize) as f64 / seconds);
             }
@@ -148,11 +228,11 @@ fn main() {
         }
     }
     let id = run("latency");
-    let mut one_way = latency_once(&id, 20_000);
-    shm::remove_run_files(&id).unwrap();
+    let mut one_way = latency_once(transport, &id, 20_000);
+    transport.clean_up(&id);
     one_way.sort_by(f64::total_cmp);
     let at = |q: f64| one_way[((one_way.len() - 1) as f64 * q) as usize] * 1e6;
     println!();
-    println!("one-way latency, 1-transition batch, blocking wake-ups, 20000 round trips:");
+    println!("one-way latency, 1-transition batch, blocking waits, 20000 round trips:");
     println!("median {:.1} µs, p90 {:.1} µs, p99 {:.1} µs", at(0.5), at(0.9), at(0.99));
 }
