@@ -18,6 +18,7 @@ use transport::{Link, Rejected};
 use scalars::ScalarLog;
 
 use crate::config::TrainConfig;
+use crate::remote::NetworkSummary;
 use crate::run_dir::{RunDir, Sealed, check_made_with, read_sealed};
 
 /// Seed streams of the run's components, apart from the actors' (0, 1, ...).
@@ -121,6 +122,9 @@ struct SummaryFile<'a> {
     /// Per actor slot: the host it ran on (the learner's for local slots, the joining
     /// host's for remote ones; empty for a remote slot nobody took).
     actor_hosts: &'a [String],
+    /// What the gateway to remote actors did, if the run listened.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    network: Option<&'a NetworkSummary>,
 }
 
 /// `checkpoint.bin`: the learner loop's whole state, so `--resume` goes on where it
@@ -206,6 +210,8 @@ pub struct LearnerLoop {
     turn: usize,
     /// Per slot: the host it runs on, for `summary.json`.
     hosts: Vec<String>,
+    /// What the gateway to remote actors did, for `summary.json`.
+    network: Option<NetworkSummary>,
     summary: RunSummary,
     next_validation: u64,
     pending: Option<Pending>,
@@ -332,6 +338,7 @@ impl LearnerLoop {
                     },
                 )
                 .collect(),
+            network: None,
             summary: saved.summary,
             next_validation: saved.next_validation,
             pending: None,
@@ -390,13 +397,15 @@ impl LearnerLoop {
         )
     }
 
-    /// Notes the hosts that remote slots were given to (`(slot, host)`), for the summary.
-    pub fn note_remote_hosts(&mut self, hosts: &[(u32, String)]) {
+    /// Notes, for the summary, the hosts that remote slots were given to (`(slot, host)`)
+    /// and what the gateway to them did.
+    pub fn note_network(&mut self, hosts: &[(u32, String)], network: NetworkSummary) {
         for (slot, host) in hosts {
             if let Some(entry) = self.hosts.get_mut(*slot as usize) {
                 entry.clone_from(host);
             }
         }
+        self.network = Some(network);
     }
 
     /// True once the episode budget is spent.
@@ -715,6 +724,7 @@ impl LearnerLoop {
             summary: &self.summary,
             process_cpu_seconds: crate::cpu::process_seconds(),
             actor_hosts: &self.hosts,
+            network: self.network.as_ref(),
         };
         let json = serde_json::to_string_pretty(&file).context("serialising the summary")?;
         self.run.write(RunDir::SUMMARY, json.as_bytes())?;

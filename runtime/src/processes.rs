@@ -195,7 +195,7 @@ pub fn learner_process(args: &ProcessArgs, resume: bool, listen: Option<&str>) -
         }
     }
     if let Some(listener) = &listener {
-        learner.note_remote_hosts(&listener.hosts());
+        learner.note_network(&listener.hosts(), listener.summary());
     }
     learner.finish(&mut link)?;
     // The gateway repeats the final status to remote actors before it stops.

@@ -170,6 +170,19 @@ fn ticket_for(run: &RunDir, endpoint: &str) -> anyhow::Result<Ticket> {
     Ok(ticket)
 }
 
+/// What the gateway to remote actors did: `summary.json`'s `network` of a run that
+/// listened.
+#[derive(Clone, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct NetworkSummary {
+    /// Messages of remote actors passed to the learner.
+    pub forwarded: u64,
+    /// Messages from the network refused, by reason: a decoding's reason, or
+    /// `slot-not-granted`, `stale-incarnation`, `not-for-the-learner`.
+    pub refused_messages: std::collections::BTreeMap<String, u64>,
+    /// Requests for slots refused (every slot taken, a request of another build).
+    pub refused_joins: u64,
+}
+
 /// The learner host's network side: its session and gateway.
 pub(crate) struct Listener {
     gateway: Gateway,
@@ -207,20 +220,29 @@ impl Listener {
         self.gateway.hosts()
     }
 
+    /// What the gateway did so far, for `summary.json`.
+    pub(crate) fn summary(&self) -> NetworkSummary {
+        let report = self.gateway.report();
+        NetworkSummary {
+            forwarded: report.forwarded,
+            refused_messages: report
+                .refused
+                .by_reason
+                .iter()
+                .map(|(reason, n)| ((*reason).to_owned(), *n))
+                .collect(),
+            refused_joins: report.refused_joins,
+        }
+    }
+
     /// Stops the gateway, which repeats what the learner sent last, and gives Zenoh
     /// [`LAST_WORDS`] to send it.
     ///
     /// # Errors
     /// What stopped the gateway early, if something did.
     pub(crate) fn close(self) -> anyhow::Result<()> {
-        let report = self.gateway.finish()?;
+        self.gateway.finish()?;
         std::thread::sleep(LAST_WORDS);
-        if report.refused.total > 0 || report.refused_joins > 0 {
-            eprintln!(
-                "network: {} messages from remote actors refused ({:?}), {} requests for slots refused",
-                report.refused.total, report.refused.by_reason, report.refused_joins
-            );
-        }
         Ok(())
     }
 }

@@ -148,7 +148,9 @@ fn a_killed_joiner_frees_its_slot_after_the_timeout() {
     let (status, joined) = third.finish(Duration::from_secs(60));
     assert!(status.success(), "{joined}");
     assert!(joined.contains("slot 0 (incarnation 1): the run finished"), "{joined}");
-    assert_eq!(summary(&run)["episodes"].as_u64(), Some(300));
+    let summary = summary(&run);
+    assert_eq!(summary["episodes"].as_u64(), Some(300));
+    assert_eq!(summary["network"]["refused_joins"].as_u64(), Some(1), "{summary}");
 }
 
 #[test]

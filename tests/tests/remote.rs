@@ -60,6 +60,10 @@ fn assert_every_slot_fed(summary: &Value, slots: usize) {
     }
     let hosts = summary["actor_hosts"].as_array().unwrap();
     assert_eq!(hosts.len(), slots, "{summary}");
+    // Everything from the network passed, every batch and statistics message of theirs.
+    let network = &summary["network"];
+    assert!(network["forwarded"].as_u64().unwrap() > 0, "{summary}");
+    assert_eq!(network["refused_messages"], serde_json::json!({}), "{summary}");
     assert!(hosts.iter().all(|host| !host.as_str().unwrap().is_empty()), "{summary}");
 }
 

@@ -19,9 +19,11 @@
 //! expressions. Sessions connect to explicit endpoints only (no multicast or gossip
 //! scouting) and authenticate with a user and password that are fresh for every run.
 //! Transitions are sent with congestion control `Block`: a slow link slows its own actor,
-//! whose credit bounds what is in flight. Weights and status are sent with `Drop` and kept
-//! newest-only by the receiver: an actor behind a slow link skips versions, never queues
-//! them, and the learner never waits for it.
+//! whose credit bounds what is in flight. What the learner's host sends (weights, status,
+//! control) goes with `Drop`, weights and status kept newest-only by the receiver: an
+//! actor behind a slow link skips versions, never queues them, and the gateway never
+//! waits for it (the newest weights and status are sent again while quiet, heartbeats
+//! come twice a second).
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -203,7 +205,7 @@ struct Inbox {
 
 impl Inbox {
     fn put(&self, channel: Channel, bytes: Vec<u8>) {
-        let mut queues = self.queues.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut queues = lock(&self.queues);
         let queue = queues.entry(channel).or_default();
         if matches!(channel, Channel::Weights | Channel::Status) {
             queue.clear();
@@ -213,12 +215,12 @@ impl Inbox {
     }
 
     fn take(&self, order: &[Channel]) -> Option<Vec<u8>> {
-        let mut queues = self.queues.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let mut queues = lock(&self.queues);
         order.iter().find_map(|channel| queues.get_mut(channel)?.pop_front())
     }
 
     fn wait(&self, timeout: Duration) {
-        let queues = self.queues.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let queues = lock(&self.queues);
         if queues.values().all(VecDeque::is_empty) {
             drop(self.arrived.wait_timeout(queues, timeout));
         }
@@ -266,8 +268,9 @@ impl ZenohLink {
         let mut publishers = HashMap::new();
         for &channel in sends {
             let congestion = match channel {
-                Channel::Weights | Channel::Status => CongestionControl::Drop,
-                _ => CongestionControl::Block,
+                // The learner's host never waits for a slow link.
+                Channel::Weights | Channel::Status | Channel::Control => CongestionControl::Drop,
+                Channel::ToLearner | Channel::WakeLearner | Channel::WakeActors => CongestionControl::Block,
             };
             let publisher = session
                 .declare_publisher(run.service(channel))
@@ -413,9 +416,16 @@ pub struct GatewayReport {
 /// The learner host's bridge between the run's shared memory and remote actors.
 pub struct Gateway {
     slots: Arc<Mutex<Slots>>,
+    report: Arc<Mutex<GatewayReport>>,
     stop: Arc<AtomicBool>,
-    thread: Option<JoinHandle<Result<GatewayReport, TransportError>>>,
+    thread: Option<JoinHandle<Result<(), TransportError>>>,
     _queryable: Queryable<()>,
+}
+
+/// Locks `mutex`, whose data stays consistent even if a holder panicked (every update
+/// under these locks is a single assignment or count).
+fn lock<T>(mutex: &Mutex<T>) -> std::sync::MutexGuard<'_, T> {
+    mutex.lock().unwrap_or_else(std::sync::PoisonError::into_inner)
 }
 
 impl Gateway {
@@ -440,9 +450,9 @@ impl Gateway {
             given: HashMap::new(),
             last_host: HashMap::new(),
         }));
-        let refused_joins = Arc::new(std::sync::atomic::AtomicU64::new(0));
+        let report = Arc::new(Mutex::new(GatewayReport::default()));
         let queryable = {
-            let (slots, refused_joins) = (Arc::clone(&slots), Arc::clone(&refused_joins));
+            let (slots, report) = (Arc::clone(&slots), Arc::clone(&report));
             session
                 .declare_queryable(network_run.join_service())
                 .callback(move |query| {
@@ -456,10 +466,7 @@ impl Gateway {
                             JoinReply::Refused("a request for no slots".into())
                         }
                         Ok(request) => {
-                            let grants = slots
-                                .lock()
-                                .unwrap_or_else(std::sync::PoisonError::into_inner)
-                                .grant(&request);
+                            let grants = lock(&slots).grant(&request);
                             if grants.is_empty() {
                                 JoinReply::Refused("every remote actor slot of the run is taken".into())
                             } else {
@@ -468,7 +475,7 @@ impl Gateway {
                         }
                     };
                     if matches!(reply, JoinReply::Refused(_)) {
-                        refused_joins.fetch_add(1, Ordering::Relaxed);
+                        lock(&report).refused_joins += 1;
                     }
                     // A joiner that gave up waiting gets no answer; nothing to do then.
                     drop(query.reply(query.key_expr().clone(), protocol::join::encode(&reply)).wait());
@@ -479,24 +486,28 @@ impl Gateway {
         let network = ZenohLink::host(session, network_run)?;
         let stop = Arc::new(AtomicBool::new(false));
         let thread = {
-            let (local_run, stop, slots) = (local_run.clone(), Arc::clone(&stop), Arc::clone(&slots));
+            let (local_run, stop, slots, report) =
+                (local_run.clone(), Arc::clone(&stop), Arc::clone(&slots), Arc::clone(&report));
             std::thread::Builder::new()
                 .name("gateway".into())
                 .spawn(move || {
                     // iceoryx2's ports stay in the thread that made them.
                     let shared = ShmLink::join(&local_run, Role::Gateway, local_actors)?;
-                    let mut report = relay(shared, network, &slots, &stop)?;
-                    report.refused_joins = refused_joins.load(Ordering::Relaxed);
-                    Ok(report)
+                    relay(shared, network, &slots, &report, &stop)
                 })
                 .map_err(|e| TransportError::Network(format!("starting the gateway thread: {e}")))?
         };
-        Ok(Self { slots, stop, thread: Some(thread), _queryable: queryable })
+        Ok(Self { slots, report, stop, thread: Some(thread), _queryable: queryable })
+    }
+
+    /// What the gateway did so far.
+    pub fn report(&self) -> GatewayReport {
+        lock(&self.report).clone()
     }
 
     /// Per remote slot given out: the host it was given to last, by slot.
     pub fn hosts(&self) -> Vec<(u32, String)> {
-        let slots = self.slots.lock().unwrap_or_else(std::sync::PoisonError::into_inner);
+        let slots = lock(&self.slots);
         let mut hosts: Vec<_> = slots.last_host.iter().map(|(slot, host)| (*slot, host.clone())).collect();
         hosts.sort();
         hosts
@@ -509,7 +520,10 @@ impl Gateway {
     pub fn finish(mut self) -> Result<GatewayReport, TransportError> {
         self.stop.store(true, Ordering::Relaxed);
         let thread = self.thread.take().expect("finish is called once");
-        thread.join().unwrap_or_else(|_| Err(TransportError::Network("the gateway thread panicked".into())))
+        thread
+            .join()
+            .unwrap_or_else(|_| Err(TransportError::Network("the gateway thread panicked".into())))?;
+        Ok(self.report())
     }
 }
 
@@ -528,9 +542,9 @@ fn relay(
     mut shared: ShmLink,
     mut network: ZenohLink,
     slots: &Mutex<Slots>,
+    report: &Mutex<GatewayReport>,
     stop: &AtomicBool,
-) -> Result<GatewayReport, TransportError> {
-    let mut report = GatewayReport::default();
+) -> Result<(), TransportError> {
     let mut newest = Newest::default();
     while !stop.load(Ordering::Relaxed) {
         while let Some(bytes) = network.receive_raw() {
@@ -540,18 +554,14 @@ fn relay(
                 Ok(_) => Err(Err("not-for-the-learner")),
                 Err(error) => Err(Ok(error)),
             };
-            let admitted = checked.and_then(|(incarnation, slot)| {
-                slots
-                    .lock()
-                    .unwrap_or_else(std::sync::PoisonError::into_inner)
-                    .admit(slot, incarnation)
-                    .map_err(Err)
-            });
+            let admitted =
+                checked.and_then(|(incarnation, slot)| lock(slots).admit(slot, incarnation).map_err(Err));
+            if admitted.is_ok() {
+                shared.send_raw(Channel::ToLearner, &bytes)?;
+            }
+            let mut report = lock(report);
             match admitted {
-                Ok(()) => {
-                    shared.send_raw(Channel::ToLearner, &bytes)?;
-                    report.forwarded += 1;
-                }
+                Ok(()) => report.forwarded += 1,
                 Err(Ok(error)) => report.refused.count(error),
                 Err(Err(reason)) => report.refused.count_reason(reason),
             }
@@ -561,7 +571,7 @@ fn relay(
     }
     // What the learner sent last, its final status above all, still goes out.
     repeat_to_network(&mut shared, &mut network, &mut newest)?;
-    Ok(report)
+    Ok(())
 }
 
 /// What the gateway sent remote actors last on the newest-only channels, and when.
