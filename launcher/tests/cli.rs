@@ -372,6 +372,32 @@ fn a_resume_of_another_config_is_refused_naming_it_and_changes_nothing() {
     assert!(before == after, "a refused --resume wrote into its run");
 }
 
+/// A process holding a file's lock until dropped: `flock --no-fork`, which becomes the
+/// `sleep` that holds it, so killing it releases the lock.
+struct HeldLock(std::process::Child);
+
+impl HeldLock {
+    fn new(path: &Path) -> Self {
+        use std::io::BufRead;
+        let mut child = Command::new("flock")
+            .args(["--nonblock", "--no-fork", path.to_str().unwrap(), "-c", "echo locked && exec sleep 600"])
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .expect("flock (util-linux) runs");
+        let mut line = String::new();
+        std::io::BufReader::new(child.stdout.take().unwrap()).read_line(&mut line).unwrap();
+        assert_eq!(line.trim(), "locked", "flock could not take {}", path.display());
+        Self(child)
+    }
+}
+
+impl Drop for HeldLock {
+    fn drop(&mut self) {
+        drop(self.0.kill());
+        drop(self.0.wait());
+    }
+}
+
 #[test]
 fn one_launcher_at_a_time_trains_in_a_run_directory() {
     let dir = tempfile::tempdir().unwrap();
@@ -379,14 +405,10 @@ fn one_launcher_at_a_time_trains_in_a_run_directory() {
     checkpointed_run(&run);
     let empty = dir.path().join("empty");
     std::fs::create_dir(&empty).unwrap();
-    // This test holds the locks a launcher would hold while it trains.
-    let held: Vec<_> = [&run, &empty]
-        .map(|path| {
-            let lock = std::fs::File::create(path.join(".lock")).unwrap();
-            lock.try_lock().unwrap();
-            lock
-        })
-        .into();
+    // Child processes hold the locks a launcher would hold while it trains (a lock this
+    // process held would, for a moment after its release, still be held by the children
+    // other tests fork meanwhile, until they exec).
+    let held = [&run, &empty].map(|path| HeldLock::new(&path.join(".lock")));
     let config_before = std::fs::read(run.join("config.toml")).unwrap();
     for args in [
         vec!["--resume", run.to_str().unwrap(), "--episodes", "9", "--quiet"],

@@ -4,7 +4,7 @@
 //! longer than the slot timeout, a joiner killed, a learner killed and resumed while
 //! its joiner waits.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use integration_tests::hosts::TwoHosts;
@@ -51,10 +51,29 @@ fn learner_args<'a>(
     args
 }
 
-fn wait_for_ticket(learner: &mut Running, run: &Path) -> String {
-    let ticket = run.join("join.toml");
-    learner.wait_for(LIMIT, |_| ticket.exists().then_some(()));
-    ticket.to_str().unwrap().to_owned()
+/// A listening learner on host 0 with `local` actor processes and `remote` slots,
+/// training into a new directory's `run`, once it has written its ticket.
+struct Listening {
+    /// Holds the run directory: bind it (`_dir`) for as long as the run is needed.
+    _dir: tempfile::TempDir,
+    run: PathBuf,
+    endpoint: String,
+    learner: Running,
+    ticket: String,
+}
+
+impl Listening {
+    fn start(hosts: &TwoHosts, local: &str, remote: &str, episodes: &str) -> Self {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        let endpoint = format!("tcp/{}:7447", hosts.address(0));
+        let mut learner =
+            hosts.launcher(0, &learner_args(run.to_str().unwrap(), &endpoint, local, remote, episodes));
+        let ticket = run.join("join.toml");
+        learner.wait_for(LIMIT, |_| ticket.exists().then_some(()));
+        let ticket = ticket.to_str().unwrap().to_owned();
+        Self { _dir: dir, run, endpoint, learner, ticket }
+    }
 }
 
 fn summary(run: &Path) -> Value {
@@ -72,11 +91,7 @@ fn taken(slot: u32, incarnation: u32) -> impl Fn(&str) -> Option<()> {
 #[test]
 fn actors_of_two_hosts_feed_one_learner_and_nothing_is_left_behind() {
     let Some(hosts) = two_hosts() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let run = dir.path().join("run");
-    let endpoint = format!("tcp/{}:7447", hosts.address(0));
-    let mut learner = hosts.launcher(0, &learner_args(run.to_str().unwrap(), &endpoint, "1", "2", "400"));
-    let ticket = wait_for_ticket(&mut learner, &run);
+    let Listening { run, learner, ticket, _dir, .. } = Listening::start(&hosts, "1", "2", "400");
     let joiner = hosts.launcher(1, &["join", &ticket, "--actors", "2"]);
 
     let (status, log) = learner.finish(LIMIT);
@@ -99,12 +114,8 @@ fn actors_of_two_hosts_feed_one_learner_and_nothing_is_left_behind() {
 #[test]
 fn a_partition_longer_than_the_timeout_makes_the_remote_actor_join_again() {
     let Some(hosts) = two_hosts() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let run = dir.path().join("run");
-    let endpoint = format!("tcp/{}:7447", hosts.address(0));
     // Only remote actors: the run cannot end while they are cut off.
-    let mut learner = hosts.launcher(0, &learner_args(run.to_str().unwrap(), &endpoint, "0", "1", "300"));
-    let ticket = wait_for_ticket(&mut learner, &run);
+    let Listening { run, mut learner, ticket, _dir, .. } = Listening::start(&hosts, "0", "1", "300");
     let mut joiner = hosts.launcher(1, &["join", &ticket, "--actors", "1"]);
     learner.wait_for(LIMIT, taken(0, 0));
 
@@ -126,11 +137,7 @@ fn a_partition_longer_than_the_timeout_makes_the_remote_actor_join_again() {
 #[test]
 fn a_killed_joiner_frees_its_slot_after_the_timeout() {
     let Some(hosts) = two_hosts() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let run = dir.path().join("run");
-    let endpoint = format!("tcp/{}:7447", hosts.address(0));
-    let mut learner = hosts.launcher(0, &learner_args(run.to_str().unwrap(), &endpoint, "0", "1", "300"));
-    let ticket = wait_for_ticket(&mut learner, &run);
+    let Listening { run, mut learner, ticket, _dir, .. } = Listening::start(&hosts, "0", "1", "300");
     let mut first = hosts.launcher(1, &["join", &ticket, "--actors", "1"]);
     learner.wait_for(LIMIT, taken(0, 0));
     first.kill();
@@ -156,12 +163,8 @@ fn a_killed_joiner_frees_its_slot_after_the_timeout() {
 #[test]
 fn a_killed_learner_is_resumed_and_its_waiting_joiner_goes_on() {
     let Some(hosts) = two_hosts() else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let run = dir.path().join("run");
+    let Listening { run, endpoint, mut learner, ticket, _dir } = Listening::start(&hosts, "0", "1", "300");
     let run_arg = run.to_str().unwrap();
-    let endpoint = format!("tcp/{}:7447", hosts.address(0));
-    let mut learner = hosts.launcher(0, &learner_args(run_arg, &endpoint, "0", "1", "300"));
-    let ticket = wait_for_ticket(&mut learner, &run);
     let mut joiner = hosts.launcher(1, &["join", &ticket, "--actors", "1"]);
     let learner_pid = learner.started_pid(LIMIT, "learner started");
     learner.wait_for(LIMIT, |_| run.join("checkpoint.bin").exists().then_some(()));

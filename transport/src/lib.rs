@@ -111,6 +111,24 @@ impl Rejected {
     }
 }
 
+/// A link that sends encoded bytes: [`Link::send`] is [`send_encoded`] for it.
+trait SendsBytes {
+    /// The buffer messages are encoded into, kept between sends.
+    fn buffer(&mut self) -> &mut Vec<u8>;
+    /// Sends bytes on `channel` as they are.
+    fn send_bytes(&mut self, channel: Channel, bytes: &[u8]) -> Result<(), TransportError>;
+}
+
+/// Encodes `message` into the link's buffer (its allocation reused) and sends it on its
+/// channel.
+fn send_encoded(link: &mut impl SendsBytes, message: &Message) -> Result<(), TransportError> {
+    let mut encoded = std::mem::take(link.buffer());
+    message.encode(&mut encoded);
+    let sent = link.send_bytes(message.kind().channel(), &encoded);
+    *link.buffer() = encoded;
+    sent
+}
+
 /// One participant's connection to the run.
 pub trait Link {
     /// Sends `message` on its channel to everyone who hears that channel.

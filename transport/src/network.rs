@@ -23,7 +23,8 @@
 //! control) goes with `Drop`, weights and status kept newest-only by the receiver: an
 //! actor behind a slow link skips versions, never queues them, and the gateway never
 //! waits for it (the newest weights and status are sent again while quiet, heartbeats
-//! come twice a second).
+//! come twice a second). Remote actors get at most one weight snapshot per
+//! [`WEIGHTS_INTERVAL`].
 
 use std::collections::{HashMap, VecDeque};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -41,7 +42,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::query::Queryable;
 
 use crate::shm::ShmLink;
-use crate::{Link, Rejected, Role, TransportError};
+use crate::{Link, Rejected, Role, SendsBytes, TransportError};
 
 /// How long a granted slot stays its holder's without a message from it; then the
 /// gateway frees it, and the next host to join gets it as a new incarnation.
@@ -52,6 +53,9 @@ const GATEWAY_POLL: Duration = Duration::from_millis(1);
 /// How long the newest weights and status may go unsent to remote actors before the
 /// gateway sends them again.
 const QUIET_REPEAT: Duration = Duration::from_millis(100);
+/// The least time between two weight snapshots the gateway sends remote actors; the
+/// newest goes out when it is due, the ones between are skipped.
+pub const WEIGHTS_INTERVAL: Duration = Duration::from_millis(10);
 /// How long a joining host waits for the learner's answer to its request for slots.
 const JOIN_ANSWER_TIMEOUT: Duration = Duration::from_secs(10);
 
@@ -319,13 +323,19 @@ impl ZenohLink {
     }
 }
 
+impl SendsBytes for ZenohLink {
+    fn buffer(&mut self) -> &mut Vec<u8> {
+        &mut self.encoded
+    }
+
+    fn send_bytes(&mut self, channel: Channel, bytes: &[u8]) -> Result<(), TransportError> {
+        self.send_raw(channel, bytes)
+    }
+}
+
 impl Link for ZenohLink {
     fn send(&mut self, message: &Message) -> Result<(), TransportError> {
-        let mut encoded = std::mem::take(&mut self.encoded);
-        message.encode(&mut encoded);
-        let sent = self.send_raw(message.kind().channel(), &encoded);
-        self.encoded = encoded;
-        sent
+        crate::send_encoded(self, message)
     }
 
     fn receive(&mut self) -> Result<Option<Message>, TransportError> {
@@ -545,7 +555,7 @@ fn relay(
     report: &Mutex<GatewayReport>,
     stop: &AtomicBool,
 ) -> Result<(), TransportError> {
-    let mut newest = Newest::default();
+    let mut newest = HashMap::new();
     while !stop.load(Ordering::Relaxed) {
         while let Some(bytes) = network.receive_raw() {
             let checked = match Message::decode(&bytes) {
@@ -574,35 +584,51 @@ fn relay(
     Ok(())
 }
 
-/// What the gateway sent remote actors last on the newest-only channels, and when.
-#[derive(Default)]
+/// The newest message of a newest-only channel (weights, status) for remote actors.
 struct Newest {
-    sent: HashMap<Channel, (Vec<u8>, Instant)>,
+    bytes: Vec<u8>,
+    /// Not sent yet.
+    fresh: bool,
+    sent: Option<Instant>,
 }
 
-/// Repeats weights, status and control waiting on shared memory to remote actors, then
-/// the newest weights and status again where they have been quiet for [`QUIET_REPEAT`]:
-/// Zenoh keeps no history, so an actor that subscribed after the learner's last snapshot
-/// (a learner waiting for its first transitions publishes none) gets it that way, and a
-/// status dropped on a congested link is made good.
+/// Whether the newest message of `channel` goes out now: a `fresh` one (not sent yet)
+/// when its least interval since the last send (`since`) has passed, any when quiet.
+fn due(channel: Channel, fresh: bool, since: Duration) -> bool {
+    let least = if channel == Channel::Weights { WEIGHTS_INTERVAL } else { Duration::ZERO };
+    (fresh && since >= least) || since >= QUIET_REPEAT
+}
+
+/// Repeats control messages waiting on shared memory to remote actors at once, and the
+/// newest weights and status when due: status at once, weights at most every
+/// [`WEIGHTS_INTERVAL`] (a snapshot per update would be a network's worth of bytes: 75 KB
+/// for the temperature network, thousands of times a second), and either again when it
+/// has been quiet for [`QUIET_REPEAT`]: Zenoh keeps no history, so an actor that
+/// subscribed after the learner's last snapshot (a learner waiting for its first
+/// transitions publishes none) gets it that way, and a status dropped on a congested link
+/// is made good.
 fn repeat_to_network(
     shared: &mut ShmLink,
     network: &mut ZenohLink,
-    newest: &mut Newest,
+    newest: &mut HashMap<Channel, Newest>,
 ) -> Result<(), TransportError> {
     let mut encoded = Vec::new();
     while let Some(message) = shared.receive()? {
         let channel = message.kind().channel();
         message.encode(&mut encoded);
-        network.send_raw(channel, &encoded)?;
         if matches!(channel, Channel::Weights | Channel::Status) {
-            newest.sent.insert(channel, (std::mem::take(&mut encoded), Instant::now()));
+            let sent = newest.get(&channel).and_then(|n| n.sent);
+            newest.insert(channel, Newest { bytes: std::mem::take(&mut encoded), fresh: true, sent });
+        } else {
+            network.send_raw(channel, &encoded)?;
         }
     }
-    for (channel, (bytes, sent)) in &mut newest.sent {
-        if sent.elapsed() >= QUIET_REPEAT {
-            network.send_raw(*channel, bytes)?;
-            *sent = Instant::now();
+    for (channel, newest) in newest.iter_mut() {
+        let since = newest.sent.map_or(Duration::MAX, |sent| sent.elapsed());
+        if due(*channel, newest.fresh, since) {
+            network.send_raw(*channel, &newest.bytes)?;
+            newest.sent = Some(Instant::now());
+            newest.fresh = false;
         }
     }
     Ok(())
@@ -633,6 +659,19 @@ mod tests {
         assert_eq!(slots.admit(5, None), Err("slot-not-granted"));
         slots.holders.get_mut(&3).unwrap().last_heard -= SLOT_TIMEOUT;
         assert_eq!(slots.grant(&request(2)), [SlotGrant { slot: 3, incarnation: 1 }]);
+    }
+
+    #[test]
+    fn weights_go_out_at_most_every_interval_and_everything_again_when_quiet() {
+        let ms = Duration::from_millis;
+        assert!(due(Channel::Status, true, Duration::ZERO));
+        assert!(!due(Channel::Weights, true, WEIGHTS_INTERVAL - ms(1)));
+        assert!(due(Channel::Weights, true, WEIGHTS_INTERVAL));
+        assert!(due(Channel::Weights, true, Duration::MAX));
+        for channel in [Channel::Weights, Channel::Status] {
+            assert!(!due(channel, false, QUIET_REPEAT - ms(1)));
+            assert!(due(channel, false, QUIET_REPEAT));
+        }
     }
 
     /// A loopback endpoint on a port that was free a moment ago.

@@ -26,7 +26,7 @@ use iceoryx2::port::update_connections::UpdateConnections;
 use iceoryx2::prelude::*;
 use protocol::{Channel, Message, RunId};
 
-use crate::{Link, Rejected, Role, TransportError};
+use crate::{Link, Rejected, Role, SendsBytes, TransportError};
 
 /// Actor slots beyond `--actors`, for restarted actors whose dead predecessors are not
 /// yet cleaned up.
@@ -461,13 +461,19 @@ impl ShmLink {
     }
 }
 
+impl SendsBytes for ShmLink {
+    fn buffer(&mut self) -> &mut Vec<u8> {
+        &mut self.encoded
+    }
+
+    fn send_bytes(&mut self, channel: Channel, bytes: &[u8]) -> Result<(), TransportError> {
+        self.send_raw(channel, bytes)
+    }
+}
+
 impl Link for ShmLink {
     fn send(&mut self, message: &Message) -> Result<(), TransportError> {
-        let mut encoded = std::mem::take(&mut self.encoded);
-        message.encode(&mut encoded);
-        let sent = self.send_raw(message.kind().channel(), &encoded);
-        self.encoded = encoded;
-        sent
+        crate::send_encoded(self, message)
     }
 
     fn receive(&mut self) -> Result<Option<Message>, TransportError> {
