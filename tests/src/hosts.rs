@@ -102,17 +102,36 @@ impl TwoHosts {
         ip(&["-n", &self.namespaces[0], "link", "set", &self.interfaces[0], state]).unwrap();
     }
 
-    /// Which of `namespaces` still exist.
-    pub fn leftovers(namespaces: &[String]) -> Vec<String> {
+    /// What these hosts made, to look for after they are dropped.
+    pub fn trace(&self) -> Trace {
+        Trace {
+            namespaces: self.namespaces.to_vec(),
+            interfaces: self.interfaces.to_vec(),
+            dir: self.runtime_dirs[0].parent().map(PathBuf::from).unwrap_or_default(),
+        }
+    }
+}
+
+/// The names of what a [`TwoHosts`] made.
+pub struct Trace {
+    namespaces: Vec<String>,
+    interfaces: Vec<String>,
+    dir: PathBuf,
+}
+
+impl Trace {
+    /// What is still there: namespaces, interfaces (in this namespace), the runtime
+    /// directories.
+    pub fn remaining(&self) -> Vec<String> {
         let listed =
             Command::new("ip").args(["netns", "list"]).output().map(|o| o.stdout).unwrap_or_default();
         let listed = String::from_utf8_lossy(&listed);
-        namespaces.iter().filter(|ns| listed.contains(ns.as_str())).cloned().collect()
-    }
-
-    /// The namespaces' names, to look for leftovers after the drop.
-    pub fn namespaces(&self) -> Vec<String> {
-        self.namespaces.to_vec()
+        let namespaces = self.namespaces.iter().filter(|ns| listed.contains(ns.as_str())).cloned();
+        let interfaces = self.interfaces.iter().filter(|interface| {
+            Command::new("ip").args(["link", "show", interface]).output().is_ok_and(|o| o.status.success())
+        });
+        let dir = self.dir.exists().then(|| self.dir.display().to_string());
+        namespaces.chain(interfaces.cloned()).chain(dir).collect()
     }
 }
 

@@ -106,9 +106,9 @@ fn actors_of_two_hosts_feed_one_learner_and_nothing_is_left_behind() {
         assert!(actor["transitions"].as_u64().unwrap() > 0, "slot {slot} sent nothing: {summary}");
     }
 
-    let namespaces = hosts.namespaces();
+    let trace = hosts.trace();
     drop(hosts);
-    assert_eq!(TwoHosts::leftovers(&namespaces), Vec::<String>::new());
+    assert_eq!(trace.remaining(), Vec::<String>::new(), "no namespace, interface or directory is left");
 }
 
 #[test]
