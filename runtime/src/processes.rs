@@ -200,7 +200,7 @@ pub fn learner_process(args: &ProcessArgs, resume: bool, listen: Option<&str>) -
     learner.finish(&mut link)?;
     // The gateway repeats the final status to remote actors before it stops.
     if let Some(listener) = listener {
-        listener.close()?;
+        listener.close(&mut link)?;
     }
     Ok(())
 }

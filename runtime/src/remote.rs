@@ -236,12 +236,14 @@ impl Listener {
     }
 
     /// Stops the gateway, which repeats what the learner sent last, and gives Zenoh
-    /// [`LAST_WORDS`] to send it.
+    /// [`LAST_WORDS`] to send it; what remote actors still send meanwhile is taken from
+    /// the learner's `link` and dropped, so the gateway is never left waiting to hand it
+    /// over.
     ///
     /// # Errors
     /// What stopped the gateway early, if something did.
-    pub(crate) fn close(self) -> anyhow::Result<()> {
-        self.gateway.finish()?;
+    pub(crate) fn close(self, link: &mut dyn transport::Link) -> anyhow::Result<()> {
+        self.gateway.finish(|| while let Ok(Some(_)) = link.receive() {})?;
         std::thread::sleep(LAST_WORDS);
         Ok(())
     }

@@ -56,6 +56,8 @@ const QUIET_REPEAT: Duration = Duration::from_millis(100);
 /// The least time between two weight snapshots the gateway sends remote actors; the
 /// newest goes out when it is due, the ones between are skipped.
 pub const WEIGHTS_INTERVAL: Duration = Duration::from_millis(10);
+/// How long a gateway dropped without [`Gateway::finish`] is waited for.
+const DROP_PATIENCE: Duration = Duration::from_secs(1);
 /// How long a joining host waits for the learner's answer to its request for slots.
 const JOIN_ANSWER_TIMEOUT: Duration = Duration::from_secs(10);
 
@@ -523,13 +525,21 @@ impl Gateway {
         hosts
     }
 
-    /// Stops the gateway and returns what it did.
+    /// Stops the gateway and returns what it did. Until it has stopped, `drain` is called
+    /// again and again: it must take what the learner's link holds, for the gateway may
+    /// be waiting to hand the learner a batch (shared memory's stream to the learner
+    /// never drops one), which once the learner stopped taking them ends in an error or,
+    /// as a learner with 32 remote actors at replay ratio 0 did, never.
     ///
     /// # Errors
     /// What stopped the gateway early, if something did.
-    pub fn finish(mut self) -> Result<GatewayReport, TransportError> {
+    pub fn finish(mut self, mut drain: impl FnMut()) -> Result<GatewayReport, TransportError> {
         self.stop.store(true, Ordering::Relaxed);
         let thread = self.thread.take().expect("finish is called once");
+        while !thread.is_finished() {
+            drain();
+            std::thread::sleep(GATEWAY_POLL);
+        }
         thread
             .join()
             .unwrap_or_else(|_| Err(TransportError::Network("the gateway thread panicked".into())))?;
@@ -538,10 +548,20 @@ impl Gateway {
 }
 
 impl Drop for Gateway {
+    /// Stops the thread without draining the learner (a gateway dropped without
+    /// [`Gateway::finish`], on an error path): it is joined if it stops within
+    /// [`DROP_PATIENCE`], else left to end with the process, for it may be waiting to
+    /// hand the learner a batch nobody takes.
     fn drop(&mut self) {
         self.stop.store(true, Ordering::Relaxed);
         if let Some(thread) = self.thread.take() {
-            drop(thread.join());
+            let deadline = Instant::now() + DROP_PATIENCE;
+            while !thread.is_finished() && Instant::now() < deadline {
+                std::thread::sleep(GATEWAY_POLL);
+            }
+            if thread.is_finished() {
+                drop(thread.join());
+            }
         }
     }
 }
@@ -674,6 +694,42 @@ mod tests {
         }
     }
 
+    /// A learner that stopped taking batches while remote actors still send (the end of
+    /// a run at replay ratio 0) must not leave the gateway waiting to hand over one more:
+    /// `finish` drains the learner's link until the gateway stops (without the drain this
+    /// test fails: the gateway gives up on the full queue with `NoReceiver`).
+    #[test]
+    fn a_gateway_stops_while_remote_actors_still_send() {
+        let dir = tempfile::tempdir().unwrap();
+        let endpoint = free_endpoint();
+        let (network_run, local_run) = (unique_run("busy-net"), unique_run("busy-shm"));
+        {
+            let session = listen(&endpoint, &credentials("pw"), &dir.path().join("users")).unwrap();
+            let mut learner = ShmLink::join(&local_run, Role::Learner, 0).unwrap();
+            let gateway = Gateway::start(&session, &network_run, &local_run, 0, 0..1, String::new()).unwrap();
+            let joiner = connect(&endpoint, &credentials("pw")).unwrap();
+            let request = JoinRequest { host: "other".into(), actors: 1 };
+            request_slots(&joiner, &network_run, &request).unwrap();
+            let mut actor = ZenohLink::actor(&joiner, &network_run, 0).unwrap();
+            std::thread::sleep(Duration::from_millis(200));
+            let sent = crate::shm::TO_LEARNER_BUFFER as u64 + 64;
+            let mut batch = TransitionBatch::new(0, 1);
+            for _ in 0..sent {
+                actor.send(&Message::Transitions(batch.clone())).unwrap();
+                batch.sequence += 1;
+            }
+            // The learner takes nothing: the gateway fills its queue and waits.
+            let deadline = Instant::now() + Duration::from_secs(10);
+            while gateway.report().forwarded < crate::shm::TO_LEARNER_BUFFER as u64 {
+                assert!(Instant::now() < deadline, "{:?}", gateway.report());
+                std::thread::sleep(Duration::from_millis(10));
+            }
+            let report = gateway.finish(|| while let Ok(Some(_)) = learner.receive() {}).unwrap();
+            assert!(report.forwarded >= crate::shm::TO_LEARNER_BUFFER as u64, "{report:?}");
+        }
+        crate::shm::remove_run_files(&local_run).unwrap();
+    }
+
     /// A loopback endpoint on a port that was free a moment ago.
     fn free_endpoint() -> String {
         let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
@@ -750,7 +806,7 @@ mod tests {
             };
             assert_eq!(received, Some(Message::Transitions(batch)));
             assert_eq!(gateway.hosts(), [(1, "other".to_owned())]);
-            let report = gateway.finish().unwrap();
+            let report = gateway.finish(|| while let Ok(Some(_)) = learner.receive() {}).unwrap();
             assert_eq!(report.forwarded, 1);
             assert_eq!(report.refused.by_reason.get("too-short"), Some(&1), "{report:?}");
             assert_eq!(report.refused.by_reason.get("slot-not-granted"), Some(&1), "{report:?}");
