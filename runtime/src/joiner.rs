@@ -47,7 +47,7 @@ fn wait_for_listener(endpoint: &str, note: &mut dyn FnMut(&str)) -> anyhow::Resu
             note(&format!("waiting for the learner at {endpoint}"));
             noted = true;
         }
-        if crate::signals::termination_requested() {
+        if network::termination_requested() {
             return Ok(false);
         }
         std::thread::sleep(LISTENER_RETRY);
@@ -86,7 +86,8 @@ pub fn join(
 ) -> anyhow::Result<Vec<RemoteActorEnd>> {
     let ticket = Ticket::read(&orders.ticket)?;
     let run = ticket.run_id()?;
-    crate::signals::termination_requested();
+    // The first call installs the handler.
+    network::termination_requested();
     if !wait_for_listener(&ticket.endpoint, &mut |line| observer.note(line))? {
         return Ok(Vec::new());
     }
@@ -196,7 +197,7 @@ fn rejoin(ticket: &Ticket, run: &RunId) -> anyhow::Result<Option<(Session, SlotG
         {
             return Ok(Some((session, grant)));
         }
-        if crate::signals::termination_requested() {
+        if network::termination_requested() {
             return Ok(None);
         }
         std::thread::sleep(LISTENER_RETRY);

@@ -134,3 +134,26 @@ fn a_missing_or_broken_ticket_is_a_usage_error() {
         assert!(log.contains(says), "{log}");
     }
 }
+
+#[test]
+fn ctrl_c_stops_every_actor_of_a_joiner() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let endpoint = free_endpoint();
+    let mut args = vec!["--actors", "0", "--remote-actors", "2", "--listen", &endpoint];
+    args.extend(small_run(run.to_str().unwrap(), "1000000", ["50", "0"]));
+    let mut learner = Running::start(&args);
+    let ticket = wait_for_ticket(&run);
+    let joiner = Running::start(&["join", ticket.to_str().unwrap(), "--actors", "2"]);
+    for slot in 0..2 {
+        let taken = format!("actor {slot} incarnation 0: the learner takes");
+        learner.wait_for(LIMIT, |line| line.contains(&taken).then_some(()));
+    }
+    joiner.interrupt();
+    let (status, joined) = joiner.finish(Duration::from_secs(30));
+    assert!(status.success(), "{joined}");
+    assert_eq!(joined.matches("interrupted by a signal").count(), 2, "{joined}");
+    learner.interrupt();
+    let (status, log) = learner.finish(LIMIT);
+    assert_eq!(status.code(), Some(1), "{log}");
+}

@@ -61,6 +61,18 @@ const DROP_PATIENCE: Duration = Duration::from_secs(1);
 /// How long a joining host waits for the learner's answer to its request for slots.
 const JOIN_ANSWER_TIMEOUT: Duration = Duration::from_secs(10);
 
+/// Whether SIGINT or SIGTERM arrived, ever, in this process. iceoryx2's handler answers
+/// "since the last call", so of a joiner's actor threads only the first to ask would
+/// stop; the answer is kept here for all of them.
+pub fn termination_requested() -> bool {
+    static REQUESTED: AtomicBool = AtomicBool::new(false);
+    if !REQUESTED.load(Ordering::Relaxed) && iceoryx2_bb_posix::signal::SignalHandler::termination_requested()
+    {
+        REQUESTED.store(true, Ordering::Relaxed);
+    }
+    REQUESTED.load(Ordering::Relaxed)
+}
+
 /// The user and password that a run's listener accepts, fresh for every run.
 #[derive(Clone, PartialEq, Eq)]
 pub struct Credentials {
@@ -356,7 +368,7 @@ impl Link for ZenohLink {
     }
 
     fn termination_requested(&self) -> bool {
-        iceoryx2_bb_posix::signal::SignalHandler::termination_requested()
+        termination_requested()
     }
 
     fn rejected(&self) -> &Rejected {
