@@ -331,13 +331,12 @@ impl LearnerLoop {
             expected_sequence: vec![0; slots],
             inbox: vec![VecDeque::new(); slots],
             turn: 0,
-            hosts: (0..slots)
-                .map(
-                    |slot| {
-                        if slot < config.actors as usize { crate::remote::host_name() } else { String::new() }
-                    },
-                )
-                .collect(),
+            hosts: {
+                // Local slots run here; remote ones are named when the gateway gives them out.
+                let mut hosts = vec![crate::remote::host_name(); config.actors as usize];
+                hosts.resize(slots, String::new());
+                hosts
+            },
             network: None,
             summary: saved.summary,
             next_validation: saved.next_validation,
