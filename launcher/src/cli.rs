@@ -171,8 +171,9 @@ pub struct RunArgs {
     /// --listen, else 0].
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1024))]
     pub remote_actors: Option<u32>,
-    /// Take actors of other hosts on this Zenoh endpoint (tcp/ADDRESS:PORT) and write the
-    /// ticket they join with, RUN_DIR/join.toml; local actors keep shared memory
+    /// Take actors of other hosts on this Zenoh endpoint (tcp/ADDRESS:PORT, or
+    /// quic/ADDRESS:PORT to encrypt with TLS 1.3 under the run's own certificate) and write
+    /// the ticket they join with, RUN_DIR/join.toml; local actors keep shared memory
     /// [default: no listener].
     #[arg(long, value_name = "ENDPOINT", conflicts_with = "single_process")]
     pub listen: Option<String>,

@@ -22,8 +22,35 @@ const LEARNER_SILENCE: Duration = transport::network::SLOT_TIMEOUT;
 /// How often a joiner started before its learner tries the endpoint again.
 const LISTENER_RETRY: Duration = Duration::from_millis(500);
 
-/// Waits until something accepts TCP connections at `endpoint` (a learner not started
-/// yet, or being resumed, refuses them), so that a refusal afterwards is the learner's
+/// How long a QUIC probe waits for the "port unreachable" of a host where nothing
+/// listens.
+const UDP_PROBE_WAIT: Duration = Duration::from_millis(200);
+
+/// Whether something listens at `socket` now. Over TCP: it accepts a connection. Over
+/// QUIC (UDP) nothing can be asked without a handshake, and Zenoh's QUIC connect to a
+/// port where nothing listens fails only after its 10-s handshake timeout, so a datagram
+/// of one byte (which QUIC drops as no packet) goes there and the answer looked for is
+/// the "port unreachable" of a host where nothing listens; silence counts as listening
+/// (a firewall that drops UDP silently makes a joiner started too early take the
+/// learner for there, and fail as refused).
+fn listens(socket: std::net::SocketAddr, udp: bool) -> bool {
+    if !udp {
+        return std::net::TcpStream::connect_timeout(&socket, Duration::from_secs(2)).is_ok();
+    }
+    let local: std::net::SocketAddr =
+        if socket.is_ipv4() { ([0, 0, 0, 0], 0).into() } else { (std::net::Ipv6Addr::UNSPECIFIED, 0).into() };
+    let probe = || -> std::io::Result<()> {
+        let udp = std::net::UdpSocket::bind(local)?;
+        udp.connect(socket)?;
+        udp.set_read_timeout(Some(UDP_PROBE_WAIT))?;
+        udp.send(&[0])?;
+        udp.recv(&mut [0u8; 1]).map(drop)
+    };
+    !matches!(probe(), Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused)
+}
+
+/// Waits until something listens at `endpoint` ([`listens`]: a learner not started yet,
+/// or being resumed, refuses connections), so that a refusal afterwards is the learner's
 /// own; false if a signal came first.
 ///
 /// # Errors
@@ -36,11 +63,10 @@ fn wait_for_listener(endpoint: &str, note: &mut dyn FnMut(&str)) -> anyhow::Resu
             .to_socket_addrs()
             .with_context(|| format!("the ticket's endpoint {endpoint} is not HOST:PORT that resolves"))
     };
+    let udp = network::is_encrypted(endpoint);
     let mut noted = false;
     loop {
-        let reachable = resolve()?
-            .any(|socket| std::net::TcpStream::connect_timeout(&socket, Duration::from_secs(2)).is_ok());
-        if reachable {
+        if resolve()?.any(|socket| listens(socket, udp)) {
             return Ok(true);
         }
         if !noted {
@@ -91,9 +117,9 @@ pub fn join(
     if !wait_for_listener(&ticket.endpoint, &mut |line| observer.note(line))? {
         return Ok(Vec::new());
     }
-    let session = network::connect(&ticket.endpoint, &ticket.credentials()).map_err(|e| {
+    let session = ticket.connect().map_err(|e| {
         anyhow::anyhow!(
-            "the learner at {} did not let this host in: wrong credentials in the ticket, or a learner of \
+            "the learner at {} did not let this host in: wrong credentials or TLS authority in the ticket, or a learner of \
              another build ({e})",
             ticket.endpoint
         )
@@ -191,7 +217,7 @@ fn rejoin(ticket: &Ticket, run: &RunId) -> anyhow::Result<Option<(Session, SlotG
             return Ok(None);
         }
         // The learner may be gone again, or not yet answering: try once more then.
-        if let Ok(session) = network::connect(&ticket.endpoint, &ticket.credentials())
+        if let Ok(session) = ticket.connect()
             && let Ok((grants, _)) = network::request_slots(&session, run, &request)
             && let Some(&grant) = grants.first()
         {
@@ -201,5 +227,22 @@ fn rejoin(ticket: &Ticket, run: &RunId) -> anyhow::Result<Option<(Session, SlotG
             return Ok(None);
         }
         std::thread::sleep(LISTENER_RETRY);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_probe_tells_a_listening_port_from_a_closed_one_over_tcp_and_udp() {
+        let tcp = std::net::TcpListener::bind("127.0.0.1:0").unwrap();
+        let udp = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+        let (open_tcp, open_udp) = (tcp.local_addr().unwrap(), udp.local_addr().unwrap());
+        assert!(listens(open_tcp, false));
+        assert!(listens(open_udp, true));
+        drop((tcp, udp));
+        assert!(!listens(open_tcp, false));
+        assert!(!listens(open_udp, true));
     }
 }

@@ -12,6 +12,10 @@
 //! when the run is created and kept by a resume, so joiners waiting on a learner that was
 //! killed connect again when it is resumed. Anyone with the ticket can send the learner
 //! transitions: it is copied to other hosts as a secret (as `kubeadm join`'s token is).
+//! On a `quic/` endpoint (QUIC: TLS 1.3) the run is also its own TLS certificate authority
+//! (`transport::network::Authority`): the ticket carries the authority's certificate, the
+//! run directory its key, and the listener presents a certificate it signs for the
+//! endpoint's host; joiners trust that authority for that name.
 
 use std::path::Path;
 
@@ -28,6 +32,8 @@ use crate::run_dir::RunDir;
 pub const TICKET: &str = "join.toml";
 /// The run directory's file of the users the listener accepts, for Zenoh.
 const USERS: &str = ".join-users";
+/// The run directory's file of the run's TLS authority's private key (`rw-------`).
+const AUTHORITY_KEY: &str = ".join-tls-authority.pem";
 /// How long the session stays open after the gateway's last message, for Zenoh to send
 /// it (the final status tells remote actors that the run is over).
 const LAST_WORDS: std::time::Duration = std::time::Duration::from_millis(200);
@@ -46,6 +52,10 @@ pub struct Ticket {
     pub user: String,
     /// Their password.
     pub password: String,
+    /// On a `quic/` endpoint: the certificate (PEM) of the run's TLS authority, the one
+    /// joiners trust.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub authority: Option<String>,
 }
 
 impl std::fmt::Debug for Ticket {
@@ -61,6 +71,15 @@ impl std::fmt::Debug for Ticket {
 impl Ticket {
     pub(crate) fn credentials(&self) -> Credentials {
         Credentials { user: self.user.clone(), password: self.password.clone() }
+    }
+
+    /// Opens a session to the learner, trusting the run's TLS authority on a `quic/`
+    /// endpoint.
+    ///
+    /// # Errors
+    /// If the session cannot be opened.
+    pub(crate) fn connect(&self) -> Result<Session, transport::TransportError> {
+        network::connect(&self.endpoint, &self.credentials(), self.authority.as_deref())
     }
 
     pub(crate) fn run_id(&self) -> anyhow::Result<RunId> {
@@ -81,16 +100,13 @@ impl Ticket {
     }
 }
 
-/// Whether `endpoint` (Zenoh's `proto/address:port`) is on this host's loopback only.
-fn is_loopback(endpoint: &str) -> bool {
-    let address = endpoint.split_once('/').map_or(endpoint, |(_, address)| address);
-    let host = address.rsplit_once(':').map_or(address, |(host, _)| host);
-    let host = host.trim_start_matches('[').trim_end_matches(']');
+/// Whether the host of `endpoint` (Zenoh's `proto/address:port`) is this host's loopback.
+fn is_loopback(host: &str) -> bool {
     host == "localhost" || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
 }
 
-/// Checks a `--listen` endpoint: TCP, and anything but loopback only when
-/// `beyond_loopback` says so explicitly.
+/// Checks a `--listen` endpoint: TCP or QUIC (encrypted), and anything but loopback only
+/// when `beyond_loopback` says so explicitly.
 ///
 /// # Errors
 /// A usage error naming the endpoint and the fix.
@@ -100,9 +116,15 @@ pub fn check_endpoint(endpoint: &str, beyond_loopback: bool) -> Result<(), Usage
             "--listen {endpoint:?} must be PROTOCOL/ADDRESS:PORT, e.g. tcp/127.0.0.1:7447"
         )));
     };
-    if protocol != "tcp" {
+    if protocol == "tls" {
         return Err(UsageError(format!(
-            "--listen {endpoint:?}: the protocol must be tcp, not {protocol:?} (TLS is not offered yet)"
+            "--listen {endpoint:?}: Zenoh's tls/ link is not offered (in Zenoh 1.10 it can corrupt memory when a \
+             peer goes away, eclipse-zenoh/zenoh#2557); quic/ is encrypted with TLS 1.3: --listen quic/{address}"
+        )));
+    }
+    if protocol != "tcp" && protocol != "quic" {
+        return Err(UsageError(format!(
+            "--listen {endpoint:?}: the protocol must be tcp or quic, not {protocol:?}"
         )));
     }
     if address.rsplit_once(':').is_none_or(|(_, port)| port.parse::<u16>().is_err()) {
@@ -110,7 +132,14 @@ pub fn check_endpoint(endpoint: &str, beyond_loopback: bool) -> Result<(), Usage
             "--listen {endpoint:?} needs a port, e.g. {protocol}/127.0.0.1:7447"
         )));
     }
-    if !is_loopback(endpoint) && !beyond_loopback {
+    let host = network::endpoint_host(endpoint).map_err(|e| UsageError(e.to_string()))?;
+    if protocol == "quic" && host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_unspecified()) {
+        return Err(UsageError(format!(
+            "--listen {endpoint:?}: a QUIC listener's certificate names the address or name joiners connect \
+             to; give that (e.g. quic/10.0.0.2:7447), not {host}"
+        )));
+    }
+    if !is_loopback(host) && !beyond_loopback {
         return Err(UsageError(format!(
             "--listen {endpoint:?} is reachable from other hosts: anyone who can reach it and holds the \
              ticket can feed the learner; add --listen-beyond-loopback to mean it"
@@ -149,11 +178,14 @@ pub(crate) fn random_token() -> anyhow::Result<String> {
 }
 
 /// The run's ticket for `endpoint`: the one in the run directory (a resumed run keeps its
-/// network id and credentials, for joiners that wait), or a new one, written `rw-------`.
+/// network id, credentials and TLS authority, for joiners that wait), or a new one,
+/// written `rw-------`; on a `quic/` endpoint also the run's TLS authority, whose key is
+/// kept in the run directory.
 ///
 /// # Errors
-/// If the ticket cannot be read or written, or randomness cannot be had.
-fn ticket_for(run: &RunDir, endpoint: &str) -> anyhow::Result<Ticket> {
+/// If the ticket or the authority's key cannot be read or written, or randomness cannot
+/// be had.
+fn ticket_for(run: &RunDir, endpoint: &str) -> anyhow::Result<(Ticket, Option<network::Authority>)> {
     let path = run.path().join(TICKET);
     let ticket = match Ticket::read(&path) {
         Ok(old) => Ticket { endpoint: endpoint.to_owned(), ..old },
@@ -162,12 +194,32 @@ fn ticket_for(run: &RunDir, endpoint: &str) -> anyhow::Result<Ticket> {
             run: format!("n{}", &random_token()?[..16]),
             user: JOIN_USER.to_owned(),
             password: random_token()?,
+            authority: None,
         },
         Err(e) => return Err(e),
     };
+    let authority = network::is_encrypted(endpoint).then(|| authority_of(run)).transpose()?;
+    let certificate = authority.as_ref().map(network::Authority::certificate_pem).transpose()?;
+    let ticket = Ticket { authority: certificate, ..ticket };
     let text = toml::to_string(&ticket).context("writing the ticket")?;
     run.write(TICKET, text.as_bytes())?;
-    Ok(ticket)
+    Ok((ticket, authority))
+}
+
+/// The run's TLS authority: the one whose key the run directory holds, or a new one,
+/// its key written there `rw-------`.
+///
+/// # Errors
+/// If the key cannot be read, written or made.
+fn authority_of(run: &RunDir) -> anyhow::Result<network::Authority> {
+    let path = run.path().join(AUTHORITY_KEY);
+    if path.exists() {
+        let pem = std::fs::read_to_string(&path).with_context(|| format!("reading {}", path.display()))?;
+        return network::Authority::from_key_pem(&pem).with_context(|| format!("in {}", path.display()));
+    }
+    let authority = network::Authority::generate()?;
+    run.write(AUTHORITY_KEY, authority.key_pem().as_bytes())?;
+    Ok(authority)
 }
 
 /// What the gateway to remote actors did: `summary.json`'s `network` of a run that
@@ -181,6 +233,10 @@ pub struct NetworkSummary {
     pub refused_messages: std::collections::BTreeMap<String, u64>,
     /// Requests for slots refused (every slot taken, a request of another build).
     pub refused_joins: u64,
+    /// Sessions refused at authentication, by reason (`wrong-password`, `unknown-user`,
+    /// `no-credentials`, `malformed-credentials`).
+    #[serde(default)]
+    pub refused_authentications: std::collections::BTreeMap<String, u64>,
 }
 
 /// The learner host's network side: its session and gateway.
@@ -201,8 +257,13 @@ impl Listener {
         endpoint: &str,
         local_run: &RunId,
     ) -> anyhow::Result<Self> {
-        let ticket = ticket_for(run, endpoint)?;
-        let session = network::listen(endpoint, &ticket.credentials(), &run.path().join(USERS))?;
+        let (ticket, authority) = ticket_for(run, endpoint)?;
+        let identity = match &authority {
+            Some(authority) => Some(authority.server_identity(network::endpoint_host(endpoint)?)?),
+            None => None,
+        };
+        let session =
+            network::listen(endpoint, &ticket.credentials(), &run.path().join(USERS), identity.as_ref())?;
         let config_text = toml::to_string(config).context("encoding the config for joiners")?;
         let gateway = Gateway::start(
             &session,
@@ -232,6 +293,10 @@ impl Listener {
                 .map(|(reason, n)| ((*reason).to_owned(), *n))
                 .collect(),
             refused_joins: report.refused_joins,
+            refused_authentications: network::refused_authentications()
+                .into_iter()
+                .map(|(reason, n)| (reason.to_owned(), n))
+                .collect(),
         }
     }
 
@@ -267,10 +332,14 @@ mod tests {
         let open = check_endpoint("tcp/0.0.0.0:7447", false).unwrap_err();
         assert!(open.0.contains("--listen-beyond-loopback"), "{open}");
         check_endpoint("tcp/0.0.0.0:7447", true).unwrap();
+        check_endpoint("quic/127.0.0.1:7447", false).unwrap();
+        check_endpoint("quic/learner.lan:7447", true).unwrap();
         for (bad, says) in [
             ("127.0.0.1:7447", "PROTOCOL/ADDRESS"),
-            ("udp/127.0.0.1:1", "must be tcp"),
-            ("tls/127.0.0.1:1", "not offered yet"),
+            ("udp/127.0.0.1:1", "must be tcp or quic"),
+            ("tls/127.0.0.1:1", "zenoh/zenoh#2557"),
+            ("quic/0.0.0.0:1", "names the address"),
+            ("quic/[::]:1", "names the address"),
             ("tcp/127.0.0.1", "port"),
         ] {
             let error = check_endpoint(bad, true).unwrap_err();
@@ -283,8 +352,9 @@ mod tests {
         use std::os::unix::fs::PermissionsExt;
         let dir = tempfile::tempdir().unwrap();
         let run = RunDir::open(dir.path());
-        let first = ticket_for(&run, "tcp/127.0.0.1:1").unwrap();
-        let again = ticket_for(&run, "tcp/127.0.0.1:2").unwrap();
+        let (first, none) = ticket_for(&run, "tcp/127.0.0.1:1").unwrap();
+        assert!(none.is_none() && first.authority.is_none());
+        let (again, _) = ticket_for(&run, "tcp/127.0.0.1:2").unwrap();
         assert_eq!(
             (again.run.as_str(), again.password.as_str()),
             (first.run.as_str(), first.password.as_str())
@@ -294,6 +364,20 @@ mod tests {
         assert_eq!(Ticket::read(&path).unwrap(), again);
         assert_eq!(std::fs::metadata(&path).unwrap().permissions().mode() & 0o777, 0o600);
         assert!(!format!("{again:?}").contains(&again.password));
+
+        // On QUIC the ticket gains the run's authority, which a resume keeps.
+        let (tls, authority) = ticket_for(&run, "quic/127.0.0.1:3").unwrap();
+        assert_eq!(tls.password, first.password);
+        let key = dir.path().join(AUTHORITY_KEY);
+        assert_eq!(std::fs::metadata(&key).unwrap().permissions().mode() & 0o777, 0o600);
+        let (resumed, same) = ticket_for(&run, "quic/127.0.0.1:4").unwrap();
+        assert_eq!(same.unwrap().key_pem(), authority.unwrap().key_pem());
+        assert!(resumed.authority.as_deref().is_some_and(|pem| pem.contains("BEGIN CERTIFICATE")));
+        assert_eq!(Ticket::read(&path).unwrap(), resumed);
+        std::fs::write(&key, "garbage").unwrap();
+        let broken = format!("{:#}", ticket_for(&run, "quic/127.0.0.1:4").unwrap_err());
+        assert!(broken.contains(AUTHORITY_KEY), "{broken}");
+
         std::fs::write(&path, "endpoint = 1").unwrap();
         let broken = Ticket::read(&path).unwrap_err().to_string();
         assert!(broken.contains("is not a join ticket"), "{broken}");

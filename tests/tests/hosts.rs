@@ -2,7 +2,8 @@
 //! joiner in another, each with its own shared memory, so the only path between them is
 //! the network (`integration_tests::hosts`). The faults a network brings: a partition
 //! longer than the slot timeout, a joiner killed, a learner killed and resumed while
-//! its joiner waits.
+//! its joiner waits; a joiner with a wrong password. Two of the cases run over QUIC (TLS 1.3),
+//! with a certificate for the learner host's link address.
 
 use std::path::{Path, PathBuf};
 use std::time::Duration;
@@ -51,8 +52,9 @@ fn learner_args<'a>(
     args
 }
 
-/// A listening learner on host 0 with `local` actor processes and `remote` slots,
-/// training into a new directory's `run`, once it has written its ticket.
+/// A listening learner on host 0 over `protocol` (`tcp` or `quic`) with `local` actor
+/// processes and `remote` slots, training into a new directory's `run`, once it has
+/// written its ticket.
 struct Listening {
     /// Holds the run directory: bind it (`_dir`) for as long as the run is needed.
     _dir: tempfile::TempDir,
@@ -63,10 +65,10 @@ struct Listening {
 }
 
 impl Listening {
-    fn start(hosts: &TwoHosts, local: &str, remote: &str, episodes: &str) -> Self {
+    fn start(hosts: &TwoHosts, protocol: &str, local: &str, remote: &str, episodes: &str) -> Self {
         let dir = tempfile::tempdir().unwrap();
         let run = dir.path().join("run");
-        let endpoint = format!("tcp/{}:7447", hosts.address(0));
+        let endpoint = format!("{protocol}/{}:7447", hosts.address(0));
         let mut learner =
             hosts.launcher(0, &learner_args(run.to_str().unwrap(), &endpoint, local, remote, episodes));
         let ticket = run.join("join.toml");
@@ -89,9 +91,20 @@ fn taken(slot: u32, incarnation: u32) -> impl Fn(&str) -> Option<()> {
 }
 
 #[test]
-fn actors_of_two_hosts_feed_one_learner_and_nothing_is_left_behind() {
+fn actors_of_two_hosts_feed_one_learner_over_quic_and_nothing_is_left_behind() {
     let Some(hosts) = two_hosts() else { return };
-    let Listening { run, learner, ticket, _dir, .. } = Listening::start(&hosts, "1", "2", "400");
+    let Listening { run, learner, ticket, _dir, .. } = Listening::start(&hosts, "quic", "1", "2", "400");
+    // A joiner with the wrong password is refused first, and counted.
+    let text = std::fs::read_to_string(&ticket).unwrap();
+    let password = text.lines().find(|line| line.starts_with("password")).unwrap();
+    let forged = _dir.path().join("forged.toml");
+    std::fs::write(&forged, text.replace(password, "password = \"guessed\"")).unwrap();
+    let (status, refused) = hosts
+        .launcher(1, &["join", forged.to_str().unwrap(), "--actors", "1"])
+        .finish(Duration::from_secs(60));
+    assert!(!status.success(), "{refused}");
+    assert!(refused.contains("did not let this host in"), "{refused}");
+
     let joiner = hosts.launcher(1, &["join", &ticket, "--actors", "2"]);
 
     let (status, log) = learner.finish(LIMIT);
@@ -105,6 +118,11 @@ fn actors_of_two_hosts_feed_one_learner_and_nothing_is_left_behind() {
     for (slot, actor) in actors.iter().enumerate() {
         assert!(actor["transitions"].as_u64().unwrap() > 0, "slot {slot} sent nothing: {summary}");
     }
+    assert_eq!(
+        summary["network"]["refused_authentications"],
+        serde_json::json!({"wrong-password": 1}),
+        "{summary}"
+    );
 
     let trace = hosts.trace();
     drop(hosts);
@@ -115,7 +133,7 @@ fn actors_of_two_hosts_feed_one_learner_and_nothing_is_left_behind() {
 fn a_partition_longer_than_the_timeout_makes_the_remote_actor_join_again() {
     let Some(hosts) = two_hosts() else { return };
     // Only remote actors: the run cannot end while they are cut off.
-    let Listening { run, mut learner, ticket, _dir, .. } = Listening::start(&hosts, "0", "1", "300");
+    let Listening { run, mut learner, ticket, _dir, .. } = Listening::start(&hosts, "tcp", "0", "1", "300");
     let mut joiner = hosts.launcher(1, &["join", &ticket, "--actors", "1"]);
     learner.wait_for(LIMIT, taken(0, 0));
 
@@ -137,7 +155,7 @@ fn a_partition_longer_than_the_timeout_makes_the_remote_actor_join_again() {
 #[test]
 fn a_killed_joiner_frees_its_slot_after_the_timeout() {
     let Some(hosts) = two_hosts() else { return };
-    let Listening { run, mut learner, ticket, _dir, .. } = Listening::start(&hosts, "0", "1", "300");
+    let Listening { run, mut learner, ticket, _dir, .. } = Listening::start(&hosts, "tcp", "0", "1", "300");
     let mut first = hosts.launcher(1, &["join", &ticket, "--actors", "1"]);
     learner.wait_for(LIMIT, taken(0, 0));
     first.kill();
@@ -161,9 +179,10 @@ fn a_killed_joiner_frees_its_slot_after_the_timeout() {
 }
 
 #[test]
-fn a_killed_learner_is_resumed_and_its_waiting_joiner_goes_on() {
+fn a_killed_learner_is_resumed_over_quic_and_its_waiting_joiner_goes_on() {
     let Some(hosts) = two_hosts() else { return };
-    let Listening { run, endpoint, mut learner, ticket, _dir } = Listening::start(&hosts, "0", "1", "300");
+    let Listening { run, endpoint, mut learner, ticket, _dir } =
+        Listening::start(&hosts, "quic", "0", "1", "300");
     let run_arg = run.to_str().unwrap();
     let mut joiner = hosts.launcher(1, &["join", &ticket, "--actors", "1"]);
     let learner_pid = learner.started_pid(LIMIT, "learner started");

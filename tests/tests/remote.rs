@@ -10,10 +10,10 @@ use serde_json::Value;
 
 const LIMIT: Duration = Duration::from_secs(240);
 
-/// A loopback endpoint on a port that was free a moment ago.
-fn free_endpoint() -> String {
+/// A loopback endpoint of `protocol` (`tcp` or `quic`) on a port that was free a moment ago.
+fn free_endpoint(protocol: &str) -> String {
     let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    format!("tcp/127.0.0.1:{port}")
+    format!("{protocol}/127.0.0.1:{port}")
 }
 
 /// Waits for the ticket the listening learner writes.
@@ -27,13 +27,19 @@ fn wait_for_ticket(run: &Path) -> std::path::PathBuf {
     ticket
 }
 
-/// Trains with `local` actor processes and `remote` slots that one joiner fills; returns
-/// the run's summary and the joiner's log.
-fn train_with_a_joiner(dir: &Path, local: &str, remote: &str, episodes: &str) -> (Value, String) {
+/// Trains with `local` actor processes and `remote` slots that one joiner fills, over
+/// `protocol`; returns the run's summary and the joiner's log.
+fn train_with_a_joiner(
+    dir: &Path,
+    protocol: &str,
+    local: &str,
+    remote: &str,
+    episodes: &str,
+) -> (Value, String) {
     use std::os::unix::fs::PermissionsExt;
     let run = dir.join("run");
     let run_arg = run.to_str().unwrap();
-    let endpoint = free_endpoint();
+    let endpoint = free_endpoint(protocol);
     let mut args = vec!["--actors", local, "--remote-actors", remote, "--listen", &endpoint, "--seed", "3"];
     args.extend(small_run(run_arg, episodes, ["50", "3"]));
     let learner = Running::start(&args);
@@ -70,7 +76,7 @@ fn assert_every_slot_fed(summary: &Value, slots: usize) {
 #[test]
 fn a_learner_without_local_actors_trains_on_remote_ones() {
     let dir = tempfile::tempdir().unwrap();
-    let (summary, joined) = train_with_a_joiner(dir.path(), "0", "2", "60");
+    let (summary, joined) = train_with_a_joiner(dir.path(), "tcp", "0", "2", "60");
     assert!(joined.contains("joined: slots 0, 1 of 2"), "{joined}");
     assert_every_slot_fed(&summary, 2);
     assert_eq!(summary["episodes"].as_u64(), Some(60));
@@ -81,9 +87,44 @@ fn remote_actors_and_a_local_one_feed_one_learner() {
     let dir = tempfile::tempdir().unwrap();
     // Long enough that the joiner connects (well under a second here) before the local
     // actor alone has finished the run.
-    let (summary, joined) = train_with_a_joiner(dir.path(), "1", "2", "400");
+    let (summary, joined) = train_with_a_joiner(dir.path(), "tcp", "1", "2", "400");
     assert!(joined.contains("joined: slots 1, 2 of 3"), "{joined}");
     assert_every_slot_fed(&summary, 3);
+}
+
+#[test]
+fn remote_actors_train_over_quic() {
+    let dir = tempfile::tempdir().unwrap();
+    let (summary, joined) = train_with_a_joiner(dir.path(), "quic", "0", "1", "30");
+    assert!(joined.contains("joined: slots 0 of 1"), "{joined}");
+    assert_every_slot_fed(&summary, 1);
+    let ticket = std::fs::read_to_string(dir.path().join("run/join.toml")).unwrap();
+    assert!(ticket.contains("BEGIN CERTIFICATE"), "{ticket}");
+}
+
+#[test]
+fn a_quic_joiner_that_trusts_another_authority_is_refused_and_the_run_goes_on() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let run_arg = run.to_str().unwrap();
+    let endpoint = free_endpoint("quic");
+    let mut args = vec!["--actors", "1", "--listen", &endpoint, "--seed", "4"];
+    args.extend(small_run(run_arg, "20", ["10", "3"]));
+    let learner = Running::start(&args);
+    let mut ticket = runtime::Ticket::read(&wait_for_ticket(&run)).unwrap();
+    // The right password, but the certificate of another run's authority: the learner's
+    // certificate is then not one this joiner trusts.
+    ticket.authority = Some(transport::network::Authority::generate().unwrap().certificate_pem().unwrap());
+    let forged = dir.path().join("forged.toml");
+    std::fs::write(&forged, toml::to_string(&ticket).unwrap()).unwrap();
+
+    let joiner = Running::start(&["join", forged.to_str().unwrap(), "--actors", "1"]);
+    let (status, joined) = joiner.finish(Duration::from_secs(60));
+    assert!(!status.success(), "{joined}");
+    assert!(joined.contains("did not let this host in"), "{joined}");
+
+    let (status, log) = learner.finish(LIMIT);
+    assert!(status.success(), "{log}");
 }
 
 #[test]
@@ -91,7 +132,7 @@ fn a_joiner_with_a_wrong_password_is_refused_and_the_run_goes_on() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let run_arg = run.to_str().unwrap();
-    let endpoint = free_endpoint();
+    let endpoint = free_endpoint("tcp");
     let mut args = vec!["--actors", "1", "--listen", &endpoint, "--seed", "4"];
     args.extend(small_run(run_arg, "20", ["10", "3"]));
     let learner = Running::start(&args);
@@ -107,6 +148,14 @@ fn a_joiner_with_a_wrong_password_is_refused_and_the_run_goes_on() {
 
     let (status, log) = learner.finish(LIMIT);
     assert!(status.success(), "{log}");
+    assert!(log.contains("refused a joining host's session (wrong-password)"), "{log}");
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(
+        summary["network"]["refused_authentications"],
+        serde_json::json!({"wrong-password": 1}),
+        "{summary}"
+    );
 }
 
 #[test]
@@ -139,7 +188,7 @@ fn a_missing_or_broken_ticket_is_a_usage_error() {
 fn ctrl_c_stops_every_actor_of_a_joiner() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
-    let endpoint = free_endpoint();
+    let endpoint = free_endpoint("tcp");
     let mut args = vec!["--actors", "0", "--remote-actors", "2", "--listen", &endpoint];
     args.extend(small_run(run.to_str().unwrap(), "1000000", ["50", "0"]));
     let mut learner = Running::start(&args);

@@ -18,10 +18,11 @@ use transport::{Link, Role};
 /// The transport a measurement runs over.
 enum Transport {
     SharedMemory,
-    /// A listening and a connecting session on loopback.
+    /// A listening and a connecting session on loopback, over TCP or QUIC.
     Zenoh {
         learner: Session,
         actors: Session,
+        tls: bool,
     },
 }
 
@@ -29,7 +30,8 @@ impl Transport {
     fn name(&self) -> &'static str {
         match self {
             Transport::SharedMemory => "shared memory",
-            Transport::Zenoh { .. } => "Zenoh, TCP loopback",
+            Transport::Zenoh { tls: false, .. } => "Zenoh, TCP loopback",
+            Transport::Zenoh { tls: true, .. } => "Zenoh, QUIC (TLS 1.3) loopback",
         }
     }
 
@@ -66,14 +68,18 @@ impl Transport {
     }
 }
 
-/// Two sessions on a loopback port, the second connected to the first.
-fn zenoh_pair(users: &std::path::Path) -> Transport {
+/// Two sessions on a loopback port, the second connected to the first; with `tls`, over
+/// QUIC as a run's listener and joiner do on a `quic/` endpoint.
+fn zenoh_pair(users: &std::path::Path, tls: bool) -> Transport {
     let port = std::net::TcpListener::bind("127.0.0.1:0").unwrap().local_addr().unwrap().port();
-    let endpoint = format!("tcp/127.0.0.1:{port}");
+    let endpoint = format!("{}/127.0.0.1:{port}", if tls { "quic" } else { "tcp" });
     let credentials = Credentials { user: "bench".into(), password: "bench".into() };
-    let learner = network::listen(&endpoint, &credentials, users).unwrap();
-    let actors = network::connect(&endpoint, &credentials).unwrap();
-    Transport::Zenoh { learner, actors }
+    let authority = network::Authority::generate().unwrap();
+    let identity = tls.then(|| authority.server_identity("127.0.0.1").unwrap());
+    let trusted = tls.then(|| authority.certificate_pem().unwrap());
+    let learner = network::listen(&endpoint, &credentials, users, identity.as_ref()).unwrap();
+    let actors = network::connect(&endpoint, &credentials, trusted.as_deref()).unwrap();
+    Transport::Zenoh { learner, actors, tls }
 }
 
 const REPEATS: usize = 5;
@@ -191,7 +197,7 @@ fn latency_once(transport: &Transport, run: &RunId, round_trips: usize) -> Vec<f
 fn main() {
     shm::quiet_logs();
     let users = std::env::temp_dir().join(format!("bench-users-{}", std::process::id()));
-    for transport in [Transport::SharedMemory, zenoh_pair(&users)] {
+    for transport in [Transport::SharedMemory, zenoh_pair(&users, false), zenoh_pair(&users, true)] {
         measure(&transport);
     }
     drop(std::fs::remove_file(users));

@@ -41,6 +41,11 @@ use zenoh::pubsub::{Publisher, Subscriber};
 use zenoh::qos::CongestionControl;
 use zenoh::query::Queryable;
 
+mod refusals;
+mod tls;
+pub use refusals::refused_authentications;
+pub use tls::{Authority, ServerIdentity, endpoint_host};
+
 use crate::shm::ShmLink;
 use crate::{Link, Rejected, Role, SendsBytes, TransportError};
 
@@ -113,14 +118,43 @@ fn json_string(text: &str) -> String {
 #[derive(Clone, Copy)]
 enum Side<'a> {
     /// The learner's host: listens, and checks joiners against the dictionary file
-    /// (`user:password` lines).
-    Listener { dictionary: &'a std::path::Path },
-    /// A joining host: connects, retrying until the learner is there.
-    Joiner,
+    /// (`user:password` lines); on a `quic/` endpoint it presents `tls`.
+    Listener { dictionary: &'a std::path::Path, tls: Option<&'a ServerIdentity> },
+    /// A joining host: connects, retrying until the learner is there; on a `quic/`
+    /// endpoint it trusts the run's authority, `authority` (PEM).
+    Joiner { authority: Option<&'a str> },
 }
 
-/// The Zenoh config of one side of a run: explicit endpoints, no scouting, and
-/// user/password authentication.
+/// Whether `endpoint` is encrypted: QUIC, whose handshake is TLS 1.3. (Zenoh's `tls/`
+/// link is not used: in 1.10 its reader and writer share one rustls connection without a
+/// lock, eclipse-zenoh/zenoh#2557, and it crashed a learner here when a peer died;
+/// QUIC's send and receive streams are apart.)
+pub fn is_encrypted(endpoint: &str) -> bool {
+    endpoint.starts_with("quic/")
+}
+
+/// Whether `endpoint` is an encrypted one, which then must have certificates, and
+/// nothing else may.
+fn check_tls(endpoint: &str, has_certificates: bool) -> Result<(), TransportError> {
+    match (is_encrypted(endpoint), has_certificates) {
+        (true, false) => Err(TransportError::Network(format!(
+            "the QUIC endpoint {endpoint:?} needs the run's certificates"
+        ))),
+        (false, true) => Err(TransportError::Network(format!(
+            "certificates were given for {endpoint:?}, which is not a QUIC endpoint"
+        ))),
+        _ => Ok(()),
+    }
+}
+
+fn base64(pem: &str) -> String {
+    use base64::Engine;
+    json_string(&base64::engine::general_purpose::STANDARD.encode(pem))
+}
+
+/// The Zenoh config of one side of a run: explicit endpoints, no scouting, user/password
+/// authentication, and on a `quic/` endpoint the run's certificates (Zenoh's QUIC link
+/// reads its `tls` section), the listener's name checked.
 fn session_config(
     side: Side,
     endpoint: &str,
@@ -134,14 +168,24 @@ fn session_config(
     set("transport/auth/usrpwd/user", json_string(&credentials.user))?;
     set("transport/auth/usrpwd/password", json_string(&credentials.password))?;
     match side {
-        Side::Listener { dictionary } => {
+        Side::Listener { dictionary, tls } => {
+            check_tls(endpoint, tls.is_some())?;
             set("mode", json_string("peer"))?;
             set("listen/endpoints", format!("[{}]", json_string(endpoint)))?;
             set("transport/auth/usrpwd/dictionary_file", json_string(&dictionary.display().to_string()))?;
+            if let Some(identity) = tls {
+                set("transport/link/tls/listen_certificate_base64", base64(&identity.certificate))?;
+                set("transport/link/tls/listen_private_key_base64", base64(&identity.key))?;
+            }
         }
-        Side::Joiner => {
+        Side::Joiner { authority } => {
+            check_tls(endpoint, authority.is_some())?;
             set("mode", json_string("client"))?;
             set("connect/endpoints", format!("[{}]", json_string(endpoint)))?;
+            if let Some(authority) = authority {
+                set("transport/link/tls/root_ca_certificate_base64", base64(authority))?;
+                set("transport/link/tls/verify_name_on_connect", "true".into())?;
+            }
         }
     }
     Ok(config)
@@ -149,26 +193,38 @@ fn session_config(
 
 /// Opens the learner host's session, listening on `endpoint` and accepting `credentials`
 /// only; `dictionary` is the file (`rw-------`, the caller's) it writes them to for Zenoh.
+/// A `quic/` endpoint presents `tls`, which any other must not be given. Joiners refused
+/// at authentication are counted from then on ([`refused_authentications`]).
 ///
 /// # Errors
-/// If the endpoint is malformed or cannot be listened on, or the file cannot be written.
+/// If the endpoint is malformed or cannot be listened on, its certificates are missing or
+/// broken, the file cannot be written, or refusals cannot be counted (the process has
+/// another global `tracing` subscriber).
 pub fn listen(
     endpoint: &str,
     credentials: &Credentials,
     dictionary: &std::path::Path,
+    tls: Option<&ServerIdentity>,
 ) -> Result<Session, TransportError> {
+    let config = session_config(Side::Listener { dictionary, tls }, endpoint, credentials)?;
+    refusals::start_counting().map_err(TransportError::Network)?;
     write_private(dictionary, &format!("{}:{}\n", credentials.user, credentials.password))
         .map_err(|e| TransportError::Network(format!("writing {}: {e}", dictionary.display())))?;
-    let config = session_config(Side::Listener { dictionary }, endpoint, credentials)?;
     zenoh::open(config).wait().map_err(network_error(&format!("listening on {endpoint}")))
 }
 
-/// Opens a joining host's session to the learner's `endpoint`.
+/// Opens a joining host's session to the learner's `endpoint`, trusting the run's TLS
+/// `authority` (its certificate, PEM) on a `quic/` endpoint.
 ///
 /// # Errors
-/// If the endpoint is malformed or the session cannot be opened.
-pub fn connect(endpoint: &str, credentials: &Credentials) -> Result<Session, TransportError> {
-    let config = session_config(Side::Joiner, endpoint, credentials)?;
+/// If the endpoint is malformed, its authority missing or broken, or the session cannot
+/// be opened.
+pub fn connect(
+    endpoint: &str,
+    credentials: &Credentials,
+    authority: Option<&str>,
+) -> Result<Session, TransportError> {
+    let config = session_config(Side::Joiner { authority }, endpoint, credentials)?;
     zenoh::open(config).wait().map_err(network_error(&format!("connecting to {endpoint}")))
 }
 
@@ -716,10 +772,10 @@ mod tests {
         let endpoint = free_endpoint();
         let (network_run, local_run) = (unique_run("busy-net"), unique_run("busy-shm"));
         {
-            let session = listen(&endpoint, &credentials("pw"), &dir.path().join("users")).unwrap();
+            let session = listen(&endpoint, &credentials("pw"), &dir.path().join("users"), None).unwrap();
             let mut learner = ShmLink::join(&local_run, Role::Learner, 0).unwrap();
             let gateway = Gateway::start(&session, &network_run, &local_run, 0, 0..1, String::new()).unwrap();
-            let joiner = connect(&endpoint, &credentials("pw")).unwrap();
+            let joiner = connect(&endpoint, &credentials("pw"), None).unwrap();
             let request = JoinRequest { host: "other".into(), actors: 1 };
             request_slots(&joiner, &network_run, &request).unwrap();
             let mut actor = ZenohLink::actor(&joiner, &network_run, 0).unwrap();
@@ -760,11 +816,43 @@ mod tests {
     fn a_joiner_with_the_wrong_password_is_refused() {
         let dir = tempfile::tempdir().unwrap();
         let endpoint = free_endpoint();
-        let _learner = listen(&endpoint, &credentials("right"), &dir.path().join("users")).unwrap();
+        let _learner = listen(&endpoint, &credentials("right"), &dir.path().join("users"), None).unwrap();
         let users = std::fs::read_to_string(dir.path().join("users")).unwrap();
         assert_eq!(users, "actors:right\n");
-        assert!(connect(&endpoint, &credentials("wrong")).is_err());
-        assert!(connect(&endpoint, &credentials("right")).is_ok());
+        let before = refused_authentications().get("wrong-password").copied().unwrap_or(0);
+        assert!(connect(&endpoint, &credentials("wrong"), None).is_err());
+        assert!(connect(&endpoint, &credentials("right"), None).is_ok());
+        // Other tests of this process may be refused meanwhile: at least this one counts.
+        assert!(refused_authentications().get("wrong-password").copied().unwrap_or(0) > before);
+    }
+
+    #[test]
+    fn a_quic_joiner_trusts_only_its_run_and_the_name_it_connects_to() {
+        let dir = tempfile::tempdir().unwrap();
+        let endpoint = free_endpoint().replace("tcp/", "quic/");
+        let authority = Authority::generate().unwrap();
+        let identity = authority.server_identity("127.0.0.1").unwrap();
+        let users = dir.path().join("users");
+        let _learner = listen(&endpoint, &credentials("pw"), &users, Some(&identity)).unwrap();
+        let trusted = authority.certificate_pem().unwrap();
+        assert!(connect(&endpoint, &credentials("pw"), Some(&trusted)).is_ok());
+        assert!(connect(&endpoint, &credentials("wrong"), Some(&trusted)).is_err());
+        let other_run = Authority::generate().unwrap().certificate_pem().unwrap();
+        assert!(connect(&endpoint, &credentials("pw"), Some(&other_run)).is_err());
+
+        // A certificate of the run for another name is refused too.
+        let misnamed = free_endpoint().replace("tcp/", "quic/");
+        let elsewhere = authority.server_identity("10.9.8.7").unwrap();
+        let _other =
+            listen(&misnamed, &credentials("pw"), &dir.path().join("users-2"), Some(&elsewhere)).unwrap();
+        assert!(connect(&misnamed, &credentials("pw"), Some(&trusted)).is_err());
+
+        for (endpoint, certificates) in [(endpoint.as_str(), false), ("tcp/127.0.0.1:1", true)] {
+            let error = connect(endpoint, &credentials("pw"), certificates.then_some(trusted.as_str()))
+                .unwrap_err()
+                .to_string();
+            assert!(error.contains("certificates"), "{error}");
+        }
     }
 
     #[test]
@@ -773,12 +861,12 @@ mod tests {
         let endpoint = free_endpoint();
         let (network_run, local_run) = (unique_run("net"), unique_run("shm"));
         {
-            let session = listen(&endpoint, &credentials("pw"), &dir.path().join("users")).unwrap();
+            let session = listen(&endpoint, &credentials("pw"), &dir.path().join("users"), None).unwrap();
             let mut learner = ShmLink::join(&local_run, Role::Learner, 1).unwrap();
             let gateway =
                 Gateway::start(&session, &network_run, &local_run, 1, 1..3, "seed = 4".into()).unwrap();
 
-            let joiner = connect(&endpoint, &credentials("pw")).unwrap();
+            let joiner = connect(&endpoint, &credentials("pw"), None).unwrap();
             let request = JoinRequest { host: "other".into(), actors: 1 };
             let (grants, config) = request_slots(&joiner, &network_run, &request).unwrap();
             assert_eq!(
