@@ -46,6 +46,9 @@ pub enum Command {
     /// Join a listening learner's run from another host with actors only, by the ticket
     /// (`join.toml`) its run directory holds; they run until the run ends.
     Join(JoinArgs),
+    /// Relay a listening learner's run to joining hosts: a Zenoh router near them that
+    /// the learner's weights reach once, and a ticket for them to join through it.
+    Relay(RelayArgs),
     /// The learner process of a distributed run (started by the launcher).
     #[command(hide = true)]
     LearnerProcess(LearnerProcessArgs),
@@ -106,6 +109,23 @@ pub struct JoinArgs {
     pub envs_per_actor: Option<usize>,
 }
 
+/// `launcher relay`'s arguments.
+#[derive(Debug, Args)]
+pub struct RelayArgs {
+    /// The learner's ticket: its `RUN_DIR/join.toml`, copied to this host.
+    pub ticket: PathBuf,
+    /// Where joiners connect to the relay: tcp/ADDRESS:PORT, or quic/ADDRESS:PORT to
+    /// encrypt under a certificate authority the relay makes for this launch.
+    #[arg(long, value_name = "ENDPOINT")]
+    pub listen: String,
+    /// Let --listen take an address other hosts can reach (not loopback only).
+    #[arg(long)]
+    pub listen_beyond_loopback: bool,
+    /// Where to write the relay's ticket (rw-------), which joiners use as the learner's.
+    #[arg(long, value_name = "FILE")]
+    pub ticket_out: PathBuf,
+}
+
 /// An actor process's orders.
 #[derive(Debug, Args)]
 pub struct ActorProcessArgs {
@@ -132,6 +152,7 @@ impl Command {
             Self::Bench(_) => "bench",
             Self::Export(_) => "export",
             Self::Join(_) => "join",
+            Self::Relay(_) => "relay",
             Self::LearnerProcess(_) => "learner-process",
             Self::ActorProcess(_) => "actor-process",
         }

@@ -1,11 +1,12 @@
-//! `launcher join TICKET --actors N`: actors for a learner on another host.
+//! `launcher join TICKET --actors N`: actors for a learner on another host; `launcher
+//! relay TICKET --listen ENDPOINT --ticket-out FILE`: a relay for such joiners.
 
 use protocol::LearnerStatus;
 use runtime::{JoinOrders, Observer};
 
-use crate::cli::JoinArgs;
+use crate::cli::{JoinArgs, RelayArgs};
 
-/// Prints the joiner's lines on stderr; the learner's host shows the progress.
+/// Prints the joiner's or relay's lines on stderr; the learner's host shows the progress.
 struct Lines;
 
 impl Observer for Lines {
@@ -29,4 +30,18 @@ pub fn run(args: &JoinArgs) -> anyhow::Result<()> {
         eprintln!("actor of slot {} (incarnation {}): {}", end.slot.slot, end.slot.incarnation, end.reason);
     }
     Ok(())
+}
+
+/// Relays the run until it ends.
+///
+/// # Errors
+/// A bad endpoint or ticket, or a relay the learner does not let in.
+pub fn relay(args: &RelayArgs) -> anyhow::Result<()> {
+    let orders = runtime::RelayOrders {
+        ticket: args.ticket.clone(),
+        listen: args.listen.clone(),
+        beyond_loopback: args.listen_beyond_loopback,
+        ticket_out: args.ticket_out.clone(),
+    };
+    runtime::relay(&orders, &mut Lines)
 }

@@ -46,6 +46,7 @@ fn main() -> ExitCode {
         Some(Command::Bench(args)) => lab::bench::run(&args.lab()),
         Some(Command::Export(args)) => export::run(&args).map(print_path),
         Some(Command::Join(args)) => join::run(&args),
+        Some(Command::Relay(args)) => join::relay(&args),
         Some(Command::LearnerProcess(args)) => {
             runtime::learner_process(&args.process.orders(), args.resume, args.listen.as_deref())
         }

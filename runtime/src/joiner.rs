@@ -55,7 +55,7 @@ fn listens(socket: std::net::SocketAddr, udp: bool) -> bool {
 ///
 /// # Errors
 /// If the endpoint's address cannot be read or resolved.
-fn wait_for_listener(endpoint: &str, note: &mut dyn FnMut(&str)) -> anyhow::Result<bool> {
+pub(crate) fn wait_for_listener(endpoint: &str, note: &mut dyn FnMut(&str)) -> anyhow::Result<bool> {
     use std::net::ToSocketAddrs;
     let address = endpoint.split_once('/').map_or(endpoint, |(_, address)| address);
     let resolve = || {

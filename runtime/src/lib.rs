@@ -24,6 +24,7 @@ mod joiner;
 mod learner_loop;
 mod observer;
 mod processes;
+mod relay;
 mod remote;
 mod run_dir;
 pub mod signals;
@@ -37,6 +38,7 @@ pub use observer::Observer;
 pub use processes::{
     ACTOR_PROCESS, HEARTBEAT_TIMEOUT, LEARNER_PROCESS, ProcessArgs, actor_process, learner_process,
 };
+pub use relay::{RelayOrders, relay};
 pub use remote::{TICKET, Ticket, check_endpoint, check_listening, host_name};
 pub use run_dir::{RunDir, default_run_dir, load_model, load_snapshot, private_file};
 pub use single_process::train;

@@ -103,6 +103,45 @@ fn remote_actors_train_over_quic() {
 }
 
 #[test]
+fn joiners_reach_the_learner_through_a_relay() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let endpoint = free_endpoint("tcp");
+    let mut args = vec!["--actors", "0", "--remote-actors", "2", "--listen", &endpoint, "--seed", "5"];
+    args.extend(small_run(run.to_str().unwrap(), "60", ["50", "3"]));
+    let learner = Running::start(&args);
+    let ticket = wait_for_ticket(&run);
+    // The relay encrypts its side although the learner's is plain TCP.
+    let relay_endpoint = free_endpoint("quic");
+    let relay_ticket = dir.path().join("relay.toml");
+    let relay = Running::start(&[
+        "relay",
+        ticket.to_str().unwrap(),
+        "--listen",
+        &relay_endpoint,
+        "--ticket-out",
+        relay_ticket.to_str().unwrap(),
+    ]);
+    let deadline = Instant::now() + Duration::from_secs(60);
+    while !relay_ticket.exists() {
+        assert!(Instant::now() < deadline, "the relay wrote no ticket");
+        std::thread::sleep(Duration::from_millis(20));
+    }
+    let joiner = Running::start(&["join", relay_ticket.to_str().unwrap(), "--actors", "2"]);
+
+    let (status, log) = learner.finish(LIMIT);
+    assert!(status.success(), "{log}");
+    let (status, joined) = joiner.finish(Duration::from_secs(30));
+    assert!(status.success(), "{joined}");
+    assert!(joined.contains(&format!("on {relay_endpoint}")), "{joined}");
+    let (status, relayed) = relay.finish(Duration::from_secs(30));
+    assert!(status.success(), "{relayed}");
+    assert!(relayed.contains("the run finished"), "{relayed}");
+    let summary = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    assert_every_slot_fed(&summary, 2);
+}
+
+#[test]
 fn a_quic_joiner_that_trusts_another_authority_is_refused_and_the_run_goes_on() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
@@ -181,6 +220,25 @@ fn a_missing_or_broken_ticket_is_a_usage_error() {
             Running::start(&["join", ticket.to_str().unwrap()]).finish(Duration::from_secs(30));
         assert_eq!(status.code(), Some(2), "{log}");
         assert!(log.contains(says), "{log}");
+    }
+}
+
+#[test]
+fn a_relay_with_a_bad_endpoint_or_ticket_is_a_usage_error() {
+    let dir = tempfile::tempdir().unwrap();
+    let missing = dir.path().join("nothing.toml");
+    let out = dir.path().join("relay.toml");
+    for (listen, says) in [
+        ("tcp/127.0.0.1:7447", "cannot read the ticket"),
+        ("tls/127.0.0.1:7447", "quic/ is encrypted"),
+        ("tcp/10.1.2.3:7447", "--listen-beyond-loopback"),
+    ] {
+        let args =
+            ["relay", missing.to_str().unwrap(), "--listen", listen, "--ticket-out", out.to_str().unwrap()];
+        let (status, log) = Running::start(&args).finish(Duration::from_secs(30));
+        assert_eq!(status.code(), Some(2), "{log}");
+        assert!(log.contains(says), "{listen}: {log}");
+        assert!(!out.exists());
     }
 }
 

@@ -123,6 +123,15 @@ enum Side<'a> {
     /// A joining host: connects, retrying until the learner is there; on a `quic/`
     /// endpoint it trusts the run's authority, `authority` (PEM).
     Joiner { authority: Option<&'a str> },
+    /// A relay between joiners and the learner: a Zenoh router that connects to the
+    /// learner at `upstream` as a joiner does and listens for joiners as the learner
+    /// does.
+    Relay {
+        upstream: &'a str,
+        authority: Option<&'a str>,
+        dictionary: &'a std::path::Path,
+        tls: Option<&'a ServerIdentity>,
+    },
 }
 
 /// Whether `endpoint` is encrypted: QUIC, whose handshake is TLS 1.3. (Zenoh's `tls/`
@@ -167,25 +176,37 @@ fn session_config(
     set("scouting/gossip/enabled", "false".into())?;
     set("transport/auth/usrpwd/user", json_string(&credentials.user))?;
     set("transport/auth/usrpwd/password", json_string(&credentials.password))?;
-    match side {
+    let (listen, connect) = match side {
         Side::Listener { dictionary, tls } => {
-            check_tls(endpoint, tls.is_some())?;
             set("mode", json_string("peer"))?;
-            set("listen/endpoints", format!("[{}]", json_string(endpoint)))?;
-            set("transport/auth/usrpwd/dictionary_file", json_string(&dictionary.display().to_string()))?;
-            if let Some(identity) = tls {
-                set("transport/link/tls/listen_certificate_base64", base64(&identity.certificate))?;
-                set("transport/link/tls/listen_private_key_base64", base64(&identity.key))?;
-            }
+            (Some((endpoint, dictionary, tls)), None)
         }
         Side::Joiner { authority } => {
-            check_tls(endpoint, authority.is_some())?;
             set("mode", json_string("client"))?;
-            set("connect/endpoints", format!("[{}]", json_string(endpoint)))?;
-            if let Some(authority) = authority {
-                set("transport/link/tls/root_ca_certificate_base64", base64(authority))?;
-                set("transport/link/tls/verify_name_on_connect", "true".into())?;
-            }
+            (None, Some((endpoint, authority)))
+        }
+        Side::Relay { upstream, authority, dictionary, tls } => {
+            // A router forwards what its clients publish and query to the peers it is
+            // connected to, and back.
+            set("mode", json_string("router"))?;
+            (Some((endpoint, dictionary, tls)), Some((upstream, authority)))
+        }
+    };
+    if let Some((endpoint, dictionary, tls)) = listen {
+        check_tls(endpoint, tls.is_some())?;
+        set("listen/endpoints", format!("[{}]", json_string(endpoint)))?;
+        set("transport/auth/usrpwd/dictionary_file", json_string(&dictionary.display().to_string()))?;
+        if let Some(identity) = tls {
+            set("transport/link/tls/listen_certificate_base64", base64(&identity.certificate))?;
+            set("transport/link/tls/listen_private_key_base64", base64(&identity.key))?;
+        }
+    }
+    if let Some((endpoint, authority)) = connect {
+        check_tls(endpoint, authority.is_some())?;
+        set("connect/endpoints", format!("[{}]", json_string(endpoint)))?;
+        if let Some(authority) = authority {
+            set("transport/link/tls/root_ca_certificate_base64", base64(authority))?;
+            set("transport/link/tls/verify_name_on_connect", "true".into())?;
         }
     }
     Ok(config)
@@ -206,11 +227,24 @@ pub fn listen(
     dictionary: &std::path::Path,
     tls: Option<&ServerIdentity>,
 ) -> Result<Session, TransportError> {
-    let config = session_config(Side::Listener { dictionary, tls }, endpoint, credentials)?;
+    let side = Side::Listener { dictionary, tls };
+    open_listening(side, endpoint, credentials, dictionary, &format!("listening on {endpoint}"))
+}
+
+/// Opens a session that listens on `endpoint` (as `side` says) for `credentials`, written
+/// to `dictionary`, counting the sessions it refuses.
+fn open_listening(
+    side: Side,
+    endpoint: &str,
+    credentials: &Credentials,
+    dictionary: &std::path::Path,
+    what: &str,
+) -> Result<Session, TransportError> {
+    let config = session_config(side, endpoint, credentials)?;
     refusals::start_counting().map_err(TransportError::Network)?;
     write_private(dictionary, &format!("{}:{}\n", credentials.user, credentials.password))
         .map_err(|e| TransportError::Network(format!("writing {}: {e}", dictionary.display())))?;
-    zenoh::open(config).wait().map_err(network_error(&format!("listening on {endpoint}")))
+    zenoh::open(config).wait().map_err(network_error(what))
 }
 
 /// Opens a joining host's session to the learner's `endpoint`, trusting the run's TLS
@@ -226,6 +260,27 @@ pub fn connect(
 ) -> Result<Session, TransportError> {
     let config = session_config(Side::Joiner { authority }, endpoint, credentials)?;
     zenoh::open(config).wait().map_err(network_error(&format!("connecting to {endpoint}")))
+}
+
+/// Opens a relay's session: a Zenoh router connected to the learner at `upstream`
+/// (trusting `authority` on a `quic/` endpoint) and listening on `endpoint` for joiners
+/// (presenting `tls` on a `quic/` one), accepting `credentials` only, as the learner
+/// does; `dictionary` is the file it writes them to. Joiners connect to it as to the
+/// learner: each weight snapshot then crosses the learner's link once per relay, not once
+/// per joining host.
+///
+/// # Errors
+/// As [`listen`] and [`connect`] fail.
+pub fn relay(
+    upstream: &str,
+    authority: Option<&str>,
+    endpoint: &str,
+    credentials: &Credentials,
+    dictionary: &std::path::Path,
+    tls: Option<&ServerIdentity>,
+) -> Result<Session, TransportError> {
+    let side = Side::Relay { upstream, authority, dictionary, tls };
+    open_listening(side, endpoint, credentials, dictionary, &format!("relaying {upstream} on {endpoint}"))
 }
 
 /// Writes `text` to a new file only its user may read (`rw-------`).
@@ -321,6 +376,15 @@ impl ZenohLink {
     pub fn actor(session: &Session, run: &RunId, slot: u32) -> Result<Self, TransportError> {
         let role = Role::Actor(slot);
         Self::declare(session, run, role, role.sends(), role.hears())
+    }
+
+    /// A link of `run` over `session` that only hears the learner's status: what a relay
+    /// watches to know when the run is over.
+    ///
+    /// # Errors
+    /// If Zenoh refuses the subscriber.
+    pub fn watcher(session: &Session, run: &RunId) -> Result<Self, TransportError> {
+        Self::declare(session, run, Role::Supervisor, &[], Role::Supervisor.hears())
     }
 
     /// The learner host's side of `run` over `session`: it sends what the gateway hears on
@@ -573,7 +637,7 @@ impl Gateway {
                 .spawn(move || {
                     // iceoryx2's ports stay in the thread that made them.
                     let shared = ShmLink::join(&local_run, Role::Gateway, local_actors)?;
-                    relay(shared, network, &slots, &report, &stop)
+                    bridge(shared, network, &slots, &report, &stop)
                 })
                 .map_err(|e| TransportError::Network(format!("starting the gateway thread: {e}")))?
         };
@@ -636,7 +700,7 @@ impl Drop for Gateway {
 
 /// The gateway's loop: checked messages of remote actors to shared memory, weights,
 /// status and control from shared memory to the network, until `stop`.
-fn relay(
+fn bridge(
     mut shared: ShmLink,
     mut network: ZenohLink,
     slots: &Mutex<Slots>,
