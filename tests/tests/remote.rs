@@ -141,19 +141,19 @@ fn joiners_reach_the_learner_through_a_relay() {
     assert_every_slot_fed(&summary, 2);
 }
 
-#[test]
-fn a_quic_joiner_that_trusts_another_authority_is_refused_and_the_run_goes_on() {
+/// A learner listening over `protocol` with one local actor, and a joiner with its
+/// ticket as `forge` changes it, which must be refused while the run goes on; returns the
+/// learner's log and summary.
+fn refused_joiner(protocol: &str, forge: impl FnOnce(&mut runtime::Ticket)) -> (String, Value) {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let run_arg = run.to_str().unwrap();
-    let endpoint = free_endpoint("quic");
+    let endpoint = free_endpoint(protocol);
     let mut args = vec!["--actors", "1", "--listen", &endpoint, "--seed", "4"];
     args.extend(small_run(run_arg, "20", ["10", "3"]));
     let learner = Running::start(&args);
     let mut ticket = runtime::Ticket::read(&wait_for_ticket(&run)).unwrap();
-    // The right password, but the certificate of another run's authority: the learner's
-    // certificate is then not one this joiner trusts.
-    ticket.authority = Some(transport::network::Authority::generate().unwrap().certificate_pem().unwrap());
+    forge(&mut ticket);
     let forged = dir.path().join("forged.toml");
     std::fs::write(&forged, toml::to_string(&ticket).unwrap()).unwrap();
 
@@ -164,32 +164,24 @@ fn a_quic_joiner_that_trusts_another_authority_is_refused_and_the_run_goes_on() 
 
     let (status, log) = learner.finish(LIMIT);
     assert!(status.success(), "{log}");
+    let summary = serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    (log, summary)
+}
+
+#[test]
+fn a_quic_joiner_that_trusts_another_authority_is_refused_and_the_run_goes_on() {
+    // The right password, but the certificate of another run's authority: the learner's
+    // certificate is then not one this joiner trusts.
+    refused_joiner("quic", |ticket| {
+        ticket.authority =
+            Some(transport::network::Authority::generate().unwrap().certificate_pem().unwrap());
+    });
 }
 
 #[test]
 fn a_joiner_with_a_wrong_password_is_refused_and_the_run_goes_on() {
-    let dir = tempfile::tempdir().unwrap();
-    let run = dir.path().join("run");
-    let run_arg = run.to_str().unwrap();
-    let endpoint = free_endpoint("tcp");
-    let mut args = vec!["--actors", "1", "--listen", &endpoint, "--seed", "4"];
-    args.extend(small_run(run_arg, "20", ["10", "3"]));
-    let learner = Running::start(&args);
-    let ticket = std::fs::read_to_string(wait_for_ticket(&run)).unwrap();
-    let forged = dir.path().join("forged.toml");
-    let password = ticket.lines().find(|l| l.starts_with("password")).unwrap();
-    std::fs::write(&forged, ticket.replace(password, "password = \"guessed\"")).unwrap();
-
-    let joiner = Running::start(&["join", forged.to_str().unwrap(), "--actors", "1"]);
-    let (status, joined) = joiner.finish(Duration::from_secs(60));
-    assert!(!status.success(), "{joined}");
-    assert!(joined.contains("did not let this host in"), "{joined}");
-
-    let (status, log) = learner.finish(LIMIT);
-    assert!(status.success(), "{log}");
+    let (log, summary) = refused_joiner("tcp", |ticket| ticket.password = "guessed".into());
     assert!(log.contains("refused a joining host's session (wrong-password)"), "{log}");
-    let summary: Value =
-        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
     assert_eq!(
         summary["network"]["refused_authentications"],
         serde_json::json!({"wrong-password": 1}),
