@@ -74,7 +74,7 @@ pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
                 ))
                 .into());
             }
-            let spec = env_spec(id, &args.scenario)?;
+            let spec = config.env_spec_on(id, &args.scenario)?;
             let layout = config.network_layout(&spec);
             let q = runtime::load_model(&dir.join(args.which.unwrap_or(Which::Final).file()), &layout)
                 .map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;

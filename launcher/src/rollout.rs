@@ -44,7 +44,22 @@ pub fn run(args: &RolloutArgs) -> anyhow::Result<()> {
 /// # Errors
 /// Usage errors before the first line; write errors.
 pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
-    let spec = env_spec(args.env.env, &args.env.scenario)?;
+    let model = match &args.model {
+        Some(dir) => Some((
+            dir,
+            RunDir::open(dir)
+                .config()
+                .map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?,
+        )),
+        None => None,
+    };
+    // A model plays under the rules it was trained with.
+    let spec = match &model {
+        Some((_, config)) if config.env.family() == args.env.env.family() => {
+            config.env_spec_on(args.env.env, &args.env.scenario)?
+        }
+        _ => env_spec(args.env.env, &args.env.scenario)?,
+    };
     let mut env = spec.build(args.seed);
     match (&mut env, args.start) {
         (AnyEnv::MountainCar(car), Some((position, velocity))) => car
@@ -59,10 +74,7 @@ pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         }
         (_, None) => {}
     }
-    if let Some(dir) = &args.model {
-        let config = RunDir::open(dir)
-            .config()
-            .map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;
+    if let Some((dir, config)) = model {
         if config.env.family() != spec.id.family() {
             return Err(UsageError(format!(
                 "--model {} was trained on {}, not a {} env",

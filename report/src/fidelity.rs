@@ -1,6 +1,9 @@
 //! The fidelity table: every published number of [`dissertation`] beside ours, read
 //! from the experiments' CSV files, with a verdict: reproduced (within our spread across
-//! seeds or the reading's margin), better or worse (docs/choices.md, Fidelity).
+//! seeds or the reading's margin), better or worse (docs/choices.md, Fidelity). Under
+//! SPEC's reading, and under each other reading of the open points whose experiments
+//! the report holds ([`READINGS_OF_OPEN_POINTS`]: the same experiments under a suffixed
+//! name, e.g. `final-tempreg-raw`).
 
 use std::fmt::Write as _;
 
@@ -55,11 +58,27 @@ pub fn verdict(reading: &Reading, ours: &Ours) -> Verdict {
     }
 }
 
-/// Ours for `reading`, from the experiment it names (or that experiment's `--quick`
-/// twin) among `experiments`; `None` where they do not have it.
-pub fn ours(experiments: &[Experiment], reading: &Reading) -> Option<Ours> {
-    let quick = format!("{}-quick", reading.experiment);
-    let experiment = experiments.iter().find(|e| e.name == reading.experiment || e.name == quick)?;
+/// A reading of the dissertation's open points other than SPEC's whose experiments a
+/// report may hold: they are named as SPEC's with `suffix` (docs/results' `final-*-raw`).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct OpenPointReading {
+    /// What the experiments' names end with.
+    pub suffix: &'static str,
+    /// What the reading is, for the report.
+    pub name: &'static str,
+}
+
+/// The other readings the fidelity section counts when their experiments are there.
+pub const READINGS_OF_OPEN_POINTS: &[OpenPointReading] =
+    &[OpenPointReading { suffix: "-raw", name: "raw observations (`observation_scaling = \"none\"`)" }];
+
+/// Ours for `reading`, from the experiment it names with `suffix` ("" for SPEC's
+/// reading; or that experiment's `--quick` twin) among `experiments`; `None` where they
+/// do not have it.
+pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str) -> Option<Ours> {
+    let name = format!("{}{suffix}", reading.experiment);
+    let quick = format!("{name}-quick");
+    let experiment = experiments.iter().find(|e| e.name == name || e.name == quick)?;
     let configuration = experiment.configurations.iter().find(|c| c.label == reading.label)?;
     let number = |row: &Row, key: &str| row.get(key).and_then(|v| v.parse::<f64>().ok());
     let metric = reading.metric;
@@ -115,40 +134,34 @@ pub fn readings() -> impl Iterator<Item = &'static Reading> {
     dissertation::READINGS.iter().chain(dissertation::FIGURE_READINGS.iter())
 }
 
-/// The fidelity section of a report of `experiments`: its count line, then a row per
-/// reading they measure; `None` if they measure none.
-pub fn section(experiments: &[Experiment]) -> Option<String> {
-    let measured: Vec<(&Reading, Ours, Verdict)> = readings()
+/// The readings `experiments` measure under the open points' reading of `suffix`, each
+/// with ours and the verdict.
+fn measured(experiments: &[Experiment], suffix: &str) -> Vec<(&'static Reading, Ours, Verdict)> {
+    readings()
         .filter_map(|r| {
-            let ours = ours(experiments, r)?;
+            let ours = ours(experiments, r, suffix)?;
             let verdict = verdict(r, &ours);
             Some((r, ours, verdict))
         })
-        .collect();
-    if measured.is_empty() {
-        return None;
-    }
+        .collect()
+}
+
+/// `Fidelity…: R reproduced, B better, W worse of T published rows`.
+fn count_line(label: &str, measured: &[(&Reading, Ours, Verdict)]) -> String {
     let count = |v: Verdict| measured.iter().filter(|(_, _, verdict)| *verdict == v).count();
-    let mut md = String::from("## Fidelity\n\n");
-    let _ = writeln!(
-        md,
-        "Fidelity: {} reproduced, {} better, {} worse of {} published rows",
+    format!(
+        "{label}: {} reproduced, {} better, {} worse of {} published rows",
         count(Verdict::Reproduced),
         count(Verdict::Better),
         count(Verdict::Worse),
         measured.len()
-    );
-    let unmeasured = readings().count() - measured.len();
-    let _ = writeln!(
-        md,
-        "\n(Of the dissertation's {} numbers, {unmeasured} are not measured by the experiments of this \
-         report. \"Worse\" counts the component use that differs; a row is reproduced within the larger \
-         of our spread and its margin: the printed number's rounding, the dissertation's ±2% on its \
-         temperature shares, or 10 for a figure read in words.)\n",
-        readings().count()
-    );
+    )
+}
+
+/// The table of `measured`, its config column naming the experiments with `suffix`.
+fn table(md: &mut String, measured: &[(&Reading, Ours, Verdict)], suffix: &str) {
     md.push_str("| published | where | config | at | dissertation | ours | of | verdict |\n|---|---|---|---|---|---|---|---|\n");
-    for (reading, ours, verdict) in &measured {
+    for (reading, ours, verdict) in measured {
         let share = !matches!(reading.metric, "mean_reward" | "energy_per_step");
         let shown = |value: f64, spread: Option<f64>| match reading.metric {
             "energy_per_step" => energy(Some(value), spread),
@@ -162,7 +175,7 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
         };
         let _ = writeln!(
             md,
-            "| {} {} | {} | {}/{} | {at} | {} | {} | {} | {} |",
+            "| {} {} | {} | {}{suffix}/{} | {at} | {} | {} | {} | {} |",
             reading.env,
             reading.metric,
             reading.source,
@@ -175,6 +188,56 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
         );
     }
     md.push('\n');
+}
+
+/// The fidelity section of a report of `experiments`: its count line and a row per
+/// reading they measure under SPEC's reading, then the same for each other reading of
+/// the open points they hold, with the rows both measure compared; `None` if they
+/// measure none.
+pub fn section(experiments: &[Experiment]) -> Option<String> {
+    let spec = measured(experiments, "");
+    let others: Vec<_> = READINGS_OF_OPEN_POINTS
+        .iter()
+        .map(|other| (other, measured(experiments, other.suffix)))
+        .filter(|(_, measured)| !measured.is_empty())
+        .collect();
+    if spec.is_empty() && others.is_empty() {
+        return None;
+    }
+    let mut md = String::from("## Fidelity\n\n");
+    let _ = writeln!(md, "{}", count_line("Fidelity", &spec));
+    let unmeasured = readings().count() - spec.len();
+    let _ = writeln!(
+        md,
+        "\n(Of the dissertation's {} numbers, {unmeasured} are not measured by the experiments of this \
+         report. \"Worse\" counts the component use that differs; a row is reproduced within the larger \
+         of our spread and its margin: the printed number's rounding, the dissertation's ±2% on its \
+         temperature shares, or 10 for a figure read in words.)\n",
+        readings().count()
+    );
+    table(&mut md, &spec, "");
+    for (other, measured) in others {
+        let _ = writeln!(md, "### With {}\n", other.name);
+        let _ = writeln!(md, "{}\n", count_line(&format!("Fidelity with {}", other.name), &measured));
+        let good = |v: &Verdict| *v != Verdict::Worse;
+        let both: Vec<(bool, bool)> = measured
+            .iter()
+            .filter_map(|(reading, _, verdict)| {
+                let (_, _, under_spec) = spec.iter().find(|(r, _, _)| std::ptr::eq(*r, *reading))?;
+                Some((good(under_spec), good(verdict)))
+            })
+            .collect();
+        let _ = writeln!(
+            md,
+            "Of the {} rows measured under both readings, SPEC's reproduces or betters {}, this one {}; \
+             the experiments are those above, named with `{}`.\n",
+            both.len(),
+            both.iter().filter(|(spec, _)| *spec).count(),
+            both.iter().filter(|(_, other)| *other).count(),
+            other.suffix
+        );
+        table(&mut md, &measured, other.suffix);
+    }
     Some(md)
 }
 
@@ -262,7 +325,11 @@ mod tests {
             ])],
             first_goals: Vec::new(),
         };
-        let md = section(&[mountaincar]).unwrap();
+        // The same experiment under raw observations, its steep score now near the paper's.
+        let mut raw = mountaincar.clone();
+        raw.name = "final-mountaincar-raw".into();
+        raw.seed_tests[0].insert("mean_reward_mean".into(), "-141".into());
+        let md = section(&[mountaincar, raw]).unwrap();
         // mcv1 standard (score, success) from the representative's test; mcv1 steep (score,
         // success) from every seed's; mcv2's curve at 50 and 100 and its peak.
         assert!(md.contains("Fidelity: 2 reproduced, 1 better, 3 worse of 6 published rows"), "{md}");
@@ -275,6 +342,15 @@ mod tests {
             "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 100 | -190.0 | -140.0 ± 9.0 | 5 seeds | better |",
         ] {
             assert!(md.contains(line), "{line}\nnot in\n{md}");
+        }
+        let (spec, raw) = md.split_once("### With raw observations").unwrap();
+        assert!(!spec.contains("final-mountaincar-raw/"), "{spec}");
+        for line in [
+            "Fidelity with raw observations (`observation_scaling = \"none\"`): 3 reproduced, 1 better, 2 worse of 6 published rows",
+            "Of the 6 rows measured under both readings, SPEC's reproduces or betters 3, this one 4;",
+            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar-raw/mcv1 | test, steep | -139.0 | -141.0 ± 4.0 | 5 seeds | reproduced |",
+        ] {
+            assert!(raw.contains(line), "{line}\nnot in\n{raw}");
         }
         assert!(section(&[]).is_none());
     }

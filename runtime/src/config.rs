@@ -313,6 +313,20 @@ impl TrainConfig {
         }
     }
 
+    /// The env `id` on `scenario` as this run reads the open rules: the run's reading on
+    /// its own env, SPEC's on another of its family (the run chose no rule of that env),
+    /// so that a model is tested under the rules it was trained with.
+    ///
+    /// # Errors
+    /// If `scenario` is not one of `id`'s.
+    pub fn env_spec_on(&self, id: EnvId, scenario: &str) -> Result<EnvSpec, UsageError> {
+        let spec = EnvSpec::new(id, scenario).map_err(|e| UsageError(e.to_string()))?;
+        if id != self.env {
+            return Ok(spec);
+        }
+        spec.with_reading(self.reading()).map_err(|e| UsageError(e.to_string()))
+    }
+
     /// The linear ε schedule of the config's `eps_*` keys.
     pub fn epsilon_schedule(&self) -> LinearSchedule {
         LinearSchedule { start: self.eps_start, end: self.eps_min, steps: self.eps_decay_steps }
@@ -640,6 +654,18 @@ pub(crate) mod tests {
         let file = write("env = \"tempreg-v4.0\"\nbonus_step = \"shows-1\"\n");
         let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
         assert!(err.contains("bonus_step") && err.contains("tempreg-v4.1"), "{err}");
+
+        // A model is tested under its run's reading on its own env, SPEC's on another.
+        let shows_1 = TrainConfig {
+            bonus_step: BonusStep::Shows1,
+            ..TrainConfig::preset(Preset::TempregFinal, EnvId::TempRegV41)
+        };
+        assert_eq!(
+            shows_1.env_spec_on(EnvId::TempRegV41, "hot").unwrap().reading.bonus_step,
+            BonusStep::Shows1
+        );
+        assert_eq!(shows_1.env_spec_on(EnvId::TempRegV40, "standard").unwrap().reading, Reading::default());
+        assert!(shows_1.env_spec_on(EnvId::TempRegV41, "steep").unwrap_err().0.contains("steep"));
         let file = write("[learner]\nadam_epsilon = 0.0\n");
         let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
         assert!(err.contains("adam_epsilon must be in (0, 1]"), "{err}");
