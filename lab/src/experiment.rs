@@ -937,6 +937,23 @@ mod tests {
         toml::from_str(text).unwrap()
     }
 
+    /// Every experiment file of the repository (the dissertation's and the issue's),
+    /// whose names the report's tables and fidelity rows look for, parses and checks.
+    #[test]
+    fn every_experiment_file_of_the_repository_checks() {
+        let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../experiments");
+        let mut names = Vec::new();
+        for entry in std::fs::read_dir(&dir).unwrap() {
+            let path = entry.unwrap().path();
+            let definition = Definition::read(&path).unwrap_or_else(|e| panic!("{}: {e:#}", path.display()));
+            assert_eq!(Some(definition.name.as_str()), path.file_stem().and_then(|s| s.to_str()));
+            names.push(definition.name);
+        }
+        for (file, _) in DISSERTATION {
+            assert!(names.iter().any(|name| format!("{name}.toml") == file), "{file}");
+        }
+    }
+
     #[test]
     fn configs_and_sweeps_expand_into_checked_configurations() {
         let d = definition(
