@@ -208,6 +208,48 @@ pub const FIGURE_READINGS: [Reading; 10] = [
     curve("sweeps-tempreg", "target_update=28800", T41, At::Peak, -65.0, "section 4.4, Table 4.2"),
 ];
 
+/// A parameter value the dissertation chose by a sweep, one at a time from the base
+/// preset (Tables 3.1 and 4.2), to compare with the sweep's configurations of that key.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Choice {
+    /// The sweep experiment.
+    pub experiment: &'static str,
+    /// Its env id.
+    pub env: &'static str,
+    /// The swept key as the configurations' labels name it (`learning_rate`).
+    pub key: &'static str,
+    /// The chosen value as the labels write it (`0.0005`).
+    pub value: &'static str,
+    /// Where the dissertation says it.
+    pub source: &'static str,
+}
+
+const fn chose(experiment: &'static str, key: &'static str, value: &'static str) -> Choice {
+    let (env, source) = match experiment.as_bytes()[7] {
+        b'm' => (MC1, "section 3.3, Table 3.1"),
+        _ => (T41, "section 4.4, Table 4.2"),
+    };
+    Choice { experiment, env, key, value, source }
+}
+
+/// The "Final" column of Tables 3.1 and 4.2.
+pub const CHOICES: [Choice; 14] = [
+    chose("sweeps-mountaincar", "loss", "mse"),
+    chose("sweeps-mountaincar", "learning_rate", "0.0005"),
+    chose("sweeps-mountaincar", "eps_min", "0.05"),
+    chose("sweeps-mountaincar", "eps_decay_steps", "50000"),
+    chose("sweeps-mountaincar", "memory_size", "100000"),
+    chose("sweeps-mountaincar", "batch_size", "512"),
+    chose("sweeps-mountaincar", "target_update", "1000"),
+    chose("sweeps-tempreg", "loss", "mse"),
+    chose("sweeps-tempreg", "learning_rate", "0.00025"),
+    chose("sweeps-tempreg", "eps_min", "0.001"),
+    chose("sweeps-tempreg", "eps_decay_steps", "28800"),
+    chose("sweeps-tempreg", "memory_size", "57600"),
+    chose("sweeps-tempreg", "batch_size", "256"),
+    chose("sweeps-tempreg", "target_update", "14400"),
+];
+
 /// What the dissertation reports for the final agent of `env` on `scenario`, in its
 /// own words and units, composed from [`READINGS`]: MountainCar as "MCV1 score,
 /// success" ("fails" where it names no score and no agent succeeds); temperature as

@@ -7,7 +7,7 @@
 
 use std::fmt::Write as _;
 
-use crate::dissertation::{self, At, Better, Reading};
+use crate::dissertation::{self, At, Better, Choice, Reading};
 use crate::experiment::{Experiment, Row};
 use crate::format::{energy, with_spread};
 
@@ -129,6 +129,58 @@ pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str) -> Opti
     }
 }
 
+/// Our side of a [`Choice`]: the sweep's configurations of its key at their last
+/// validation (mean and standard deviation of the validation return across seeds).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Swept {
+    /// The value with the highest mean, and its mean and spread.
+    pub best: (String, f64, f64),
+    /// The published choice's mean and spread.
+    pub chosen: (f64, f64),
+    /// Seeds per configuration.
+    pub seeds: String,
+}
+
+impl Swept {
+    /// Reproduced when the published choice is within the best value's spread of it
+    /// (the sweep cannot tell them apart), else it differs.
+    pub fn verdict(&self) -> Verdict {
+        let (_, best, spread) = &self.best;
+        if best - self.chosen.0 <= spread + 1e-12 { Verdict::Reproduced } else { Verdict::Worse }
+    }
+}
+
+/// Ours for `choice` among `experiments` (under the reading of `suffix`); `None` where
+/// they do not have its sweep.
+pub fn swept(experiments: &[Experiment], choice: &Choice, suffix: &str) -> Option<Swept> {
+    let name = format!("{}{suffix}", choice.experiment);
+    let quick = format!("{name}-quick");
+    let experiment = experiments.iter().find(|e| e.name == name || e.name == quick)?;
+    let prefix = format!("{}=", choice.key);
+    let number = |row: &crate::experiment::Row, key: &str| row.get(key).and_then(|v| v.parse::<f64>().ok());
+    let values: Vec<(String, f64, f64, String)> = experiment
+        .configurations
+        .iter()
+        .filter_map(|c| {
+            let value = c.label.strip_prefix(&prefix)?;
+            let row = &c.summary;
+            Some((
+                value.to_owned(),
+                number(row, "final_mean_reward_mean")?,
+                number(row, "final_mean_reward_std").unwrap_or(0.0),
+                row.get("seeds")?.clone(),
+            ))
+        })
+        .collect();
+    let (_, chosen, chosen_spread, seeds) = values.iter().find(|(value, ..)| value == choice.value)?;
+    let (best, mean, spread, _) = values.iter().max_by(|a, b| a.1.total_cmp(&b.1))?;
+    Some(Swept {
+        best: (best.clone(), *mean, *spread),
+        chosen: (*chosen, *chosen_spread),
+        seeds: seeds.clone(),
+    })
+}
+
 /// Every published reading, the figures' after the tests'.
 pub fn readings() -> impl Iterator<Item = &'static Reading> {
     dissertation::READINGS.iter().chain(dissertation::FIGURE_READINGS.iter())
@@ -146,20 +198,36 @@ fn measured(experiments: &[Experiment], suffix: &str) -> Vec<(&'static Reading, 
         .collect()
 }
 
+/// The choices `experiments` measure under the reading of `suffix`, with ours.
+fn measured_choices(experiments: &[Experiment], suffix: &str) -> Vec<(&'static Choice, Swept)> {
+    dissertation::CHOICES.iter().filter_map(|c| Some((c, swept(experiments, c, suffix)?))).collect()
+}
+
 /// `Fidelity…: R reproduced, B better, W worse of T published rows`.
-fn count_line(label: &str, measured: &[(&Reading, Ours, Verdict)]) -> String {
-    let count = |v: Verdict| measured.iter().filter(|(_, _, verdict)| *verdict == v).count();
+fn count_line(label: &str, verdicts: &[Verdict]) -> String {
+    let count = |v: Verdict| verdicts.iter().filter(|verdict| **verdict == v).count();
     format!(
         "{label}: {} reproduced, {} better, {} worse of {} published rows",
         count(Verdict::Reproduced),
         count(Verdict::Better),
         count(Verdict::Worse),
-        measured.len()
+        verdicts.len()
     )
 }
 
-/// The table of `measured`, its config column naming the experiments with `suffix`.
-fn table(md: &mut String, measured: &[(&Reading, Ours, Verdict)], suffix: &str) {
+/// The verdicts of `measured` and `choices`, in the table's order.
+fn verdicts(measured: &[(&Reading, Ours, Verdict)], choices: &[(&Choice, Swept)]) -> Vec<Verdict> {
+    measured.iter().map(|(_, _, v)| *v).chain(choices.iter().map(|(_, swept)| swept.verdict())).collect()
+}
+
+/// The table of `measured` and `choices`, its config column naming the experiments with
+/// `suffix`.
+fn table(
+    md: &mut String,
+    measured: &[(&Reading, Ours, Verdict)],
+    choices: &[(&Choice, Swept)],
+    suffix: &str,
+) {
     md.push_str("| published | where | config | at | dissertation | ours | of | verdict |\n|---|---|---|---|---|---|---|---|\n");
     for (reading, ours, verdict) in measured {
         let share = !matches!(reading.metric, "mean_reward" | "energy_per_step");
@@ -187,6 +255,24 @@ fn table(md: &mut String, measured: &[(&Reading, Ours, Verdict)], suffix: &str) 
             verdict.name(reading.better)
         );
     }
+    for (choice, swept) in choices {
+        let (best, mean, spread) = &swept.best;
+        let _ = writeln!(
+            md,
+            "| {} {} chosen | {} | {}{suffix}/{}=… | choice, last validation | {} | best {best} ({}); {}: {} | {} seeds | {} |",
+            choice.env,
+            choice.key,
+            choice.source,
+            choice.experiment,
+            choice.key,
+            choice.value,
+            with_spread(Some(*mean), Some(*spread), false),
+            choice.value,
+            with_spread(Some(swept.chosen.0), Some(swept.chosen.1), false),
+            swept.seeds,
+            swept.verdict().name(Better::Neither)
+        );
+    }
     md.push('\n');
 }
 
@@ -196,29 +282,45 @@ fn table(md: &mut String, measured: &[(&Reading, Ours, Verdict)], suffix: &str) 
 /// measure none.
 pub fn section(experiments: &[Experiment]) -> Option<String> {
     let spec = measured(experiments, "");
+    let spec_choices = measured_choices(experiments, "");
     let others: Vec<_> = READINGS_OF_OPEN_POINTS
         .iter()
-        .map(|other| (other, measured(experiments, other.suffix)))
-        .filter(|(_, measured)| !measured.is_empty())
+        .map(|other| {
+            (other, measured(experiments, other.suffix), measured_choices(experiments, other.suffix))
+        })
+        .filter(|(_, measured, choices)| !measured.is_empty() || !choices.is_empty())
         .collect();
-    if spec.is_empty() && others.is_empty() {
+    if spec.is_empty() && spec_choices.is_empty() && others.is_empty() {
         return None;
     }
+    let published = readings().count() + dissertation::CHOICES.len();
     let mut md = String::from("## Fidelity\n\n");
-    let _ = writeln!(md, "{}", count_line("Fidelity", &spec));
-    let unmeasured = readings().count() - spec.len();
+    let _ = writeln!(md, "{}", count_line("Fidelity", &verdicts(&spec, &spec_choices)));
+    let unmeasured = published - spec.len() - spec_choices.len();
     let _ = writeln!(
         md,
         "\n(Of the dissertation's {} numbers, {unmeasured} are not measured by the experiments of this \
-         report. \"Worse\" counts the component use that differs; a row is reproduced within the larger \
-         of our spread and its margin: the printed number's rounding, the dissertation's ±2% on its \
-         temperature shares, or 10 for a figure read in words.)\n",
-        readings().count()
+         report. \"Worse\" counts the component use and the parameter choices that differ; a row is \
+         reproduced within the larger of our spread and its margin: the printed number's rounding, the \
+         dissertation's ±2% on its temperature shares, or 10 for a figure read in words; a parameter \
+         choice is reproduced when its sweep's last validation puts it within the best value's spread \
+         of the best.)\n",
+        published
     );
-    table(&mut md, &spec, "");
-    for (other, measured) in others {
+    if !spec_choices.is_empty() {
+        let exact = spec_choices.iter().filter(|(choice, swept)| swept.best.0 == choice.value).count();
+        let _ = writeln!(
+            md,
+            "Of the {} parameter choices measured, {exact} are also the value with the highest mean in our \
+             sweep.\n",
+            spec_choices.len()
+        );
+    }
+    table(&mut md, &spec, &spec_choices, "");
+    for (other, measured, choices) in others {
         let _ = writeln!(md, "### With {}\n", other.name);
-        let _ = writeln!(md, "{}\n", count_line(&format!("Fidelity with {}", other.name), &measured));
+        let line = count_line(&format!("Fidelity with {}", other.name), &verdicts(&measured, &choices));
+        let _ = writeln!(md, "{line}\n");
         let good = |v: &Verdict| *v != Verdict::Worse;
         let both: Vec<(bool, bool)> = measured
             .iter()
@@ -236,7 +338,7 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
             both.iter().filter(|(_, other)| *other).count(),
             other.suffix
         );
-        table(&mut md, &measured, other.suffix);
+        table(&mut md, &measured, &choices, other.suffix);
     }
     Some(md)
 }
@@ -329,10 +431,33 @@ mod tests {
         let mut raw = mountaincar.clone();
         raw.name = "final-mountaincar-raw".into();
         raw.seed_tests[0].insert("mean_reward_mean".into(), "-141".into());
-        let md = section(&[mountaincar, raw]).unwrap();
+        // A sweep: the published learning rate within the best one's spread, the
+        // published batch size outside it.
+        let swept = |label: &str, mean: &str, std: &str| crate::Configuration {
+            label: label.into(),
+            summary: row(&[("seeds", "5"), ("final_mean_reward_mean", mean), ("final_mean_reward_std", std)]),
+            curve: Vec::new(),
+        };
+        let sweeps = Experiment {
+            name: "sweeps-mountaincar".into(),
+            configurations: vec![
+                swept("learning_rate=0.001", "-120", "10"),
+                swept("learning_rate=0.0005", "-126", "9"),
+                swept("batch_size=512", "-140", "5"),
+                swept("batch_size=256", "-120", "5"),
+            ],
+            tests: Vec::new(),
+            seed_tests: Vec::new(),
+            ..mountaincar.clone()
+        };
+        let md = section(&[mountaincar, raw, sweeps]).unwrap();
         // mcv1 standard (score, success) from the representative's test; mcv1 steep (score,
         // success) from every seed's; mcv2's curve at 50 and 100 and its peak.
-        assert!(md.contains("Fidelity: 2 reproduced, 1 better, 3 worse of 6 published rows"), "{md}");
+        assert!(md.contains("Fidelity: 3 reproduced, 1 better, 4 worse of 8 published rows"), "{md}");
+        assert!(
+            md.contains("Of the 2 parameter choices measured, 0 are also the value with the highest mean"),
+            "{md}"
+        );
         for line in [
             "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, standard | -123.0 | -122.5 ± 0.7 | seed 3 (± s.e.) | reproduced |",
             "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, standard | 100.0% | 91.8% | seed 3 (± s.e.) | worse |",
@@ -340,6 +465,8 @@ mod tests {
             "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, steep | 95.5% | 90.0% ± 6.0 | 5 seeds | reproduced |",
             "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 50 | -150.0 | -170.0 ± 12.0 | 5 seeds | worse |",
             "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 100 | -190.0 | -140.0 ± 9.0 | 5 seeds | better |",
+            "| mountaincar-v1 learning_rate chosen | section 3.3, Table 3.1 | sweeps-mountaincar/learning_rate=… | choice, last validation | 0.0005 | best 0.001 (-120.0 ± 10.0); 0.0005: -126.0 ± 9.0 | 5 seeds | reproduced |",
+            "| mountaincar-v1 batch_size chosen | section 3.3, Table 3.1 | sweeps-mountaincar/batch_size=… | choice, last validation | 512 | best 256 (-120.0 ± 5.0); 512: -140.0 ± 5.0 | 5 seeds | differs |",
         ] {
             assert!(md.contains(line), "{line}\nnot in\n{md}");
         }
