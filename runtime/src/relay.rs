@@ -77,13 +77,21 @@ pub fn relay(orders: &RelayOrders, observer: &mut dyn Observer) -> anyhow::Resul
         &users,
         identity.as_ref(),
     )
-    .map_err(|e| anyhow::anyhow!("the learner at {} did not let the relay in ({e})", upstream.endpoint))?;
+    .map_err(|e| {
+        anyhow::anyhow!(
+            "the relay could not listen on {} or was not let in by the learner at {} ({e})",
+            orders.listen,
+            upstream.endpoint
+        )
+    })?;
     let ticket = Ticket {
         endpoint: orders.listen.clone(),
         authority: authority.as_ref().map(Authority::certificate_pem).transpose()?,
         ..upstream.clone()
     };
     let text = toml::to_string(&ticket).context("writing the relay's ticket")?;
+    // A file left by an earlier relay keeps its mode when opened: make a new one.
+    drop(std::fs::remove_file(&orders.ticket_out));
     private_file()
         .truncate(true)
         .open(&orders.ticket_out)

@@ -100,7 +100,7 @@ impl Ticket {
     }
 }
 
-/// Whether the host of `endpoint` (Zenoh's `proto/address:port`) is this host's loopback.
+/// Whether `host`, an endpoint's, is this host's loopback.
 fn is_loopback(host: &str) -> bool {
     host == "localhost" || host.parse::<std::net::IpAddr>().is_ok_and(|ip| ip.is_loopback())
 }
