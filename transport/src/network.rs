@@ -17,7 +17,9 @@
 //!
 //! Zenoh carries the bytes of [`protocol::wire`] under the run's service names as key
 //! expressions. Sessions connect to explicit endpoints only (no multicast or gossip
-//! scouting) and authenticate with a user and password that are fresh for every run.
+//! scouting) and authenticate with a user and password that are fresh for every run; on
+//! a `quic/` endpoint the traffic is encrypted under the run's own certificate authority
+//! ([`Authority`]). A [`relay`] is a Zenoh router between joiners and the learner.
 //! Transitions are sent with congestion control `Block`: a slow link slows its own actor,
 //! whose credit bounds what is in flight. What the learner's host sends (weights, status,
 //! control) goes with `Drop`, weights and status kept newest-only by the receiver: an
