@@ -107,6 +107,11 @@ pub struct JoinArgs {
     /// Env copies per actor [default: the run's].
     #[arg(long)]
     pub envs_per_actor: Option<usize>,
+    /// Give up when no learner lets this host in for this long, at the start or after
+    /// losing it (e.g. 10m: a run that finished while this host was cut off) [default:
+    /// wait for as long as it takes].
+    #[arg(long, value_parser = humantime::parse_duration)]
+    pub patience: Option<std::time::Duration>,
 }
 
 /// `launcher relay`'s arguments.

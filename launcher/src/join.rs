@@ -24,8 +24,12 @@ impl Observer for Lines {
 /// # Errors
 /// A refused join, a config this build cannot run, or a failing actor.
 pub fn run(args: &JoinArgs) -> anyhow::Result<()> {
-    let orders =
-        JoinOrders { ticket: args.ticket.clone(), actors: args.actors, envs_per_actor: args.envs_per_actor };
+    let orders = JoinOrders {
+        ticket: args.ticket.clone(),
+        actors: args.actors,
+        envs_per_actor: args.envs_per_actor,
+        patience: args.patience,
+    };
     for end in runtime::join(&orders, &mut Lines)? {
         eprintln!("actor of slot {} (incarnation {}): {}", end.slot.slot, end.slot.incarnation, end.reason);
     }

@@ -2,7 +2,7 @@
 //! learner for slots and runs that many actors over the network until the run ends.
 
 use std::path::PathBuf;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use anyhow::{Context, bail};
 use envs::EnvSpec;
@@ -51,11 +51,16 @@ fn listens(socket: std::net::SocketAddr, udp: bool) -> bool {
 
 /// Waits until something listens at `endpoint` ([`listens`]: a learner not started yet,
 /// or being resumed, refuses connections), so that a refusal afterwards is the learner's
-/// own; false if a signal came first.
+/// own; false if a signal came first. With a `deadline`, gives up there.
 ///
 /// # Errors
-/// If the endpoint's address cannot be read or resolved.
-pub(crate) fn wait_for_listener(endpoint: &str, note: &mut dyn FnMut(&str)) -> anyhow::Result<bool> {
+/// If the endpoint's address cannot be read or resolved, or nothing listened by the
+/// deadline.
+pub(crate) fn wait_for_listener(
+    endpoint: &str,
+    note: &mut dyn FnMut(&str),
+    deadline: Option<Instant>,
+) -> anyhow::Result<bool> {
     use std::net::ToSocketAddrs;
     let address = endpoint.split_once('/').map_or(endpoint, |(_, address)| address);
     let resolve = || {
@@ -76,8 +81,20 @@ pub(crate) fn wait_for_listener(endpoint: &str, note: &mut dyn FnMut(&str)) -> a
         if network::termination_requested() {
             return Ok(false);
         }
+        gave_up(endpoint, deadline)?;
         std::thread::sleep(LISTENER_RETRY);
     }
+}
+
+/// An error once `deadline` has passed: the learner at `endpoint` is not there.
+fn gave_up(endpoint: &str, deadline: Option<Instant>) -> anyhow::Result<()> {
+    if deadline.is_some_and(|deadline| Instant::now() >= deadline) {
+        bail!(
+            "no learner at {endpoint} let this host in within --patience (its run may have finished); \
+             the actors here stop"
+        );
+    }
+    Ok(())
 }
 
 /// What `launcher join` is asked to do.
@@ -89,6 +106,9 @@ pub struct JoinOrders {
     pub actors: u32,
     /// Env copies per actor, if not the run's.
     pub envs_per_actor: Option<usize>,
+    /// How long to wait for the learner, at the start and whenever it is lost, before
+    /// giving up; `None`: for as long as it takes (a learner may be resumed any time).
+    pub patience: Option<Duration>,
 }
 
 /// How one remote actor ended.
@@ -114,7 +134,8 @@ pub fn join(
     let run = ticket.run_id()?;
     // The first call installs the handler.
     network::termination_requested();
-    if !wait_for_listener(&ticket.endpoint, &mut |line| observer.note(line))? {
+    let deadline = orders.patience.map(|patience| Instant::now() + patience);
+    if !wait_for_listener(&ticket.endpoint, &mut |line| observer.note(line), deadline)? {
         return Ok(Vec::new());
     }
     let session = ticket.connect().map_err(|e| {
@@ -146,7 +167,8 @@ pub fn join(
             .map(|&grant| {
                 let (ticket, spec, config, observer) = (&ticket, &spec, &config, &observer);
                 let session = session.clone();
-                scope.spawn(move || remote_actor(ticket, session, grant, spec, config, observer))
+                let patience = orders.patience;
+                scope.spawn(move || remote_actor(ticket, session, grant, spec, config, patience, observer))
             })
             .collect();
         threads
@@ -169,6 +191,7 @@ fn remote_actor(
     mut grant: SlotGrant,
     spec: &EnvSpec,
     config: &TrainConfig,
+    patience: Option<Duration>,
     observer: &std::sync::Mutex<&mut (dyn Observer + Send)>,
 ) -> anyhow::Result<RemoteActorEnd> {
     let note = |line: String| observer.lock().unwrap_or_else(std::sync::PoisonError::into_inner).note(&line);
@@ -197,7 +220,8 @@ fn remote_actor(
         drop(link);
         // A new session: the old one's connection may be the one that was cut.
         drop(session);
-        let Some((new_session, new_grant)) = rejoin(ticket, &run)? else {
+        let deadline = patience.map(|patience| Instant::now() + patience);
+        let Some((new_session, new_grant)) = rejoin(ticket, &run, deadline)? else {
             return Ok(RemoteActorEnd { slot: grant, reason: Halt::Signal.to_string() });
         };
         (session, grant) = (new_session, new_grant);
@@ -209,11 +233,15 @@ fn remote_actor(
 /// holders' slots are free after their timeout); `None` on a signal.
 ///
 /// # Errors
-/// A learner that does not let this host in.
-fn rejoin(ticket: &Ticket, run: &RunId) -> anyhow::Result<Option<(Session, SlotGrant)>> {
+/// No slot by the `deadline`.
+fn rejoin(
+    ticket: &Ticket,
+    run: &RunId,
+    deadline: Option<Instant>,
+) -> anyhow::Result<Option<(Session, SlotGrant)>> {
     let request = JoinRequest { host: host_name(), actors: 1 };
     loop {
-        if !wait_for_listener(&ticket.endpoint, &mut |_| {})? {
+        if !wait_for_listener(&ticket.endpoint, &mut |_| {}, deadline)? {
             return Ok(None);
         }
         // The learner may be gone again, or not yet answering: try once more then.
@@ -226,6 +254,7 @@ fn rejoin(ticket: &Ticket, run: &RunId) -> anyhow::Result<Option<(Session, SlotG
         if network::termination_requested() {
             return Ok(None);
         }
+        gave_up(&ticket.endpoint, deadline)?;
         std::thread::sleep(LISTENER_RETRY);
     }
 }

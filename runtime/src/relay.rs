@@ -60,7 +60,7 @@ pub fn relay(orders: &RelayOrders, observer: &mut dyn Observer) -> anyhow::Resul
     let upstream = Ticket::read(&orders.ticket)?;
     let run = upstream.run_id()?;
     network::termination_requested();
-    if !crate::joiner::wait_for_listener(&upstream.endpoint, &mut |line| observer.note(line))? {
+    if !crate::joiner::wait_for_listener(&upstream.endpoint, &mut |line| observer.note(line), None)? {
         return Ok(());
     }
     let authority = network::is_encrypted(&orders.listen).then(Authority::generate).transpose()?;

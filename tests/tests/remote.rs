@@ -235,6 +235,26 @@ fn a_relay_with_a_bad_endpoint_or_ticket_is_a_usage_error() {
 }
 
 #[test]
+fn a_joiner_with_patience_gives_up_when_no_learner_comes() {
+    let dir = tempfile::tempdir().unwrap();
+    let ticket = runtime::Ticket {
+        endpoint: free_endpoint("tcp"),
+        run: "nnobodylistens".into(),
+        user: "actors".into(),
+        password: "pw".into(),
+        authority: None,
+    };
+    let path = dir.path().join("join.toml");
+    std::fs::write(&path, toml::to_string(&ticket).unwrap()).unwrap();
+    let started = Instant::now();
+    let (status, log) =
+        Running::start(&["join", path.to_str().unwrap(), "--patience", "2s"]).finish(Duration::from_secs(30));
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(log.contains("waiting for the learner") && log.contains("within --patience"), "{log}");
+    assert!(started.elapsed() >= Duration::from_secs(2), "{log}");
+}
+
+#[test]
 fn ctrl_c_stops_every_actor_of_a_joiner() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
