@@ -72,13 +72,18 @@ pub struct OpenPointReading {
 pub const READINGS_OF_OPEN_POINTS: &[OpenPointReading] =
     &[OpenPointReading { suffix: "-raw", name: "raw observations (`observation_scaling = \"none\"`)" }];
 
+/// The experiment `name` with `suffix`, or its `--quick` twin, among `experiments`.
+fn named<'a>(experiments: &'a [Experiment], name: &str, suffix: &str) -> Option<&'a Experiment> {
+    let name = format!("{name}{suffix}");
+    let quick = format!("{name}-quick");
+    experiments.iter().find(|e| e.name == name || e.name == quick)
+}
+
 /// Ours for `reading`, from the experiment it names with `suffix` ("" for SPEC's
 /// reading; or that experiment's `--quick` twin) among `experiments`; `None` where they
 /// do not have it.
 pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str) -> Option<Ours> {
-    let name = format!("{}{suffix}", reading.experiment);
-    let quick = format!("{name}-quick");
-    let experiment = experiments.iter().find(|e| e.name == name || e.name == quick)?;
+    let experiment = named(experiments, reading.experiment, suffix)?;
     let configuration = experiment.configurations.iter().find(|c| c.label == reading.label)?;
     let number = |row: &Row, key: &str| row.get(key).and_then(|v| v.parse::<f64>().ok());
     let metric = reading.metric;
@@ -153,9 +158,7 @@ impl Swept {
 /// Ours for `choice` among `experiments` (under the reading of `suffix`); `None` where
 /// they do not have its sweep.
 pub fn swept(experiments: &[Experiment], choice: &Choice, suffix: &str) -> Option<Swept> {
-    let name = format!("{}{suffix}", choice.experiment);
-    let quick = format!("{name}-quick");
-    let experiment = experiments.iter().find(|e| e.name == name || e.name == quick)?;
+    let experiment = named(experiments, choice.experiment, suffix)?;
     let prefix = format!("{}=", choice.key);
     let number = |row: &crate::experiment::Row, key: &str| row.get(key).and_then(|v| v.parse::<f64>().ok());
     let values: Vec<(String, f64, f64, String)> = experiment
