@@ -62,7 +62,7 @@ pub(crate) fn wait_for_listener(
     deadline: Option<Instant>,
 ) -> anyhow::Result<bool> {
     use std::net::ToSocketAddrs;
-    let address = endpoint.split_once('/').map_or(endpoint, |(_, address)| address);
+    let address = network::endpoint_address(endpoint);
     let resolve = || {
         address
             .to_socket_addrs()

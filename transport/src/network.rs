@@ -46,7 +46,7 @@ use zenoh::query::Queryable;
 mod refusals;
 mod tls;
 pub use refusals::refused_authentications;
-pub use tls::{Authority, ServerIdentity, endpoint_host};
+pub use tls::{Authority, ServerIdentity, endpoint_address, endpoint_host};
 
 use crate::shm::ShmLink;
 use crate::{Link, Rejected, Role, SendsBytes, TransportError};
@@ -96,7 +96,9 @@ impl std::fmt::Debug for Credentials {
     }
 }
 
-fn network_error(what: &str) -> impl Fn(zenoh::Error) -> TransportError + '_ {
+/// A network error saying `what` failed and why: Zenoh's errors, and rcgen's for the
+/// run's certificates.
+fn network_error<E: std::fmt::Display>(what: &str) -> impl Fn(E) -> TransportError + '_ {
     move |e| TransportError::Network(format!("{what}: {e}"))
 }
 

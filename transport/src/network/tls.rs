@@ -14,11 +14,8 @@ use rcgen::{
     KeyUsagePurpose,
 };
 
+use super::network_error;
 use crate::TransportError;
-
-fn tls_error(what: &str) -> impl Fn(rcgen::Error) -> TransportError + '_ {
-    move |e| TransportError::Network(format!("{what}: {e}"))
-}
 
 /// A run's certificate authority: its key pair.
 pub struct Authority {
@@ -53,7 +50,7 @@ impl Authority {
     /// # Errors
     /// If no key can be made.
     pub fn generate() -> Result<Self, TransportError> {
-        Ok(Self { key: KeyPair::generate().map_err(tls_error("making a TLS key"))? })
+        Ok(Self { key: KeyPair::generate().map_err(network_error("making a TLS key"))? })
     }
 
     /// The authority whose key is `pem`, as [`Authority::key_pem`] wrote it.
@@ -61,7 +58,7 @@ impl Authority {
     /// # Errors
     /// If `pem` is not a private key.
     pub fn from_key_pem(pem: &str) -> Result<Self, TransportError> {
-        Ok(Self { key: KeyPair::from_pem(pem).map_err(tls_error("reading the TLS authority's key"))? })
+        Ok(Self { key: KeyPair::from_pem(pem).map_err(network_error("reading the TLS authority's key"))? })
     }
 
     /// The private key, PEM: a secret.
@@ -87,7 +84,7 @@ impl Authority {
     pub fn certificate_pem(&self) -> Result<String, TransportError> {
         let certificate = Self::params()
             .self_signed(&self.key)
-            .map_err(tls_error("signing the TLS authority's certificate"))?;
+            .map_err(network_error("signing the TLS authority's certificate"))?;
         Ok(certificate.pem())
     }
 
@@ -98,15 +95,20 @@ impl Authority {
     /// If `host` cannot be named in a certificate, or signing fails.
     pub fn server_identity(&self, host: &str) -> Result<ServerIdentity, TransportError> {
         let mut params = CertificateParams::new(vec![host.to_owned()])
-            .map_err(tls_error(&format!("naming {host:?} in a TLS certificate")))?;
+            .map_err(network_error(&format!("naming {host:?} in a TLS certificate")))?;
         params.distinguished_name.push(DnType::CommonName, host);
         params.extended_key_usages = vec![ExtendedKeyUsagePurpose::ServerAuth];
-        let key = KeyPair::generate().map_err(tls_error("making a TLS key"))?;
+        let key = KeyPair::generate().map_err(network_error("making a TLS key"))?;
         let issuer = Issuer::new(Self::params(), &self.key);
         let certificate =
-            params.signed_by(&key, &issuer).map_err(tls_error("signing the listener's certificate"))?;
+            params.signed_by(&key, &issuer).map_err(network_error("signing the listener's certificate"))?;
         Ok(ServerIdentity { certificate: certificate.pem(), key: key.serialize_pem() })
     }
+}
+
+/// The `HOST:PORT` of a `PROTOCOL/HOST:PORT` endpoint.
+pub fn endpoint_address(endpoint: &str) -> &str {
+    endpoint.split_once('/').map_or(endpoint, |(_, address)| address)
 }
 
 /// The host of a `PROTOCOL/HOST:PORT` endpoint (an IPv6 address without its brackets).
@@ -114,7 +116,7 @@ impl Authority {
 /// # Errors
 /// If the endpoint has no port.
 pub fn endpoint_host(endpoint: &str) -> Result<&str, TransportError> {
-    let address = endpoint.split_once('/').map_or(endpoint, |(_, address)| address);
+    let address = endpoint_address(endpoint);
     let (host, _port) = address
         .rsplit_once(':')
         .ok_or_else(|| TransportError::Network(format!("the endpoint {endpoint:?} has no port")))?;
