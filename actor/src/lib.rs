@@ -35,6 +35,6 @@ mod training;
 pub use adder::{Adder, StepEnd};
 pub use evaluate::{Evaluation, evaluate};
 pub use exploration::{Exploration, LinearSchedule, apex_epsilon};
-pub use policy::{EnergyPump, Policy, Thermostat, UniformRandom};
+pub use policy::{EnergyPump, FixedPolicy, Policy, Thermostat, UniformRandom};
 pub use qfunction::QFunction;
 pub use training::{NStep, TimeLimit, TrainingActor};

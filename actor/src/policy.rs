@@ -1,7 +1,58 @@
 //! What picks actions, and the baseline policies.
 
-use envs::{EnvRng, rng_from_seed};
+use envs::{EnvRng, Family, rng_from_seed};
 use rand::RngExt;
+
+/// The fixed policies a user names (`eval --policy`, an experiment's references), each
+/// one of the policies below.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum FixedPolicy {
+    /// [`UniformRandom`].
+    Random,
+    /// [`EnergyPump`], MountainCar only.
+    EnergyPump,
+    /// [`Thermostat`] holding the current target, temperature only.
+    Thermostat,
+    /// [`Thermostat`] that also preheats, temperature only.
+    PreheatThermostat,
+}
+
+impl FixedPolicy {
+    /// Every fixed policy.
+    pub const ALL: [Self; 4] = [Self::Random, Self::EnergyPump, Self::Thermostat, Self::PreheatThermostat];
+
+    /// Its name, as users write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Random => "random",
+            Self::EnergyPump => "energy-pump",
+            Self::Thermostat => "thermostat",
+            Self::PreheatThermostat => "preheat-thermostat",
+        }
+    }
+
+    /// The policy called `name`, if there is one.
+    pub fn named(name: &str) -> Option<Self> {
+        Self::ALL.into_iter().find(|p| p.name() == name)
+    }
+
+    /// Checks that it can act in envs of `family`.
+    ///
+    /// # Errors
+    /// Why it cannot, in words naming it and `env`.
+    pub fn check(self, family: Family, env: impl std::fmt::Display) -> Result<(), String> {
+        match (self, family) {
+            (Self::EnergyPump, Family::TempReg) => {
+                Err(format!("policy energy-pump is a MountainCar policy; {env} has no velocity to follow"))
+            }
+            (Self::Thermostat | Self::PreheatThermostat, Family::MountainCar) => Err(format!(
+                "policy {} is a temperature policy; {env} has no temperature to hold",
+                self.name()
+            )),
+            _ => Ok(()),
+        }
+    }
+}
 
 /// Picks an action from an observation.
 pub trait Policy {

@@ -18,6 +18,7 @@
 //! NAME/LABEL/generalization/seed-R-SCENARIO.episodes.jsonl   six of its greedy episodes (`rollout`)
 //! NAME/summary.csv, NAME/summary.json        per configuration: seeds, representative, final values
 //! NAME/generalization.csv                    per configuration and scenario: the test's metrics
+//! NAME/references.csv, NAME/references/      fixed policies on the same scenarios (`references`)
 //! ```
 
 use std::ffi::OsString;
@@ -30,6 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::aggregate::{self, Aggregate};
 use crate::pool::{Job, Tally, run_jobs};
+use crate::references::{self, Reference};
 use runtime::{RunDir, TrainConfig, UsageError, merge, private_file};
 
 /// How experiments run.
@@ -79,6 +81,9 @@ pub struct Definition {
     pub sweeps: Vec<Sweep>,
     /// Greedy tests of each configuration's representative agent.
     pub generalization: Option<Generalization>,
+    /// Fixed policies tested on the same scenarios, beside the agents.
+    #[serde(default)]
+    pub references: Vec<Reference>,
 }
 
 fn default_seeds() -> u64 {
@@ -179,7 +184,25 @@ impl Definition {
             return Err("seeds must be at least 1".to_owned());
         }
         definition.configurations()?;
+        definition.references()?;
         Ok(definition)
+    }
+
+    /// The scenarios of the generalisation tests (none without them).
+    fn scenarios(&self) -> &[String] {
+        self.generalization.as_ref().map_or(&[], |g| &g.scenarios)
+    }
+
+    /// The references, each checked; they need the generalisation tests' scenarios.
+    ///
+    /// # Errors
+    /// A reference that does not resolve ([`Reference::resolve`]), or references without
+    /// scenarios to test them on.
+    fn references(&self) -> Result<(), String> {
+        if !self.references.is_empty() && self.generalization.is_none() {
+            return Err("references are tested on the [generalization] scenarios, and there are none".into());
+        }
+        self.references.iter().try_for_each(|r| r.resolve(self.scenarios()).map(drop))
     }
 
     /// The configurations of the grid, each checked as the main job checks its config:
@@ -219,7 +242,7 @@ impl Definition {
             merge(&mut table, set).map_err(|e| format!("configuration {label}: {e}"))?;
             let config = TrainConfig::from_table(table).map_err(|e| format!("configuration {label}: {e}"))?;
             let spec = config.validate().map_err(|e| format!("configuration {label}: {e}"))?;
-            for scenario in self.generalization.iter().flat_map(|g| &g.scenarios) {
+            for scenario in self.scenarios() {
                 envs::EnvSpec::new(spec.id, scenario).map_err(|e| format!("configuration {label}: {e}"))?;
             }
             let runs_in = configurations
@@ -649,6 +672,9 @@ fn run_definition(
                 }
             }
         }
+        for reference in &definition.references {
+            tests.extend(reference.jobs(&experiment, &generalization.scenarios, generalization.episodes)?);
+        }
         let bar = progress_bar(tests.len(), args.quiet);
         failures.extend(run_jobs(tests, parallel, &bar, tally)?);
         bar.finish_and_clear();
@@ -675,6 +701,7 @@ fn run_definition(
             }
         }
         write_generalization(&experiment, &summaries, generalization)?;
+        references::write_csv(&experiment, &definition.references, &generalization.scenarios, &TEST_KEYS)?;
     }
     write_summary(&experiment, &definition, &summaries)?;
     if !failures.is_empty() {
@@ -753,6 +780,17 @@ const TEST_KEYS: [&str; 15] = [
     "mean_training_reward_stderr",
     "preheat_score_1deg",
 ];
+
+/// The values of `keys` in a test's JSON, as CSV cells (empty where it has none).
+pub(crate) fn cells_of<'a>(
+    test: &'a serde_json::Value,
+    keys: &'a [&str],
+) -> impl Iterator<Item = String> + 'a {
+    keys.iter().map(|key| match &test[*key] {
+        serde_json::Value::Null => String::new(),
+        value => value.to_string(),
+    })
+}
 
 /// The metrics of the tests that `generalization-seeds.csv` spreads across seeds.
 const SEED_TEST_KEYS: [&str; 9] = [
@@ -877,10 +915,7 @@ fn write_generalization(
                 serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
             let mut record =
                 vec![summary.label.clone(), summary.env.clone(), seed.to_string(), scenario.clone()];
-            record.extend(TEST_KEYS.iter().map(|key| match &test[*key] {
-                serde_json::Value::Null => String::new(),
-                value => value.to_string(),
-            }));
+            record.extend(cells_of(&test, &TEST_KEYS));
             out.write_record(&record)?;
         }
     }
@@ -1037,6 +1072,26 @@ mod tests {
             refusal("[[configs]]\nlabel = \"a\"\nset = { learner = { algo = \"dqn\" } }").contains("algo")
         );
         assert!(refusal("[generalization]\nscenarios = [\"hot\"]").contains("unknown scenario 'hot'"));
+    }
+
+    /// References are checked with the rest of the file: they need scenarios, and each
+    /// must resolve on them.
+    #[test]
+    fn references_are_checked_with_the_file() {
+        let parse = |extra: &str| {
+            Definition::parse(&format!(
+                "name = \"x\"\ntitle = \"t\"\nbase = {{ env = \"tempreg-v4.1\" }}\n{extra}"
+            ))
+        };
+        let reference = "[[references]]\npolicy = \"thermostat\"\nenv = \"tempreg-v4.0\"\n";
+        let tests = "[generalization]\nscenarios = [\"hot\"]\n";
+        assert!(
+            parse(reference).unwrap_err().contains("references are tested on the [generalization] scenarios")
+        );
+        let definition = parse(&format!("{reference}{tests}")).unwrap();
+        assert_eq!(definition.references[0].policy, "thermostat");
+        let pump = reference.replace("thermostat", "energy-pump");
+        assert!(parse(&format!("{pump}{tests}")).unwrap_err().contains("is a MountainCar policy"));
     }
 
     #[test]

@@ -14,7 +14,9 @@ mod aggregate;
 pub mod bench;
 pub mod experiment;
 mod pool;
+mod references;
 
 pub use bench::BenchOptions;
 pub use experiment::{ExperimentOptions, report, reproduce};
 pub use pool::{Failure, Job, Tally, run_jobs};
+pub use references::Reference;

@@ -5,7 +5,7 @@ use clap::{Args, Parser, Subcommand, ValueEnum};
 use serde::Serialize;
 use std::path::PathBuf;
 
-use actor::{Exploration, TimeLimit};
+use actor::{Exploration, FixedPolicy, TimeLimit};
 use envs::{BonusStep, EnvId, RecordScope, RecordStart};
 use learner::{Algorithm, Network, ReplayKind, TargetRule};
 use runtime::{ObservationScaling, Preset, UsageError};
@@ -640,9 +640,18 @@ pub struct EvalArgs {
     /// hot, small-changes, fast-small).
     #[arg(long, default_value = "standard")]
     pub scenario: String,
-    /// A fixed policy to evaluate.
-    #[arg(long, value_enum, required_unless_present = "model", conflicts_with = "model")]
-    pub policy: Option<PolicyKind>,
+    /// A fixed policy to evaluate: random; energy-pump (MountainCar: push in the
+    /// direction of the velocity); thermostat (temperature: the reference controller
+    /// holding the current target band, by exact one-step prediction, cheapest action that
+    /// lands in the band's inner half); preheat-thermostat (the same, aiming at the next
+    /// target once the countdown leaves just the steps reaching it takes).
+    #[arg(
+        long,
+        value_parser = named_parser(FixedPolicy::ALL, FixedPolicy::name),
+        required_unless_present = "model",
+        conflicts_with = "model"
+    )]
+    pub policy: Option<FixedPolicy>,
     /// A trained model to evaluate greedily: a run directory (its model.bin, or best.bin
     /// with --which best).
     #[arg(long)]
@@ -662,33 +671,6 @@ pub struct EvalArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
-}
-
-/// The fixed policies `eval` knows.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum PolicyKind {
-    /// Uniformly random actions.
-    Random,
-    /// MountainCar only: push in the direction of the velocity.
-    EnergyPump,
-    /// Temperature only: the reference controller holding the current target band
-    /// (exact one-step prediction, cheapest action that lands in the band's inner half).
-    Thermostat,
-    /// Temperature only: the reference controller that also preheats, aiming at the next
-    /// target once the countdown leaves just the steps reaching it takes.
-    PreheatThermostat,
-}
-
-impl PolicyKind {
-    /// The name as written on the command line.
-    pub fn name(self) -> &'static str {
-        match self {
-            Self::Random => "random",
-            Self::EnergyPump => "energy-pump",
-            Self::Thermostat => "thermostat",
-            Self::PreheatThermostat => "preheat-thermostat",
-        }
-    }
 }
 
 fn env_id_parser() -> impl TypedValueParser<Value = EnvId> {

@@ -3,12 +3,12 @@
 
 use std::path::PathBuf;
 
-use actor::{EnergyPump, Evaluation, QFunction, Thermostat, UniformRandom, evaluate};
+use actor::{EnergyPump, Evaluation, FixedPolicy, QFunction, Thermostat, UniformRandom, evaluate};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
-use envs::{Env, EnvSpec, Family, MetricsReport, MountainCarReport, TempRegReport};
+use envs::{Env, EnvSpec, MetricsReport, MountainCarReport, TempRegReport};
 use serde::Serialize;
 
-use crate::cli::{EvalArgs, PolicyKind, Which};
+use crate::cli::{EvalArgs, Which};
 use runtime::{RunDir, UsageError, env_spec};
 
 /// What `eval --json` prints.
@@ -29,7 +29,7 @@ struct EvalJson<'a> {
 
 /// What acts in the evaluated episodes.
 pub enum Evaluated {
-    Fixed(PolicyKind),
+    Fixed(FixedPolicy),
     Model { dir: PathBuf, q: Box<QFunction> },
 }
 
@@ -82,22 +82,7 @@ pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
         }
         (None, Some(kind)) => {
             let spec = env_spec(args.env.expect("clap requires --env without --model"), &args.scenario)?;
-            if kind == PolicyKind::EnergyPump && spec.id.family() != Family::MountainCar {
-                return Err(UsageError(format!(
-                    "--policy energy-pump is a MountainCar policy; {} has no velocity to follow",
-                    spec.id
-                ))
-                .into());
-            }
-            let thermostat = matches!(kind, PolicyKind::Thermostat | PolicyKind::PreheatThermostat);
-            if thermostat && spec.id.family() != Family::TempReg {
-                return Err(UsageError(format!(
-                    "--policy {} is a temperature policy; {} has no temperature to hold",
-                    kind.name(),
-                    spec.id
-                ))
-                .into());
-            }
+            kind.check(spec.id.family(), spec.id).map_err(|e| UsageError(format!("--{e}")))?;
             (spec, Evaluated::Fixed(kind))
         }
         (None, None) => unreachable!("clap requires --policy or --model"),
@@ -110,15 +95,15 @@ fn default_threads() -> usize {
 
 fn run_policy(spec: &EnvSpec, evaluated: &Evaluated, episodes: u64, seed: u64, threads: usize) -> Evaluation {
     match evaluated {
-        Evaluated::Fixed(PolicyKind::Random) => {
+        Evaluated::Fixed(FixedPolicy::Random) => {
             let actions = spec.build(seed).action_count();
             evaluate(spec, || UniformRandom::new(actions), episodes, seed, threads)
         }
-        Evaluated::Fixed(PolicyKind::EnergyPump) => evaluate(spec, || EnergyPump, episodes, seed, threads),
-        Evaluated::Fixed(PolicyKind::Thermostat) => {
+        Evaluated::Fixed(FixedPolicy::EnergyPump) => evaluate(spec, || EnergyPump, episodes, seed, threads),
+        Evaluated::Fixed(FixedPolicy::Thermostat) => {
             evaluate(spec, || Thermostat { preheat: false }, episodes, seed, threads)
         }
-        Evaluated::Fixed(PolicyKind::PreheatThermostat) => {
+        Evaluated::Fixed(FixedPolicy::PreheatThermostat) => {
             evaluate(spec, || Thermostat { preheat: true }, episodes, seed, threads)
         }
         Evaluated::Model { q, .. } => evaluate(spec, || q.as_ref().clone(), episodes, seed, threads),

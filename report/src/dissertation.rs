@@ -11,6 +11,8 @@ pub enum At {
     Peak,
     /// The validation curve's last point.
     End,
+    /// A reference policy's test on a scenario (the reading's label names the policy).
+    Reference(&'static str),
 }
 
 /// Which way a metric improves.
@@ -53,6 +55,8 @@ const SCORE: f64 = 0.5;
 const SHARE: f64 = 0.02;
 const ENERGY: f64 = 0.005;
 const FIGURE: f64 = 10.0;
+/// A share the seed estimates in words ("roughly 35%", "around 83%").
+const ESTIMATE: f64 = 0.05;
 
 const fn test(
     label: &'static str,
@@ -207,6 +211,30 @@ pub const FIGURE_READINGS: [Reading; 10] = [
     // "A value of 28800 can be selected as it reaches a consistent peak of -65 reward".
     curve("sweeps-tempreg", "target_update=28800", T41, At::Peak, -65.0, "section 4.4, Table 4.2"),
 ];
+
+/// The best possible control scores the seed estimates (section 4.5), set beside the
+/// thermostat's: the reference controller that brings the inside into the band as fast
+/// as the heater and cooler can and holds it there (`actor::Thermostat`). A property of
+/// the env, not of an agent, so only the same or different.
+pub const REFERENCE_READINGS: [Reading; 3] = {
+    const fn best_control(scenario: &'static str, value: f64) -> Reading {
+        Reading {
+            experiment: "final-tempreg",
+            label: "thermostat",
+            env: T41,
+            at: At::Reference(scenario),
+            metric: "control_score",
+            value,
+            margin: ESTIMATE,
+            better: Better::Neither,
+            source: "section 4.5",
+        }
+    }
+    // "The best possible control scores for 12 and 144 steps are roughly 35% and 95%";
+    // "Taking 4 steps on average to transition, it is possible to achieve a control score
+    // of around 83%" (small-changes).
+    [best_control("switch-12", 0.35), best_control("switch-144", 0.95), best_control("small-changes", 0.83)]
+};
 
 /// A parameter value the dissertation chose by a sweep, one at a time from the base
 /// preset (Tables 3.1 and 4.2), to compare with the sweep's configurations of that key.

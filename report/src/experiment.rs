@@ -1,6 +1,7 @@
 //! An experiment directory as `launcher experiment` leaves it, read back from its files:
 //! `summary.json` (name, title), `summary.csv`, each configuration's `curve.csv`,
-//! `generalization.csv`, `generalization-seeds.csv`, `first-goal.csv` and the tests' JSON.
+//! `generalization.csv`, `generalization-seeds.csv`, `first-goal.csv`, `references.csv` and
+//! the tests' JSON.
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
@@ -52,6 +53,9 @@ pub struct Experiment {
     /// The rows of `first-goal.csv`: each MountainCar seed's first training episode
     /// that reached the goal (none for the temperature task).
     pub first_goals: Vec<Row>,
+    /// The rows of `references.csv`: fixed policies on the same scenarios (none
+    /// without references).
+    pub references: Vec<Row>,
 }
 
 impl Experiment {
@@ -74,12 +78,14 @@ impl Experiment {
                 Ok(Configuration { label, summary, curve })
             })
             .collect::<anyhow::Result<_>>()?;
-        let tests_path = dir.join("generalization.csv");
-        let tests = if tests_path.exists() { read_csv(&tests_path)? } else { Vec::new() };
-        let seeds_path = dir.join("generalization-seeds.csv");
-        let seed_tests = if seeds_path.exists() { read_csv(&seeds_path)? } else { Vec::new() };
-        let goals_path = dir.join("first-goal.csv");
-        let first_goals = if goals_path.exists() { read_csv(&goals_path)? } else { Vec::new() };
+        let optional = |file: &str| {
+            let path = dir.join(file);
+            if path.exists() { read_csv(&path) } else { Ok(Vec::new()) }
+        };
+        let tests = optional("generalization.csv")?;
+        let seed_tests = optional("generalization-seeds.csv")?;
+        let first_goals = optional("first-goal.csv")?;
+        let references = optional("references.csv")?;
         Ok(Self {
             title: text_of("title").unwrap_or_else(|| name.clone()),
             name,
@@ -88,6 +94,7 @@ impl Experiment {
             tests,
             seed_tests,
             first_goals,
+            references,
         })
     }
 

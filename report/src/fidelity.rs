@@ -84,7 +84,6 @@ fn named<'a>(experiments: &'a [Experiment], name: &str, suffix: &str) -> Option<
 /// do not have it.
 pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str) -> Option<Ours> {
     let experiment = named(experiments, reading.experiment, suffix)?;
-    let configuration = experiment.configurations.iter().find(|c| c.label == reading.label)?;
     let number = |row: &Row, key: &str| row.get(key).and_then(|v| v.parse::<f64>().ok());
     let metric = reading.metric;
     match reading.at {
@@ -111,7 +110,20 @@ pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str) -> Opti
                 of: format!("seed {} (± s.e.)", row.get("seed")?),
             })
         }
+        At::Reference(scenario) => {
+            let row = experiment.references.iter().find(|r| {
+                [("policy", reading.label), ("env", reading.env), ("scenario", scenario)]
+                    .iter()
+                    .all(|(key, value)| r.get(*key).map(String::as_str) == Some(*value))
+            })?;
+            Some(Ours {
+                mean: number(row, metric)?,
+                spread: number(row, &format!("{metric}_stderr")),
+                of: format!("{} episodes (± s.e.)", row.get("episodes")?),
+            })
+        }
         At::Episode(_) | At::Peak | At::End => {
+            let configuration = experiment.configurations.iter().find(|c| c.label == reading.label)?;
             let mean_of = |row: &Row| number(row, &format!("{metric}_mean"));
             let curve = &configuration.curve;
             let row = match reading.at {
@@ -184,9 +196,12 @@ pub fn swept(experiments: &[Experiment], choice: &Choice, suffix: &str) -> Optio
     })
 }
 
-/// Every published reading, the figures' after the tests'.
+/// Every published reading: the tests', the best possible control, the figures'.
 pub fn readings() -> impl Iterator<Item = &'static Reading> {
-    dissertation::READINGS.iter().chain(dissertation::FIGURE_READINGS.iter())
+    dissertation::READINGS
+        .iter()
+        .chain(dissertation::REFERENCE_READINGS.iter())
+        .chain(dissertation::FIGURE_READINGS.iter())
 }
 
 /// The readings `experiments` measure under the open points' reading of `suffix`, each
@@ -243,6 +258,7 @@ fn table(
             At::Episode(episode) => format!("curve, episode {episode}"),
             At::Peak => "curve, peak".to_owned(),
             At::End => "curve, end".to_owned(),
+            At::Reference(scenario) => format!("reference, {scenario}"),
         };
         let _ = writeln!(
             md,
@@ -305,8 +321,8 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
         "\n(Of the dissertation's {} numbers, {unmeasured} are not measured by the experiments of this \
          report. \"Worse\" counts the component use and the parameter choices that differ; a row is \
          reproduced within the larger of our spread and its margin: the printed number's rounding, the \
-         dissertation's ±2% on its temperature shares, or 10 for a figure read in words; a parameter \
-         choice is reproduced when its sweep's last validation puts it within the best value's spread \
+         dissertation's ±2% on its temperature shares, 10 for a figure read in words, or 5 points for \
+         a best possible control score it estimates in words; a parameter choice is reproduced when its sweep's last validation puts it within the best value's spread \
          of the best.)\n",
         published
     );
@@ -429,6 +445,7 @@ mod tests {
                 ("success_rate_std", "0.06"),
             ])],
             first_goals: Vec::new(),
+            references: Vec::new(),
         };
         // The same experiment under raw observations, its steep score now near the paper's.
         let mut raw = mountaincar.clone();
@@ -453,10 +470,30 @@ mod tests {
             seed_tests: Vec::new(),
             ..mountaincar.clone()
         };
-        let md = section(&[mountaincar, raw, sweeps]).unwrap();
+        // The thermostat's control: within the estimate's margin on switch-12, not on switch-144.
+        let reference = |scenario: &str, control: &str| {
+            row(&[
+                ("policy", "thermostat"),
+                ("env", "tempreg-v4.1"),
+                ("scenario", scenario),
+                ("episodes", "200"),
+                ("control_score", control),
+                ("control_score_stderr", "0.004"),
+            ])
+        };
+        let tempreg = Experiment {
+            name: "final-tempreg".into(),
+            configurations: Vec::new(),
+            tests: Vec::new(),
+            seed_tests: Vec::new(),
+            references: vec![reference("switch-12", "0.387"), reference("switch-144", "0.88")],
+            ..mountaincar.clone()
+        };
+        let md = section(&[mountaincar, raw, sweeps, tempreg]).unwrap();
         // mcv1 standard (score, success) from the representative's test; mcv1 steep (score,
-        // success) from every seed's; mcv2's curve at 50 and 100 and its peak.
-        assert!(md.contains("Fidelity: 3 reproduced, 1 better, 4 worse of 8 published rows"), "{md}");
+        // success) from every seed's; the thermostat on two scenarios; mcv2's curve at 50
+        // and 100 and its peak.
+        assert!(md.contains("Fidelity: 4 reproduced, 1 better, 5 worse of 10 published rows"), "{md}");
         assert!(
             md.contains("Of the 2 parameter choices measured, 0 are also the value with the highest mean"),
             "{md}"
@@ -468,6 +505,8 @@ mod tests {
             "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, steep | 95.5% | 90.0% ± 6.0 | 5 seeds | reproduced |",
             "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 50 | -150.0 | -170.0 ± 12.0 | 5 seeds | worse |",
             "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 100 | -190.0 | -140.0 ± 9.0 | 5 seeds | better |",
+            "| tempreg-v4.1 control_score | section 4.5 | final-tempreg/thermostat | reference, switch-12 | 35.0% | 38.7% ± 0.4 | 200 episodes (± s.e.) | reproduced |",
+            "| tempreg-v4.1 control_score | section 4.5 | final-tempreg/thermostat | reference, switch-144 | 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs |",
             "| mountaincar-v1 learning_rate chosen | section 3.3, Table 3.1 | sweeps-mountaincar/learning_rate=… | choice, last validation | 0.0005 | best 0.001 (-120.0 ± 10.0); 0.0005: -126.0 ± 9.0 | 5 seeds | reproduced |",
             "| mountaincar-v1 batch_size chosen | section 3.3, Table 3.1 | sweeps-mountaincar/batch_size=… | choice, last validation | 512 | best 256 (-120.0 ± 5.0); 512: -140.0 ± 5.0 | 5 seeds | differs |",
         ] {

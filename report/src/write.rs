@@ -139,7 +139,54 @@ fn section(
     if !experiment.tests.is_empty() {
         tests_section(experiment, figure_dir, md, figures_written)?;
     }
+    if !experiment.references.is_empty() {
+        references_table(experiment, md);
+    }
     Ok(())
+}
+
+/// The reference policies on each scenario (± standard error over their episodes), with
+/// their return under the env's own reward.
+fn references_table(experiment: &Experiment, md: &mut String) {
+    let mountaincar = experiment.references.iter().all(|r| r.get("env").is_some_and(|e| is_mountaincar(e)));
+    md.push_str("Reference policies (fixed, nothing trained), on the same scenarios (± standard error):\n\n");
+    if mountaincar {
+        md.push_str(
+            "| policy | env | scenario | episodes | MCV1 score | success | return (env's reward) |\n\
+             |---|---|---|---|---|---|---|\n",
+        );
+    } else {
+        md.push_str(
+            "| policy | env | scenario | episodes | control | preheating | preheating ±1° | heater | cooler | window | energy per step | return (env's reward) |\n\
+             |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        );
+    }
+    for r in &experiment.references {
+        let field = |k: &str| r.get(k).cloned().unwrap_or_default();
+        let share = |k: &str| with_spread(number(r, k), number(r, &format!("{k}_stderr")), true);
+        let _ = write!(
+            md,
+            "| {} | {} | {} | {} |",
+            field("policy"),
+            field("env"),
+            field("scenario"),
+            field("episodes")
+        );
+        if mountaincar {
+            let score = with_spread(number(r, "mean_reward"), number(r, "mean_reward_stderr"), false);
+            let _ = write!(md, " {score} | {} |", share("success_rate"));
+        } else {
+            for key in ["control_score", "preheat_score", "preheat_score_1deg", "heater", "cooler", "window"]
+            {
+                let _ = write!(md, " {} |", share(key));
+            }
+            let _ = write!(md, " {} |", energy(number(r, "energy_per_step"), None));
+        }
+        let training =
+            with_spread(number(r, "mean_training_reward"), number(r, "mean_training_reward_stderr"), false);
+        let _ = writeln!(md, " {training} |");
+    }
+    md.push('\n');
 }
 
 fn training_table(experiment: &Experiment, md: &mut String) {
@@ -515,11 +562,51 @@ mod tests {
             tests: Vec::new(),
             seed_tests: Vec::new(),
             first_goals,
+            references: Vec::new(),
         };
         let mut md = String::new();
         first_goal_table(&experiment, &mut md);
         // Reached: 40 77 95 120 310 500.
         assert!(md.contains("| spec | 8 | 6 | 95 | 77–310 | 40 | 500 |"), "{md}");
+    }
+
+    /// A reference's row shows its cells of `references.csv`, shares as percentages with
+    /// their standard errors.
+    #[test]
+    fn references_show_their_csv_cells() {
+        let reference: Row = [
+            ("policy", "thermostat"),
+            ("env", "tempreg-v4.1"),
+            ("scenario", "switch-12"),
+            ("episodes", "200"),
+            ("control_score", "0.387"),
+            ("control_score_stderr", "0.004"),
+            ("preheat_score", "0.05"),
+            ("preheat_score_1deg", "0.25"),
+            ("heater", "0.3"),
+            ("cooler", "0.31"),
+            ("window", "0.1"),
+            ("energy_per_step", "0.3"),
+            ("mean_training_reward", "-650.25"),
+            ("mean_training_reward_stderr", "3.5"),
+        ]
+        .iter()
+        .map(|(k, v)| ((*k).to_owned(), (*v).to_owned()))
+        .collect();
+        let experiment = Experiment {
+            name: "x".into(),
+            title: "x".into(),
+            dir: PathBuf::new(),
+            configurations: Vec::new(),
+            tests: Vec::new(),
+            seed_tests: Vec::new(),
+            first_goals: Vec::new(),
+            references: vec![reference],
+        };
+        let mut md = String::new();
+        references_table(&experiment, &mut md);
+        let row = "| thermostat | tempreg-v4.1 | switch-12 | 200 | 38.7% ± 0.4 | 5.0% | 25.0% | 30.0% | 31.0% | 10.0% | 0.300 | -650.2 ± 3.5 |";
+        assert!(md.contains(row), "{md}");
     }
 
     #[test]

@@ -63,6 +63,8 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
             "{row}"
         );
     }
+    // The best possible control, from the thermostat among final-tempreg's references.
+    assert_eq!(rows.iter().filter(|r| r.contains("| final-tempreg/thermostat | reference, ")).count(), 3);
     let html = std::fs::read_to_string(out.join("report/report.html")).unwrap();
     assert!(html.contains("<table>"));
 
@@ -112,6 +114,24 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
                 );
             }
             assert!(Path::new(&dir.join(label).join("curve.csv")).exists());
+        }
+        let references_path = dir.join("references.csv");
+        if name == "final-tempreg-quick" {
+            let references = report::read_csv(&references_path).unwrap();
+            assert_eq!(references.len(), 6 * 6, "six references on six scenarios");
+            for reference in references {
+                let cells =
+                    [&reference["policy"], &reference["env"], &reference["scenario"], &reference["episodes"]];
+                let text = line(&report, &cells.map(String::as_str));
+                let control = report::with_spread(
+                    number(&reference, "control_score"),
+                    number(&reference, "control_score_stderr"),
+                    true,
+                );
+                assert!(text.contains(&format!("| {control} |")), "{name}: {control} not in {text}");
+            }
+        } else {
+            assert!(!references_path.exists(), "{name} has no references");
         }
         let tests_path = dir.join("generalization.csv");
         if !tests_path.exists() {
