@@ -30,6 +30,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
 use crate::aggregate::{self, Aggregate};
+use crate::finished::{FinishedRuns, copy_run};
 use crate::pool::{Job, Tally, run_jobs};
 use crate::references::{self, Reference};
 use runtime::{RunDir, TrainConfig, UsageError, merge, private_file};
@@ -277,7 +278,7 @@ fn quick(config: &mut TrainConfig) {
 
 /// Where a run stands on disk.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum RunState {
+pub(crate) enum RunState {
     Finished,
     Checkpointed,
     /// Started, but stopped before its first checkpoint: it starts again.
@@ -285,7 +286,7 @@ enum RunState {
     Absent,
 }
 
-fn run_state(dir: &Path) -> RunState {
+pub(crate) fn run_state(dir: &Path) -> RunState {
     let has = |name: &str| dir.join(name).exists();
     if has(RunDir::MODEL) && has(RunDir::SUMMARY) {
         RunState::Finished
@@ -298,14 +299,26 @@ fn run_state(dir: &Path) -> RunState {
     }
 }
 
-/// The training job of `configuration` with `seed`, or none if that run finished.
+/// What a run of an experiment needs.
+enum Needed {
+    /// Nothing: it finished here.
+    Nothing,
+    /// Nothing more: it finished in another experiment, and was copied from there.
+    Copied(PathBuf),
+    /// Training (or the rest of it).
+    Training(Job),
+}
+
+/// What the run of `configuration` with `seed` needs; one that finished in another
+/// experiment (`finished`) is copied here.
 fn training_job(
     experiment: &Path,
     configuration: &Configuration,
     seed: u64,
     mode: Mode,
     validation_threads: usize,
-) -> anyhow::Result<Option<Job>> {
+    finished: &FinishedRuns,
+) -> anyhow::Result<Needed> {
     let dir = experiment.join(&configuration.label);
     std::fs::create_dir_all(&dir).with_context(|| format!("creating {}", dir.display()))?;
     let run = dir.join(format!("seed-{seed}"));
@@ -327,12 +340,16 @@ fn training_job(
         None => RunDir::open(&dir).write(&format!("seed-{seed}.toml"), text.as_bytes())?,
     }
     let mut args: Vec<OsString> = match run_state(&run) {
-        RunState::Finished => return Ok(None),
+        RunState::Finished => return Ok(Needed::Nothing),
         RunState::Checkpointed => vec!["--resume".into(), run.clone().into()],
         state => {
             if state == RunState::Unfinished {
                 // Nothing in it is worth keeping: no checkpoint was written.
                 std::fs::remove_dir_all(&run).with_context(|| format!("removing {}", run.display()))?;
+            }
+            if let Some(twin) = finished.of(&config) {
+                copy_run(twin, &run)?;
+                return Ok(Needed::Copied(twin.to_owned()));
             }
             vec!["--config".into(), config_path.into(), "--run-dir".into(), run.clone().into()]
         }
@@ -346,7 +363,7 @@ fn training_job(
             validation_threads.to_string().into(),
         ]);
     }
-    Ok(Some(Job {
+    Ok(Needed::Training(Job {
         what: format!("{} seed {seed}", configuration.label),
         work: training_work(&configuration.config)?,
         args,
@@ -547,10 +564,34 @@ fn run_definition(
     let validation_threads = (cores / parallel).max(1);
     runtime::signals::termination_requested();
 
+    let finished = match definition.mode {
+        Mode::SingleProcess => FinishedRuns::under(&args.out, &experiment),
+        Mode::Distributed => FinishedRuns::default(),
+    };
     let mut jobs = Vec::new();
+    let mut copied = 0;
     for configuration in configurations.iter().filter(|c| !c.shares_runs()) {
         for &seed in &seeds {
-            jobs.extend(training_job(&experiment, configuration, seed, definition.mode, validation_threads)?);
+            match training_job(
+                &experiment,
+                configuration,
+                seed,
+                definition.mode,
+                validation_threads,
+                &finished,
+            )? {
+                Needed::Nothing => {}
+                Needed::Copied(from) => {
+                    eprintln!(
+                        "{} seed {seed}: copied from {} (the same config and seed)",
+                        configuration.label,
+                        from.display()
+                    );
+                    tally.unplan(training_work(&configuration.config)?);
+                    copied += 1;
+                }
+                Needed::Training(job) => jobs.push(job),
+            }
         }
     }
     let sharing = configurations.iter().filter(|c| c.shares_runs()).count();
@@ -562,8 +603,12 @@ fn run_definition(
             report::counted(n, "configuration")
         ),
     };
+    let copied = match copied {
+        0 => String::new(),
+        n => format!(", {n} copied from other experiments"),
+    };
     eprintln!(
-        "experiment {name}: {} × {}{shared} = {runs} runs ({} to do), {parallel} at a time, in {}",
+        "experiment {name}: {} × {}{shared} = {runs} runs ({} to do{copied}), {parallel} at a time, in {}",
         report::counted(configurations.len(), "configuration"),
         report::counted(seeds.len(), "seed"),
         jobs.len(),

@@ -13,6 +13,7 @@
 mod aggregate;
 pub mod bench;
 pub mod experiment;
+mod finished;
 mod pool;
 mod references;
 

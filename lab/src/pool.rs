@@ -70,6 +70,13 @@ impl Tally {
         self.work += work;
     }
 
+    /// Takes back a run counted by [`Tally::plan`] that needs no training after all (it
+    /// was copied from another experiment).
+    pub fn unplan(&mut self, work: f64) {
+        self.runs = self.runs.saturating_sub(1);
+        self.work = (self.work - work).max(0.0);
+    }
+
     /// Counts a run of cost `work` as done after `seconds`, with `parallel` runs going
     /// at a time; returns the progress line.
     fn finished(&mut self, work: f64, seconds: f64, parallel: usize) -> String {

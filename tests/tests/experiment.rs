@@ -274,6 +274,29 @@ episodes = 5
     assert!(log("base").exists() && !log("batch_size=16").exists(), "the test ran for base only");
     let tests = table(&experiment_dir.join("generalization.csv"));
     assert_eq!(without_label(&tests, "batch_size=16"), without_label(&tests, "base"));
+
+    // Another experiment in the same --out with the base config copies its runs; its
+    // other configuration trains.
+    let other = dir.path().join("other.toml");
+    let definition = definition
+        .replace("name = \"shared\"", "name = \"other\"")
+        .replace("values = [16, 8]", "values = [4]");
+    std::fs::write(&other, definition).unwrap();
+    let output = experiment(&other, &out);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("= 4 runs (2 to do, 2 copied from other experiments)"), "{stderr}");
+    assert!(stderr.contains("runs: 2 done, 0 left"), "{stderr}");
+    let from = experiment_dir.join("base").join("seed-1");
+    assert!(stderr.contains(&format!("base seed 1: copied from {}", from.display())), "{stderr}");
+    let copy = out.join("other").join("base");
+    assert_eq!(curve("base"), std::fs::read_to_string(copy.join("curve.csv")).unwrap());
+    for file in ["model.bin", "validation.csv"] {
+        assert_eq!(
+            std::fs::read(from.join(file)).unwrap(),
+            std::fs::read(copy.join("seed-1").join(file)).unwrap()
+        );
+    }
 }
 
 /// The row of `rows` labelled `label`, without its label.
