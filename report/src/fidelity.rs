@@ -58,6 +58,27 @@ pub fn verdict(reading: &Reading, ours: &Ours) -> Verdict {
     }
 }
 
+/// Which of each seed's networks a test row reads: the seed does not say whether the
+/// dissertation tested the network its training ended with or its best one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Agent {
+    /// The network the run ended with (`model.bin`), or the representative seed's alone
+    /// where not every seed was tested.
+    Final,
+    /// The network of each seed's best validation (`best.bin`).
+    Best,
+}
+
+impl Agent {
+    /// As `generalization-seeds.csv`'s `agent` column writes it.
+    fn name(self) -> &'static str {
+        match self {
+            Self::Final => "final",
+            Self::Best => "best",
+        }
+    }
+}
+
 /// A reading of the dissertation's open points other than SPEC's whose experiments a
 /// report may hold: they are named as SPEC's with `suffix` (docs/results' `final-*-raw`).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -80,9 +101,9 @@ fn named<'a>(experiments: &'a [Experiment], name: &str, suffix: &str) -> Option<
 }
 
 /// Ours for `reading`, from the experiment it names with `suffix` ("" for SPEC's
-/// reading; or that experiment's `--quick` twin) among `experiments`; `None` where they
-/// do not have it.
-pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str) -> Option<Ours> {
+/// reading; or that experiment's `--quick` twin) among `experiments`, its tests those of
+/// `agent`; `None` where they do not have it.
+pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str, agent: Agent) -> Option<Ours> {
     let experiment = named(experiments, reading.experiment, suffix)?;
     let number = |row: &Row, key: &str| row.get(key).and_then(|v| v.parse::<f64>().ok());
     let metric = reading.metric;
@@ -95,13 +116,16 @@ pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str) -> Opti
             if let Some(row) = experiment
                 .seed_tests
                 .iter()
-                .find(|r| matches(r) && r.get("agent").map(String::as_str) == Some("final"))
+                .find(|r| matches(r) && r.get("agent").map(String::as_str) == Some(agent.name()))
             {
                 return Some(Ours {
                     mean: number(row, &format!("{metric}_mean"))?,
                     spread: number(row, &format!("{metric}_std")),
                     of: format!("{} seeds", row.get("seeds")?),
                 });
+            }
+            if agent == Agent::Best {
+                return None;
             }
             let row = experiment.tests.iter().find(|r| matches(r))?;
             Some(Ours {
@@ -204,12 +228,16 @@ pub fn readings() -> impl Iterator<Item = &'static Reading> {
         .chain(dissertation::FIGURE_READINGS.iter())
 }
 
-/// The readings `experiments` measure under the open points' reading of `suffix`, each
-/// with ours and the verdict.
-fn measured(experiments: &[Experiment], suffix: &str) -> Vec<(&'static Reading, Ours, Verdict)> {
+/// The readings `experiments` measure under the open points' reading of `suffix`, with
+/// the tests of `agent`, each with ours and the verdict.
+fn measured(
+    experiments: &[Experiment],
+    suffix: &str,
+    agent: Agent,
+) -> Vec<(&'static Reading, Ours, Verdict)> {
     readings()
         .filter_map(|r| {
-            let ours = ours(experiments, r, suffix)?;
+            let ours = ours(experiments, r, suffix, agent)?;
             let verdict = verdict(r, &ours);
             Some((r, ours, verdict))
         })
@@ -300,12 +328,13 @@ fn table(
 /// the open points they hold, with the rows both measure compared; `None` if they
 /// measure none.
 pub fn section(experiments: &[Experiment]) -> Option<String> {
-    let spec = measured(experiments, "");
+    let spec = measured(experiments, "", Agent::Final);
     let spec_choices = measured_choices(experiments, "");
     let others: Vec<_> = READINGS_OF_OPEN_POINTS
         .iter()
         .map(|other| {
-            (other, measured(experiments, other.suffix), measured_choices(experiments, other.suffix))
+            let measured = measured(experiments, other.suffix, Agent::Final);
+            (other, measured, measured_choices(experiments, other.suffix))
         })
         .filter(|(_, measured, choices)| !measured.is_empty() || !choices.is_empty())
         .collect();
@@ -359,7 +388,53 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
         );
         table(&mut md, &measured, &choices, other.suffix);
     }
+    best_agents(&mut md, experiments, &spec, &spec_choices);
     Some(md)
+}
+
+/// The count under SPEC's reading with each seed's best agent tested instead of its
+/// final one, and the test rows where the verdict changes; nothing where no best agent
+/// was tested.
+fn best_agents(
+    md: &mut String,
+    experiments: &[Experiment],
+    spec: &[(&'static Reading, Ours, Verdict)],
+    choices: &[(&Choice, Swept)],
+) {
+    let best = measured(experiments, "", Agent::Best);
+    let tests = |measured: &[(&'static Reading, Ours, Verdict)]| {
+        measured.iter().filter(|(r, ..)| matches!(r.at, At::Test(_))).count()
+    };
+    if tests(&best) == 0 {
+        return;
+    }
+    md.push_str(
+        "### With each seed's best agent
+
+",
+    );
+    let line = count_line("Fidelity with each seed's best agent", &verdicts(&best, choices));
+    let _ = writeln!(
+        md,
+        "{line}
+"
+    );
+    let changed: Vec<_> = best
+        .iter()
+        .filter(|(reading, _, verdict)| {
+            spec.iter().any(|(r, _, under_final)| std::ptr::eq(*r, *reading) && under_final != verdict)
+        })
+        .cloned()
+        .collect();
+    let _ = writeln!(
+        md,
+        "The same rows, each test read from every seed's network of its best validation (`best.bin`) \
+         instead of the one its training ended with: {} test rows measured, {} with another verdict, \
+         listed here (the seed does not say which network the dissertation tested).\n",
+        tests(&best),
+        changed.len()
+    );
+    table(md, &changed, &[], "");
 }
 
 #[cfg(test)]
@@ -434,16 +509,29 @@ mod tests {
                 ("mean_reward_stderr", "0.7"),
                 ("success_rate", "0.918"),
             ])],
-            seed_tests: vec![row(&[
-                ("label", "mcv1"),
-                ("agent", "final"),
-                ("scenario", "steep"),
-                ("seeds", "5"),
-                ("mean_reward_mean", "-150.3"),
-                ("mean_reward_std", "4"),
-                ("success_rate_mean", "0.9"),
-                ("success_rate_std", "0.06"),
-            ])],
+            seed_tests: vec![
+                row(&[
+                    ("label", "mcv1"),
+                    ("agent", "final"),
+                    ("scenario", "steep"),
+                    ("seeds", "5"),
+                    ("mean_reward_mean", "-150.3"),
+                    ("mean_reward_std", "4"),
+                    ("success_rate_mean", "0.9"),
+                    ("success_rate_std", "0.06"),
+                ]),
+                // The best agents: the score now within reach, the success the same verdict.
+                row(&[
+                    ("label", "mcv1"),
+                    ("agent", "best"),
+                    ("scenario", "steep"),
+                    ("seeds", "5"),
+                    ("mean_reward_mean", "-142"),
+                    ("mean_reward_std", "4"),
+                    ("success_rate_mean", "0.92"),
+                    ("success_rate_std", "0.06"),
+                ]),
+            ],
             first_goals: Vec::new(),
             references: Vec::new(),
         };
@@ -512,6 +600,17 @@ mod tests {
         ] {
             assert!(md.contains(line), "{line}\nnot in\n{md}");
         }
+        let (md, best) = md.split_once("### With each seed's best agent").unwrap();
+        // Under the best agents the representative-only rows (mcv1 standard) are not
+        // measured: the two steep rows, the curves and the references are.
+        for line in [
+            "Fidelity with each seed's best agent: 4 reproduced, 1 better, 3 worse of 8 published rows",
+            "2 test rows measured, 1 with another verdict",
+            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -142.0 ± 4.0 | 5 seeds | reproduced |",
+        ] {
+            assert!(best.contains(line), "{line}\nnot in\n{best}");
+        }
+        assert!(!best.contains("| test, standard |"), "{best}");
         let (spec, raw) = md.split_once("### With raw observations").unwrap();
         assert!(!spec.contains("final-mountaincar-raw/"), "{spec}");
         for line in [
