@@ -2,7 +2,7 @@
 
 use std::ops::Range;
 
-use envs::{Env, EnvSpec, MeanStat, Metrics, derive_seed};
+use envs::{Env, EnvSpec, EpisodeSummary, MeanStat, Metrics, derive_seed};
 
 use crate::policy::Policy;
 
@@ -20,17 +20,9 @@ pub struct Evaluation {
     pub metrics: Metrics,
 }
 
-impl Evaluation {
-    fn merge(&mut self, other: &Self) {
-        self.episodes += other.episodes;
-        self.training_reward.merge(&other.training_reward);
-        self.metrics.merge(&other.metrics);
-    }
-}
-
 /// Runs `episodes` episodes of `spec` with policies made by `make_policy`, split over
-/// `workers` threads. Episode `k` is seeded from `derive_seed(seed, k)` whatever the
-/// number of workers.
+/// `workers` threads. Episode `k` is seeded from `derive_seed(seed, k)` and recorded in
+/// the order of `k`, so the result is the same to the bit whatever the number of workers.
 pub fn evaluate<P, F>(spec: &EnvSpec, make_policy: F, episodes: u64, seed: u64, workers: usize) -> Evaluation
 where
     P: Policy,
@@ -40,24 +32,36 @@ where
     let share = episodes.div_ceil(workers);
     let ranges: Vec<Range<u64>> =
         (0..workers).map(|w| (w * share).min(episodes)..((w + 1) * share).min(episodes)).collect();
-    let parts: Vec<Evaluation> = std::thread::scope(|scope| {
+    let parts: Vec<Vec<(f64, EpisodeSummary)>> = std::thread::scope(|scope| {
         let handles: Vec<_> = ranges
             .into_iter()
             .map(|range| scope.spawn(|| run_episodes(spec, &mut make_policy(), range, seed)))
             .collect();
         handles.into_iter().map(|h| h.join().expect("an evaluation worker panicked")).collect()
     });
-    let mut parts = parts.into_iter();
-    let mut total = parts.next().expect("at least one worker");
-    parts.for_each(|part| total.merge(&part));
+    let mut total = Evaluation {
+        episodes: 0,
+        training_reward: MeanStat::default(),
+        metrics: Metrics::for_env(&spec.build(seed)),
+    };
+    for (training_reward, episode) in parts.into_iter().flatten() {
+        total.episodes += 1;
+        total.training_reward.push(training_reward);
+        total.metrics.record(&episode);
+    }
     total
 }
 
-fn run_episodes(spec: &EnvSpec, policy: &mut impl Policy, episodes: Range<u64>, seed: u64) -> Evaluation {
+/// The return and summary of each of `episodes`, in order.
+fn run_episodes(
+    spec: &EnvSpec,
+    policy: &mut impl Policy,
+    episodes: Range<u64>,
+    seed: u64,
+) -> Vec<(f64, EpisodeSummary)> {
     let mut env = spec.build(seed);
     let mut observation = vec![0.0; env.observation_len()];
-    let mut result =
-        Evaluation { episodes: 0, training_reward: MeanStat::default(), metrics: Metrics::for_env(&env) };
+    let mut results = Vec::with_capacity(episodes.clone().count());
     for k in episodes {
         let episode_seed = derive_seed(seed, k);
         env.reseed(episode_seed);
@@ -72,41 +76,27 @@ fn run_episodes(spec: &EnvSpec, policy: &mut impl Policy, episodes: Range<u64>, 
                 break;
             }
         }
-        result.episodes += 1;
-        result.training_reward.push(total);
-        result.metrics.record(&env.episode());
+        results.push((total, env.episode()));
     }
-    result
+    results
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
     use crate::policy::UniformRandom;
-    use envs::{EnvId, MetricsReport};
+    use envs::EnvId;
 
     #[test]
-    fn the_split_over_workers_does_not_change_the_result() {
+    fn the_split_over_workers_does_not_change_the_result_by_a_bit() {
         for id in [EnvId::MountainCarV2, EnvId::TempRegV40] {
             let spec = EnvSpec::standard(id);
             let actions = spec.build(0).action_count();
             let one = evaluate(&spec, || UniformRandom::new(actions), 30, 5, 1);
-            let three = evaluate(&spec, || UniformRandom::new(actions), 30, 5, 3);
             assert_eq!(one.episodes, 30);
-            assert_eq!(three.episodes, 30);
-            let (a, b) = (one.training_reward, three.training_reward);
-            assert!((a.mean().unwrap() - b.mean().unwrap()).abs() < 1e-9, "{id}");
-            assert!((a.std_error().unwrap() - b.std_error().unwrap()).abs() < 1e-9, "{id}");
-            match (one.metrics.report(), three.metrics.report()) {
-                (MetricsReport::MountainCar(x), MetricsReport::MountainCar(y)) => {
-                    assert_eq!(x.success_rate, y.success_rate);
-                    assert!((x.mean_reward.unwrap() - y.mean_reward.unwrap()).abs() < 1e-9);
-                }
-                (MetricsReport::TempReg(x), MetricsReport::TempReg(y)) => {
-                    assert!((x.control_score.unwrap() - y.control_score.unwrap()).abs() < 1e-12);
-                    assert!((x.preheat_score.unwrap() - y.preheat_score.unwrap()).abs() < 1e-12);
-                }
-                _ => panic!("families differ"),
+            for workers in [2, 3, 7] {
+                let split = evaluate(&spec, || UniformRandom::new(actions), 30, 5, workers);
+                assert_eq!(split, one, "{id}, {workers} workers");
             }
         }
     }

@@ -8,7 +8,7 @@ use crate::mountain_car::{MountainCarEpisode, MountainCarParams};
 use crate::spec::{AnyEnv, EpisodeSummary};
 use crate::tempreg::TempRegEpisode;
 
-/// Running mean and variance (Welford), mergeable across workers (Chan et al.).
+/// Running mean and variance (Welford).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
 pub struct MeanStat {
     n: u64,
@@ -23,18 +23,6 @@ impl MeanStat {
         let delta = x - self.mean;
         self.mean += delta / self.n as f64;
         self.m2 += delta * (x - self.mean);
-    }
-
-    /// Combines the values of `other` into `self`.
-    pub fn merge(&mut self, other: &Self) {
-        if other.n == 0 {
-            return;
-        }
-        let n = self.n + other.n;
-        let delta = other.mean - self.mean;
-        self.m2 += other.m2 + delta * delta * (self.n as f64 * other.n as f64 / n as f64);
-        self.mean += delta * other.n as f64 / n as f64;
-        self.n = n;
     }
 
     /// Number of values.
@@ -64,11 +52,6 @@ impl ScoreStat {
     fn push(&mut self, e: &MountainCarEpisode) {
         self.score.push(-f64::from(e.steps));
         self.successes += u64::from(e.reached_goal);
-    }
-
-    fn merge(&mut self, other: &Self) {
-        self.score.merge(&other.score);
-        self.successes += other.successes;
     }
 
     fn success_rate(&self) -> Option<f64> {
@@ -112,13 +95,6 @@ impl MountainCarMetrics {
     pub fn record(&mut self, episode: &MountainCarEpisode) {
         self.all.push(episode);
         self.buckets[self.bucket(episode.start_position)].push(episode);
-    }
-
-    fn merge(&mut self, other: &Self) {
-        self.all.merge(&other.all);
-        for (a, b) in self.buckets.iter_mut().zip(&other.buckets) {
-            a.merge(b);
-        }
     }
 
     /// The numbers to print.
@@ -202,16 +178,6 @@ impl TempRegMetrics {
         self.energy.push(0.5 * f64::from(e.heater_steps + e.cooler_steps) / steps);
     }
 
-    fn merge(&mut self, o: &Self) {
-        self.control.merge(&o.control);
-        self.preheat.merge(&o.preheat);
-        self.preheat_1deg.merge(&o.preheat_1deg);
-        self.heater.merge(&o.heater);
-        self.cooler.merge(&o.cooler);
-        self.window.merge(&o.window);
-        self.energy.merge(&o.energy);
-    }
-
     /// The numbers to print.
     pub fn report(&self) -> TempRegReport {
         TempRegReport {
@@ -281,18 +247,6 @@ impl Metrics {
         }
     }
 
-    /// Combines metrics gathered separately over the same scenario.
-    ///
-    /// # Panics
-    /// If the two are of different families.
-    pub fn merge(&mut self, other: &Self) {
-        match (self, other) {
-            (Self::MountainCar(a), Self::MountainCar(b)) => a.merge(b),
-            (Self::TempReg(a), Self::TempReg(b)) => a.merge(b),
-            _ => panic!("metrics of different env families cannot be merged"),
-        }
-    }
-
     /// The numbers to print.
     pub fn report(&self) -> MetricsReport {
         match self {
@@ -331,21 +285,6 @@ mod tests {
         assert!(close(s.mean(), 2.5));
         // Sample variance 5/3, so the standard error is sqrt(5/3) / 2.
         assert!(close(s.std_error(), (5.0f64 / 3.0).sqrt() / 2.0));
-    }
-
-    #[test]
-    fn merging_equals_pushing_everything_into_one() {
-        let values: Vec<f64> = (0..50).map(|i| f64::from(i).sin() * 10.0).collect();
-        let mut whole = MeanStat::default();
-        values.iter().for_each(|&x| whole.push(x));
-        let mut left = MeanStat::default();
-        let mut right = MeanStat::default();
-        values[..17].iter().for_each(|&x| left.push(x));
-        values[17..].iter().for_each(|&x| right.push(x));
-        left.merge(&right);
-        assert_eq!(left.count(), whole.count());
-        assert!((left.mean().unwrap() - whole.mean().unwrap()).abs() < 1e-12);
-        assert!((left.std_error().unwrap() - whole.std_error().unwrap()).abs() < 1e-12);
     }
 
     fn episode(start_position: f64, steps: u32, reached_goal: bool) -> MountainCarEpisode {

@@ -69,7 +69,9 @@ fn ddqn_learns_mountaincar_v2() {
 
 /// Where the golden validation logs live: recorded with the binary of commit 84cfaf7,
 /// before the redesign of issue 17, so a behaviour-preserving change shows it preserved
-/// behaviour.
+/// behaviour; recorded again when an evaluation came to add its episodes in their order
+/// rather than merge its threads' sums (the values moved by at most 4e-16, relatively:
+/// the last bit).
 fn golden(name: &str) -> std::path::PathBuf {
     Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/golden").join(name)
 }
