@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 use runtime::{RunDir, TrainConfig};
 
-use crate::experiment::{Definition, Mode, RunState, run_state};
+use crate::definition::{Definition, Mode};
 
 /// The file of a run directory that belongs to the process using it, not to the run.
 const NOT_COPIED: &str = RunDir::LOCK;
@@ -59,6 +59,29 @@ impl FinishedRuns {
     /// A finished run of `config` (its seed included), if there is one.
     pub fn of(&self, config: &TrainConfig) -> Option<&Path> {
         self.runs.iter().find(|(c, _)| c == config).map(|(_, run)| run.as_path())
+    }
+}
+
+/// Where a run stands on disk.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) enum RunState {
+    Finished,
+    Checkpointed,
+    /// Started, but stopped before its first checkpoint: it starts again.
+    Unfinished,
+    Absent,
+}
+
+pub(crate) fn run_state(dir: &Path) -> RunState {
+    let has = |name: &str| dir.join(name).exists();
+    if has(RunDir::MODEL) && has(RunDir::SUMMARY) {
+        RunState::Finished
+    } else if has(RunDir::CHECKPOINT) {
+        RunState::Checkpointed
+    } else if dir.exists() {
+        RunState::Unfinished
+    } else {
+        RunState::Absent
     }
 }
 

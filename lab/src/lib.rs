@@ -12,6 +12,7 @@
 
 mod aggregate;
 pub mod bench;
+mod definition;
 pub mod experiment;
 mod finished;
 mod pool;

@@ -9,7 +9,7 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
-use anyhow::{Context, bail};
+use anyhow::Context;
 use indicatif::ProgressBar;
 use runtime::private_file;
 
@@ -47,6 +47,20 @@ impl std::fmt::Display for Failure {
         write!(f, "{} ({}; see {})", self.what, self.status, self.log.display())
     }
 }
+
+/// The error of a pool stopped by SIGINT or SIGTERM: whoever runs several pools in turn
+/// (`reproduce`) stops at it rather than starting the next, since the signal is heard
+/// once.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Interrupted;
+
+impl std::fmt::Display for Interrupted {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str("interrupted; the same command goes on from where this one stopped")
+    }
+}
+
+impl std::error::Error for Interrupted {}
 
 /// The training runs one invocation has to do, across experiments: how many are done
 /// and left, and the time left estimated from the pace so far: the seconds per unit of
@@ -151,7 +165,7 @@ fn drive(
     let mut failures = Vec::new();
     loop {
         if runtime::signals::termination_requested() {
-            bail!("interrupted; the same command goes on from where this one stopped");
+            return Err(Interrupted.into());
         }
         while running.len() < parallel {
             let Some(job) = pending.next() else { break };

@@ -122,11 +122,22 @@ pub fn write_csv(
             let test: serde_json::Value =
                 serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
             let mut record = vec![reference.policy.clone(), reference.env.clone(), scenario.clone()];
-            record.extend(crate::experiment::cells_of(&test, keys));
+            record.extend(cells_of(&test, keys));
             out.write_record(&record)?;
         }
     }
     RunDir::open(experiment).write("references.csv", &out.into_inner().context("writing the references")?)
+}
+
+/// The values of `keys` in a test's JSON, as CSV cells (the experiment's and the references' tables) (empty where it has none).
+pub(crate) fn cells_of<'a>(
+    test: &'a serde_json::Value,
+    keys: &'a [&str],
+) -> impl Iterator<Item = String> + 'a {
+    keys.iter().map(|key| match &test[*key] {
+        serde_json::Value::Null => String::new(),
+        value => value.to_string(),
+    })
 }
 
 #[cfg(test)]

@@ -30,13 +30,19 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
     let stderr = String::from_utf8_lossy(&output.stderr);
     assert!(output.status.success(), "{stderr}");
     // One tally of training runs across all the experiments: its first line counts the
-    // runs of every experiment, each of which says how many it has to do.
-    let to_do: usize = stderr
-        .lines()
-        .filter_map(|l| l.split_once(" runs (")?.1.split_once(" to do)")?.0.parse::<usize>().ok())
-        .sum();
-    assert!(to_do > 20, "{stderr}");
-    assert!(stderr.contains(&format!("runs: 1 done, {} left, about ", to_do - 1)), "{stderr}");
+    // runs of every experiment, each of which says how many it has to do and how many it
+    // copies from an earlier one (known only when it starts, so they leave the count then).
+    let counted = |what: &str| -> usize {
+        stderr
+            .lines()
+            .filter_map(|l| l.split_once(" runs (")?.1.split_once(')'))
+            .flat_map(|(counts, _)| counts.split(", "))
+            .filter_map(|count| count.strip_suffix(what)?.parse::<usize>().ok())
+            .sum()
+    };
+    let (to_do, copied) = (counted(" to do"), counted(" copied from other experiments"));
+    assert!(to_do > 20 && copied > 0, "{stderr}");
+    assert!(stderr.contains(&format!("runs: 1 done, {} left, about ", to_do + copied - 1)), "{stderr}");
     assert!(stderr.contains(&format!("runs: {to_do} done, 0 left")), "{stderr}");
     let markdown = out.join("report/report.md");
     assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), markdown.to_str().unwrap());
@@ -45,19 +51,30 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
     // The fidelity table: its count line counts its rows, and every row has a verdict.
     let fidelity =
         report.split("## Fidelity").nth(1).expect("a fidelity section").split("\n## ").next().unwrap();
-    let counts: Vec<usize> = fidelity
-        .lines()
-        .find_map(|l| l.strip_prefix("Fidelity: "))
-        .expect("the count line")
-        .split(|c: char| !c.is_ascii_digit())
-        .filter_map(|n| n.parse().ok())
-        .collect();
-    let rows: Vec<&str> =
-        fidelity.lines().filter(|l| l.starts_with("| ") && !l.starts_with("| published")).collect();
+    let (fidelity, best_agents) =
+        fidelity.split_once("### With each seed's best agent").expect("a section of the best agents");
+    let numbers = |line: &str| -> Vec<usize> {
+        line.split(|c: char| !c.is_ascii_digit()).filter_map(|n| n.parse().ok()).collect()
+    };
+    fn table_rows(section: &str) -> Vec<&str> {
+        section.lines().filter(|l| l.starts_with("| ") && !l.starts_with("| published")).collect()
+    }
+    let counts =
+        numbers(fidelity.lines().find_map(|l| l.strip_prefix("Fidelity: ")).expect("the count line"));
+    let rows = table_rows(fidelity);
     assert_eq!(counts.len(), 4, "{fidelity}");
     assert_eq!((counts[0] + counts[1] + counts[2], counts[3]), (rows.len(), rows.len()), "{fidelity}");
     assert!(rows.len() > 40, "the quick tests measure every test row: {fidelity}");
-    for row in &rows {
+    // The best agents' count covers the same rows; the rows it lists are those whose
+    // verdict changed, as many as it says.
+    let best_counts = numbers(
+        best_agents.lines().find_map(|l| l.strip_prefix("Fidelity with each seed's best agent: ")).unwrap(),
+    );
+    assert_eq!(best_counts[..3].iter().sum::<usize>(), rows.len(), "{best_agents}");
+    let changed = best_agents.split_once(" test rows measured, ").unwrap().1;
+    let changed: usize = changed.split_once(' ').unwrap().0.parse().unwrap();
+    assert_eq!(table_rows(best_agents).len(), changed, "{best_agents}");
+    for row in rows.iter().chain(&table_rows(best_agents)) {
         assert!(
             ["reproduced |", "better |", "worse |", "differs |"].iter().any(|v| row.ends_with(v)),
             "{row}"
@@ -151,4 +168,23 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
             assert!(text.contains(&format!("| {cell} |")), "{name}: {cell} not in {text}");
         }
     }
+}
+
+/// Ctrl-C stops the whole reproduction, not only the experiment it lands in: the next
+/// experiment never starts, and the exit says how to go on.
+#[test]
+fn an_interrupted_reproduction_starts_no_further_experiment() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().to_str().unwrap();
+    let mut launcher =
+        integration_tests::Running::start(&["reproduce", "--quick", "--quiet", "--jobs", "1", "--out", out]);
+    let limit = std::time::Duration::from_secs(240);
+    launcher.wait_for(limit, |line| line.starts_with("started ").then_some(()));
+    launcher.interrupt();
+    let (status, log) = launcher.finish(limit);
+    assert_eq!(status.code(), Some(1), "{log}");
+    assert!(log.contains("interrupted; the same command goes on"), "{log}");
+    let experiments: Vec<&str> = log.lines().filter(|l| l.starts_with("experiment ")).collect();
+    assert_eq!(experiments.len(), 1, "{log}");
+    assert!(experiments[0].starts_with("experiment algorithms-mountaincar-quick: "), "{log}");
 }
