@@ -57,6 +57,8 @@ struct Pass {
     q: Vec<f32>,
     /// The weights of narrow-output layers, output-major.
     transposed: Vec<Vec<f32>>,
+    /// Room for a row and its copy ([`Graph::forward_blocks`]).
+    pair: Vec<f32>,
 }
 
 impl Graph {
@@ -110,6 +112,7 @@ impl Graph {
                     ]
                 })
                 .collect(),
+            pair: vec![0.0; 2 * self.net.inputs],
         }
     }
 
@@ -140,7 +143,20 @@ impl Graph {
         let (inputs, actions) = (self.net.inputs, self.net.actions);
         for first in (0..rows).step_by(BLOCK) {
             let n = BLOCK.min(rows - first);
-            self.forward_body(simd, parameters, &input[first * inputs..][..n * inputs], n, block);
+            let x = &input[first * inputs..][..n * inputs];
+            if n == 1 {
+                // gemm takes a product of one row down its matrix–vector path, whose sums
+                // round otherwise: the row goes with a copy of itself, so each row's Q is
+                // the same to the bit whatever rows come with it, which lets the target
+                // network's be kept (`a_row_has_the_same_q_whatever_rows_come_with_it`).
+                let mut pair = std::mem::take(&mut block.pair);
+                pair[..inputs].copy_from_slice(x);
+                pair[inputs..].copy_from_slice(x);
+                self.forward_body(simd, parameters, &pair, 2, block);
+                block.pair = pair;
+            } else {
+                self.forward_body(simd, parameters, x, n, block);
+            }
             q[first * actions..][..n * actions].copy_from_slice(self.q(block, n));
         }
     }
@@ -466,6 +482,8 @@ pub(crate) struct FusedTrainer {
     adam_epsilon: f32,
     /// Scaled s, then scaled s', `2 × batch` rows.
     input: Vec<f32>,
+    /// The rows of scaled s' that the target network evaluates.
+    target_input: Vec<f32>,
     /// Every layer's output for s, which the backward pass reads.
     online_pass: Pass,
     /// A block of rows of s' on their way to Q ([`Graph::forward_q`]).
@@ -526,6 +544,7 @@ impl FusedTrainer {
         Self {
             gradient: vec![0.0; online.len()],
             input: vec![0.0; 2 * batch_size * graph.net.inputs],
+            target_input: vec![0.0; batch_size * graph.net.inputs],
             online_pass: graph.pass(batch_size),
             block: graph.pass(BLOCK),
             online_q: vec![0.0; 2 * batch_size * graph.net.actions],
@@ -547,7 +566,7 @@ impl FusedTrainer {
 }
 
 impl Trainer for FusedTrainer {
-    fn evaluate(&mut self, batch: &SampledBatch, double: bool) -> Evaluation<'_> {
+    fn evaluate(&mut self, batch: &SampledBatch, double: bool, target_rows: &[usize]) -> Evaluation<'_> {
         let (n, inputs) = (batch.len(), self.graph.net.inputs);
         let (current, next) = self.input.split_at_mut(n * inputs);
         self.graph.net.scale(&batch.observations, current);
@@ -560,10 +579,22 @@ impl Trainer for FusedTrainer {
             // DDQN's picker: the online network's Q of s'.
             self.graph.forward_q(&self.online, next, n, &mut self.block, &mut next_q[..n * actions]);
         }
-        self.graph.forward_q(&self.target, next, n, &mut self.block, &mut self.target_q[..n * actions]);
+        let m = target_rows.len();
+        let target_input = &mut self.target_input[..m * inputs];
+        for (row, &i) in target_input.chunks_exact_mut(inputs).zip(target_rows) {
+            row.copy_from_slice(&next[i * inputs..(i + 1) * inputs]);
+        }
+        let target_q = &mut self.target_q[..m * actions];
+        self.graph.forward_q(&self.target, target_input, m, &mut self.block, target_q);
         self.evaluated = true;
         let rows = if double { 2 * n } else { n };
-        Evaluation { online: &self.online_q[..rows * actions], next_target: &self.target_q[..n * actions] }
+        Evaluation { online: &self.online_q[..rows * actions], next_target: &self.target_q[..m * actions] }
+    }
+
+    /// Every product of a row with the weights sums in the same order whatever rows share
+    /// it (gemm's tiles, the row loops; a lone row in a block goes with a copy of itself).
+    fn rows_independent(&self) -> bool {
+        true
     }
 
     fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64) {
@@ -606,6 +637,48 @@ mod tests {
         parameters[0] = f32::NAN;
         graph.forward(&parameters, &[0.5, 0.5], 1, &mut pass);
         assert!(graph.q(&pass, 1).iter().all(|q| q.is_nan()));
+    }
+
+    /// A row's Q-values come out the same to the bit whatever rows are evaluated with it,
+    /// the promise that lets the learner keep the target network's
+    /// ([`Trainer::rows_independent`]): through gemm's tiles (the temperature network), the
+    /// row loops (MountainCar's), both stream shapes, and the block sizes around gemm's
+    /// paths: one row (its matrix–vector path, which rounds otherwise unless the row is
+    /// paired), two, a block of 128 and one past it.
+    #[test]
+    fn a_row_has_the_same_q_whatever_rows_come_with_it() {
+        let n = 300;
+        for (inputs, hidden, actions, dueling) in [
+            (9, vec![128, 128], 8, false),
+            (9, vec![128, 128], 8, true),
+            (2, vec![256], 3, false),
+            (2, vec![256], 3, true),
+        ] {
+            let layout = NetworkLayout::scaled(&vec![(-1.0, 1.0); inputs], hidden, actions, dueling);
+            let parameters = crate::network::initial_parameters(&layout, &mut envs::rng_from_seed(5));
+            let mut trainer = FusedTrainer::new(&layout, parameters, n, 1e-5);
+            let value = |k: usize| ((k * 37) % 101) as f32 / 50.5 - 1.0;
+            let mut batch = SampledBatch::default();
+            batch.indices = (0..n).collect();
+            batch.observations = (0..n * inputs).map(|k| value(k + 11)).collect();
+            batch.next_observations = (0..n * inputs).map(value).collect();
+            let all: Vec<usize> = (0..n).collect();
+            let every_row = trainer.evaluate(&batch, false, &all).next_target.to_vec();
+            for m in [1, 2, 3, 127, 128, 129, 130, 256, 257, 299] {
+                let rows: Vec<usize> = (0..m).map(|j| (j * n) / m + (n - 1) / m / 2).collect();
+                let some_rows = trainer.evaluate(&batch, false, &rows).next_target.to_vec();
+                for (j, &row) in rows.iter().enumerate() {
+                    let (alone, among_all) =
+                        (&some_rows[j * actions..][..actions], &every_row[row * actions..][..actions]);
+                    let bits = |q: &[f32]| q.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                    assert_eq!(
+                        bits(alone),
+                        bits(among_all),
+                        "{inputs} inputs, duelling {dueling}, row {row} of {m}"
+                    );
+                }
+            }
+        }
     }
 
     /// A parameter whose gradient stays zero: its moments decay to exactly zero, never

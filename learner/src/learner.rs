@@ -12,6 +12,7 @@ use crate::loss::Loss;
 use crate::network::{Network, QNetwork, initial_parameters};
 use crate::replay::{Replay, ReplayKind, SampledBatch};
 use crate::target::TargetRule;
+use crate::target_cache::TargetCache;
 use crate::trainer::{BurnTrainer, Trainer};
 
 /// What computes the networks' forward and backward passes and Adam's step.
@@ -165,6 +166,13 @@ pub struct Learner {
     slopes: Vec<f32>,
     /// γ^k for every step count k a transition may span.
     discounts: Vec<f32>,
+    /// The target network's Q-values of stored transitions, where the trainer's rows are
+    /// independent ([`Trainer::rows_independent`]).
+    target_cache: Option<TargetCache>,
+    /// The minibatch's rows whose target Q-values the trainer computes.
+    target_rows: Vec<usize>,
+    /// The target network's Q of every row's s'.
+    next_target: Vec<f32>,
     rng: EnvRng,
     updates: u64,
     env_steps: u64,
@@ -208,7 +216,14 @@ impl Learner {
         updates: u64,
         env_steps: u64,
     ) -> Self {
+        // Kept values are a pure function of the target network and the stored rows, so
+        // a learner restored with none kept makes the same updates to the bit.
+        let target_cache =
+            trainer.rows_independent().then(|| TargetCache::new(config.memory_size, layout.actions));
         Self {
+            target_cache,
+            target_rows: Vec::with_capacity(config.batch_size),
+            next_target: vec![0.0; config.batch_size * layout.actions],
             errors: vec![0.0; config.batch_size],
             slopes: vec![0.0; config.batch_size],
             discounts: (0..=u8::MAX).map(|k| config.gamma.powi(i32::from(k)) as f32).collect(),
@@ -321,7 +336,12 @@ impl Learner {
 
     /// Stores an actor's transitions.
     pub fn observe(&mut self, batch: &TransitionBatch) {
-        self.replay.insert(batch);
+        let cache = &mut self.target_cache;
+        self.replay.insert_noting(batch, |slot| {
+            if let Some(cache) = cache {
+                cache.overwritten(slot);
+            }
+        });
         self.env_steps += batch.len() as u64;
     }
 
@@ -348,7 +368,18 @@ impl Learner {
         let rule = self.config.target;
         self.replay.sample(n, &mut self.rng, &mut self.batch);
         let b = &self.batch;
-        let q = self.trainer.evaluate(b, rule.uses_online_next());
+        match &self.target_cache {
+            Some(cache) => cache.missing(&b.indices, &mut self.target_rows),
+            None => {
+                self.target_rows.clear();
+                self.target_rows.extend(0..n);
+            }
+        }
+        let q = self.trainer.evaluate(b, rule.uses_online_next(), &self.target_rows);
+        match &mut self.target_cache {
+            Some(cache) => cache.fill(&b.indices, &self.target_rows, q.next_target, &mut self.next_target),
+            None => self.next_target.copy_from_slice(q.next_target),
+        }
         fn row(values: &[f32], width: usize, i: usize) -> &[f32] {
             &values[i * width..(i + 1) * width]
         }
@@ -356,7 +387,7 @@ impl Learner {
         for i in 0..n {
             // Q-learning's evaluation has no Q_online(s') rows, and its rule reads none.
             let next_online = if rule.uses_online_next() { row(q.online, actions, n + i) } else { &[] };
-            let next_value = rule.next_state_value(row(q.next_target, actions, i), next_online);
+            let next_value = rule.next_state_value(row(&self.next_target, actions, i), next_online);
             // R + γ^k · bootstrap · V(s'): k is 1 for a 1-step transition, n for an n-step one.
             let target = b.rewards[i] + self.discounts[usize::from(b.steps[i])] * b.bootstrap[i] * next_value;
             let taken = usize::try_from(b.actions[i]).expect("actions are indices");
@@ -379,6 +410,9 @@ impl Learner {
         self.updates += 1;
         if self.updates.is_multiple_of(self.config.target_update) {
             self.trainer.copy_target();
+            if let Some(cache) = &mut self.target_cache {
+                cache.target_changed();
+            }
         }
         Ok(UpdateStats { loss, q_taken: q_taken / n as f32 })
     }
@@ -457,6 +491,59 @@ mod tests {
             batch.push(&observation, (k % actions) as u8, x(0), &next, k % 5 == 0, 1);
         }
         batch
+    }
+
+    /// The target network's Q-values kept between updates ([`TargetCache`]) change no bit
+    /// of any update: a learner that has the trainer compute every row makes the same ones,
+    /// through target copies (every 20 updates) and overwritten slots (16 new transitions
+    /// into a memory of 64 every 10 updates), for every algorithm, on a network of row
+    /// loops and on the temperature task's, whose products are gemm's (a lone row among
+    /// them included).
+    #[test]
+    fn kept_target_values_change_no_update() {
+        let tempreg = NetworkLayout::scaled(&[(-1.0, 1.0); 9], vec![128, 128], 8, false);
+        for algorithm in [Algorithm::Dqn, Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per] {
+            for (layout, hidden) in [(layout(), vec![8]), (tempreg.clone(), vec![128, 128])] {
+                let config = LearnerConfig { hidden, batch_size: 16, target_update: 20, ..config(algorithm) };
+                let mut learners = [true, false].map(|keep| {
+                    let mut learner = Learner::new(config.clone(), &layout, 3);
+                    if !keep {
+                        learner.target_cache = None;
+                    }
+                    learner
+                });
+                assert!(learners[0].target_cache.is_some(), "the fused trainer's rows are independent");
+                let all = spread_transitions(layout.inputs, layout.actions, 16 * 21);
+                let (mut read_back, mut lone) = (0, 0);
+                for update in 0..80 {
+                    if update % 10 == 0 {
+                        let mut chunk = TransitionBatch::new(0, layout.inputs);
+                        for k in update / 10 * 16..(update / 10 + 1) * 16 {
+                            let row = k * layout.inputs..(k + 1) * layout.inputs;
+                            let (observation, next) =
+                                (&all.observations[row.clone()], &all.next_observations[row]);
+                            chunk.push(
+                                observation,
+                                all.actions[k],
+                                all.rewards[k],
+                                next,
+                                all.terminated[k],
+                                1,
+                            );
+                        }
+                        learners.iter_mut().for_each(|learner| learner.observe(&chunk));
+                    }
+                    let [kept, fresh] = learners.each_mut().map(|learner| learner.update().unwrap().loss);
+                    assert_eq!(kept.to_bits(), fresh.to_bits(), "{algorithm:?} update {update}");
+                    read_back += config.batch_size - learners[0].target_rows.len();
+                    lone += usize::from(learners[0].target_rows.len() == 1);
+                }
+                let [kept, fresh] = learners.each_ref().map(online_parameters);
+                assert!(kept.iter().zip(&fresh).all(|(a, b)| a.to_bits() == b.to_bits()), "{algorithm:?}");
+                assert!(read_back > 100, "{algorithm:?}: {read_back} rows read back");
+                assert!(lone > 0, "{algorithm:?}: no lone row was computed");
+            }
+        }
     }
 
     /// Six updates by a fused and a burn learner from the same start: the same losses and

@@ -34,6 +34,7 @@ mod network;
 mod replay;
 mod rows;
 mod target;
+mod target_cache;
 mod trainer;
 
 pub use algorithm::Algorithm;

@@ -459,14 +459,25 @@ impl Replay {
 
     /// Stores every transition of `batch`; new ones get the current maximum priority.
     pub fn insert(&mut self, batch: &TransitionBatch) {
+        self.insert_noting(batch, |_| ());
+    }
+
+    /// [`Replay::insert`], telling `written` each slot a transition went to (whatever was
+    /// known of the transition there before is gone).
+    pub fn insert_noting(&mut self, batch: &TransitionBatch, mut written: impl FnMut(usize)) {
         let storage = &mut self.storage;
+        let mut insert = |k| {
+            let slot = storage.insert(batch, k);
+            written(slot);
+            slot
+        };
         match &mut self.prioritized {
             Some(per) => {
                 let priority = per.max_priority.powf(per.exponent);
-                per.tree.set_many((0..batch.len()).map(|k| (storage.insert(batch, k), priority)));
+                per.tree.set_many((0..batch.len()).map(|k| (insert(k), priority)));
             }
             None => (0..batch.len()).for_each(|k| {
-                storage.insert(batch, k);
+                insert(k);
             }),
         }
     }

@@ -16,14 +16,18 @@ use crate::replay::SampledBatch;
 pub(crate) struct Evaluation<'a> {
     /// The online network's Q of s, followed (when asked for) by its Q of s'.
     pub(crate) online: &'a [f32],
-    /// The target network's Q of s'.
+    /// The target network's Q of s' for the rows asked for, in their order.
     pub(crate) next_target: &'a [f32],
 }
 
 /// The networks and their optimiser.
 pub(crate) trait Trainer: Send {
-    /// Q-values for the batch; `double` adds the online network's Q of s' (DDQN's picker).
-    fn evaluate(&mut self, batch: &SampledBatch, double: bool) -> Evaluation<'_>;
+    /// Q-values for the batch; `double` adds the online network's Q of s' (DDQN's picker);
+    /// the target network's Q of s' only for `target_rows`.
+    fn evaluate(&mut self, batch: &SampledBatch, double: bool, target_rows: &[usize]) -> Evaluation<'_>;
+    /// Whether a row's Q-values come out the same to the bit whatever rows are evaluated
+    /// with it, so the target network's may be kept and read back ([`crate::target_cache`]).
+    fn rows_independent(&self) -> bool;
     /// One Adam step on the loss whose derivative with respect to `Q(s_i, actions[i])` of
     /// the last [`Trainer::evaluate`] is `slopes[i]`.
     fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64);
@@ -105,22 +109,30 @@ impl BurnTrainer {
 }
 
 impl Trainer for BurnTrainer {
-    fn evaluate(&mut self, batch: &SampledBatch, double: bool) -> Evaluation<'_> {
+    fn evaluate(&mut self, batch: &SampledBatch, double: bool, target_rows: &[usize]) -> Evaluation<'_> {
         let inputs = self.online().layout().inputs;
         let inner = self.device.clone().inner();
         let matrix = |v: &[f32], device: &Device| {
             Tensor::<2>::from_data(TensorData::new(v.to_vec(), [v.len() / inputs, inputs]), device)
         };
         let observations = matrix(&batch.observations, &self.device);
-        let next_observations = matrix(&batch.next_observations, &inner);
         let rows = if double {
-            Tensor::cat(vec![observations, next_observations.clone().autodiff()], 0)
+            Tensor::cat(vec![observations, matrix(&batch.next_observations, &inner).autodiff()], 0)
         } else {
             observations
         };
         let q = self.online().forward(rows);
         self.online_q = q.clone().inner().into_data().iter::<f32>().collect();
-        self.next_target_q = self.target.forward(next_observations).into_data().iter::<f32>().collect();
+        let target_input: Vec<f32> = target_rows
+            .iter()
+            .flat_map(|&row| &batch.next_observations[row * inputs..(row + 1) * inputs])
+            .copied()
+            .collect();
+        self.next_target_q = if target_input.is_empty() {
+            Vec::new()
+        } else {
+            self.target.forward(matrix(&target_input, &inner)).into_data().iter::<f32>().collect()
+        };
         self.pending = Some(q);
         Evaluation { online: &self.online_q, next_target: &self.next_target_q }
     }
@@ -136,6 +148,11 @@ impl Trainer for BurnTrainer {
         let online = self.online.take().expect("the online network is present between steps");
         let gradients = GradientsParams::from_grads(surrogate.backward(), &online);
         self.online = Some(self.optimizer.step(learning_rate, online, gradients));
+    }
+
+    /// burn's products promise nothing of the kind: its trainers evaluate every row.
+    fn rows_independent(&self) -> bool {
+        false
     }
 
     fn copy_target(&mut self) {
