@@ -25,6 +25,11 @@
 //! behind one small trait, chosen by [`Backend`]: the fused trainer (the learner's own
 //! forward and backward passes, the fast default) or burn's autodiff on Flex or NdArray
 //! (the reference the fused one is tested against).
+//!
+//! Design decision: the target network's Q-values of a stored transition are computed
+//! once per target network and kept by replay slot (`target_cache.rs`), since that network
+//! changes only at its hard copies; a trainer opts in only if a row's values do not depend
+//! on the rows computed with it ([`Learner::update`] is then the same to the bit).
 
 mod algorithm;
 mod fused;
