@@ -129,7 +129,8 @@ pub fn write_csv(
     RunDir::open(experiment).write("references.csv", &out.into_inner().context("writing the references")?)
 }
 
-/// The values of `keys` in a test's JSON, as CSV cells (the experiment's and the references' tables) (empty where it has none).
+/// The values of `keys` in a test's JSON, as CSV cells, empty where it has none (the
+/// experiment's tables and the references').
 pub(crate) fn cells_of<'a>(
     test: &'a serde_json::Value,
     keys: &'a [&str],
