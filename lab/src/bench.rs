@@ -147,6 +147,18 @@ struct Run {
     wall_seconds: f64,
     /// The learner's process (the whole run in a single process).
     process_cpu_seconds: Option<f64>,
+    /// The learner's seconds in gradient steps.
+    update_seconds: f64,
+}
+
+impl Run {
+    /// The learner's microseconds per update outside its gradient steps (none without
+    /// updates): what the run's messaging, waiting and, in a single process, the actors
+    /// cost it. Unlike the rates, nearly free of the machine's drift, which moves the
+    /// updates' time.
+    fn besides_updates_us(&self) -> Option<f64> {
+        (self.updates > 0).then(|| (self.wall_seconds - self.update_seconds) / self.updates as f64 * 1e6)
+    }
 }
 
 /// Median and range of one quantity over a stage's runs.
@@ -181,6 +193,8 @@ struct StageResult {
     /// The learner process's CPU seconds over its wall seconds: 1 when it had a core to
     /// itself the whole run (in a single process: the whole run's).
     learner_cpu_share: Option<Spread>,
+    /// [`Run::besides_updates_us`], for stages that make updates.
+    besides_updates_us: Option<Spread>,
 }
 
 /// The distributed mode's env steps/s over the single process's, run for run: the
@@ -265,6 +279,11 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
                 )
             }),
             learner_cpu_share: shares.map(Spread::of),
+            besides_updates_us: runs
+                .iter()
+                .map(Run::besides_updates_us)
+                .collect::<Option<_>>()
+                .map(Spread::of),
             runs,
         });
     }
@@ -373,6 +392,7 @@ fn print_table(report: &Report) {
         "updates/s",
         "s per 300k env steps",
         "learner CPU share",
+        "learner µs per update besides it",
         "target",
     ]);
     let cell = |s: Spread, digits: usize| {
@@ -386,6 +406,7 @@ fn print_table(report: &Report) {
             cell(stage.updates_per_second, 0),
             stage.seconds_per_300k_env_steps.map_or_else(|| "–".to_owned(), |s| cell(s, 1)),
             stage.learner_cpu_share.map_or_else(|| "–".to_owned(), share),
+            stage.besides_updates_us.map_or_else(|| "–".to_owned(), |s| cell(s, 1)),
             stage.target.unwrap_or("–").to_owned(),
         ]);
     }

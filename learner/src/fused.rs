@@ -607,8 +607,8 @@ impl Trainer for FusedTrainer {
         self.target.copy_from_slice(&self.online);
     }
 
-    fn online_parameters(&self) -> Vec<f32> {
-        self.online.clone()
+    fn write_online_parameters(&self, out: &mut Vec<f32>) {
+        out.clone_from(&self.online);
     }
 
     fn target_parameters(&self) -> Vec<f32> {

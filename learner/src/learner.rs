@@ -419,13 +419,24 @@ impl Learner {
 
     /// The online weights for the actors.
     pub fn snapshot(&self, version: u64) -> WeightSnapshot {
-        WeightSnapshot {
+        let mut snapshot = WeightSnapshot {
             version,
-            learner_updates: self.updates,
-            env_steps: self.env_steps,
+            learner_updates: 0,
+            env_steps: 0,
             layout: self.layout.clone(),
-            parameters: self.trainer.online_parameters(),
-        }
+            parameters: Vec::new(),
+        };
+        self.refresh_snapshot(&mut snapshot, version);
+        snapshot
+    }
+
+    /// Makes `snapshot`, one of [`Learner::snapshot`]'s, that of now as `version`,
+    /// reusing its parameters' allocation.
+    pub fn refresh_snapshot(&self, snapshot: &mut WeightSnapshot, version: u64) {
+        (snapshot.version, snapshot.learner_updates, snapshot.env_steps) =
+            (version, self.updates, self.env_steps);
+        debug_assert_eq!(snapshot.layout, self.layout, "a snapshot of this learner's network");
+        self.trainer.write_online_parameters(&mut snapshot.parameters);
     }
 }
 
@@ -768,6 +779,26 @@ mod tests {
         assert_eq!((snapshot.version, snapshot.learner_updates, snapshot.env_steps), (7, 1, 16));
         assert!(snapshot.layout.dueling);
         assert_eq!(snapshot.parameters.len(), snapshot.layout.parameter_count());
+    }
+
+    /// The loop publishes weights by refreshing one snapshot: it becomes the snapshot of
+    /// now, in the allocation it had, with either trainer.
+    #[test]
+    fn a_refreshed_snapshot_is_a_new_one_in_the_old_buffer() {
+        for backend in [Backend::Fused, Backend::Flex] {
+            let mut learner = Learner::new(on(backend, Algorithm::Ddqn), &layout(), 2);
+            let mut snapshot = learner.snapshot(0);
+            let before = snapshot.clone();
+            learner.observe(&transitions());
+            learner.update().unwrap();
+            let buffer = snapshot.parameters.as_ptr();
+            learner.refresh_snapshot(&mut snapshot, 1);
+            assert_eq!(snapshot, learner.snapshot(1), "{backend:?}");
+            assert_ne!(snapshot.parameters, before.parameters, "{backend:?}: the update moved them");
+            if backend == Backend::Fused {
+                assert_eq!(snapshot.parameters.as_ptr(), buffer, "no new allocation");
+            }
+        }
     }
 
     #[test]

@@ -33,8 +33,15 @@ pub(crate) trait Trainer: Send {
     fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64);
     /// The hard copy of the online network into the target network.
     fn copy_target(&mut self);
-    /// Flat parameters in the order of [`NetworkLayout`].
-    fn online_parameters(&self) -> Vec<f32>;
+    /// Flat parameters in the order of [`NetworkLayout`], into `out` (whose allocation
+    /// the fused trainer reuses: weights go out every update).
+    fn write_online_parameters(&self, out: &mut Vec<f32>);
+    /// [`Trainer::write_online_parameters`] into a new vector.
+    fn online_parameters(&self) -> Vec<f32> {
+        let mut parameters = Vec::new();
+        self.write_online_parameters(&mut parameters);
+        parameters
+    }
     /// See [`Trainer::online_parameters`].
     fn target_parameters(&self) -> Vec<f32>;
     /// The optimiser's state in the trainer's own encoding.
@@ -159,8 +166,8 @@ impl Trainer for BurnTrainer {
         self.target = self.online().valid();
     }
 
-    fn online_parameters(&self) -> Vec<f32> {
-        self.online().parameters()
+    fn write_online_parameters(&self, out: &mut Vec<f32>) {
+        *out = self.online().parameters();
     }
 
     fn target_parameters(&self) -> Vec<f32> {

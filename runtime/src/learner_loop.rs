@@ -119,6 +119,11 @@ struct SummaryFile<'a> {
     /// learner's process, or the whole run in `--single-process`; over its
     /// `wall_seconds` (a run not resumed), the share of a core it had.
     process_cpu_seconds: Option<f64>,
+    /// Seconds this process spent in gradient steps (the minibatch, the passes, Adam,
+    /// the priorities) since it started: in a run not resumed, the rest of
+    /// `wall_seconds`, per update, is what the run costs the learner besides its updates
+    /// (messaging and waiting; in `--single-process` also the actors' turns).
+    update_seconds: f64,
     /// Per actor slot: the host it ran on (the learner's for local slots, the joining
     /// host's for remote ones; empty for a remote slot nobody took).
     actor_hosts: &'a [String],
@@ -231,6 +236,11 @@ pub struct LearnerLoop {
     /// Per slot: weight versions its newest batch was behind, and its newest wait.
     weights_lag: Vec<u64>,
     waiting_seconds: Vec<f64>,
+    /// Time in gradient steps since this loop began (`summary.json`'s `update_seconds`).
+    update_time: Duration,
+    /// The newest weights published, always a [`Message::Weights`]: refreshed in place,
+    /// so publishing every update allocates nothing.
+    weights: Message,
 }
 
 /// Updates between two rows of rates and means in the scalar log.
@@ -317,6 +327,8 @@ impl LearnerLoop {
             window,
             weights_lag: vec![0; slots],
             waiting_seconds: vec![0.0; slots],
+            update_time: Duration::ZERO,
+            weights: Message::Weights(learner.snapshot(saved.weights_version)),
             spec: *spec,
             config: config.clone(),
             run: run.clone(),
@@ -365,7 +377,7 @@ impl LearnerLoop {
     /// # Errors
     /// If the link fails or the validation's checkpoint cannot be written.
     pub fn announce(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
-        link.send(&Message::Weights(self.learner.snapshot(self.version)))?;
+        self.publish_weights(link)?;
         self.validate_if_due()?;
         self.publish_status(link, false)
     }
@@ -565,7 +577,9 @@ impl LearnerLoop {
 
     fn update(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
         self.learner.set_progress(self.episodes as f64 / self.config.episodes as f64);
+        let started = Instant::now();
         let stats = self.learner.update()?;
+        self.update_time += started.elapsed();
         self.window.loss += f64::from(stats.loss);
         self.window.q_taken += f64::from(stats.q_taken);
         if self.learner.updates().is_multiple_of(SCALARS_EVERY) {
@@ -573,8 +587,16 @@ impl LearnerLoop {
         }
         if self.learner.updates().is_multiple_of(self.config.sync_every) {
             self.version += 1;
-            link.send(&Message::Weights(self.learner.snapshot(self.version)))?;
+            self.publish_weights(link)?;
         }
+        Ok(())
+    }
+
+    /// Sends the online network as weights version `self.version`.
+    fn publish_weights(&mut self, link: &mut dyn Link) -> anyhow::Result<()> {
+        let Message::Weights(snapshot) = &mut self.weights else { unreachable!("made as weights") };
+        self.learner.refresh_snapshot(snapshot, self.version);
+        link.send(&self.weights)?;
         Ok(())
     }
 
@@ -722,6 +744,7 @@ impl LearnerLoop {
         let file = SummaryFile {
             summary: &self.summary,
             process_cpu_seconds: crate::cpu::process_seconds(),
+            update_seconds: self.update_time.as_secs_f64(),
             actor_hosts: &self.hosts,
             network: self.network.as_ref(),
         };

@@ -77,6 +77,22 @@ fn the_quick_bench_runs_every_stage_and_writes_its_json() {
         assert_eq!(share, cpu / run["wall_seconds"].as_f64().unwrap(), "{stage}");
         assert!(cpu > 0.0, "{stage}");
     }
+    // The learner's time besides its updates, per update: its wall time less the
+    // seconds its gradient steps took, which its summary.json counts.
+    for stage in stages {
+        let run = &stage["runs"][0];
+        let (wall, updates) = (run["wall_seconds"].as_f64().unwrap(), run["updates"].as_f64().unwrap());
+        let in_updates = run["update_seconds"].as_f64().unwrap();
+        assert!((0.0..=wall).contains(&in_updates), "{stage}");
+        let besides = &stage["besides_updates_us"]["median"];
+        if updates > 0.0 {
+            assert!(in_updates > 0.0, "{stage}");
+            assert_eq!(besides.as_f64().unwrap(), (wall - in_updates) / updates * 1e6, "{stage}");
+        } else {
+            assert!(besides.is_null(), "{stage}");
+        }
+    }
+    assert!(stdout.contains("learner µs per update besides it"), "{stdout}");
     // Each distributed replay-ratio-1 stage over the single process, run for run, printed.
     let single = &stages[0];
     let rate = |stage: &Value| stage["env_steps_per_second"]["median"].as_f64().unwrap();
