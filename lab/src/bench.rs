@@ -249,7 +249,8 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
     // minutes apart, not a stage's worth of runs apart (this machine drifts by 20–30%).
     let mut runs: Vec<Vec<Run>> = plan.iter().map(|_| Vec::new()).collect();
     for repeat in 0..repeats {
-        for (k, stage) in plan.iter().enumerate() {
+        for k in round_order(plan.len(), repeat) {
+            let stage = &plan[k];
             let what = format!("bench: {} (run {} of {repeats})", stage.name, repeat + 1);
             let dir = scratch.path().join(format!("stage-{k}-run-{repeat}"));
             let run = train(what, &stage.args(args.quick), &dir)
@@ -307,6 +308,19 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
         println!("figures: {}", files.iter().map(|f| f.display().to_string()).collect::<Vec<_>>().join(", "));
     }
     Ok(())
+}
+
+/// The stages' order in round `round`: the plan's, and every other round the reverse, so
+/// that a drift of the machine within a round does not always favour the same stage (a
+/// bench of 455b081 ran the single process first in every round, and its updates came out
+/// 7–25% faster than the distributed runs' though the mode does not change them;
+/// docs/perf/README.md, "The learner's time besides its updates").
+fn round_order(stages: usize, round: u64) -> Vec<usize> {
+    let mut order: Vec<usize> = (0..stages).collect();
+    if round % 2 == 1 {
+        order.reverse();
+    }
+    order
 }
 
 /// Each distributed stage's env steps/s over the single process's of the same round.
@@ -475,6 +489,14 @@ fn scaling_figures(report: &Report, dir: &Path) -> anyhow::Result<Vec<PathBuf>> 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn every_other_round_runs_the_stages_backwards() {
+        assert_eq!(round_order(3, 0), [0, 1, 2]);
+        assert_eq!(round_order(3, 1), [2, 1, 0]);
+        assert_eq!(round_order(3, 2), [0, 1, 2]);
+        assert_eq!(round_order(0, 1), Vec::<usize>::new());
+    }
 
     #[test]
     fn spreads_of_odd_and_even_counts() {
