@@ -333,6 +333,11 @@ pub struct RunArgs {
     /// [default: 0, a batch].
     #[arg(long)]
     pub learning_starts: Option<usize>,
+    /// Threads of each gradient step, 1 or 2 (the fused backend): 2 halve the minibatch
+    /// over a second core, which they keep busy while training; a run's last bits depend
+    /// on the count [default: 1].
+    #[arg(long)]
+    pub update_threads: Option<usize>,
     /// Threads of each validation with --single-process (the result does not depend on
     /// it) [default: all cores].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
@@ -343,7 +348,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` takes from the run instead.
-const TRAINING_FLAGS: [&str; 39] = [
+const TRAINING_FLAGS: [&str; 40] = [
     "actors",
     "remote_actors",
     "env",
@@ -383,6 +388,7 @@ const TRAINING_FLAGS: [&str; 39] = [
     "mcv2_record_start",
     "adam_epsilon",
     "learning_starts",
+    "update_threads",
 ];
 
 /// The value a flag gives a config key: none when the flag is absent, an error when no
@@ -392,7 +398,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 38] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 39] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -435,6 +441,7 @@ impl RunArgs {
             ("backend", "learner.backend", value(&self.backend)),
             ("adam_epsilon", "learner.adam_epsilon", value(&self.adam_epsilon)),
             ("learning_starts", "learner.learning_starts", value(&self.learning_starts)),
+            ("update_threads", "learner.update_threads", value(&self.update_threads)),
         ]
     }
 
@@ -720,7 +727,7 @@ mod tests {
         --batch-size 8 --memory-size 80 --target-update 9 --per-tau 0.6 --per-beta 0.4 \
         --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
         --bonus-step taken-at-1 --mcv2-records episode --mcv2-record-start start \
-        --adam-epsilon 1e-8 --learning-starts 50";
+        --adam-epsilon 1e-8 --learning-starts 50 --update-threads 1";
 
     fn keys(table: &toml::Table, prefix: &str, found: &mut Vec<String>) {
         for (key, value) in table {

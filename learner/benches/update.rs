@@ -1,6 +1,7 @@
 //! Gradient steps per second: one DDQN update (sample, two forwards, loss, backward,
 //! Adam) for the dissertation's two networks, on each backend, on one learner thread;
-//! the fused update on 3-step transitions, which must cost what 1-step ones do; and the
+//! the fused update on two threads (`update_threads = 2`) and on 3-step transitions,
+//! which must cost what 1-step ones do; and the
 //! rate gemm reaches on the temperature network's widest product, the peak the updates'
 //! arithmetic is set against. Criterion's throughput of an update is its floating-point
 //! operations per second ([`update_flops`]; "elem/s" reads as FLOP/s).
@@ -19,6 +20,7 @@ fn learner(
     batch_size: usize,
     backend: Backend,
     steps: u8,
+    update_threads: usize,
 ) -> Learner {
     let config = LearnerConfig {
         target: TargetRule::Double,
@@ -36,6 +38,7 @@ fn learner(
         backend,
         adam_epsilon: 1e-5,
         learning_starts: 0,
+        update_threads,
     };
     let layout = NetworkLayout::scaled(&vec![(-1.0, 1.0); inputs], hidden, actions, false);
     let mut learner = Learner::new(config, &layout, 1);
@@ -67,13 +70,17 @@ fn updates(c: &mut Criterion) {
         for (name, inputs, hidden, actions, batch) in [
             ("2-256-3/batch-512", 2, vec![256], 3, 512),
             ("9-128-128-8/batch-256", 9, vec![128, 128], 8, 256),
+            ("9-128-128-8/batch-128", 9, vec![128, 128], 8, 128),
         ] {
             let widths = [&[inputs][..], &hidden, &[actions]].concat();
             group.throughput(Throughput::Elements(update_flops(&widths, batch)));
-            let mut learner = learner(inputs, hidden.clone(), actions, batch, backend, 1);
+            let mut learner = learner(inputs, hidden.clone(), actions, batch, backend, 1, 1);
             group.bench_function(format!("{backend:?}/{name}"), |b| b.iter(|| learner.update().unwrap()));
             if backend == Backend::Fused {
-                let mut n_step = self::learner(inputs, hidden, actions, batch, backend, 3);
+                let mut two_threads = self::learner(inputs, hidden.clone(), actions, batch, backend, 1, 2);
+                let id = format!("{backend:?}/{name}/2-threads");
+                group.bench_function(id, |b| b.iter(|| two_threads.update().unwrap()));
+                let mut n_step = self::learner(inputs, hidden, actions, batch, backend, 3, 1);
                 let id = format!("{backend:?}/{name}/3-step");
                 group.bench_function(id, |b| b.iter(|| n_step.update().unwrap()));
             }

@@ -3,7 +3,20 @@
 //! is a dozen matrix products and a few loops over contiguous memory, where burn's
 //! autodiff issues a few hundred tensor operations, each with its own allocation and
 //! dispatch. The tests check it against burn's autodiff, update for update.
+//!
+//! With two threads ([`FusedTrainer::new`]'s `threads`), the minibatch's rows go in two
+//! halves, one on the calling thread and one on a [`Helper`]: each half's forward passes,
+//! its backward pass into a gradient of its own, and the two gradients added before Adam.
+//! A row's Q-values are the same to the bit either way (rows are independent); the
+//! gradient is summed in another order, so its last bits, and so a run's, depend on the
+//! thread count (runs with the same count are the same to the bit).
 
+use std::ops::Range;
+use std::sync::Arc;
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use crossbeam_channel::{Receiver, Sender, TryRecvError};
 use kernels::{Matrix, multiply, transpose};
 use protocol::NetworkLayout;
 use serde::{Deserialize, Serialize};
@@ -24,6 +37,10 @@ const GEMM_COLUMNS: usize = 6;
 /// Rows of a minibatch that go through the network together when only their Q-values
 /// are wanted: 128 rows of 256 activations are 128 KB, which stays in L2 with the weights.
 const BLOCK: usize = 128;
+
+/// The fewest rows a minibatch's half has on two threads: a smaller minibatch stays on
+/// one, where handing half of it over would cost more than it saves.
+const MIN_HALF: usize = 32;
 
 /// How a layer's products are computed.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -378,31 +395,300 @@ impl pulp::WithSimd for Forward<'_> {
     }
 }
 
-/// A backward pass and Adam's step, compiled as [`Forward`] is.
-struct Descend<'a> {
-    trainer: &'a mut FusedTrainer,
+/// One lane's backward pass over its rows into its gradient, compiled as [`Forward`] is.
+struct LaneBackward<'a> {
+    graph: &'a Graph,
+    parameters: &'a [f32],
+    /// The lane's rows of scaled s.
+    input: &'a [f32],
     actions: &'a [i64],
     slopes: &'a [f32],
-    learning_rate: f32,
+    lane: &'a mut Lane,
 }
 
-impl pulp::WithSimd for Descend<'_> {
+impl pulp::WithSimd for LaneBackward<'_> {
     type Output = ();
 
     #[inline(always)]
     fn with_simd<S: pulp::Simd>(self, simd: S) {
-        let Self { trainer: t, actions, slopes, learning_rate } = self;
-        t.graph.seed_output_deltas(actions, slopes, &mut t.deltas);
+        let Self { graph, parameters, input, actions, slopes, lane } = self;
+        graph.seed_output_deltas(actions, slopes, &mut lane.deltas);
         let backward = Backward {
-            parameters: &t.online,
-            input: &t.input,
-            pass: &t.online_pass,
-            deltas: &mut t.deltas,
-            written: &mut t.written,
-            scratch: &mut t.scratch,
+            parameters,
+            input,
+            pass: &lane.pass,
+            deltas: &mut lane.deltas,
+            written: &mut lane.written,
+            scratch: &mut lane.scratch,
         };
-        t.graph.backward(simd, backward, slopes.len(), &mut t.gradient);
-        t.adam.step(&mut t.online, &t.gradient, learning_rate, t.adam_epsilon);
+        graph.backward(simd, backward, slopes.len(), &mut lane.gradient);
+    }
+}
+
+/// Adam's step down a gradient, compiled as [`Forward`] is; on two threads the second
+/// lane's gradient is added first ([`Staged`]).
+struct Step<'a> {
+    adam: &'a mut Adam,
+    parameters: &'a mut [f32],
+    gradient: &'a mut [f32],
+    two_threads: Option<Staged<'a>>,
+    learning_rate: f32,
+    epsilon: f32,
+}
+
+/// What a step after two threads' passes takes besides: the second lane's gradient, and
+/// room for the stepped parameters. The helper has just read the parameters, so their
+/// cache lines are in its core's cache too, and a store into one waits for that copy to
+/// be dropped: stepped in place (Adam's loop, a store between each square root and
+/// division) those waits came one after another, and Adam took 126 µs per update of the
+/// 9-128-128-8 network instead of 9 (perf, tempreg-base). Stepped in a buffer of this
+/// thread's own and copied over in one go, they overlap (docs/perf, "The update on two
+/// threads").
+struct Staged<'a> {
+    other: &'a [f32],
+    parameters: &'a mut [f32],
+}
+
+impl pulp::WithSimd for Step<'_> {
+    type Output = ();
+
+    #[inline(always)]
+    fn with_simd<S: pulp::Simd>(self, _simd: S) {
+        let Self { adam, parameters, gradient, two_threads, learning_rate, epsilon } = self;
+        match two_threads {
+            Some(Staged { other, parameters: staged }) => {
+                axpy(gradient, 1.0, other);
+                staged.copy_from_slice(parameters);
+                adam.step(staged, gradient, learning_rate, epsilon);
+                parameters.copy_from_slice(staged);
+            }
+            None => adam.step(parameters, gradient, learning_rate, epsilon),
+        }
+    }
+}
+
+/// The buffers one thread of an update writes: every layer's output for its rows of s
+/// (the backward pass reads them), a block for the Q-only passes, the deltas, and the
+/// gradient of its rows.
+#[derive(Clone, Debug)]
+struct Lane {
+    pass: Pass,
+    block: Pass,
+    deltas: Vec<Vec<f32>>,
+    written: Vec<bool>,
+    scratch: Vec<f32>,
+    gradient: Vec<f32>,
+}
+
+impl Lane {
+    fn new(graph: &Graph, rows: usize, parameters: usize) -> Self {
+        let layers = &graph.net.layers;
+        Self {
+            pass: graph.pass(rows),
+            block: graph.pass(BLOCK),
+            deltas: layers.iter().map(|layer| vec![0.0; rows * layer.outputs]).collect(),
+            written: vec![false; layers.len()],
+            scratch: vec![0.0; layers.iter().map(|layer| layer.inputs * layer.outputs).max().unwrap_or(0)],
+            gradient: vec![0.0; parameters],
+        }
+    }
+}
+
+/// One lane's share of [`Trainer::evaluate`]: its rows of s, of s' (DDQN's picker) and of
+/// the target network's rows, each with where its Q-values go.
+struct Rows<'a> {
+    current: &'a [f32],
+    current_q: &'a mut [f32],
+    next: Option<(&'a [f32], &'a mut [f32])>,
+    target_input: &'a [f32],
+    target_q: &'a mut [f32],
+}
+
+impl Graph {
+    /// The Q-values of one lane's [`Rows`], keeping every layer's output for its rows of s
+    /// (the backward pass reads them).
+    fn evaluate_rows(&self, online: &[f32], target: &[f32], lane: &mut Lane, rows: Rows<'_>) {
+        let actions = self.net.actions;
+        let n = rows.current_q.len() / actions;
+        self.forward(online, rows.current, n, &mut lane.pass);
+        rows.current_q.copy_from_slice(self.q(&lane.pass, n));
+        if let Some((next, next_q)) = rows.next {
+            self.forward_q(online, next, n, &mut lane.block, next_q);
+        }
+        let m = rows.target_q.len() / actions;
+        self.forward_q(target, rows.target_input, m, &mut lane.block, rows.target_q);
+    }
+
+    /// One lane's backward pass over its rows of scaled s, `input`, into its gradient.
+    fn lane_backward(
+        &self,
+        parameters: &[f32],
+        input: &[f32],
+        actions: &[i64],
+        slopes: &[f32],
+        lane: &mut Lane,
+    ) {
+        self.arch.dispatch(LaneBackward { graph: self, parameters, input, actions, slopes, lane });
+    }
+}
+
+/// A buffer the calling thread shares with the helper only while a job is out, to write.
+fn exclusive(buffer: &mut Arc<Vec<f32>>) -> &mut Vec<f32> {
+    Arc::get_mut(buffer).expect("the update's second thread lets go of the buffers before its job is back")
+}
+
+/// How long the [`Helper`] spins for its next job before it sleeps: a sleeping thread took
+/// 100–160 µs to wake on this project's two-core VM (an idle vCPU's wake-up), more than
+/// half an update, where one that spins takes its job within 1–4 µs. Updates follow each
+/// other far within it; a validation or an episode's end lets the thread sleep.
+const SPIN: Duration = Duration::from_millis(2);
+
+/// What the two threads hand back and forth: the second lane, the Q-values of its rows,
+/// room for the actions and slopes of its rows, and the calling thread's room for the
+/// stepped parameters.
+struct Half {
+    lane: Lane,
+    /// Room for the parameters Adam steps ([`Staged`]); the calling thread's to write.
+    staged: Vec<f32>,
+    current_q: Vec<f32>,
+    next_q: Vec<f32>,
+    target_q: Vec<f32>,
+    actions: Vec<i64>,
+    slopes: Vec<f32>,
+}
+
+/// A half minibatch's work, with what it reads: the online parameters and the scaled s
+/// and s' of the whole minibatch (`batch` rows of each), shared with the calling thread,
+/// which writes neither until the job is back.
+struct Job {
+    online: Arc<Vec<f32>>,
+    input: Arc<Vec<f32>>,
+    batch: usize,
+    rows: Range<usize>,
+    task: Task,
+    half: Half,
+}
+
+enum Task {
+    /// [`Trainer::evaluate`]'s passes over `rows` (and `target_rows` of the target's).
+    Evaluate { target: Arc<Vec<f32>>, target_input: Arc<Vec<f32>>, target_rows: Range<usize>, double: bool },
+    /// The backward pass over `rows`, with the half's actions and slopes.
+    Backward,
+}
+
+/// The second thread of a two-thread update. The calling thread and it share the
+/// parameters and the inputs by reference count, and hand the [`Half`] back and forth,
+/// so no job copies more than its rows' actions and slopes.
+struct Helper {
+    jobs: Option<Sender<Job>>,
+    done: Receiver<Half>,
+    thread: Option<JoinHandle<()>>,
+    /// The half while this side holds it; `None` while a job is out.
+    half: Option<Half>,
+}
+
+impl Helper {
+    fn start(graph: Graph, batch_size: usize, parameters: usize) -> Self {
+        let rows = batch_size.div_ceil(2);
+        let actions = graph.net.actions;
+        let half = Half {
+            lane: Lane::new(&graph, rows, parameters),
+            staged: vec![0.0; parameters],
+            current_q: vec![0.0; rows * actions],
+            next_q: vec![0.0; rows * actions],
+            target_q: vec![0.0; rows * actions],
+            actions: Vec::with_capacity(rows),
+            slopes: Vec::with_capacity(rows),
+        };
+        let (jobs, incoming) = crossbeam_channel::bounded(1);
+        let (finished, done) = crossbeam_channel::bounded(1);
+        let thread = std::thread::Builder::new()
+            .name("update-helper".into())
+            .spawn(move || serve(&graph, &incoming, &finished))
+            .unwrap_or_else(|e| panic!("the update's second thread did not start: {e}"));
+        Self { jobs: Some(jobs), done, thread: Some(thread), half: Some(half) }
+    }
+
+    fn send(
+        &mut self,
+        online: &Arc<Vec<f32>>,
+        input: &Arc<Vec<f32>>,
+        batch: usize,
+        rows: Range<usize>,
+        task: Task,
+    ) {
+        let half = self.half.take().expect("one job at a time");
+        let job = Job { online: Arc::clone(online), input: Arc::clone(input), batch, rows, task, half };
+        let jobs = self.jobs.as_ref().expect("the helper runs until dropped");
+        jobs.send(job).unwrap_or_else(|_| panic!("the update's second thread stopped"));
+    }
+
+    /// The half back from its job, spun for: the calling thread has nothing else to do.
+    fn wait(&mut self) -> &mut Half {
+        let half = loop {
+            match self.done.try_recv() {
+                Ok(half) => break half,
+                Err(TryRecvError::Empty) => std::hint::spin_loop(),
+                Err(TryRecvError::Disconnected) => panic!("the update's second thread stopped"),
+            }
+        };
+        self.half.insert(half)
+    }
+}
+
+impl Drop for Helper {
+    fn drop(&mut self) {
+        // A closed channel ends the thread's loop.
+        drop(self.jobs.take());
+        if let Some(thread) = self.thread.take() {
+            // A helper that panicked has said so on stderr already.
+            let _ = thread.join();
+        }
+    }
+}
+
+/// The helper thread's loop: each job's passes, then its half back.
+fn serve(graph: &Graph, incoming: &Receiver<Job>, finished: &Sender<Half>) {
+    while let Some(Job { online, input, batch, rows, task, mut half }) = next_job(incoming) {
+        let (inputs, actions) = (graph.net.inputs, graph.net.actions);
+        let n = rows.len();
+        let current = &input[rows.start * inputs..rows.end * inputs];
+        match task {
+            Task::Evaluate { target, target_input, target_rows, double } => {
+                let next = &input[(batch + rows.start) * inputs..(batch + rows.end) * inputs];
+                let part = Rows {
+                    current,
+                    current_q: &mut half.current_q[..n * actions],
+                    next: double.then_some((next, &mut half.next_q[..n * actions])),
+                    target_input: &target_input[target_rows.start * inputs..target_rows.end * inputs],
+                    target_q: &mut half.target_q[..target_rows.len() * actions],
+                };
+                graph.evaluate_rows(&online, &target, &mut half.lane, part);
+            }
+            Task::Backward => {
+                let Half { lane, actions, slopes, .. } = &mut half;
+                graph.lane_backward(&online, current, actions, slopes, lane);
+            }
+        }
+        // The shared buffers go before the half goes back: the calling thread then owns
+        // them alone again, to write.
+        drop((online, input));
+        if finished.send(half).is_err() {
+            return;
+        }
+    }
+}
+
+/// The next job, spun for [`SPIN`] before the thread sleeps; `None` once the trainer is gone.
+fn next_job(incoming: &Receiver<Job>) -> Option<Job> {
+    let start = Instant::now();
+    loop {
+        match incoming.try_recv() {
+            Ok(job) => return Some(job),
+            Err(TryRecvError::Disconnected) => return None,
+            Err(TryRecvError::Empty) if start.elapsed() < SPIN => std::hint::spin_loop(),
+            Err(TryRecvError::Empty) => return incoming.recv().ok(),
+        }
     }
 }
 
@@ -475,40 +761,39 @@ fn flush_subnormal(x: f32) -> f32 {
 /// Online and target parameters, Adam, and the buffers of one batch size.
 pub(crate) struct FusedTrainer {
     graph: Graph,
-    online: Vec<f32>,
-    target: Vec<f32>,
-    gradient: Vec<f32>,
+    online: Arc<Vec<f32>>,
+    target: Arc<Vec<f32>>,
     adam: Adam,
     adam_epsilon: f32,
     /// Scaled s, then scaled s', `2 × batch` rows.
-    input: Vec<f32>,
+    input: Arc<Vec<f32>>,
     /// The rows of scaled s' that the target network evaluates.
-    target_input: Vec<f32>,
-    /// Every layer's output for s, which the backward pass reads.
-    online_pass: Pass,
-    /// A block of rows of s' on their way to Q ([`Graph::forward_q`]).
-    block: Pass,
+    target_input: Arc<Vec<f32>>,
     /// The online network's Q of s, then of s'.
     online_q: Vec<f32>,
     /// The target network's Q of s'.
     target_q: Vec<f32>,
-    deltas: Vec<Vec<f32>>,
-    written: Vec<bool>,
-    scratch: Vec<f32>,
-    /// Set by `evaluate`, taken by `descend`: its passes are for this batch.
-    evaluated: bool,
+    /// The calling thread's buffers; its gradient is the one Adam steps down.
+    lane: Lane,
+    /// The second thread, if there are two.
+    helper: Option<Helper>,
+    /// The rows of the last `evaluate` that the first lane took, if it took fewer than
+    /// all; `descend` follows it. `None` until an evaluation, and after its step.
+    first_lane_rows: Option<usize>,
 }
 
 impl FusedTrainer {
-    /// A trainer whose online and target networks both start at `parameters`.
+    /// A trainer whose online and target networks both start at `parameters`, whose
+    /// updates run on `threads` threads (1 or 2).
     pub(crate) fn new(
         layout: &NetworkLayout,
         parameters: Vec<f32>,
         batch_size: usize,
         adam_epsilon: f32,
+        threads: usize,
     ) -> Self {
         let adam = Adam::new(parameters.len());
-        Self::with_state(layout, parameters.clone(), parameters, adam, batch_size, adam_epsilon)
+        Self::with_state(layout, parameters.clone(), parameters, adam, batch_size, adam_epsilon, threads)
     }
 
     /// A trainer resumed from its parameters and the bytes of [`Trainer::optimizer_state`].
@@ -519,6 +804,7 @@ impl FusedTrainer {
         optimizer: &[u8],
         batch_size: usize,
         adam_epsilon: f32,
+        threads: usize,
     ) -> Result<Self, String> {
         let adam: Adam =
             postcard::from_bytes(optimizer).map_err(|e| format!("unreadable Adam state: {e}"))?;
@@ -529,7 +815,7 @@ impl FusedTrainer {
                 online.len()
             ));
         }
-        Ok(Self::with_state(layout, online, target, adam, batch_size, adam_epsilon))
+        Ok(Self::with_state(layout, online, target, adam, batch_size, adam_epsilon, threads))
     }
 
     fn with_state(
@@ -539,54 +825,80 @@ impl FusedTrainer {
         adam: Adam,
         batch_size: usize,
         adam_epsilon: f32,
+        threads: usize,
     ) -> Self {
+        assert!((1..=2).contains(&threads), "the fused trainer runs on 1 or 2 threads, not {threads}");
         let graph = Graph::new(layout);
+        let helper = (threads == 2).then(|| Helper::start(graph.clone(), batch_size, online.len()));
         Self {
-            gradient: vec![0.0; online.len()],
-            input: vec![0.0; 2 * batch_size * graph.net.inputs],
-            target_input: vec![0.0; batch_size * graph.net.inputs],
-            online_pass: graph.pass(batch_size),
-            block: graph.pass(BLOCK),
+            input: Arc::new(vec![0.0; 2 * batch_size * graph.net.inputs]),
+            target_input: Arc::new(vec![0.0; batch_size * graph.net.inputs]),
             online_q: vec![0.0; 2 * batch_size * graph.net.actions],
             target_q: vec![0.0; batch_size * graph.net.actions],
-            deltas: graph.net.layers.iter().map(|layer| vec![0.0; batch_size * layer.outputs]).collect(),
-            written: vec![false; graph.net.layers.len()],
-            scratch: vec![
-                0.0;
-                graph.net.layers.iter().map(|layer| layer.inputs * layer.outputs).max().unwrap_or(0)
-            ],
-            evaluated: false,
+            lane: Lane::new(&graph, batch_size, online.len()),
+            helper,
+            first_lane_rows: None,
             graph,
-            online,
-            target,
+            online: Arc::new(online),
+            target: Arc::new(target),
             adam,
             adam_epsilon,
         }
+    }
+
+    /// The rows of `rows` the first lane takes: all on one thread or when too few to
+    /// halve, else the first half.
+    fn first_lane(&self, rows: usize) -> usize {
+        if self.helper.is_some() && rows >= 2 * MIN_HALF { rows / 2 } else { rows }
     }
 }
 
 impl Trainer for FusedTrainer {
     fn evaluate(&mut self, batch: &SampledBatch, double: bool, target_rows: &[usize]) -> Evaluation<'_> {
-        let (n, inputs) = (batch.len(), self.graph.net.inputs);
-        let (current, next) = self.input.split_at_mut(n * inputs);
-        self.graph.net.scale(&batch.observations, current);
-        self.graph.net.scale(&batch.next_observations, &mut next[..n * inputs]);
-        let (next, actions) = (&self.input[n * inputs..][..n * inputs], self.graph.net.actions);
-        self.graph.forward(&self.online, &self.input, n, &mut self.online_pass);
-        let (current_q, next_q) = self.online_q.split_at_mut(n * actions);
-        current_q.copy_from_slice(self.graph.q(&self.online_pass, n));
-        if double {
+        let (n, m, inputs, actions) =
+            (batch.len(), target_rows.len(), self.graph.net.inputs, self.graph.net.actions);
+        let (h, mh) = (self.first_lane(n), self.first_lane(m));
+        let Self { graph, online, target, input, target_input, online_q, target_q, lane, helper, .. } = self;
+        {
+            let input = exclusive(input);
+            let (current, next) = input.split_at_mut(n * inputs);
+            graph.net.scale(&batch.observations, current);
+            graph.net.scale(&batch.next_observations, &mut next[..n * inputs]);
+            let target_input = &mut exclusive(target_input)[..m * inputs];
+            for (row, &i) in target_input.chunks_exact_mut(inputs).zip(target_rows) {
+                row.copy_from_slice(&next[i * inputs..(i + 1) * inputs]);
+            }
+        }
+        let mut helper = helper.as_mut().filter(|_| h < n);
+        if let Some(helper) = helper.as_deref_mut() {
+            let task = Task::Evaluate {
+                target: Arc::clone(target),
+                target_input: Arc::clone(target_input),
+                target_rows: mh..m,
+                double,
+            };
+            helper.send(online, input, n, h..n, task);
+        }
+        let (current_q, next_q) = online_q.split_at_mut(n * actions);
+        let rows = Rows {
+            current: &input[..h * inputs],
+            current_q: &mut current_q[..h * actions],
             // DDQN's picker: the online network's Q of s'.
-            self.graph.forward_q(&self.online, next, n, &mut self.block, &mut next_q[..n * actions]);
+            next: double.then_some((&input[n * inputs..(n + h) * inputs], &mut next_q[..h * actions])),
+            target_input: &target_input[..mh * inputs],
+            target_q: &mut target_q[..mh * actions],
+        };
+        graph.evaluate_rows(online, target, lane, rows);
+        if let Some(helper) = helper {
+            let half = helper.wait();
+            let rest = (n - h) * actions;
+            current_q[h * actions..].copy_from_slice(&half.current_q[..rest]);
+            if double {
+                next_q[h * actions..n * actions].copy_from_slice(&half.next_q[..rest]);
+            }
+            target_q[mh * actions..m * actions].copy_from_slice(&half.target_q[..(m - mh) * actions]);
         }
-        let m = target_rows.len();
-        let target_input = &mut self.target_input[..m * inputs];
-        for (row, &i) in target_input.chunks_exact_mut(inputs).zip(target_rows) {
-            row.copy_from_slice(&next[i * inputs..(i + 1) * inputs]);
-        }
-        let target_q = &mut self.target_q[..m * actions];
-        self.graph.forward_q(&self.target, target_input, m, &mut self.block, target_q);
-        self.evaluated = true;
+        self.first_lane_rows = Some(h);
         let rows = if double { 2 * n } else { n };
         Evaluation { online: &self.online_q[..rows * actions], next_target: &self.target_q[..m * actions] }
     }
@@ -598,13 +910,35 @@ impl Trainer for FusedTrainer {
     }
 
     fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64) {
-        assert!(std::mem::take(&mut self.evaluated), "descend follows evaluate");
-        let arch = self.graph.arch;
-        arch.dispatch(Descend { trainer: self, actions, slopes, learning_rate: learning_rate as f32 });
+        let h = self.first_lane_rows.take().expect("descend follows evaluate");
+        let (n, inputs) = (slopes.len(), self.graph.net.inputs);
+        let Self { graph, online, input, lane, helper, adam, adam_epsilon, .. } = self;
+        let mut helper = helper.as_mut().filter(|_| h < n);
+        if let Some(helper) = helper.as_deref_mut() {
+            let half = helper.half.as_mut().expect("no job is out between updates");
+            half.actions.clear();
+            half.actions.extend_from_slice(&actions[h..]);
+            half.slopes.clear();
+            half.slopes.extend_from_slice(&slopes[h..]);
+            helper.send(online, input, n, h..n, Task::Backward);
+        }
+        graph.lane_backward(online, &input[..h * inputs], &actions[..h], &slopes[..h], lane);
+        let two_threads = helper.map(|helper| {
+            let half = helper.wait();
+            Staged { other: &half.lane.gradient, parameters: &mut half.staged }
+        });
+        graph.arch.dispatch(Step {
+            adam,
+            parameters: exclusive(online),
+            gradient: &mut lane.gradient,
+            two_threads,
+            learning_rate: learning_rate as f32,
+            epsilon: *adam_epsilon,
+        });
     }
 
     fn copy_target(&mut self) {
-        self.target.copy_from_slice(&self.online);
+        exclusive(&mut self.target).copy_from_slice(&self.online);
     }
 
     fn write_online_parameters(&self, out: &mut Vec<f32>) {
@@ -612,7 +946,7 @@ impl Trainer for FusedTrainer {
     }
 
     fn target_parameters(&self) -> Vec<f32> {
-        self.target.clone()
+        self.target.to_vec()
     }
 
     fn optimizer_state(&self) -> Result<Vec<u8>, String> {
@@ -656,7 +990,7 @@ mod tests {
         ] {
             let layout = NetworkLayout::scaled(&vec![(-1.0, 1.0); inputs], hidden, actions, dueling);
             let parameters = crate::network::initial_parameters(&layout, &mut envs::rng_from_seed(5));
-            let mut trainer = FusedTrainer::new(&layout, parameters, n, 1e-5);
+            let mut trainer = FusedTrainer::new(&layout, parameters, n, 1e-5, 1);
             let value = |k: usize| ((k * 37) % 101) as f32 / 50.5 - 1.0;
             let mut batch = SampledBatch::default();
             batch.indices = (0..n).collect();
@@ -676,6 +1010,37 @@ mod tests {
                         bits(among_all),
                         "{inputs} inputs, duelling {dueling}, row {row} of {m}"
                     );
+                }
+            }
+        }
+    }
+
+    /// On two threads a row's Q-values are the one thread's to the bit (rows are
+    /// independent), whatever rows each thread takes: the online network's of s and s' and
+    /// the target network's of the rows asked for, for both networks' shapes and row
+    /// counts around the halving (63 stays on one thread, 64 and 129 halve).
+    #[test]
+    fn two_threads_give_every_row_the_q_values_of_one() {
+        for (inputs, hidden, actions) in [(9, vec![128, 128], 8), (2, vec![256], 3)] {
+            let layout = NetworkLayout::scaled(&vec![(-1.0, 1.0); inputs], hidden, actions, false);
+            let parameters = crate::network::initial_parameters(&layout, &mut envs::rng_from_seed(3));
+            let mut trainers =
+                [1, 2].map(|threads| FusedTrainer::new(&layout, parameters.clone(), 200, 1e-5, threads));
+            let value = |k: usize| ((k * 29) % 97) as f32 / 48.5 - 1.0;
+            for n in [63, 64, 129, 200] {
+                let mut batch = SampledBatch::default();
+                batch.indices = (0..n).collect();
+                batch.observations = (0..n * inputs).map(|k| value(k + 5)).collect();
+                batch.next_observations = (0..n * inputs).map(value).collect();
+                let target_rows: Vec<usize> = (0..n).filter(|i| i % 3 != 1).collect();
+                let [one, two] = trainers.each_mut().map(|trainer| {
+                    let q = trainer.evaluate(&batch, true, &target_rows);
+                    let bits = |q: &[f32]| q.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
+                    (bits(q.online), bits(q.next_target))
+                });
+                assert_eq!(one, two, "{inputs} inputs, {n} rows");
+                for trainer in &mut trainers {
+                    trainer.descend(&vec![0; n], &vec![0.0; n], 1e-3);
                 }
             }
         }

@@ -77,6 +77,16 @@ pub struct LearnerConfig {
     /// (SPEC: updates start once the memory holds a batch).
     #[serde(default)]
     pub learning_starts: usize,
+    /// Threads of each gradient step, 1 or 2 (the fused backend's; burn's run on 1): two
+    /// take the minibatch in halves and add their gradients, so a run's last bits depend
+    /// on the count (see `learner/src/fused.rs`).
+    #[serde(default = "one_thread")]
+    pub update_threads: usize,
+}
+
+/// The update's thread count that configs written before the key get.
+fn one_thread() -> usize {
+    1
 }
 
 /// burn's `AdamConfig` default ε, which configs written before the key get.
@@ -191,6 +201,7 @@ impl Learner {
                 parameters,
                 config.batch_size,
                 config.adam_epsilon as f32,
+                config.update_threads,
             )),
             burn => Box::new(BurnTrainer::new(
                 &layout,
@@ -266,6 +277,7 @@ impl Learner {
                         &state.optimizer,
                         config.batch_size,
                         config.adam_epsilon as f32,
+                        config.update_threads,
                     )
                     .map_err(StateError)?,
                 )
@@ -462,6 +474,7 @@ mod tests {
             backend: Backend::Fused,
             adam_epsilon: 1e-5,
             learning_starts: 0,
+            update_threads: 1,
         }
     }
 
@@ -630,6 +643,62 @@ mod tests {
                 &spread_transitions(9, 8, 512),
             );
         }
+    }
+
+    /// Two update threads (the minibatch in halves, their gradients added) make burn's
+    /// updates too, for every algorithm: MountainCar's final preset, the temperature
+    /// task's sizes, a duelling network, and 65 rows (halves of 32 and 33, which leave
+    /// remainders after the row blocks). Two such runs are the same to the bit; a batch
+    /// too small to halve is the one-thread run's to the bit.
+    #[test]
+    fn two_update_threads_make_the_same_updates() {
+        let two = |config: LearnerConfig| LearnerConfig { update_threads: 2, ..config };
+        for algorithm in [Algorithm::Dqn, Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per] {
+            let mountaincar = NetworkLayout::scaled(&[(-1.0, 1.0); 2], vec![256], 3, false);
+            let final_preset = LearnerConfig { batch_size: 512, memory_size: 2048, ..config(algorithm) };
+            let mountaincar_batch = spread_transitions(2, 3, 2048);
+            assert_same_updates(
+                two(LearnerConfig { hidden: vec![256], ..final_preset }),
+                &mountaincar,
+                &mountaincar_batch,
+            );
+            let tempreg = NetworkLayout::scaled(&[(-1.0, 1.0); 9], vec![128, 128], 8, false);
+            let sizes = LearnerConfig { batch_size: 128, memory_size: 512, ..config(algorithm) };
+            assert_same_updates(
+                two(LearnerConfig { hidden: vec![128, 128], ..sizes }),
+                &tempreg,
+                &spread_transitions(9, 8, 512),
+            );
+            let odd =
+                LearnerConfig { batch_size: 65, memory_size: 512, hidden: vec![20, 18], ..config(algorithm) };
+            assert_same_updates(two(odd), &layout(), &spread_transitions(2, 3, 512));
+        }
+        let trained = |config: &LearnerConfig, layout: &NetworkLayout, batch: &TransitionBatch| {
+            let mut learner = Learner::new(config.clone(), layout, 9);
+            learner.observe(batch);
+            let losses: Vec<u32> = (0..6).map(|_| learner.update().unwrap().loss.to_bits()).collect();
+            (losses, online_parameters(&learner).iter().map(|p| p.to_bits()).collect::<Vec<_>>())
+        };
+        let tempreg = NetworkLayout::scaled(&[(-1.0, 1.0); 9], vec![32, 32], 8, false);
+        let halved = two(LearnerConfig {
+            batch_size: 128,
+            memory_size: 512,
+            hidden: vec![32, 32],
+            ..config(Algorithm::Per)
+        });
+        let batch = spread_transitions(9, 8, 512);
+        assert_eq!(
+            trained(&halved, &tempreg, &batch),
+            trained(&halved, &tempreg, &batch),
+            "two runs on two threads"
+        );
+        let small = two(LearnerConfig { batch_size: 63, ..halved });
+        let one_thread = LearnerConfig { update_threads: 1, ..small.clone() };
+        assert_eq!(
+            trained(&small, &tempreg, &batch),
+            trained(&one_thread, &tempreg, &batch),
+            "63 rows stay on one thread"
+        );
     }
 
     /// Adam's ε reaches both trainers: at PyTorch's 1e-8 they still agree, and the

@@ -232,6 +232,7 @@ impl TrainConfig {
                 backend: Backend::Fused,
                 adam_epsilon: 1e-5,
                 learning_starts: 0,
+                update_threads: 1,
             },
         }
     }
@@ -364,7 +365,7 @@ impl TrainConfig {
         }
         let l = &self.learner;
         let bounded = |value: u64, max: u64| (1..=max).contains(&value);
-        let checks: [(bool, &str, &str); 26] = [
+        let checks: [(bool, &str, &str); 28] = [
             (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
             (u64::from(self.actors) <= MAX_ACTORS, "actors", "in 0..=1024"),
             (u64::from(self.remote_actors) <= MAX_ACTORS, "remote_actors", "in 0..=1024"),
@@ -391,6 +392,8 @@ impl TrainConfig {
             (self.eps_decay_steps <= MAX_STEPS, "eps_decay_steps", "at most 2^53"),
             (l.adam_epsilon > 0.0 && l.adam_epsilon <= 1.0, "adam_epsilon", "in (0, 1]"),
             (l.learning_starts <= l.memory_size, "learning_starts", "at most memory_size"),
+            ((1..=2).contains(&l.update_threads), "update_threads", "1 or 2"),
+            (l.update_threads == 1 || l.backend == Backend::Fused, "update_threads", "1 with a burn backend"),
         ];
         for (ok, field, range) in checks {
             if !ok {
@@ -672,6 +675,12 @@ pub(crate) mod tests {
         let file = write("[learner]\nlearning_starts = 60000\nmemory_size = 57600\n");
         let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
         assert!(err.contains("learning_starts must be at most memory_size"), "{err}");
+        let file = write("[learner]\nupdate_threads = 3\n");
+        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
+        assert!(err.contains("update_threads must be 1 or 2; the config has 3"), "{err}");
+        let file = write("[learner]\nupdate_threads = 2\nbackend = \"flex\"\n");
+        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
+        assert!(err.contains("update_threads must be 1 with a burn backend"), "{err}");
     }
 
     /// Flags parse a variant by its `name`, configs by serde: the two spellings agree.
@@ -698,7 +707,9 @@ pub(crate) mod tests {
             assert!(table.remove(key).is_some(), "{key}");
         }
         let learner = table.get_mut("learner").and_then(toml::Value::as_table_mut).unwrap();
-        assert!(learner.remove("adam_epsilon").is_some() && learner.remove("learning_starts").is_some());
+        for key in ["adam_epsilon", "learning_starts", "update_threads"] {
+            assert!(learner.remove(key).is_some(), "{key}");
+        }
         let old: TrainConfig = toml::from_str(&toml::to_string(&table).unwrap()).unwrap();
         assert_eq!(old, config);
     }
