@@ -58,6 +58,8 @@ enum Against {
     Reference,
     /// The distributed mode with this many actors.
     Actors(usize),
+    /// The single process with `--update-threads 2`.
+    TwoUpdateThreads,
 }
 
 /// Where a stage of the scaling grid sits in it.
@@ -98,6 +100,13 @@ fn system_stages() -> Vec<Stage> {
         let stage = Stage::new(name, &["--actors", &count], [1500, 10]).target("as the single process");
         stages.push(timed(stage, Against::Actors(actors)));
     }
+    let two_threads = Stage::new(
+        "MCV1 final preset, single process on 2 update threads, replay ratio 1",
+        &["--single-process", "--update-threads", "2"],
+        [1500, 10],
+    )
+    .target("faster than on 1 where a core is idle");
+    stages.push(timed(two_threads, Against::TwoUpdateThreads));
     stages.extend([
         Stage::new(
             "replay ratio 0, 1 actor × 64 envs",
@@ -222,6 +231,8 @@ struct Report {
     stages: Vec<StageResult>,
     /// At replay ratio 1, per actor count.
     distributed_over_single: Vec<AgainstSingle>,
+    /// The single process on two update threads over one, at replay ratio 1, run for run.
+    two_update_threads_over_one: Option<Spread>,
 }
 
 /// Runs every stage `repeats` times, prints the table and writes the JSON.
@@ -259,6 +270,7 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
         }
     }
     let distributed_over_single = against_single(&plan, &runs);
+    let two_update_threads_over_one = over_single(&plan, &runs, Against::TwoUpdateThreads);
     let mut stages = Vec::new();
     for (stage, runs) in plan.into_iter().zip(runs) {
         let flags = stage.args(args.quick);
@@ -296,6 +308,7 @@ pub fn run(args: &BenchOptions) -> anyhow::Result<()> {
         repeats,
         stages,
         distributed_over_single,
+        two_update_threads_over_one,
     };
     print_table(&report);
     // The results first: a figure that cannot be drawn must not lose them.
@@ -325,21 +338,24 @@ fn round_order(stages: usize, round: u64) -> Vec<usize> {
 
 /// Each distributed stage's env steps/s over the single process's of the same round.
 fn against_single(plan: &[Stage], runs: &[Vec<Run>]) -> Vec<AgainstSingle> {
-    let rate = |run: &Run| run.env_steps as f64 / run.wall_seconds;
-    let Some(reference) = plan.iter().position(|s| s.against_single == Some(Against::Reference)) else {
-        return Vec::new();
-    };
     plan.iter()
-        .zip(runs)
-        .filter_map(|(stage, distributed)| match stage.against_single {
+        .filter_map(|stage| match stage.against_single {
             Some(Against::Actors(actors)) => {
-                let rounds = distributed.iter().zip(&runs[reference]);
-                let ratios = rounds.map(|(d, s)| rate(d) / rate(s)).collect();
-                Some(AgainstSingle { actors, ratio: Spread::of(ratios) })
+                over_single(plan, runs, Against::Actors(actors)).map(|ratio| AgainstSingle { actors, ratio })
             }
             _ => None,
         })
         .collect()
+}
+
+/// The env steps/s of the stage that is `which` over the single process's of the same
+/// round, if the plan has both.
+fn over_single(plan: &[Stage], runs: &[Vec<Run>], which: Against) -> Option<Spread> {
+    let rate = |run: &Run| run.env_steps as f64 / run.wall_seconds;
+    let position = |against| plan.iter().position(|s| s.against_single == Some(against));
+    let (stage, reference) = (position(which)?, position(Against::Reference)?);
+    let rounds = runs[stage].iter().zip(&runs[reference]);
+    Some(Spread::of(rounds.map(|(run, single)| rate(run) / rate(single)).collect()))
 }
 
 /// A file made and removed in `dir`: it takes files, found before any run, and an earlier
@@ -431,6 +447,12 @@ fn print_table(report: &Report) {
             "distributed over single process, replay ratio 1, {}: {} (env steps/s, run for run)",
             counted(against.actors, "actor"),
             share(against.ratio)
+        );
+    }
+    if let Some(ratio) = report.two_update_threads_over_one {
+        println!(
+            "single process on 2 update threads over 1, replay ratio 1: {} (env steps/s, run for run)",
+            share(ratio)
         );
     }
 }

@@ -43,7 +43,7 @@ fn the_quick_bench_runs_every_stage_and_writes_its_json() {
     assert!(report["machine"]["cores"].as_u64().unwrap() >= 1);
     assert!(!report["revision"].as_str().unwrap().is_empty());
     let stages = report["stages"].as_array().unwrap();
-    assert_eq!(stages.len(), 6);
+    assert_eq!(stages.len(), 7);
     for stage in stages {
         let name = stage["name"].as_str().unwrap();
         assert!(stdout.contains(name), "the table lacks {name}");
@@ -104,6 +104,15 @@ fn the_quick_bench_runs_every_stage_and_writes_its_json() {
         let line = format!("distributed over single process, replay ratio 1, {} actor", a["actors"]);
         assert!(stdout.contains(&line), "{stdout}");
     }
+    // The single process on two update threads over one, run for run, printed.
+    let two_threads = &stages[4];
+    assert!(
+        two_threads["command"].as_str().unwrap().contains("--single-process --update-threads 2"),
+        "{two_threads}"
+    );
+    let ratio = report["two_update_threads_over_one"]["median"].as_f64().unwrap();
+    assert_eq!(ratio, rate(two_threads) / rate(single));
+    assert!(stdout.contains("single process on 2 update threads over 1, replay ratio 1: "), "{stdout}");
 }
 
 #[test]
