@@ -3,10 +3,13 @@
 //! seeds or the reading's margin), better or worse (docs/choices.md, Fidelity). Under
 //! SPEC's reading, and under each other reading of the open points whose experiments
 //! the report holds ([`READINGS_OF_OPEN_POINTS`]: the same experiments under a suffixed
-//! name, e.g. `final-tempreg-raw`).
+//! name, e.g. `final-tempreg-raw`). Each row that is not reproduced says how it stands:
+//! reproduced under another of those readings, or in an experiment that changes one
+//! thing, or a cause measured apart, or open ([`crate::causes`]).
 
 use std::fmt::Write as _;
 
+use crate::causes::{CAUSES, Explanation};
 use crate::dissertation::{self, At, Better, Choice, Reading};
 use crate::experiment::{Experiment, Row};
 use crate::format::{energy, with_spread};
@@ -87,11 +90,16 @@ pub struct OpenPointReading {
     pub suffix: &'static str,
     /// What the reading is, for the report.
     pub name: &'static str,
+    /// The same, in a few words, for a table cell.
+    pub short: &'static str,
 }
 
 /// The other readings the fidelity section counts when their experiments are there.
-pub const READINGS_OF_OPEN_POINTS: &[OpenPointReading] =
-    &[OpenPointReading { suffix: "-raw", name: "raw observations (`observation_scaling = \"none\"`)" }];
+pub const READINGS_OF_OPEN_POINTS: &[OpenPointReading] = &[OpenPointReading {
+    suffix: "-raw",
+    name: "raw observations (`observation_scaling = \"none\"`)",
+    short: "raw observations",
+}];
 
 /// The experiment `name` with `suffix`, or its `--quick` twin, among `experiments`.
 fn named<'a>(experiments: &'a [Experiment], name: &str, suffix: &str) -> Option<&'a Experiment> {
@@ -266,21 +274,98 @@ fn verdicts(measured: &[(&Reading, Ours, Verdict)], choices: &[(&Choice, Swept)]
     measured.iter().map(|(_, _, v)| *v).chain(choices.iter().map(|(_, swept)| swept.verdict())).collect()
 }
 
+/// The rows of one table, measured under another reading or with other agents: a row
+/// of the table is set beside the same reading there.
+struct Elsewhere<'a> {
+    /// What differs there, for a table cell.
+    name: &'a str,
+    rows: &'a [(&'static Reading, Ours, Verdict)],
+}
+
+/// How a row that is not reproduced stands, the better-settled first.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
+enum Standing {
+    /// Reproduced or better under another reading of the table, or in an experiment that
+    /// changes one thing.
+    Elsewhere,
+    /// A cause measured apart.
+    Measured,
+    /// Neither.
+    Open,
+}
+
+/// `value` (with `spread`) as the table shows the reading's metric.
+fn shown(reading: &Reading, value: f64, spread: Option<f64>) -> String {
+    match reading.metric {
+        "energy_per_step" => energy(Some(value), spread),
+        "mean_reward" => with_spread(Some(value), spread, false),
+        _ => with_spread(Some(value), spread, true),
+    }
+}
+
+/// The last column of a row of `reading` that is not reproduced, in the table of the
+/// reading `suffix`, and how the row stands: the same reading `elsewhere`, then each entry
+/// of [`CAUSES`] that speaks to it.
+fn explain(
+    reading: &'static Reading,
+    suffix: &str,
+    elsewhere: &[Elsewhere<'_>],
+    experiments: &[Experiment],
+) -> (String, Standing) {
+    let (mut parts, mut standing) = (Vec::new(), Standing::Open);
+    let mut beside = |verdict: Verdict, ours: &Ours, what: String| {
+        if verdict != Verdict::Worse {
+            standing = Standing::Elsewhere;
+        }
+        format!("{} {what}: {}", verdict.name(reading.better), shown(reading, ours.mean, ours.spread))
+    };
+    for other in elsewhere {
+        if let Some((_, ours, verdict)) = other.rows.iter().find(|(r, ..)| std::ptr::eq(*r, reading)) {
+            parts.push(beside(*verdict, ours, format!("with {}", other.name)));
+        }
+    }
+    let mut measured = false;
+    for cause in CAUSES.iter().filter(|c| c.speaks_to(reading, suffix)) {
+        match cause.explanation {
+            Explanation::Variant { experiment, label, change } => {
+                let variant = Reading { experiment, label, ..*reading };
+                if let Some(ours) = ours(experiments, &variant, "", Agent::Final) {
+                    let what = format!("with {change} ({experiment}/{label})");
+                    parts.push(beside(verdict(&variant, &ours), &ours, what));
+                }
+            }
+            Explanation::Measured(text) => {
+                measured = true;
+                parts.push(format!("measured: {text}"));
+            }
+            Explanation::Open(text) => parts.push(format!("open: {text}")),
+        }
+    }
+    if measured {
+        standing = standing.min(Standing::Measured);
+    }
+    if parts.is_empty() {
+        parts.push("none measured yet".to_owned());
+    }
+    (parts.join("; "), standing)
+}
+
 /// The table of `measured` and `choices`, its config column naming the experiments with
-/// `suffix`.
+/// `suffix`, each row not reproduced set beside `elsewhere` and [`CAUSES`]; with how
+/// those rows stand.
 fn table(
-    md: &mut String,
-    measured: &[(&Reading, Ours, Verdict)],
+    measured: &[(&'static Reading, Ours, Verdict)],
     choices: &[(&Choice, Swept)],
     suffix: &str,
-) {
-    md.push_str("| published | where | config | at | dissertation | ours | of | verdict |\n|---|---|---|---|---|---|---|---|\n");
+    elsewhere: &[Elsewhere<'_>],
+    experiments: &[Experiment],
+) -> (String, Vec<Standing>) {
+    let mut md = String::from(
+        "| published | where | config | at | dissertation | ours | of | verdict | not reproduced: elsewhere, cause |\n\
+         |---|---|---|---|---|---|---|---|---|\n",
+    );
+    let mut standings = Vec::new();
     for (reading, ours, verdict) in measured {
-        let share = !matches!(reading.metric, "mean_reward" | "energy_per_step");
-        let shown = |value: f64, spread: Option<f64>| match reading.metric {
-            "energy_per_step" => energy(Some(value), spread),
-            _ => with_spread(Some(value), spread, share),
-        };
         let at = match reading.at {
             At::Test(scenario) => format!("test, {scenario}"),
             At::Episode(episode) => format!("curve, episode {episode}"),
@@ -288,25 +373,38 @@ fn table(
             At::End => "curve, end".to_owned(),
             At::Reference(scenario) => format!("reference, {scenario}"),
         };
+        let why = if *verdict == Verdict::Worse {
+            let (why, standing) = explain(reading, suffix, elsewhere, experiments);
+            standings.push(standing);
+            why
+        } else {
+            String::new()
+        };
         let _ = writeln!(
             md,
-            "| {} {} | {} | {}{suffix}/{} | {at} | {} | {} | {} | {} |",
+            "| {} {} | {} | {}{suffix}/{} | {at} | {} | {} | {} | {} | {why} |",
             reading.env,
             reading.metric,
             reading.source,
             reading.experiment,
             reading.label,
-            shown(reading.value, None),
-            shown(ours.mean, ours.spread),
+            shown(reading, reading.value, None),
+            shown(reading, ours.mean, ours.spread),
             ours.of,
             verdict.name(reading.better)
         );
     }
     for (choice, swept) in choices {
         let (best, mean, spread) = &swept.best;
+        let why = if swept.verdict() == Verdict::Worse {
+            standings.push(Standing::Open);
+            "none measured yet"
+        } else {
+            ""
+        };
         let _ = writeln!(
             md,
-            "| {} {} chosen | {} | {}{suffix}/{}=… | choice, last validation | {} | best {best} ({}); {}: {} | {} seeds | {} |",
+            "| {} {} chosen | {} | {}{suffix}/{}=… | choice, last validation | {} | best {best} ({}); {}: {} | {} seeds | {} | {why} |",
             choice.env,
             choice.key,
             choice.source,
@@ -321,6 +419,21 @@ fn table(
         );
     }
     md.push('\n');
+    (md, standings)
+}
+
+/// How the rows not reproduced stand, in one sentence.
+fn standing_line(standings: &[Standing]) -> String {
+    let count = |s: Standing| standings.iter().filter(|standing| **standing == s).count();
+    format!(
+        "Of the {} rows not reproduced, {} are reproduced or better under another reading here or in an \
+         experiment that changes one thing, {} have a cause measured apart and {} stay open (the last \
+         column).\n",
+        standings.len(),
+        count(Standing::Elsewhere),
+        count(Standing::Measured),
+        count(Standing::Open)
+    )
 }
 
 /// The fidelity section of a report of `experiments`: its count line and a row per
@@ -341,6 +454,16 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
     if spec.is_empty() && spec_choices.is_empty() && others.is_empty() {
         return None;
     }
+    let best: Vec<_> = measured(experiments, "", Agent::Best)
+        .into_iter()
+        .filter(|(r, ..)| matches!(r.at, At::Test(_)))
+        .collect();
+    let mut elsewhere: Vec<Elsewhere<'_>> =
+        others.iter().map(|(other, measured, _)| Elsewhere { name: other.short, rows: measured }).collect();
+    if !best.is_empty() {
+        elsewhere.push(Elsewhere { name: "each seed's best agent", rows: &best });
+    }
+    let (spec_table, standings) = table(&spec, &spec_choices, "", &elsewhere, experiments);
     let published = readings().count() + dissertation::CHOICES.len();
     let mut md = String::from("## Fidelity\n\n");
     let _ = writeln!(md, "{}", count_line("Fidelity", &verdicts(&spec, &spec_choices)));
@@ -364,11 +487,15 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
             spec_choices.len()
         );
     }
-    table(&mut md, &spec, &spec_choices, "");
-    for (other, measured, choices) in others {
+    md.push_str(&standing_line(&standings));
+    md.push('\n');
+    md.push_str(&spec_table);
+    let under_spec = [Elsewhere { name: "SPEC's reading", rows: &spec }];
+    for (other, measured, choices) in &others {
         let _ = writeln!(md, "### With {}\n", other.name);
-        let line = count_line(&format!("Fidelity with {}", other.name), &verdicts(&measured, &choices));
+        let line = count_line(&format!("Fidelity with {}", other.name), &verdicts(measured, choices));
         let _ = writeln!(md, "{line}\n");
+        let (other_table, standings) = table(measured, choices, other.suffix, &under_spec, experiments);
         let good = |v: &Verdict| *v != Verdict::Worse;
         let both: Vec<(bool, bool)> = measured
             .iter()
@@ -386,7 +513,9 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
             both.iter().filter(|(_, other)| *other).count(),
             other.suffix
         );
-        table(&mut md, &measured, &choices, other.suffix);
+        md.push_str(&standing_line(&standings));
+        md.push('\n');
+        md.push_str(&other_table);
     }
     best_agents(&mut md, experiments, &spec, &spec_choices);
     Some(md)
@@ -434,7 +563,7 @@ fn best_agents(
         tests(&best),
         changed.len()
     );
-    table(md, &changed, &[], "");
+    md.push_str(&table(&changed, &[], "", &[], experiments).0);
 }
 
 #[cfg(test)]
@@ -465,6 +594,51 @@ mod tests {
 
     fn row(pairs: &[(&str, &str)]) -> Row {
         pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect()
+    }
+
+    /// A row not reproduced is read again from the experiment an entry of [`CAUSES`]
+    /// names, where it is there; a cause measured apart is quoted; with neither, the row
+    /// says nothing was measured.
+    #[test]
+    fn a_row_not_reproduced_says_how_it_stands() {
+        let peak = readings()
+            .find(|r| r.experiment == "final-mountaincar" && r.label == "mcv1" && r.at == At::Peak)
+            .unwrap();
+        let terminal = crate::Configuration {
+            label: "time-limit-terminal".into(),
+            summary: Row::new(),
+            curve: vec![row(&[
+                ("episode", "1450"),
+                ("seeds", "5"),
+                ("mean_reward_mean", "-108.7"),
+                ("mean_reward_std", "4.1"),
+            ])],
+        };
+        let variants = Experiment {
+            name: "variants-mcv1-final".into(),
+            title: String::new(),
+            dir: Default::default(),
+            configurations: vec![terminal],
+            tests: Vec::new(),
+            seed_tests: Vec::new(),
+            first_goals: Vec::new(),
+            references: Vec::new(),
+        };
+        let (why, standing) = explain(peak, "", &[], std::slice::from_ref(&variants));
+        assert_eq!(
+            why,
+            "reproduced with a terminal time limit (variants-mcv1-final/time-limit-terminal): -108.7 ± 4.1"
+        );
+        assert_eq!(standing, Standing::Elsewhere);
+        assert_eq!(explain(peak, "", &[], &[]), ("none measured yet".to_owned(), Standing::Open));
+        let force = readings()
+            .find(|r| r.label == "mcv1" && r.at == At::Test("force-0.05") && r.metric == "success_rate")
+            .unwrap();
+        let (why, standing) = explain(force, "-raw", &[], &[variants]);
+        assert!(why.starts_with("measured: every raw network pushes left at the velocity cap"), "{why}");
+        assert_eq!(standing, Standing::Measured);
+        let (why, standing) = explain(force, "", &[], &[]);
+        assert_eq!((why.as_str(), standing), ("none measured yet", Standing::Open));
     }
 
     /// An experiment with every seed's tests, one with the representative's only and a
@@ -597,6 +771,18 @@ mod tests {
             "| tempreg-v4.1 control_score | section 4.5 | final-tempreg/thermostat | reference, switch-144 | 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs |",
             "| mountaincar-v1 learning_rate chosen | section 3.3, Table 3.1 | sweeps-mountaincar/learning_rate=… | choice, last validation | 0.0005 | best 0.001 (-120.0 ± 10.0); 0.0005: -126.0 ± 9.0 | 5 seeds | reproduced |",
             "| mountaincar-v1 batch_size chosen | section 3.3, Table 3.1 | sweeps-mountaincar/batch_size=… | choice, last validation | 512 | best 256 (-120.0 ± 5.0); 512: -140.0 ± 5.0 | 5 seeds | differs |",
+        ] {
+            assert!(md.contains(line), "{line}\nnot in\n{md}");
+        }
+        // Each row not reproduced says how it stands: the steep score is reproduced under
+        // raw observations and by the best agents; nothing else measured speaks to the rest.
+        for line in [
+            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -150.3 ± 4.0 | 5 seeds | worse | reproduced with raw observations: -141.0 ± 4.0; reproduced with each seed's best agent: -142.0 ± 4.0 |",
+            "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, standard | 100.0% | 91.8% | seed 3 (± s.e.) | worse | worse with raw observations: 91.8% |",
+            "| 5 seeds | reproduced |  |",
+            "| 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs | none measured yet |",
+            "| 5 seeds | differs | none measured yet |",
+            "Of the 5 rows not reproduced, 1 are reproduced or better under another reading here or in an experiment that changes one thing, 0 have a cause measured apart and 4 stay open (the last column).",
         ] {
             assert!(md.contains(line), "{line}\nnot in\n{md}");
         }

@@ -8,6 +8,7 @@
 //! report::write(&experiments, &dir.join("report"))?;   // report.md, report.html, figures/
 //! ```
 
+pub mod causes;
 pub mod dissertation;
 mod experiment;
 pub mod fidelity;

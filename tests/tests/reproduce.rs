@@ -74,12 +74,22 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
     let changed = best_agents.split_once(" test rows measured, ").unwrap().1;
     let changed: usize = changed.split_once(' ').unwrap().0.parse().unwrap();
     assert_eq!(table_rows(best_agents).len(), changed, "{best_agents}");
+    // Every row has a verdict, and a row not reproduced says how it stands.
     for row in rows.iter().chain(&table_rows(best_agents)) {
-        assert!(
-            ["reproduced |", "better |", "worse |", "differs |"].iter().any(|v| row.ends_with(v)),
-            "{row}"
-        );
+        let cells: Vec<&str> = row.split('|').map(str::trim).collect();
+        assert_eq!(cells.len(), 11, "{row}");
+        let (verdict, standing) = (cells[8], cells[9]);
+        assert!(["reproduced", "better", "worse", "differs"].contains(&verdict), "{row}");
+        assert_eq!(standing.is_empty(), ["reproduced", "better"].contains(&verdict), "{row}");
     }
+    let standing = numbers(
+        fidelity
+            .lines()
+            .find_map(|l| l.strip_prefix("Of the ")?.contains(" rows not reproduced, ").then_some(l))
+            .expect("how the rows not reproduced stand"),
+    );
+    assert_eq!(standing[0], counts[2], "{fidelity}");
+    assert_eq!(standing[1..4].iter().sum::<usize>(), counts[2], "{fidelity}");
     // The best possible control, from the thermostat among final-tempreg's references.
     assert_eq!(rows.iter().filter(|r| r.contains("| final-tempreg/thermostat | reference, ")).count(), 3);
     let html = std::fs::read_to_string(out.join("report/report.html")).unwrap();

@@ -1,0 +1,179 @@
+//! What was measured about the published numbers ours fall short of, beyond the readings
+//! the fidelity table compares by itself: each entry names the rows it speaks to (by
+//! experiment, configuration, place and metric, under one reading of the open points)
+//! and either reads the same number from an experiment that changed one thing, or says
+//! in words what a measurement apart found or excluded, with where its evidence is under
+//! docs/results. [`crate::fidelity`] shows them beside each row that is not reproduced.
+
+use crate::dissertation::{At, Reading};
+
+/// What an entry says about its rows.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Explanation {
+    /// The same number read from another experiment's configuration (same place and
+    /// metric), which differs from the row's in the one thing `change` names.
+    Variant {
+        /// The experiment.
+        experiment: &'static str,
+        /// Its configuration.
+        label: &'static str,
+        /// What it changes, for the table ("a terminal time limit").
+        change: &'static str,
+    },
+    /// A cause measured apart, in words, with its evidence.
+    Measured(&'static str),
+    /// No cause found: what was measured and excluded, with its evidence.
+    Open(&'static str),
+}
+
+/// Which of a configuration's rows an entry speaks to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Place {
+    /// Every test scenario.
+    Tests,
+    /// One test scenario.
+    Test(&'static str),
+    /// Every point read off a curve.
+    Curve,
+}
+
+/// One entry: the rows it speaks to and what it says.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Cause {
+    /// The experiment as SPEC's reading names it.
+    pub experiment: &'static str,
+    /// The configuration, or every one of the experiment.
+    pub label: Option<&'static str>,
+    /// Its rows of that configuration.
+    pub place: Place,
+    /// The metrics, or every one when empty.
+    pub metrics: &'static [&'static str],
+    /// The readings of the open points whose rows it speaks to, by their experiments'
+    /// suffix ("" for SPEC's, "-raw").
+    pub suffixes: &'static [&'static str],
+    /// What it says about them.
+    pub explanation: Explanation,
+}
+
+impl Cause {
+    /// Whether this entry speaks to `reading` in the table of the reading `suffix`.
+    pub fn speaks_to(&self, reading: &Reading, suffix: &str) -> bool {
+        let place = match (self.place, reading.at) {
+            (Place::Tests, At::Test(_)) => true,
+            (Place::Test(scenario), At::Test(at)) => scenario == at,
+            (Place::Curve, At::Episode(_) | At::Peak | At::End) => true,
+            _ => false,
+        };
+        place
+            && self.experiment == reading.experiment
+            && self.label.is_none_or(|label| label == reading.label)
+            && (self.metrics.is_empty() || self.metrics.contains(&reading.metric))
+            && self.suffixes.contains(&suffix)
+    }
+}
+
+const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-tempreg-raw): not in \
+    the Rust code (a PyTorch DDQN written from SPEC.md alone follows ours), not the time limit, \
+    the +20's step, Adam's ε or a later start; raw inputs lift all four algorithms and leave \
+    each 62–118 below its published reading";
+
+/// Every entry, in the order their texts are shown.
+pub const CAUSES: [Cause; 7] = [
+    Cause {
+        experiment: "final-mountaincar",
+        label: Some("mcv1"),
+        place: Place::Test("force-0.05"),
+        metrics: &["mean_reward", "success_rate"],
+        suffixes: &["-raw"],
+        explanation: Explanation::Measured(
+            "every raw network pushes left at the velocity cap (0.07), a speed the standard \
+             track's greedy episodes never reach, so each push right is undone the next step; \
+             the agents that solve force-0.05 push right or coast there \
+             (final-mountaincar-raw/actions-at-the-velocity-cap.csv)",
+        ),
+    },
+    Cause {
+        experiment: "final-mountaincar",
+        label: Some("mcv1"),
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Variant {
+            experiment: "variants-mcv1-final",
+            label: "time-limit-terminal",
+            change: "a terminal time limit",
+        },
+    },
+    Cause {
+        experiment: "final-mountaincar",
+        label: Some("mcv1"),
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &["-raw"],
+        explanation: Explanation::Variant {
+            experiment: "variants-mcv1-final",
+            label: "both",
+            change: "a terminal time limit as well",
+        },
+    },
+    Cause {
+        experiment: "algorithms-mountaincar",
+        label: None,
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Measured(
+            "the goal is found late: at the final preset 21 of 25 DDQN seeds never reach it by \
+             episode 500 under SPEC's reading, 25 of 25 with a terminal time limit and 23 of 25 \
+             with raw inputs (gap 4, variants-mcv1-first-goal)",
+        ),
+    },
+    Cause {
+        experiment: "algorithms-tempreg",
+        label: None,
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &["", "-raw"],
+        explanation: Explanation::Open(FIGURE_4_1),
+    },
+    Cause {
+        experiment: "sweeps-tempreg",
+        label: None,
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Open(FIGURE_4_1),
+    },
+    Cause {
+        experiment: "final-tempreg",
+        label: None,
+        place: Place::Tests,
+        metrics: &[],
+        suffixes: &["", "-raw"],
+        explanation: Explanation::Open(
+            "gap 2 (docs/results, asymptote-tempreg): training to 3,000 episodes does not close it \
+             (one seed per reading)",
+        ),
+    },
+];
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::dissertation::READINGS;
+
+    #[test]
+    fn an_entry_speaks_to_its_rows_under_its_readings_only() {
+        let force = READINGS
+            .iter()
+            .find(|r| r.label == "mcv1" && r.at == At::Test("force-0.05") && r.metric == "success_rate")
+            .unwrap();
+        assert!(CAUSES[0].speaks_to(force, "-raw"));
+        assert!(!CAUSES[0].speaks_to(force, ""), "SPEC's seeds split on force-0.05");
+        let standard = Reading { at: At::Test("standard"), ..*force };
+        assert!(!CAUSES[0].speaks_to(&standard, "-raw"));
+        let tempreg = READINGS.iter().find(|r| r.experiment == "final-tempreg").unwrap();
+        assert!(CAUSES[6].speaks_to(tempreg, "") && CAUSES[6].speaks_to(tempreg, "-raw"));
+        assert!(!CAUSES[6].speaks_to(force, ""));
+    }
+}
