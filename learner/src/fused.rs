@@ -470,7 +470,7 @@ impl pulp::WithSimd for Step<'_> {
 /// The buffers one thread of an update writes: every layer's output for its rows of s
 /// (the backward pass reads them), a block for the Q-only passes, the deltas, and the
 /// gradient of its rows.
-#[derive(Clone, Debug)]
+#[derive(Debug)]
 struct Lane {
     pass: Pass,
     block: Pass,
@@ -777,8 +777,8 @@ pub(crate) struct FusedTrainer {
     lane: Lane,
     /// The second thread, if there are two.
     helper: Option<Helper>,
-    /// The rows of the last `evaluate` that the first lane took, if it took fewer than
-    /// all; `descend` follows it. `None` until an evaluation, and after its step.
+    /// How many of the last `evaluate`'s rows the calling thread took (all of them on one
+    /// thread), which `descend` splits alike; `None` until an evaluation and after its step.
     first_lane_rows: Option<usize>,
 }
 

@@ -669,18 +669,16 @@ pub(crate) mod tests {
         );
         assert_eq!(shows_1.env_spec_on(EnvId::TempRegV40, "standard").unwrap().reading, Reading::default());
         assert!(shows_1.env_spec_on(EnvId::TempRegV41, "steep").unwrap_err().0.contains("steep"));
-        let file = write("[learner]\nadam_epsilon = 0.0\n");
-        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
-        assert!(err.contains("adam_epsilon must be in (0, 1]"), "{err}");
-        let file = write("[learner]\nlearning_starts = 60000\nmemory_size = 57600\n");
-        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
-        assert!(err.contains("learning_starts must be at most memory_size"), "{err}");
-        let file = write("[learner]\nupdate_threads = 3\n");
-        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
-        assert!(err.contains("update_threads must be 1 or 2; the config has 3"), "{err}");
-        let file = write("[learner]\nupdate_threads = 2\nbackend = \"flex\"\n");
-        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
-        assert!(err.contains("update_threads must be 1 with a burn backend"), "{err}");
+        for (config, message) in [
+            ("adam_epsilon = 0.0", "adam_epsilon must be in (0, 1]"),
+            ("learning_starts = 60000\nmemory_size = 57600", "learning_starts must be at most memory_size"),
+            ("update_threads = 3", "update_threads must be 1 or 2; the config has 3"),
+            ("update_threads = 2\nbackend = \"flex\"", "update_threads must be 1 with a burn backend"),
+        ] {
+            let file = write(&format!("[learner]\n{config}\n"));
+            let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
+            assert!(err.contains(message), "{err}");
+        }
     }
 
     /// Flags parse a variant by its `name`, configs by serde: the two spellings agree.
