@@ -78,7 +78,7 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     each 62–118 below its published reading";
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 7] = [
+pub const CAUSES: [Cause; 8] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -138,6 +138,18 @@ pub const CAUSES: [Cause; 7] = [
     },
     Cause {
         experiment: "sweeps-tempreg",
+        label: Some("target_update=28800"),
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Variant {
+            experiment: "target-copy-tempreg-raw",
+            label: "target_update=28800",
+            change: "raw observations",
+        },
+    },
+    Cause {
+        experiment: "sweeps-tempreg",
         label: None,
         place: Place::Curve,
         metrics: &[],
@@ -173,7 +185,7 @@ mod tests {
         let standard = Reading { at: At::Test("standard"), ..*force };
         assert!(!CAUSES[0].speaks_to(&standard, "-raw"));
         let tempreg = READINGS.iter().find(|r| r.experiment == "final-tempreg").unwrap();
-        assert!(CAUSES[6].speaks_to(tempreg, "") && CAUSES[6].speaks_to(tempreg, "-raw"));
-        assert!(!CAUSES[6].speaks_to(force, ""));
+        assert!(CAUSES[7].speaks_to(tempreg, "") && CAUSES[7].speaks_to(tempreg, "-raw"));
+        assert!(!CAUSES[7].speaks_to(force, ""));
     }
 }
