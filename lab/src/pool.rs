@@ -160,7 +160,6 @@ fn drive(
     tally: &mut Tally,
     running: &mut Vec<Running>,
 ) -> anyhow::Result<Vec<Failure>> {
-    let exe = std::env::current_exe().context("finding this process's own executable")?;
     let mut pending = jobs.into_iter();
     let mut failures = Vec::new();
     loop {
@@ -182,6 +181,7 @@ fn drive(
                 ),
                 None => Stdio::null(),
             };
+            let exe = runtime::own_executable()?;
             let child = Command::new(&exe)
                 .args(&job.args)
                 .stdin(Stdio::null())

@@ -23,6 +23,7 @@ mod cpu;
 mod joiner;
 mod learner_loop;
 mod observer;
+mod own_executable;
 mod processes;
 mod relay;
 mod remote;
@@ -35,6 +36,7 @@ pub use config::{MemoryEstimate, ObservationScaling, Preset, TrainConfig, merge}
 pub use joiner::{JoinOrders, RemoteActorEnd, join};
 pub use learner_loop::{ActorStatsSummary, ActorSummary, RunSummary, Start, ValidationRow};
 pub use observer::Observer;
+pub use own_executable::own_executable;
 pub use processes::{
     ACTOR_PROCESS, HEARTBEAT_TIMEOUT, LEARNER_PROCESS, ProcessArgs, actor_process, learner_process,
 };

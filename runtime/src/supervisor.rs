@@ -82,7 +82,6 @@ fn process_start(pid: u32) -> Option<std::time::SystemTime> {
 }
 
 struct Processes {
-    exe: std::path::PathBuf,
     run: RunDir,
     run_id: RunId,
     start: Start,
@@ -92,7 +91,8 @@ struct Processes {
 
 impl Processes {
     fn spawn(&self, role: &[String]) -> anyhow::Result<Child> {
-        Command::new(&self.exe)
+        let exe = crate::own_executable()?;
+        Command::new(&exe)
             .args(role)
             .arg("--run-dir")
             .arg(self.run.path())
@@ -107,7 +107,7 @@ impl Processes {
             .stdout(Stdio::null())
             .stderr(Stdio::inherit())
             .spawn()
-            .with_context(|| format!("starting {}", self.exe.display()))
+            .with_context(|| format!("starting {}", exe.display()))
     }
 
     fn learner(&self) -> anyhow::Result<Child> {
@@ -185,7 +185,6 @@ pub fn supervise(
     let token = crate::remote::random_token()?;
     run.write(LAUNCH_FILE, format!("{run_id} {token}\n").as_bytes())?;
     let processes = Processes {
-        exe: std::env::current_exe().context("finding this process's own executable")?,
         run: run.clone(),
         run_id: run_id.clone(),
         start,

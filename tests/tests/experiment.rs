@@ -308,3 +308,36 @@ fn without_label(
     row.remove("label");
     row
 }
+
+/// Every child of an experiment runs its launcher's code: a copy of the launcher runs
+/// the tiny grid one run at a time, and as soon as it has started, another file is moved
+/// onto the copy's path (as a rebuild does). The runs it starts later and its tests still
+/// run, from the binary it runs itself; started from the path, they would run the
+/// stand-in, which fails.
+#[test]
+fn an_experiment_whose_launcher_file_is_replaced_runs_to_the_end() {
+    use std::os::unix::fs::PermissionsExt;
+    let dir = tempfile::tempdir().unwrap();
+    let (file, out) = (dir.path().join("tiny.toml"), dir.path().join("out"));
+    std::fs::write(&file, DEFINITION).unwrap();
+    let copy = dir.path().join("launcher");
+    std::fs::copy(launcher_binary(), &copy).unwrap();
+    let stand_in = dir.path().join("stand-in");
+    std::fs::write(&stand_in, "#!/bin/sh\necho 'the stand-in ran' >&2\nexit 3\n").unwrap();
+    std::fs::set_permissions(&stand_in, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let child = Command::new(&copy)
+        .args(["experiment", "--quiet", "--jobs", "1", "--out"])
+        .arg(&out)
+        .arg(&file)
+        .env("IOX2_LOG_LEVEL", "Error")
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .expect("the copy of the launcher starts");
+    std::fs::rename(&stand_in, &copy).unwrap();
+    let output = child.wait_with_output().unwrap();
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("runs: 6 done, 0 left"), "{stderr}");
+    assert_eq!(table(&out.join("tiny").join("generalization.csv")).len(), 4, "{stderr}");
+}
