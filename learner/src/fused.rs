@@ -539,8 +539,9 @@ fn exclusive(buffer: &mut Arc<Vec<f32>>) -> &mut Vec<f32> {
 
 /// How long the [`Helper`] spins for its next job before it sleeps: a sleeping thread took
 /// 100–160 µs to wake on this project's two-core VM (an idle vCPU's wake-up), more than
-/// half an update, where one that spins takes its job within 0.2–4 µs (a scratch harness). Updates follow each
-/// other far within it; a validation or an episode's end lets the thread sleep.
+/// half an update, where one that spins takes its job within 0.2–4 µs (a scratch
+/// harness). Updates follow each other far within it; a validation or an episode's end
+/// lets the thread sleep.
 const SPIN: Duration = Duration::from_millis(2);
 
 /// What the two threads hand back and forth: the second lane, the Q-values of its rows,
