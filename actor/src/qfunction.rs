@@ -149,9 +149,9 @@ impl QFunction {
     /// # Panics
     /// If `observations` is not a whole number of observations.
     pub fn q_values_batch(&mut self, observations: &[f32]) -> &[f32] {
-        let inputs = self.graph.inputs;
-        assert_eq!(observations.len() % inputs, 0, "observations of {inputs} values each");
-        let rows = observations.len() / inputs;
+        let width = self.graph.observations;
+        assert_eq!(observations.len() % width, 0, "observations of {width} values each");
+        let rows = observations.len() / width;
         self.reserve(rows);
         let graph = &self.graph;
         graph.scale(observations, &mut self.scaled);

@@ -99,7 +99,7 @@ impl Family {
                 let temperature = (-11.0, 30.0);
                 let outside = (-6.0, 25.0);
                 // The countdown over the standard switch interval, so its last steps stay apart.
-                let countdown = (1.0, 24.0);
+                let countdown = (1.0, crate::tempreg::STANDARD_SWITCH_INTERVAL as f32);
                 let flag = (0.0, 1.0);
                 vec![temperature, outside, outside, temperature, temperature, countdown, flag, flag, flag]
             }

@@ -28,6 +28,8 @@ pub const OBS_TARGET: usize = 3;
 pub const OBS_NEXT_TARGET: usize = 4;
 /// Steps until the target switches, `switch_interval..=1`.
 pub const OBS_COUNTDOWN: usize = 5;
+/// The standard scenario's switch interval, the countdown's range in training.
+pub const STANDARD_SWITCH_INTERVAL: usize = 24;
 /// Heater on (0/1), the heater bit of the last action.
 pub const OBS_HEATER: usize = 6;
 /// Cooler on (0/1).
@@ -157,7 +159,7 @@ impl TempRegScenario {
     pub fn params(self) -> TempRegParams {
         let standard = TempRegParams {
             climates: Climate::seasons(),
-            switch_interval: 24,
+            switch_interval: STANDARD_SWITCH_INTERVAL as u32,
             change_low: 4.0,
             change_high: 6.0,
             inside_start: None,

@@ -7,7 +7,7 @@
 //!   `value.K.*` and `advantage.K.*`. The input scaling and the layout are in the metadata.
 //! - [`onnx`]: the whole network, input scaling included, as a standard ONNX graph
 //!   (opset 13: Sub, Mul, Gemm, Relu; ReduceMean, Sub and Add for the duelling
-//!   combination), its messages declared here with `prost`'s derive (field numbers of
+//!   combination; Gather, Max, Min, Abs and Add for a one-hot input), its messages declared here with `prost`'s derive (field numbers of
 //!   `onnx/onnx.proto`).
 
 use std::collections::HashMap;
@@ -77,7 +77,9 @@ fn little_endian(values: &[f32]) -> Vec<u8> {
 }
 
 /// The network as a safetensors file; `metadata` is added to the layout's own
-/// (`inputs`, `hidden`, `actions`, `dueling`, `input_offset`, `input_scale`, as JSON).
+/// (`inputs`, `hidden`, `actions`, `dueling`, `input_offset`, `input_scale`, `one_hot`,
+/// as JSON; `one_hot` is `null` or `{"input": K, "count": N}`: observation value K read as
+/// N indicators of the values 1..=N, clamped, in its place).
 ///
 /// # Errors
 /// If `parameters` do not fit `layout`.
@@ -113,6 +115,7 @@ pub fn safetensors(
         ("dueling".to_owned(), layout.dueling.to_string()),
         ("input_offset".to_owned(), json(serde_json::json!(layout.input_offset))),
         ("input_scale".to_owned(), json(serde_json::json!(layout.input_scale))),
+        ("one_hot".to_owned(), json(serde_json::json!(layout.one_hot))),
     ]);
     info.extend(metadata.iter().map(|(key, value)| ((*key).to_owned(), value.clone())));
     safetensors::serialize(views, Some(info)).context("writing safetensors")
@@ -194,6 +197,7 @@ struct AttributeProto {
 
 /// `TensorProto.DataType.FLOAT`.
 const FLOAT: i32 = 1;
+const INT64: i32 = 7;
 
 #[derive(Clone, PartialEq, Message)]
 struct TensorProto {
@@ -283,6 +287,56 @@ impl Builder {
         name.to_owned()
     }
 
+    fn indices(&mut self, name: &str, values: &[i64]) -> String {
+        self.initializer.push(TensorProto {
+            dims: vec![values.len() as i64],
+            data_type: INT64,
+            name: name.to_owned(),
+            raw_data: values.iter().flat_map(|v| v.to_le_bytes()).collect(),
+        });
+        name.to_owned()
+    }
+
+    /// The first layer's inputs from the observation: `(x - offset) * scale`, or, for a
+    /// layout with a one-hot value, each [`protocol::InputColumn`] by its formula (the
+    /// observation's values gathered into the columns' places, clamped, shifted and
+    /// scaled, then `max(0, 1 - |v|)` kept where a column is an indicator).
+    fn encode(&mut self, layout: &NetworkLayout) -> String {
+        if layout.one_hot.is_none() {
+            let offset = self.constant("input_offset", &[layout.inputs], &layout.input_offset);
+            let scale = self.constant("input_scale", &[layout.inputs], &layout.input_scale);
+            let centered = self.node("Sub", &[ONNX_INPUT, &offset], "centered", Vec::new());
+            return self.node("Mul", &[&centered, &scale], "scaled", Vec::new());
+        }
+        let columns = layout.encoding();
+        let width = [columns.len()];
+        let row = |builder: &mut Self, name: &str, f: fn(&protocol::InputColumn) -> f32| {
+            let values: Vec<f32> = columns.iter().map(f).collect();
+            builder.constant(name, &width, &values)
+        };
+        let sources: Vec<i64> = columns.iter().map(|c| c.source as i64).collect();
+        let sources = self.indices("input_sources", &sources);
+        let axis = AttributeProto { name: "axis".to_owned(), i: 1, ints: Vec::new(), r#type: 2 };
+        let x = self.node("Gather", &[ONNX_INPUT, &sources], "gathered", vec![axis]);
+        let low = row(self, "input_low", |c| c.low);
+        let high = row(self, "input_high", |c| c.high);
+        let offset = row(self, "input_offset", |c| c.offset);
+        let scale = row(self, "input_scale", |c| c.scale);
+        let indicator = row(self, "input_indicator", |c| if c.indicator { 1.0 } else { 0.0 });
+        let kept = row(self, "input_kept", |c| if c.indicator { 0.0 } else { 1.0 });
+        let one = self.constant("one", &[1], &[1.0]);
+        let x = self.node("Max", &[&x, &low], "clamped_below", Vec::new());
+        let x = self.node("Min", &[&x, &high], "clamped", Vec::new());
+        let x = self.node("Sub", &[&x, &offset], "centered", Vec::new());
+        let v = self.node("Mul", &[&x, &scale], "read", Vec::new());
+        let distance = self.node("Abs", &[&v], "distance", Vec::new());
+        let hot = self.node("Sub", &[&one, &distance], "nearness", Vec::new());
+        let hot = self.node("Relu", &[&hot], "hot", Vec::new());
+        let hot = self.node("Mul", &[&hot, &indicator], "indicators", Vec::new());
+        let v = self.node("Mul", &[&v, &kept], "values", Vec::new());
+        self.node("Add", &[&v, &hot], "scaled", Vec::new())
+    }
+
     fn node(&mut self, op: &str, inputs: &[&str], output: &str, attribute: Vec<AttributeProto>) -> String {
         self.nodes.push(NodeProto {
             input: inputs.iter().map(|&i| i.to_owned()).collect(),
@@ -324,10 +378,7 @@ pub fn onnx(
     let layers = layers(layout, parameters)?;
     let names = torch_names(layout);
     let mut graph = Builder::default();
-    let offset = graph.constant("input_offset", &[layout.inputs], &layout.input_offset);
-    let scale = graph.constant("input_scale", &[layout.inputs], &layout.input_scale);
-    let centered = graph.node("Sub", &[ONNX_INPUT, &offset], "centered", Vec::new());
-    let scaled = graph.node("Mul", &[&centered, &scale], "scaled", Vec::new());
+    let scaled = graph.encode(layout);
     let q = if layout.dueling {
         let streams = layout.hidden.len();
         let trunk = graph.linear(&scaled, &layers[0], &names[0], true);
@@ -409,5 +460,16 @@ mod tests {
             let stored: usize = graph.initializer.iter().map(|t| t.raw_data.len() / 4).sum();
             assert_eq!(stored, layout.parameter_count() + 2 * layout.inputs);
         }
+        let one_hot =
+            NetworkLayout { one_hot: Some(protocol::OneHot { input: 1, count: 5 }), ..layout(false) };
+        let parameters = vec![0.5; one_hot.parameter_count()];
+        let model = ModelProto::decode(onnx(&one_hot, &parameters, &[]).unwrap().as_slice()).unwrap();
+        let graph = model.graph.unwrap();
+        let ops: Vec<&str> = graph.node.iter().map(|n| n.op_type.as_str()).collect();
+        assert_eq!(&ops[..3], ["Gather", "Max", "Min"]);
+        let sources = graph.initializer.iter().find(|t| t.name == "input_sources").unwrap();
+        assert_eq!((sources.data_type, sources.dims.as_slice()), (INT64, &[6i64][..]));
+        let first = graph.initializer.iter().find(|t| t.name == "0.weight").unwrap();
+        assert_eq!(first.dims, [6, 4]);
     }
 }

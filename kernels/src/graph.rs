@@ -4,7 +4,7 @@
 //! actors' Q-function walk the same graph; each picks its own way to compute a layer's
 //! product for its row counts (a minibatch, or a few env copies).
 
-use protocol::NetworkLayout;
+use protocol::{InputColumn, NetworkLayout};
 
 /// Layers with at most this many outputs keep their weights output-major as well, for
 /// dot products: accumulating into a handful of outputs does not vectorise, a long dot
@@ -53,13 +53,15 @@ pub struct Graph {
     /// The layers, in parameter order.
     pub layers: Vec<Layer>,
     /// Observation values.
+    pub observations: usize,
+    /// The first layer's inputs, as [`Graph::scale`] writes them: the observation values
+    /// scaled, a one-hot value's indicators in its place.
     pub inputs: usize,
     /// Q-values out.
     pub actions: usize,
     /// The layers giving V and A of a duelling network; a plain network's Q is its last layer.
     pub dueling: Option<(usize, usize)>,
-    input_offset: Vec<f32>,
-    input_scale: Vec<f32>,
+    encoding: Vec<InputColumn>,
 }
 
 impl Graph {
@@ -87,20 +89,23 @@ impl Graph {
             .collect();
         Self {
             layers,
-            inputs: layout.inputs,
+            observations: layout.inputs,
+            inputs: layout.encoded_inputs(),
             actions: layout.actions,
             dueling: layout.dueling.then_some((depth, last)),
-            input_offset: layout.input_offset.clone(),
-            input_scale: layout.input_scale.clone(),
+            encoding: layout.encoding(),
         }
     }
 
-    /// Writes `(observation - offset) * scale`, row by row, into `out`.
+    /// Writes the first layer's inputs of each observation row (`(x - offset) * scale`,
+    /// or a one-hot value's indicators: [`InputColumn`]) into `out`, row by row.
     #[inline]
     pub fn scale(&self, observations: &[f32], out: &mut [f32]) {
-        for (row, scaled) in observations.chunks_exact(self.inputs).zip(out.chunks_exact_mut(self.inputs)) {
-            for (k, (x, s)) in row.iter().zip(scaled.iter_mut()).enumerate() {
-                *s = (x - self.input_offset[k]) * self.input_scale[k];
+        for (row, scaled) in
+            observations.chunks_exact(self.observations).zip(out.chunks_exact_mut(self.inputs))
+        {
+            for (column, s) in self.encoding.iter().zip(scaled.iter_mut()) {
+                *s = column.read(row[column.source]);
             }
         }
     }
@@ -149,6 +154,7 @@ pub fn transpose(from: &[f32], rows: usize, cols: usize, to: &mut [f32]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use protocol::OneHot;
 
     fn layout(hidden: Vec<usize>, dueling: bool) -> NetworkLayout {
         NetworkLayout::scaled(&[(0.0, 2.0), (-1.0, 1.0)], hidden, 3, dueling)
@@ -184,6 +190,13 @@ mod tests {
         let mut q = [0.0; 3];
         graph.combine_streams(&[10.0], &[1.0, 2.0, 3.0], 1, &mut q);
         assert_eq!(q, [9.0, 10.0, 11.0]);
+        let one_hot =
+            NetworkLayout { one_hot: Some(OneHot { input: 0, count: 3 }), ..layout(vec![4], false) };
+        let graph = Graph::new(&one_hot);
+        assert_eq!((graph.observations, graph.inputs, graph.layers[0].inputs), (2, 4, 4));
+        let mut read = [0.0; 8];
+        graph.scale(&[2.0, 0.0, 5.0, 1.0], &mut read);
+        assert_eq!(read, [0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0]);
         let mut t = [0.0; 6];
         transpose(&[1.0, 2.0, 3.0, 4.0, 5.0, 6.0], 2, 3, &mut t);
         assert_eq!(t, [1.0, 4.0, 2.0, 5.0, 3.0, 6.0]);

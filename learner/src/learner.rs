@@ -642,7 +642,32 @@ mod tests {
                 &tempreg,
                 &spread_transitions(9, 8, 512),
             );
+            let one_hot =
+                LearnerConfig { batch_size: 32, memory_size: 256, hidden: vec![32, 16], ..config(algorithm) };
+            assert_same_updates(one_hot, &one_hot_countdown(), &countdown_transitions(256));
         }
+    }
+
+    /// The temperature task's layout with its countdown one-hot over 1..=24.
+    fn one_hot_countdown() -> NetworkLayout {
+        let one_hot = Some(protocol::OneHot { input: 5, count: 24 });
+        NetworkLayout { one_hot, ..NetworkLayout::scaled(&[(-1.0, 1.0); 9], vec![32, 16], 8, false) }
+    }
+
+    /// [`spread_transitions`] of the temperature task's width whose countdowns count down
+    /// from 30 (past the one-hot's 24) to 1.
+    fn countdown_transitions(count: usize) -> TransitionBatch {
+        let mut batch = spread_transitions(9, 8, count);
+        for (k, (now, next)) in batch
+            .observations
+            .chunks_exact_mut(9)
+            .zip(batch.next_observations.chunks_exact_mut(9))
+            .enumerate()
+        {
+            now[5] = (30 - k % 30) as f32;
+            next[5] = if now[5] == 1.0 { 30.0 } else { now[5] - 1.0 };
+        }
+        batch
     }
 
     /// Two update threads (the minibatch in halves, their gradients added) make burn's

@@ -6,7 +6,7 @@ use burn::nn::Linear;
 use burn::store::{ModuleRecord, RecordError};
 use burn::tensor::Bytes;
 use burn::tensor::activation::relu;
-use burn::tensor::{Device, Tensor, TensorData};
+use burn::tensor::{Device, Int, Tensor, TensorData};
 use envs::EnvRng;
 use protocol::NetworkLayout;
 use rand::RngExt;
@@ -49,7 +49,7 @@ pub fn initial_parameters(layout: &NetworkLayout, rng: &mut EnvRng) -> Vec<f32> 
 }
 
 /// A Q-network: `layers` in the parameter order of [`NetworkLayout`], applied to
-/// `(x - offset) * scale`.
+/// `(x - offset) * scale` (and a one-hot value's indicators, where the layout has one).
 #[derive(Module, Debug)]
 pub struct QNetwork {
     layers: Vec<Linear>,
@@ -58,7 +58,51 @@ pub struct QNetwork {
     /// See `input_offset`.
     input_scale: Tensor<2>,
     #[module(skip)]
+    one_hot: Option<Encoding>,
+    #[module(skip)]
     layout: NetworkLayout,
+}
+
+/// The layout's [`protocol::InputColumn`]s as rows, for a layout with a one-hot value.
+#[derive(Clone, Debug)]
+struct Encoding {
+    sources: Vec<i64>,
+    low: Vec<f32>,
+    high: Vec<f32>,
+    offset: Vec<f32>,
+    scale: Vec<f32>,
+    indicator: Vec<f32>,
+}
+
+impl Encoding {
+    fn new(layout: &NetworkLayout) -> Self {
+        let columns = layout.encoding();
+        let field = |f: fn(&protocol::InputColumn) -> f32| columns.iter().map(f).collect();
+        Self {
+            sources: columns.iter().map(|c| c.source as i64).collect(),
+            low: field(|c| c.low),
+            high: field(|c| c.high),
+            offset: field(|c| c.offset),
+            scale: field(|c| c.scale),
+            indicator: field(|c| if c.indicator { 1.0 } else { 0.0 }),
+        }
+    }
+
+    /// `InputColumn::read` of every column, as tensor operations: `v` for a scaled
+    /// column (times 1, plus the indicator's 0) and `max(0, 1 - |v|)` for an indicator.
+    fn read(&self, observations: Tensor<2>) -> Tensor<2> {
+        let (device, rows, width) = (observations.device(), observations.dims()[0], self.sources.len());
+        let row = |values: &[f32]| {
+            Tensor::<2>::from_data(TensorData::new(values.to_vec(), [1, width]), &device)
+                .expand([rows, width])
+        };
+        let sources = Tensor::<1, Int>::from_data(TensorData::new(self.sources.clone(), [width]), &device);
+        let x = observations.select(1, sources).max_pair(row(&self.low)).min_pair(row(&self.high));
+        let v = (x - row(&self.offset)) * row(&self.scale);
+        let indicator = row(&self.indicator);
+        let hot = (v.clone().abs().neg() + 1.0).clamp_min(0.0);
+        v * (indicator.clone().neg() + 1.0) + hot * indicator
+    }
 }
 
 impl QNetwork {
@@ -98,6 +142,7 @@ impl QNetwork {
             layers,
             input_offset: row(&layout.input_offset),
             input_scale: row(&layout.input_scale),
+            one_hot: layout.one_hot.map(|_| Encoding::new(layout)),
             layout: layout.clone(),
         }
     }
@@ -109,7 +154,10 @@ impl QNetwork {
 
     /// Q-values `[batch, actions]` of observations `[batch, inputs]`.
     pub fn forward(&self, observations: Tensor<2>) -> Tensor<2> {
-        let x = (observations - self.input_offset.clone()) * self.input_scale.clone();
+        let x = match &self.one_hot {
+            None => (observations - self.input_offset.clone()) * self.input_scale.clone(),
+            Some(encoding) => encoding.read(observations),
+        };
         // Every layer but a stream's last is followed by a ReLU.
         let stream = |x: Tensor<2>, layers: &[Linear]| {
             let (last, hidden) = layers.split_last().expect("a stream has an output layer");
@@ -180,6 +228,7 @@ mod tests {
             dueling: true,
             input_offset: vec![1.0],
             input_scale: vec![0.5],
+            one_hot: None,
         }
     }
 
@@ -207,6 +256,39 @@ mod tests {
         // The 16 -> 4 layer's values lie within 1/sqrt(16).
         let second = &a[32..32 + 16 * 4 + 4];
         assert!(second.iter().all(|w| w.abs() <= 0.25) && second.iter().any(|w| w.abs() > 0.1));
+    }
+
+    /// A one-hot network gives the Q-values of a plain one with the same parameters fed
+    /// the inputs `InputColumn::read` writes by hand.
+    #[test]
+    fn a_one_hot_network_reads_its_indicators_as_the_layout_says() {
+        let one_hot = NetworkLayout {
+            inputs: 2,
+            hidden: vec![5],
+            actions: 3,
+            dueling: false,
+            input_offset: vec![1.0, 0.0],
+            input_scale: vec![0.5, 1.0],
+            one_hot: Some(protocol::OneHot { input: 1, count: 4 }),
+        };
+        let columns = one_hot.encoding();
+        let plain = NetworkLayout {
+            inputs: columns.len(),
+            input_offset: vec![0.0; columns.len()],
+            input_scale: vec![1.0; columns.len()],
+            one_hot: None,
+            ..one_hot.clone()
+        };
+        let device = Device::flex();
+        let network = QNetwork::init(&one_hot, &mut rng_from_seed(4), &device);
+        let by_hand = QNetwork::from_parameters(&plain, &network.parameters(), &device);
+        let observations = [3.0f32, 1.0, -2.0, 4.0, 0.5, 9.0, 7.0, 0.0, 1.0, 3.0];
+        let encoded: Vec<f32> = observations
+            .chunks_exact(2)
+            .flat_map(|row| columns.iter().map(|c| c.read(row[c.source])).collect::<Vec<_>>())
+            .collect();
+        assert_eq!(&encoded[..5], [1.0, 1.0, 0.0, 0.0, 0.0]);
+        assert_eq!(network.q_values(&observations), by_hand.q_values(&encoded));
     }
 
     #[test]

@@ -151,6 +151,53 @@ pub struct NetworkLayout {
     pub input_offset: Vec<f32>,
     /// See `input_offset`.
     pub input_scale: Vec<f32>,
+    /// One observation value read as indicators instead of one scaled value (a variant;
+    /// `None` reads every value scaled).
+    #[serde(default)]
+    pub one_hot: Option<OneHot>,
+}
+
+/// A count among the observation values (the temperature task's countdown), read by the
+/// network as `count` indicators, one per value 1..=`count`, in its place among the
+/// inputs. A value outside 1..=`count` is read as the nearest end: the network has no
+/// input for a count it was not built for.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct OneHot {
+    /// Which observation value.
+    pub input: usize,
+    /// Indicators, for the values 1..=`count`.
+    pub count: usize,
+}
+
+/// How the network reads one of its first layer's inputs from an observation:
+/// `v = (clamp(x[source], low, high) - offset) * scale`, then `max(0, 1 - |v|)` for an
+/// indicator and `v` itself otherwise. One formula for scaled values (infinite bounds) and
+/// indicators (level `offset`, bounds 1 and the count), so that every backend computes
+/// the same numbers with the same elementwise operations; an indicator of an integer
+/// count is exactly 0 or 1.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct InputColumn {
+    /// The observation value it reads.
+    pub source: usize,
+    /// See the type.
+    pub low: f32,
+    /// See the type.
+    pub high: f32,
+    /// See the type.
+    pub offset: f32,
+    /// See the type.
+    pub scale: f32,
+    /// Whether it is an indicator.
+    pub indicator: bool,
+}
+
+impl InputColumn {
+    /// The column's value for an observation whose value at `source` is `x`.
+    #[inline]
+    pub fn read(&self, x: f32) -> f32 {
+        let v = (x.clamp(self.low, self.high) - self.offset) * self.scale;
+        if self.indicator { (1.0 - v.abs()).max(0.0) } else { v }
+    }
 }
 
 impl NetworkLayout {
@@ -164,12 +211,47 @@ impl NetworkLayout {
             dueling,
             input_offset: ranges.iter().map(|(low, high)| (low + high) / 2.0).collect(),
             input_scale: ranges.iter().map(|(low, high)| 2.0 / (high - low)).collect(),
+            one_hot: None,
         }
+    }
+
+    /// The width of the first layer's input: the observation values, with a one-hot
+    /// value's indicators in its place.
+    pub fn encoded_inputs(&self) -> usize {
+        self.one_hot.map_or(self.inputs, |one_hot| self.inputs - 1 + one_hot.count)
+    }
+
+    /// How each of the first layer's inputs is read, in order.
+    pub fn encoding(&self) -> Vec<InputColumn> {
+        let mut columns = Vec::with_capacity(self.encoded_inputs());
+        for source in 0..self.inputs {
+            match self.one_hot {
+                Some(one_hot) if one_hot.input == source => {
+                    columns.extend((1..=one_hot.count).map(|level| InputColumn {
+                        source,
+                        low: 1.0,
+                        high: one_hot.count as f32,
+                        offset: level as f32,
+                        scale: 1.0,
+                        indicator: true,
+                    }));
+                }
+                _ => columns.push(InputColumn {
+                    source,
+                    low: f32::NEG_INFINITY,
+                    high: f32::INFINITY,
+                    offset: self.input_offset[source],
+                    scale: self.input_scale[source],
+                    indicator: false,
+                }),
+            }
+        }
+        columns
     }
 
     /// `(inputs, outputs)` of each linear layer, in parameter order.
     pub fn linear_layers(&self) -> Vec<(usize, usize)> {
-        let mut layers = vec![(self.inputs, self.hidden[0])];
+        let mut layers = vec![(self.encoded_inputs(), self.hidden[0])];
         let chain = |out: usize, layers: &mut Vec<(usize, usize)>| {
             let mut width = self.hidden[0];
             for &h in &self.hidden[1..] {
@@ -221,6 +303,12 @@ impl NetworkLayout {
                 self.input_scale.len(),
                 self.inputs
             ));
+        }
+        if let Some(OneHot { input, count }) = self.one_hot {
+            if input >= self.inputs {
+                return Err(format!("the one-hot input is {input}, not one of the {} inputs", self.inputs));
+            }
+            in_range("the one-hot count", count, MAX_WIDTH)?;
         }
         Ok(())
     }
@@ -309,6 +397,7 @@ mod tests {
             dueling,
             input_offset: vec![0.0; 9],
             input_scale: vec![1.0; 9],
+            one_hot: None,
         }
     }
 
@@ -321,6 +410,33 @@ mod tests {
         );
         assert_eq!(layout(vec![256], true).linear_layers(), [(9, 256), (256, 1), (256, 8)]);
         assert_eq!(layout(vec![256], false).parameter_count(), 9 * 256 + 256 + 256 * 8 + 8);
+    }
+
+    #[test]
+    fn a_one_hot_input_takes_its_count_of_first_layer_inputs_in_its_place() {
+        let layout = NetworkLayout {
+            input_offset: (0..9).map(|k| k as f32).collect(),
+            one_hot: Some(OneHot { input: 5, count: 24 }),
+            ..layout(vec![128, 128], false)
+        };
+        assert_eq!(layout.encoded_inputs(), 32);
+        assert_eq!(layout.linear_layers()[0], (32, 128));
+        let columns = layout.encoding();
+        let sources: Vec<usize> = columns.iter().map(|c| c.source).collect();
+        assert_eq!(sources, [&[0, 1, 2, 3, 4][..], &[5; 24], &[6, 7, 8]].concat());
+        // Scaled values as before; the countdown's indicator of its value exactly 1, the
+        // others exactly 0; counts outside 1..=24 read as the nearest end.
+        assert_eq!(columns[3].read(10.0), (10.0 - 3.0) * 1.0);
+        for (countdown, hot) in [(1.0, 1), (7.0, 7), (24.0, 24), (144.0, 24), (0.0, 1)] {
+            let read: Vec<f32> = columns[5..29].iter().map(|c| c.read(countdown)).collect();
+            let expected: Vec<f32> = (1..=24).map(|level| if level == hot { 1.0 } else { 0.0 }).collect();
+            assert_eq!(read, expected, "countdown {countdown}");
+        }
+        assert_eq!(layout.check(), Ok(()));
+        let outside = NetworkLayout { one_hot: Some(OneHot { input: 9, count: 24 }), ..layout.clone() };
+        assert!(outside.check().unwrap_err().contains("one-hot input is 9"));
+        let empty = NetworkLayout { one_hot: Some(OneHot { input: 5, count: 0 }), ..layout };
+        assert!(empty.check().unwrap_err().contains("one-hot count"));
     }
 
     #[test]

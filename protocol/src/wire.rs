@@ -26,7 +26,7 @@ use crate::{
 /// First bytes of every message.
 pub const MAGIC: [u8; 4] = *b"RLSM";
 /// Version of this encoding; a peer with another one is refused.
-pub const PROTOCOL_VERSION: u16 = 2;
+pub const PROTOCOL_VERSION: u16 = 3;
 /// Bytes before the body.
 pub const HEADER_LEN: usize = 16;
 
@@ -368,7 +368,8 @@ mod tests {
     }
 
     fn layout() -> NetworkLayout {
-        NetworkLayout::scaled(&[(-1.0, 1.0), (0.0, 2.0)], vec![3], 2, false)
+        let one_hot = Some(crate::OneHot { input: 1, count: 2 });
+        NetworkLayout { one_hot, ..NetworkLayout::scaled(&[(-1.0, 1.0), (0.0, 2.0)], vec![3], 2, false) }
     }
 
     fn one_of_each() -> Vec<Message> {

@@ -7,7 +7,7 @@ use std::path::Path;
 use actor::{Exploration, LinearSchedule, TimeLimit};
 use envs::{BonusStep, Env, EnvId, EnvSpec, Family, Reading, RecordScope, RecordStart};
 use learner::{Algorithm, Backend, LearnerConfig, Loss, Network, ReplayKind};
-use protocol::NetworkLayout;
+use protocol::{NetworkLayout, OneHot};
 use serde::{Deserialize, Serialize};
 
 use crate::UsageError;
@@ -144,11 +144,14 @@ pub enum ObservationScaling {
     None,
     /// SPEC's scaling but the temperature task's countdown raw, in steps.
     RawCountdown,
+    /// SPEC's scaling but the temperature task's countdown one-hot: an indicator for
+    /// each of the standard switch interval's 24 values (a longer countdown reads as 24).
+    OneHotCountdown,
 }
 
 impl ObservationScaling {
     /// Every reading.
-    pub const ALL: [Self; 3] = [Self::Spec, Self::None, Self::RawCountdown];
+    pub const ALL: [Self; 4] = [Self::Spec, Self::None, Self::RawCountdown, Self::OneHotCountdown];
 
     /// The name in configs and flags.
     pub fn name(self) -> &'static str {
@@ -156,7 +159,13 @@ impl ObservationScaling {
             Self::Spec => "spec",
             Self::None => "none",
             Self::RawCountdown => "raw-countdown",
+            Self::OneHotCountdown => "one-hot-countdown",
         }
+    }
+
+    /// Whether it reads the temperature task's countdown otherwise than SPEC.
+    fn of_the_countdown(self) -> bool {
+        matches!(self, Self::RawCountdown | Self::OneHotCountdown)
     }
 
     /// The `(low, high)` range each value of `family`'s observations is mapped from onto
@@ -164,7 +173,7 @@ impl ObservationScaling {
     fn ranges(self, family: Family) -> Vec<(f32, f32)> {
         let mut ranges = family.observation_ranges();
         match self {
-            Self::Spec => {}
+            Self::Spec | Self::OneHotCountdown => {}
             Self::None => ranges.fill((-1.0, 1.0)),
             Self::RawCountdown => ranges[envs::tempreg::OBS_COUNTDOWN] = (-1.0, 1.0),
         }
@@ -297,12 +306,17 @@ impl TrainConfig {
     /// scaling, mapping each standard range onto [-1, 1] (unless `observation_scaling`
     /// says otherwise).
     pub fn network_layout(&self, spec: &EnvSpec) -> NetworkLayout {
-        NetworkLayout::scaled(
+        let scaled = NetworkLayout::scaled(
             &self.observation_scaling.ranges(spec.id.family()),
             self.learner.hidden.clone(),
             spec.build(0).action_count(),
             self.learner.network == Network::Dueling,
-        )
+        );
+        let one_hot = (self.observation_scaling == ObservationScaling::OneHotCountdown).then_some(OneHot {
+            input: envs::tempreg::OBS_COUNTDOWN,
+            count: envs::tempreg::STANDARD_SWITCH_INTERVAL,
+        });
+        NetworkLayout { one_hot, ..scaled }
     }
 
     /// How the env reads the rules the dissertation leaves open.
@@ -355,11 +369,10 @@ impl TrainConfig {
         if self.preset.family() != self.env.family() {
             return Err(UsageError(format!("preset {:?} does not fit {}", self.preset, self.env)));
         }
-        if self.observation_scaling == ObservationScaling::RawCountdown
-            && self.env.family() != Family::TempReg
-        {
+        if self.observation_scaling.of_the_countdown() && self.env.family() != Family::TempReg {
             return Err(UsageError(format!(
-                "observation_scaling raw-countdown is for the temperature task's countdown; {} has none",
+                "observation_scaling {} is for the temperature task's countdown; {} has none",
+                self.observation_scaling.name(),
                 self.env
             )));
         }
@@ -633,10 +646,19 @@ pub(crate) mod tests {
             };
             assert_eq!((countdown.input_offset[k], countdown.input_scale[k]), expected, "input {k}");
         }
-        let mut mountaincar = TrainConfig::preset(Preset::MountaincarFinal, EnvId::MountainCarV1);
-        mountaincar.observation_scaling = ObservationScaling::RawCountdown;
-        let err = mountaincar.validate().unwrap_err().to_string();
-        assert!(err.contains("raw-countdown") && err.contains("mountaincar-v1"), "{err}");
+        assert_eq!(countdown.one_hot, None);
+        config.observation_scaling = ObservationScaling::OneHotCountdown;
+        let one_hot = config.network_layout(&spec);
+        let expected = OneHot { input: envs::tempreg::OBS_COUNTDOWN, count: 24 };
+        assert_eq!(one_hot.one_hot, Some(expected));
+        assert_eq!(one_hot.linear_layers()[0], (9 - 1 + 24, 128));
+        assert_eq!((one_hot.input_offset, one_hot.input_scale), (scaled.input_offset, scaled.input_scale));
+        for scaling in [ObservationScaling::RawCountdown, ObservationScaling::OneHotCountdown] {
+            let mut mountaincar = TrainConfig::preset(Preset::MountaincarFinal, EnvId::MountainCarV1);
+            mountaincar.observation_scaling = scaling;
+            let err = mountaincar.validate().unwrap_err().to_string();
+            assert!(err.contains(scaling.name()) && err.contains("mountaincar-v1"), "{err}");
+        }
     }
 
     /// The env readings travel from a config file into the spec every process builds

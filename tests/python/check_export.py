@@ -39,7 +39,14 @@ def chain(x, names):
 offset = np.array(json.loads(metadata["input_offset"]), dtype=np.float32)
 scale = np.array(json.loads(metadata["input_scale"]), dtype=np.float32)
 hidden = json.loads(metadata["hidden"])
+one_hot = json.loads(metadata.get("one_hot", "null"))
 x = (observations - offset) * scale
+if one_hot is not None:
+    # Observation value K as N indicators of 1..=N, clamped, in its place.
+    k, count = one_hot["input"], one_hot["count"]
+    counted = np.clip(observations[:, k : k + 1], 1, count)
+    indicators = np.maximum(0, 1 - np.abs(counted - np.arange(1, count + 1, dtype=np.float32)))
+    x = np.concatenate([x[:, :k], indicators, x[:, k + 1 :]], axis=1)
 if metadata["dueling"] == "true":
     trunk = linear(x, "trunk.0", True)
     value = chain(trunk, [f"value.{2 * k}" for k in range(len(hidden))])

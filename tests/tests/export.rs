@@ -1,7 +1,8 @@
 //! `launcher export` writes files other tools read as the launcher's own network: numpy
 //! over the safetensors file (as the README's snippet reads it) and onnxruntime over the
 //! ONNX file give the Q-values of `launcher eval`'s network on 1,000 observations, to
-//! 1e-5, and the same greedy actions; plain and duelling networks.
+//! 1e-5, and the same greedy actions; plain and duelling networks, and one that reads the
+//! temperature task's countdown one-hot.
 
 use std::path::Path;
 use std::process::Command;
@@ -14,26 +15,13 @@ fn launcher(args: &[&str]) {
     assert!(output.status.success(), "{args:?}: {}", String::from_utf8_lossy(&output.stderr));
 }
 
-/// Trains a small run into `run`, then writes what its network says of 1,000 observations
-/// drawn over the env's ranges into `expected`.
-fn train_and_ask(run: &Path, network: &str, expected: &Path) {
+/// Trains a small run into `run` (`args` added to its flags), then writes what its
+/// network says of 1,000 observations drawn over the env's ranges (counts whole, where the
+/// network reads one one-hot) into `expected`.
+fn train_and_ask(run: &Path, args: &[&str], expected: &Path) {
     let run_str = run.to_str().unwrap();
-    launcher(&[
-        "--single-process",
-        "--quiet",
-        "--env",
-        "mountaincar-v1",
-        "--episodes",
-        "15",
-        "--hidden",
-        "16,8",
-        "--network",
-        network,
-        "--validation-episodes",
-        "0",
-        "--run-dir",
-        run_str,
-    ]);
+    let small = ["--single-process", "--quiet", "--hidden", "16,8", "--validation-episodes", "0"];
+    launcher(&[&small[..], args, &["--run-dir", run_str]].concat());
     let config = runtime::RunDir::open(run).config().unwrap();
     let spec = runtime::env_spec(config.env, &config.scenario).unwrap();
     let layout = config.network_layout(&spec);
@@ -41,11 +29,16 @@ fn train_and_ask(run: &Path, network: &str, expected: &Path) {
     let mut rng = envs::rng_from_seed(7);
     let (mut observations, mut values, mut greedy) = (Vec::new(), Vec::new(), Vec::new());
     for _ in 0..1000 {
-        let observation = [rng.random_range(-1.2..0.6f32), rng.random_range(-0.07..0.07f32)];
+        let observation: Vec<f32> = (0..layout.inputs)
+            .map(|k| {
+                let x = layout.input_offset[k] + rng.random_range(-1.2f32..1.2) / layout.input_scale[k];
+                if layout.one_hot.is_some_and(|one_hot| one_hot.input == k) { x.round() } else { x }
+            })
+            .collect();
         let mut row = vec![0.0; layout.actions];
         q.q_values(&observation, &mut row);
         greedy.push(q.greedy(&observation));
-        observations.push(observation.to_vec());
+        observations.push(observation);
         values.push(row);
     }
     let json = serde_json::json!({"observations": observations, "q_values": values, "greedy": greedy});
@@ -56,10 +49,19 @@ fn train_and_ask(run: &Path, network: &str, expected: &Path) {
 fn exported_networks_give_the_launchers_q_values_in_numpy_and_onnxruntime() {
     let Some(python) = python_with(&["numpy", "safetensors", "onnxruntime"]) else { return };
     let dir = tempfile::tempdir().unwrap();
-    for network in ["plain", "dueling"] {
+    let mountaincar = ["--env", "mountaincar-v1", "--episodes", "15"];
+    let cases = [
+        ("plain", [&mountaincar[..], &["--network", "plain"]].concat()),
+        ("dueling", [&mountaincar[..], &["--network", "dueling"]].concat()),
+        (
+            "one-hot",
+            vec!["--env", "tempreg-v4.1", "--episodes", "3", "--observation-scaling", "one-hot-countdown"],
+        ),
+    ];
+    for (network, args) in cases {
         let run = dir.path().join(network);
         let expected = dir.path().join(format!("{network}.json"));
-        train_and_ask(&run, network, &expected);
+        train_and_ask(&run, &args, &expected);
         let (safetensors, onnx) =
             (dir.path().join(format!("{network}.safetensors")), dir.path().join(format!("{network}.onnx")));
         for (format, out) in [("safetensors", &safetensors), ("onnx", &onnx)] {

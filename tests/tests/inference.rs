@@ -1,11 +1,12 @@
 //! The actor's plain-Rust Q-function and the learner's burn network give the same
 //! Q-values from the same weights, one observation at a time and in batches (row by row
-//! below `GEMM_ROWS` observations, gemm's products from there on).
+//! below `GEMM_ROWS` observations, gemm's products from there on), a one-hot countdown
+//! included.
 
 use actor::QFunction;
 use envs::{Family, rng_from_seed};
 use learner::{Backend, QNetwork};
-use protocol::{NetworkLayout, WeightSnapshot};
+use protocol::{NetworkLayout, OneHot, WeightSnapshot};
 use rand::RngExt;
 
 fn layout(family: Family, hidden: Vec<usize>, dueling: bool) -> NetworkLayout {
@@ -21,6 +22,10 @@ fn plain_rust_inference_matches_burn() {
         layout(Family::TempReg, vec![128, 128], false),
         layout(Family::TempReg, vec![128, 128], true),
         layout(Family::TempReg, vec![16, 8, 4], true),
+        NetworkLayout {
+            one_hot: Some(OneHot { input: envs::tempreg::OBS_COUNTDOWN, count: 24 }),
+            ..layout(Family::TempReg, vec![128, 128], false)
+        },
     ];
     for (k, layout) in cases.into_iter().enumerate() {
         for backend in [Backend::Flex, Backend::Ndarray] {
@@ -40,7 +45,10 @@ fn plain_rust_inference_matches_burn() {
                 .map(|i| {
                     let (lo, hi) =
                         (layout.input_offset[i % layout.inputs], layout.input_scale[i % layout.inputs]);
-                    lo + rng.random_range(-1.5f32..1.5) / hi
+                    let x = lo + rng.random_range(-1.5f32..1.5) / hi;
+                    // A one-hot countdown counts whole steps, from below 1 to past 24.
+                    let counted = layout.one_hot.is_some_and(|one_hot| one_hot.input == i % layout.inputs);
+                    if counted { x.round() } else { x }
                 })
                 .collect();
             let expected = network.q_values(&observations);
