@@ -78,7 +78,7 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     each 62–118 below its published reading";
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 8] = [
+pub const CAUSES: [Cause; 10] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -130,6 +130,18 @@ pub const CAUSES: [Cause; 8] = [
     },
     Cause {
         experiment: "algorithms-tempreg",
+        label: Some("ddqn"),
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Variant {
+            experiment: "countdown-onehot-tempreg",
+            label: "countdown-one-hot",
+            change: "a one-hot countdown",
+        },
+    },
+    Cause {
+        experiment: "algorithms-tempreg",
         label: None,
         place: Place::Curve,
         metrics: &[],
@@ -155,6 +167,18 @@ pub const CAUSES: [Cause; 8] = [
         metrics: &[],
         suffixes: &[""],
         explanation: Explanation::Open(FIGURE_4_1),
+    },
+    Cause {
+        experiment: "final-tempreg",
+        label: Some("v4.1"),
+        place: Place::Tests,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Variant {
+            experiment: "countdown-onehot-tempreg-final",
+            label: "countdown-one-hot",
+            change: "a one-hot countdown",
+        },
     },
     Cause {
         experiment: "final-tempreg",
@@ -185,7 +209,7 @@ mod tests {
         let standard = Reading { at: At::Test("standard"), ..*force };
         assert!(!CAUSES[0].speaks_to(&standard, "-raw"));
         let tempreg = READINGS.iter().find(|r| r.experiment == "final-tempreg").unwrap();
-        assert!(CAUSES[7].speaks_to(tempreg, "") && CAUSES[7].speaks_to(tempreg, "-raw"));
-        assert!(!CAUSES[7].speaks_to(force, ""));
+        assert!(CAUSES[9].speaks_to(tempreg, "") && CAUSES[9].speaks_to(tempreg, "-raw"));
+        assert!(!CAUSES[9].speaks_to(force, ""));
     }
 }
