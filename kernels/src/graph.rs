@@ -61,7 +61,11 @@ pub struct Graph {
     pub actions: usize,
     /// The layers giving V and A of a duelling network; a plain network's Q is its last layer.
     pub dueling: Option<(usize, usize)>,
-    encoding: Vec<InputColumn>,
+    input_offset: Vec<f32>,
+    input_scale: Vec<f32>,
+    /// Each first-layer input's formula, for a layout with a one-hot value; without one,
+    /// every input is `(x - offset) * scale` and the loop of [`Graph::scale`] stays that.
+    one_hot: Option<Vec<InputColumn>>,
 }
 
 impl Graph {
@@ -93,7 +97,9 @@ impl Graph {
             inputs: layout.encoded_inputs(),
             actions: layout.actions,
             dueling: layout.dueling.then_some((depth, last)),
-            encoding: layout.encoding(),
+            input_offset: layout.input_offset.clone(),
+            input_scale: layout.input_scale.clone(),
+            one_hot: layout.one_hot.map(|_| layout.encoding()),
         }
     }
 
@@ -101,11 +107,21 @@ impl Graph {
     /// or a one-hot value's indicators: [`InputColumn`]) into `out`, row by row.
     #[inline]
     pub fn scale(&self, observations: &[f32], out: &mut [f32]) {
-        for (row, scaled) in
-            observations.chunks_exact(self.observations).zip(out.chunks_exact_mut(self.inputs))
-        {
-            for (column, s) in self.encoding.iter().zip(scaled.iter_mut()) {
-                *s = column.read(row[column.source]);
+        let rows = observations.chunks_exact(self.observations).zip(out.chunks_exact_mut(self.inputs));
+        match &self.one_hot {
+            None => {
+                for (row, scaled) in rows {
+                    for (k, (x, s)) in row.iter().zip(scaled.iter_mut()).enumerate() {
+                        *s = (x - self.input_offset[k]) * self.input_scale[k];
+                    }
+                }
+            }
+            Some(columns) => {
+                for (row, scaled) in rows {
+                    for (column, s) in columns.iter().zip(scaled.iter_mut()) {
+                        *s = column.read(row[column.source]);
+                    }
+                }
             }
         }
     }

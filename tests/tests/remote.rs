@@ -150,7 +150,10 @@ fn refused_joiner(protocol: &str, forge: impl FnOnce(&mut runtime::Ticket)) -> (
     let run_arg = run.to_str().unwrap();
     let endpoint = free_endpoint(protocol);
     let mut args = vec!["--actors", "1", "--listen", &endpoint, "--seed", "4"];
-    args.extend(small_run(run_arg, "20", ["10", "3"]));
+    // Long enough (about 5 s alone) that the learner still listens when the joiner, started
+    // after it on a loaded machine, knocks: a 20-episode run could end first, and the
+    // joiner then waits for a learner that is gone.
+    args.extend(small_run(run_arg, "1000", ["500", "3"]));
     let learner = Running::start(&args);
     let mut ticket = runtime::Ticket::read(&wait_for_ticket(&run)).unwrap();
     forge(&mut ticket);
