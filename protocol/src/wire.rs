@@ -25,7 +25,8 @@ use crate::{
 
 /// First bytes of every message.
 pub const MAGIC: [u8; 4] = *b"RLSM";
-/// Version of this encoding; a peer with another one is refused.
+/// Version of this encoding; a peer with another one is refused. 2: batches carry each
+/// transition's step count (n-step returns); 3: a layout carries its one-hot input.
 pub const PROTOCOL_VERSION: u16 = 3;
 /// Bytes before the body.
 pub const HEADER_LEN: usize = 16;
@@ -423,11 +424,11 @@ mod tests {
         bytes[4..6].copy_from_slice(&7u16.to_le_bytes());
         let error = Message::decode(&bytes).unwrap_err();
         assert_eq!(error, DecodeError::Version { ours: PROTOCOL_VERSION, theirs: 7 });
-        assert_eq!(error.to_string(), "message uses protocol version 7, this program speaks version 2");
+        assert_eq!(error.to_string(), "message uses protocol version 7, this program speaks version 3");
         // The version before n-step transitions, whose batches carry no step counts.
         bytes[4..6].copy_from_slice(&1u16.to_le_bytes());
         let error = Message::decode(&bytes).unwrap_err().to_string();
-        assert_eq!(error, "message uses protocol version 1, this program speaks version 2");
+        assert_eq!(error, "message uses protocol version 1, this program speaks version 3");
     }
 
     #[test]
