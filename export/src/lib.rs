@@ -460,8 +460,10 @@ mod tests {
             let stored: usize = graph.initializer.iter().map(|t| t.raw_data.len() / 4).sum();
             assert_eq!(stored, layout.parameter_count() + 2 * layout.inputs);
         }
-        let one_hot =
-            NetworkLayout { one_hot: Some(protocol::OneHot { input: 1, count: 5 }), ..layout(false) };
+        let one_hot = NetworkLayout {
+            one_hot: Some(protocol::OneHot { input: 1, count: 5, keep_value: false }),
+            ..layout(false)
+        };
         let parameters = vec![0.5; one_hot.parameter_count()];
         let model = ModelProto::decode(onnx(&one_hot, &parameters, &[]).unwrap().as_slice()).unwrap();
         let graph = model.graph.unwrap();

@@ -206,8 +206,10 @@ mod tests {
         let mut q = [0.0; 3];
         graph.combine_streams(&[10.0], &[1.0, 2.0, 3.0], 1, &mut q);
         assert_eq!(q, [9.0, 10.0, 11.0]);
-        let one_hot =
-            NetworkLayout { one_hot: Some(OneHot { input: 0, count: 3 }), ..layout(vec![4], false) };
+        let one_hot = NetworkLayout {
+            one_hot: Some(OneHot { input: 0, count: 3, keep_value: false }),
+            ..layout(vec![4], false)
+        };
         let graph = Graph::new(&one_hot);
         assert_eq!((graph.observations, graph.inputs, graph.layers[0].inputs), (2, 4, 4));
         let mut read = [0.0; 8];

@@ -642,15 +642,22 @@ mod tests {
                 &tempreg,
                 &spread_transitions(9, 8, 512),
             );
-            let one_hot =
-                LearnerConfig { batch_size: 32, memory_size: 256, hidden: vec![32, 16], ..config(algorithm) };
-            assert_same_updates(one_hot, &one_hot_countdown(), &countdown_transitions(256));
+            for keep_value in [false, true] {
+                let one_hot = LearnerConfig {
+                    batch_size: 32,
+                    memory_size: 256,
+                    hidden: vec![32, 16],
+                    ..config(algorithm)
+                };
+                assert_same_updates(one_hot, &one_hot_countdown(keep_value), &countdown_transitions(256));
+            }
         }
     }
 
-    /// The temperature task's layout with its countdown one-hot over 1..=24.
-    fn one_hot_countdown() -> NetworkLayout {
-        let one_hot = Some(protocol::OneHot { input: 5, count: 24 });
+    /// The temperature task's layout with its countdown one-hot over 1..=24 (and its
+    /// scaled value kept beside, with `keep_value`).
+    fn one_hot_countdown(keep_value: bool) -> NetworkLayout {
+        let one_hot = Some(protocol::OneHot { input: 5, count: 24, keep_value });
         NetworkLayout { one_hot, ..NetworkLayout::scaled(&[(-1.0, 1.0); 9], vec![32, 16], 8, false) }
     }
 

@@ -269,7 +269,7 @@ mod tests {
             dueling: false,
             input_offset: vec![1.0, 0.0],
             input_scale: vec![0.5, 1.0],
-            one_hot: Some(protocol::OneHot { input: 1, count: 4 }),
+            one_hot: Some(protocol::OneHot { input: 1, count: 4, keep_value: false }),
         };
         let columns = one_hot.encoding();
         let plain = NetworkLayout {

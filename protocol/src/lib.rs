@@ -167,6 +167,9 @@ pub struct OneHot {
     pub input: usize,
     /// Indicators, for the values 1..=`count`.
     pub count: usize,
+    /// Whether the value also stays an input, scaled, before its indicators.
+    #[serde(default)]
+    pub keep_value: bool,
 }
 
 /// How the network reads one of its first layer's inputs from an observation:
@@ -218,15 +221,27 @@ impl NetworkLayout {
     /// The width of the first layer's input: the observation values, with a one-hot
     /// value's indicators in its place.
     pub fn encoded_inputs(&self) -> usize {
-        self.one_hot.map_or(self.inputs, |one_hot| self.inputs - 1 + one_hot.count)
+        self.one_hot
+            .map_or(self.inputs, |one_hot| self.inputs - usize::from(!one_hot.keep_value) + one_hot.count)
     }
 
     /// How each of the first layer's inputs is read, in order.
     pub fn encoding(&self) -> Vec<InputColumn> {
         let mut columns = Vec::with_capacity(self.encoded_inputs());
         for source in 0..self.inputs {
+            let scaled = InputColumn {
+                source,
+                low: f32::NEG_INFINITY,
+                high: f32::INFINITY,
+                offset: self.input_offset[source],
+                scale: self.input_scale[source],
+                indicator: false,
+            };
             match self.one_hot {
                 Some(one_hot) if one_hot.input == source => {
+                    if one_hot.keep_value {
+                        columns.push(scaled);
+                    }
                     columns.extend((1..=one_hot.count).map(|level| InputColumn {
                         source,
                         low: 1.0,
@@ -236,14 +251,7 @@ impl NetworkLayout {
                         indicator: true,
                     }));
                 }
-                _ => columns.push(InputColumn {
-                    source,
-                    low: f32::NEG_INFINITY,
-                    high: f32::INFINITY,
-                    offset: self.input_offset[source],
-                    scale: self.input_scale[source],
-                    indicator: false,
-                }),
+                _ => columns.push(scaled),
             }
         }
         columns
@@ -304,7 +312,7 @@ impl NetworkLayout {
                 self.inputs
             ));
         }
-        if let Some(OneHot { input, count }) = self.one_hot {
+        if let Some(OneHot { input, count, .. }) = self.one_hot {
             if input >= self.inputs {
                 return Err(format!("the one-hot input is {input}, not one of the {} inputs", self.inputs));
             }
@@ -416,7 +424,7 @@ mod tests {
     fn a_one_hot_input_takes_its_count_of_first_layer_inputs_in_its_place() {
         let layout = NetworkLayout {
             input_offset: (0..9).map(|k| k as f32).collect(),
-            one_hot: Some(OneHot { input: 5, count: 24 }),
+            one_hot: Some(OneHot { input: 5, count: 24, keep_value: false }),
             ..layout(vec![128, 128], false)
         };
         assert_eq!(layout.encoded_inputs(), 32);
@@ -433,9 +441,22 @@ mod tests {
             assert_eq!(read, expected, "countdown {countdown}");
         }
         assert_eq!(layout.check(), Ok(()));
-        let outside = NetworkLayout { one_hot: Some(OneHot { input: 9, count: 24 }), ..layout.clone() };
+        let kept = NetworkLayout {
+            one_hot: Some(OneHot { keep_value: true, ..layout.one_hot.unwrap() }),
+            ..layout.clone()
+        };
+        assert_eq!((kept.encoded_inputs(), kept.linear_layers()[0]), (33, (33, 128)));
+        let kept_columns = kept.encoding();
+        assert_eq!((kept_columns[5].source, kept_columns[5].indicator), (5, false));
+        assert_eq!(kept_columns[5].read(7.0), 7.0 - 5.0, "the countdown scaled, offset 5 and scale 1 here");
+        assert_eq!(&kept_columns[6..], &columns[5..]);
+        let outside = NetworkLayout {
+            one_hot: Some(OneHot { input: 9, count: 24, keep_value: false }),
+            ..layout.clone()
+        };
         assert!(outside.check().unwrap_err().contains("one-hot input is 9"));
-        let empty = NetworkLayout { one_hot: Some(OneHot { input: 5, count: 0 }), ..layout };
+        let empty =
+            NetworkLayout { one_hot: Some(OneHot { input: 5, count: 0, keep_value: false }), ..layout };
         assert!(empty.check().unwrap_err().contains("one-hot count"));
     }
 

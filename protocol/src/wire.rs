@@ -369,7 +369,7 @@ mod tests {
     }
 
     fn layout() -> NetworkLayout {
-        let one_hot = Some(crate::OneHot { input: 1, count: 2 });
+        let one_hot = Some(crate::OneHot { input: 1, count: 2, keep_value: false });
         NetworkLayout { one_hot, ..NetworkLayout::scaled(&[(-1.0, 1.0), (0.0, 2.0)], vec![3], 2, false) }
     }
 

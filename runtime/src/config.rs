@@ -147,11 +147,14 @@ pub enum ObservationScaling {
     /// SPEC's scaling but the temperature task's countdown one-hot: an indicator for
     /// each of the standard switch interval's 24 values (a longer countdown reads as 24).
     OneHotCountdown,
+    /// SPEC's scaling with the countdown's 24 indicators beside its scaled value.
+    OneHotAndCountdown,
 }
 
 impl ObservationScaling {
     /// Every reading.
-    pub const ALL: [Self; 4] = [Self::Spec, Self::None, Self::RawCountdown, Self::OneHotCountdown];
+    pub const ALL: [Self; 5] =
+        [Self::Spec, Self::None, Self::RawCountdown, Self::OneHotCountdown, Self::OneHotAndCountdown];
 
     /// The name in configs and flags.
     pub fn name(self) -> &'static str {
@@ -160,12 +163,13 @@ impl ObservationScaling {
             Self::None => "none",
             Self::RawCountdown => "raw-countdown",
             Self::OneHotCountdown => "one-hot-countdown",
+            Self::OneHotAndCountdown => "one-hot-and-countdown",
         }
     }
 
     /// Whether it reads the temperature task's countdown otherwise than SPEC.
     fn of_the_countdown(self) -> bool {
-        matches!(self, Self::RawCountdown | Self::OneHotCountdown)
+        matches!(self, Self::RawCountdown | Self::OneHotCountdown | Self::OneHotAndCountdown)
     }
 
     /// The `(low, high)` range each value of `family`'s observations is mapped from onto
@@ -173,7 +177,7 @@ impl ObservationScaling {
     fn ranges(self, family: Family) -> Vec<(f32, f32)> {
         let mut ranges = family.observation_ranges();
         match self {
-            Self::Spec | Self::OneHotCountdown => {}
+            Self::Spec | Self::OneHotCountdown | Self::OneHotAndCountdown => {}
             Self::None => ranges.fill((-1.0, 1.0)),
             Self::RawCountdown => ranges[envs::tempreg::OBS_COUNTDOWN] = (-1.0, 1.0),
         }
@@ -312,10 +316,16 @@ impl TrainConfig {
             spec.build(0).action_count(),
             self.learner.network == Network::Dueling,
         );
-        let one_hot = (self.observation_scaling == ObservationScaling::OneHotCountdown).then_some(OneHot {
+        let one_hot = |keep_value| OneHot {
             input: envs::tempreg::OBS_COUNTDOWN,
             count: envs::tempreg::STANDARD_SWITCH_INTERVAL,
-        });
+            keep_value,
+        };
+        let one_hot = match self.observation_scaling {
+            ObservationScaling::OneHotCountdown => Some(one_hot(false)),
+            ObservationScaling::OneHotAndCountdown => Some(one_hot(true)),
+            _ => None,
+        };
         NetworkLayout { one_hot, ..scaled }
     }
 
@@ -649,11 +659,19 @@ pub(crate) mod tests {
         assert_eq!(countdown.one_hot, None);
         config.observation_scaling = ObservationScaling::OneHotCountdown;
         let one_hot = config.network_layout(&spec);
-        let expected = OneHot { input: envs::tempreg::OBS_COUNTDOWN, count: 24 };
+        let expected = OneHot { input: envs::tempreg::OBS_COUNTDOWN, count: 24, keep_value: false };
         assert_eq!(one_hot.one_hot, Some(expected));
         assert_eq!(one_hot.linear_layers()[0], (9 - 1 + 24, 128));
         assert_eq!((one_hot.input_offset, one_hot.input_scale), (scaled.input_offset, scaled.input_scale));
-        for scaling in [ObservationScaling::RawCountdown, ObservationScaling::OneHotCountdown] {
+        config.observation_scaling = ObservationScaling::OneHotAndCountdown;
+        let both = config.network_layout(&spec);
+        assert_eq!(both.one_hot, Some(OneHot { keep_value: true, ..expected }));
+        assert_eq!(both.linear_layers()[0], (9 + 24, 128));
+        for scaling in [
+            ObservationScaling::RawCountdown,
+            ObservationScaling::OneHotCountdown,
+            ObservationScaling::OneHotAndCountdown,
+        ] {
             let mut mountaincar = TrainConfig::preset(Preset::MountaincarFinal, EnvId::MountainCarV1);
             mountaincar.observation_scaling = scaling;
             let err = mountaincar.validate().unwrap_err().to_string();

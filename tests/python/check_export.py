@@ -42,11 +42,12 @@ hidden = json.loads(metadata["hidden"])
 one_hot = json.loads(metadata.get("one_hot", "null"))
 x = (observations - offset) * scale
 if one_hot is not None:
-    # Observation value K as N indicators of 1..=N, clamped, in its place.
+    # Observation value K as N indicators of 1..=N, clamped, in its place (or after it).
     k, count = one_hot["input"], one_hot["count"]
     counted = np.clip(observations[:, k : k + 1], 1, count)
     indicators = np.maximum(0, 1 - np.abs(counted - np.arange(1, count + 1, dtype=np.float32)))
-    x = np.concatenate([x[:, :k], indicators, x[:, k + 1 :]], axis=1)
+    kept = k + 1 if one_hot.get("keep_value", False) else k  # the scaled value stays before them
+    x = np.concatenate([x[:, :kept], indicators, x[:, k + 1 :]], axis=1)
 if metadata["dueling"] == "true":
     trunk = linear(x, "trunk.0", True)
     value = chain(trunk, [f"value.{2 * k}" for k in range(len(hidden))])

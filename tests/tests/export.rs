@@ -57,6 +57,17 @@ fn exported_networks_give_the_launchers_q_values_in_numpy_and_onnxruntime() {
             "one-hot",
             vec!["--env", "tempreg-v4.1", "--episodes", "3", "--observation-scaling", "one-hot-countdown"],
         ),
+        (
+            "one-hot-and-value",
+            vec![
+                "--env",
+                "tempreg-v4.1",
+                "--episodes",
+                "3",
+                "--observation-scaling",
+                "one-hot-and-countdown",
+            ],
+        ),
     ];
     for (network, args) in cases {
         let run = dir.path().join(network);

@@ -23,7 +23,7 @@ fn plain_rust_inference_matches_burn() {
         layout(Family::TempReg, vec![128, 128], true),
         layout(Family::TempReg, vec![16, 8, 4], true),
         NetworkLayout {
-            one_hot: Some(OneHot { input: envs::tempreg::OBS_COUNTDOWN, count: 24 }),
+            one_hot: Some(OneHot { input: envs::tempreg::OBS_COUNTDOWN, count: 24, keep_value: false }),
             ..layout(Family::TempReg, vec![128, 128], false)
         },
     ];
