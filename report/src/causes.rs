@@ -78,7 +78,7 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     each 62–118 below its published reading";
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 10] = [
+pub const CAUSES: [Cause; 11] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -182,6 +182,18 @@ pub const CAUSES: [Cause; 10] = [
     },
     Cause {
         experiment: "final-tempreg",
+        label: Some("v4.1"),
+        place: Place::Tests,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Variant {
+            experiment: "countdown-onehot-tempreg-final",
+            label: "one-hot-and-countdown",
+            change: "the countdown one-hot and scaled",
+        },
+    },
+    Cause {
+        experiment: "final-tempreg",
         label: None,
         place: Place::Tests,
         metrics: &[],
@@ -209,7 +221,7 @@ mod tests {
         let standard = Reading { at: At::Test("standard"), ..*force };
         assert!(!CAUSES[0].speaks_to(&standard, "-raw"));
         let tempreg = READINGS.iter().find(|r| r.experiment == "final-tempreg").unwrap();
-        assert!(CAUSES[9].speaks_to(tempreg, "") && CAUSES[9].speaks_to(tempreg, "-raw"));
-        assert!(!CAUSES[9].speaks_to(force, ""));
+        assert!(CAUSES[10].speaks_to(tempreg, "") && CAUSES[10].speaks_to(tempreg, "-raw"));
+        assert!(!CAUSES[10].speaks_to(force, ""));
     }
 }
