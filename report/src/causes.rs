@@ -77,6 +77,19 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     the +20's step, Adam's ε or a later start; raw inputs lift all four algorithms and leave \
     each 62–118 below its published reading";
 
+/// The final V4.1 agents' tests (SPEC's reading) beside those of `countdown-onehot-tempreg-final`'s
+/// configuration `label`.
+const fn countdown_onehot_tests(label: &'static str, change: &'static str) -> Cause {
+    Cause {
+        experiment: "final-tempreg",
+        label: Some("v4.1"),
+        place: Place::Tests,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Variant { experiment: "countdown-onehot-tempreg-final", label, change },
+    }
+}
+
 /// Every entry, in the order their texts are shown.
 pub const CAUSES: [Cause; 11] = [
     Cause {
@@ -168,30 +181,8 @@ pub const CAUSES: [Cause; 11] = [
         suffixes: &[""],
         explanation: Explanation::Open(FIGURE_4_1),
     },
-    Cause {
-        experiment: "final-tempreg",
-        label: Some("v4.1"),
-        place: Place::Tests,
-        metrics: &[],
-        suffixes: &[""],
-        explanation: Explanation::Variant {
-            experiment: "countdown-onehot-tempreg-final",
-            label: "countdown-one-hot",
-            change: "a one-hot countdown",
-        },
-    },
-    Cause {
-        experiment: "final-tempreg",
-        label: Some("v4.1"),
-        place: Place::Tests,
-        metrics: &[],
-        suffixes: &[""],
-        explanation: Explanation::Variant {
-            experiment: "countdown-onehot-tempreg-final",
-            label: "one-hot-and-countdown",
-            change: "the countdown one-hot and scaled",
-        },
-    },
+    countdown_onehot_tests("countdown-one-hot", "a one-hot countdown"),
+    countdown_onehot_tests("one-hot-and-countdown", "the countdown one-hot and scaled"),
     Cause {
         experiment: "final-tempreg",
         label: None,
