@@ -7,8 +7,8 @@
 //!   `value.K.*` and `advantage.K.*`. The input scaling and the layout are in the metadata.
 //! - [`onnx`]: the whole network, input scaling included, as a standard ONNX graph
 //!   (opset 13: Sub, Mul, Gemm, Relu; ReduceMean, Sub and Add for the duelling
-//!   combination; Gather, Max, Min, Abs and Add for a one-hot input), its messages declared here with `prost`'s derive (field numbers of
-//!   `onnx/onnx.proto`).
+//!   combination; Gather, Max, Min, Abs and Add for a one-hot input), its messages
+//!   declared here with `prost`'s derive (field numbers of `onnx/onnx.proto`).
 
 use std::collections::HashMap;
 
@@ -78,8 +78,9 @@ fn little_endian(values: &[f32]) -> Vec<u8> {
 
 /// The network as a safetensors file; `metadata` is added to the layout's own
 /// (`inputs`, `hidden`, `actions`, `dueling`, `input_offset`, `input_scale`, `one_hot`,
-/// as JSON; `one_hot` is `null` or `{"input": K, "count": N}`: observation value K read as
-/// N indicators of the values 1..=N, clamped, in its place).
+/// as JSON; `one_hot` is `null` or `{"input": K, "count": N, "keep_value": B}`: observation
+/// value K read as N indicators of the values 1..=N, clamped, in its place, or after its
+/// scaled value where B is true).
 ///
 /// # Errors
 /// If `parameters` do not fit `layout`.

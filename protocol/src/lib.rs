@@ -151,15 +151,15 @@ pub struct NetworkLayout {
     pub input_offset: Vec<f32>,
     /// See `input_offset`.
     pub input_scale: Vec<f32>,
-    /// One observation value read as indicators instead of one scaled value (a variant;
-    /// `None` reads every value scaled).
+    /// One observation value read as indicators, instead of or beside its scaled value (a
+    /// variant; `None` reads every value scaled).
     #[serde(default)]
     pub one_hot: Option<OneHot>,
 }
 
 /// A count among the observation values (the temperature task's countdown), read by the
 /// network as `count` indicators, one per value 1..=`count`, in its place among the
-/// inputs. A value outside 1..=`count` is read as the nearest end: the network has no
+/// inputs (after its scaled value, with `keep_value`). A value outside 1..=`count` is read as the nearest end: the network has no
 /// input for a count it was not built for.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct OneHot {

@@ -1,8 +1,8 @@
 //! `launcher export` writes files other tools read as the launcher's own network: numpy
 //! over the safetensors file (as the README's snippet reads it) and onnxruntime over the
 //! ONNX file give the Q-values of `launcher eval`'s network on 1,000 observations, to
-//! 1e-5, and the same greedy actions; plain and duelling networks, and one that reads the
-//! temperature task's countdown one-hot.
+//! 1e-5, and the same greedy actions; plain and duelling networks, and two that read the
+//! temperature task's countdown one-hot (its scaled value kept or not).
 
 use std::path::Path;
 use std::process::Command;
