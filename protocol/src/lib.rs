@@ -199,7 +199,13 @@ impl InputColumn {
     #[inline]
     pub fn read(&self, x: f32) -> f32 {
         let v = (x.clamp(self.low, self.high) - self.offset) * self.scale;
-        if self.indicator { (1.0 - v.abs()).max(0.0) } else { v }
+        if !self.indicator {
+            return v;
+        }
+        // Not `max`, which turns NaN into 0: a NaN observation stays NaN, as in the
+        // fused trainer's ReLU (learner/src/fused.rs).
+        let hot = 1.0 - v.abs();
+        if hot < 0.0 { 0.0 } else { hot }
     }
 }
 
@@ -219,7 +225,7 @@ impl NetworkLayout {
     }
 
     /// The width of the first layer's input: the observation values, with a one-hot
-    /// value's indicators in its place.
+    /// value's indicators in its place (after it, where `keep_value`).
     pub fn encoded_inputs(&self) -> usize {
         self.one_hot
             .map_or(self.inputs, |one_hot| self.inputs - usize::from(!one_hot.keep_value) + one_hot.count)

@@ -369,23 +369,27 @@ mod tests {
     }
 
     fn layout() -> NetworkLayout {
-        let one_hot = Some(crate::OneHot { input: 1, count: 2, keep_value: false });
+        let one_hot = Some(crate::OneHot { input: 1, count: 2, keep_value: true });
         NetworkLayout { one_hot, ..NetworkLayout::scaled(&[(-1.0, 1.0), (0.0, 2.0)], vec![3], 2, false) }
     }
 
-    fn one_of_each() -> Vec<Message> {
-        let layout = layout();
+    fn weights(layout: NetworkLayout) -> Message {
         let parameters = (0..layout.parameter_count()).map(|i| i as f32 * 0.5 - 3.0).collect();
+        Message::Weights(WeightSnapshot {
+            version: 3,
+            learner_updates: 300,
+            env_steps: 900,
+            layout,
+            parameters,
+        })
+    }
+
+    fn one_of_each() -> Vec<Message> {
         vec![
             Message::Transitions(batch()),
             Message::Transitions(TransitionBatch::new(0, 9)),
-            Message::Weights(WeightSnapshot {
-                version: 3,
-                learner_updates: 300,
-                env_steps: 900,
-                layout,
-                parameters,
-            }),
+            weights(layout()),
+            weights(NetworkLayout { one_hot: None, ..layout() }),
             Message::Status(LearnerStatus {
                 episodes: 12,
                 env_steps: 3_000,

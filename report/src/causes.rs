@@ -77,6 +77,19 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     the +20's step, Adam's ε or a later start; raw inputs lift all four algorithms and leave \
     each 62–118 below its published reading";
 
+/// Table 4.2's target-copy curve (SPEC's reading) beside `target-copy-tempreg-final`'s
+/// configuration `label`: the sweep as if it had started from the choices made before it.
+const fn target_copy_at_the_final_preset(label: &'static str, change: &'static str) -> Cause {
+    Cause {
+        experiment: "sweeps-tempreg",
+        label: Some("target_update=28800"),
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Variant { experiment: "target-copy-tempreg-final", label, change },
+    }
+}
+
 /// The final V4.1 agents' tests (SPEC's reading) beside those of `countdown-onehot-tempreg-final`'s
 /// configuration `label`.
 const fn countdown_onehot_tests(label: &'static str, change: &'static str) -> Cause {
@@ -91,7 +104,7 @@ const fn countdown_onehot_tests(label: &'static str, change: &'static str) -> Ca
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 11] = [
+pub const CAUSES: [Cause; 13] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -137,8 +150,8 @@ pub const CAUSES: [Cause; 11] = [
         suffixes: &[""],
         explanation: Explanation::Measured(
             "the goal is found late: at the final preset 21 of 25 DDQN seeds never reach it by \
-             episode 500 under SPEC's reading, 25 of 25 with a terminal time limit and 23 of 25 \
-             with raw inputs (gap 4, variants-mcv1-first-goal)",
+             episode 500 under SPEC's reading, where 25 of 25 reach it with a terminal time limit \
+             and 23 of 25 with raw inputs (gap 4, variants-mcv1-first-goal)",
         ),
     },
     Cause {
@@ -173,6 +186,8 @@ pub const CAUSES: [Cause; 11] = [
             change: "raw observations",
         },
     },
+    target_copy_at_the_final_preset("spec", "the other parameters at their final values"),
+    target_copy_at_the_final_preset("raw", "raw observations and the other parameters at their final values"),
     Cause {
         experiment: "sweeps-tempreg",
         label: None,
@@ -212,7 +227,8 @@ mod tests {
         let standard = Reading { at: At::Test("standard"), ..*force };
         assert!(!CAUSES[0].speaks_to(&standard, "-raw"));
         let tempreg = READINGS.iter().find(|r| r.experiment == "final-tempreg").unwrap();
-        assert!(CAUSES[10].speaks_to(tempreg, "") && CAUSES[10].speaks_to(tempreg, "-raw"));
-        assert!(!CAUSES[10].speaks_to(force, ""));
+        let gap_2 = CAUSES.iter().find(|c| c.experiment == "final-tempreg" && c.label.is_none()).unwrap();
+        assert!(gap_2.speaks_to(tempreg, "") && gap_2.speaks_to(tempreg, "-raw"));
+        assert!(!gap_2.speaks_to(force, ""));
     }
 }

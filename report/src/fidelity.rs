@@ -304,11 +304,13 @@ fn shown(reading: &Reading, value: f64, spread: Option<f64>) -> String {
 }
 
 /// The last column of a row of `reading` that is not reproduced, in the table of the
-/// reading `suffix`, and how the row stands: the same reading `elsewhere`, then each entry
-/// of [`CAUSES`] that speaks to it.
+/// reading `suffix` whose tests read `agent`, and how the row stands: the same reading
+/// `elsewhere`, then each entry of [`CAUSES`] that speaks to it (a variant's tests read
+/// the same `agent`, so a best agent's row is set beside best agents).
 fn explain(
     reading: &'static Reading,
     suffix: &str,
+    agent: Agent,
     elsewhere: &[Elsewhere<'_>],
     experiments: &[Experiment],
 ) -> (String, Standing) {
@@ -329,7 +331,7 @@ fn explain(
         match cause.explanation {
             Explanation::Variant { experiment, label, change } => {
                 let variant = Reading { experiment, label, ..*reading };
-                if let Some(ours) = ours(experiments, &variant, "", Agent::Final) {
+                if let Some(ours) = ours(experiments, &variant, "", agent) {
                     let what = format!("with {change} ({experiment}/{label})");
                     parts.push(beside(verdict(&variant, &ours), &ours, what));
                 }
@@ -350,13 +352,14 @@ fn explain(
     (parts.join("; "), standing)
 }
 
-/// The table of `measured` and `choices`, its config column naming the experiments with
-/// `suffix`, each row not reproduced set beside `elsewhere` and [`CAUSES`]; with how
-/// those rows stand.
+/// The table of `measured` (its tests read `agent`) and `choices`, its config column
+/// naming the experiments with `suffix`, each reading not reproduced set beside
+/// `elsewhere` and [`CAUSES`] ([`explain`]) and each parameter choice not reproduced
+/// open; with how those rows stand.
 fn table(
     measured: &[(&'static Reading, Ours, Verdict)],
     choices: &[(&Choice, Swept)],
-    suffix: &str,
+    (suffix, agent): (&str, Agent),
     elsewhere: &[Elsewhere<'_>],
     experiments: &[Experiment],
 ) -> (String, Vec<Standing>) {
@@ -374,7 +377,7 @@ fn table(
             At::Reference(scenario) => format!("reference, {scenario}"),
         };
         let why = if *verdict == Verdict::Worse {
-            let (why, standing) = explain(reading, suffix, elsewhere, experiments);
+            let (why, standing) = explain(reading, suffix, agent, elsewhere, experiments);
             standings.push(standing);
             why
         } else {
@@ -422,13 +425,16 @@ fn table(
     (md, standings)
 }
 
-/// How the rows not reproduced stand, in one sentence.
-fn standing_line(standings: &[Standing]) -> String {
+/// How the rows not reproduced stand, in one sentence that names the other readings of
+/// the table (`elsewhere`).
+fn standing_line(standings: &[Standing], elsewhere: &[Elsewhere<'_>]) -> String {
     let count = |s: Standing| standings.iter().filter(|standing| **standing == s).count();
+    let names: Vec<&str> = elsewhere.iter().map(|other| other.name).collect();
+    let names = if names.is_empty() { String::new() } else { format!(" ({})", names.join(", ")) };
     format!(
-        "Of the {} rows not reproduced, {} are reproduced or better under another reading here or in an \
-         experiment that changes one thing, {} have a cause measured apart and {} stay open (the last \
-         column).\n",
+        "Of the {} rows not reproduced, {} are reproduced or better under another reading here{names} or \
+         in an experiment that changes one thing, {} have a cause measured apart and {} stay open (the \
+         last column).\n",
         standings.len(),
         count(Standing::Elsewhere),
         count(Standing::Measured),
@@ -463,7 +469,7 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
     if !best.is_empty() {
         elsewhere.push(Elsewhere { name: "each seed's best agent", rows: &best });
     }
-    let (spec_table, standings) = table(&spec, &spec_choices, "", &elsewhere, experiments);
+    let (spec_table, standings) = table(&spec, &spec_choices, ("", Agent::Final), &elsewhere, experiments);
     let published = readings().count() + dissertation::CHOICES.len();
     let mut md = String::from("## Fidelity\n\n");
     let _ = writeln!(md, "{}", count_line("Fidelity", &verdicts(&spec, &spec_choices)));
@@ -487,7 +493,7 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
             spec_choices.len()
         );
     }
-    md.push_str(&standing_line(&standings));
+    md.push_str(&standing_line(&standings, &elsewhere));
     md.push('\n');
     md.push_str(&spec_table);
     let under_spec = [Elsewhere { name: "SPEC's reading", rows: &spec }];
@@ -495,7 +501,8 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
         let _ = writeln!(md, "### With {}\n", other.name);
         let line = count_line(&format!("Fidelity with {}", other.name), &verdicts(measured, choices));
         let _ = writeln!(md, "{line}\n");
-        let (other_table, standings) = table(measured, choices, other.suffix, &under_spec, experiments);
+        let (other_table, standings) =
+            table(measured, choices, (other.suffix, Agent::Final), &under_spec, experiments);
         let good = |v: &Verdict| *v != Verdict::Worse;
         let both: Vec<(bool, bool)> = measured
             .iter()
@@ -513,7 +520,7 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
             both.iter().filter(|(_, other)| *other).count(),
             other.suffix
         );
-        md.push_str(&standing_line(&standings));
+        md.push_str(&standing_line(&standings, &under_spec));
         md.push('\n');
         md.push_str(&other_table);
     }
@@ -563,7 +570,7 @@ fn best_agents(
         tests(&best),
         changed.len()
     );
-    md.push_str(&table(&changed, &[], "", &[], experiments).0);
+    md.push_str(&table(&changed, &[], ("", Agent::Best), &[], experiments).0);
 }
 
 #[cfg(test)]
@@ -624,20 +631,23 @@ mod tests {
             first_goals: Vec::new(),
             references: Vec::new(),
         };
-        let (why, standing) = explain(peak, "", &[], std::slice::from_ref(&variants));
+        let (why, standing) = explain(peak, "", Agent::Final, &[], std::slice::from_ref(&variants));
         assert_eq!(
             why,
             "reproduced with a terminal time limit (variants-mcv1-final/time-limit-terminal): -108.7 ± 4.1"
         );
         assert_eq!(standing, Standing::Elsewhere);
-        assert_eq!(explain(peak, "", &[], &[]), ("none measured yet".to_owned(), Standing::Open));
+        assert_eq!(
+            explain(peak, "", Agent::Final, &[], &[]),
+            ("none measured yet".to_owned(), Standing::Open)
+        );
         let force = readings()
             .find(|r| r.label == "mcv1" && r.at == At::Test("force-0.05") && r.metric == "success_rate")
             .unwrap();
-        let (why, standing) = explain(force, "-raw", &[], &[variants]);
+        let (why, standing) = explain(force, "-raw", Agent::Final, &[], &[variants]);
         assert!(why.starts_with("measured: every raw network pushes left at the velocity cap"), "{why}");
         assert_eq!(standing, Standing::Measured);
-        let (why, standing) = explain(force, "", &[], &[]);
+        let (why, standing) = explain(force, "", Agent::Final, &[], &[]);
         assert_eq!((why.as_str(), standing), ("none measured yet", Standing::Open));
     }
 
@@ -782,7 +792,7 @@ mod tests {
             "| 5 seeds | reproduced |  |",
             "| 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs | none measured yet |",
             "| 5 seeds | differs | none measured yet |",
-            "Of the 5 rows not reproduced, 1 are reproduced or better under another reading here or in an experiment that changes one thing, 0 have a cause measured apart and 4 stay open (the last column).",
+            "Of the 5 rows not reproduced, 1 are reproduced or better under another reading here (raw observations, each seed's best agent) or in an experiment that changes one thing, 0 have a cause measured apart and 4 stay open (the last column).",
         ] {
             assert!(md.contains(line), "{line}\nnot in\n{md}");
         }

@@ -466,8 +466,10 @@ impl TrainConfig {
             8.0 * inputs + 17.0 + if l.replay == ReplayKind::Prioritized { 32.0 } else { 0.0 };
         let parameters =
             layout.linear_layers().iter().map(|&(i, o)| (i as f64 + 1.0) * o as f64).sum::<f64>();
+        // The first layer reads the encoded inputs (a one-hot value's indicators), which
+        // replay does not hold.
         let widest =
-            layout.hidden.iter().chain([&layout.inputs, &layout.actions]).max().copied().unwrap_or(1);
+            layout.hidden.iter().copied().chain([layout.encoded_inputs(), layout.actions]).max().unwrap_or(1);
         let activations = l.batch_size as f64 * widest as f64 * (layout.hidden.len() + 2) as f64 * 4.0 * 8.0;
         let envs = f64::from(self.actors) * self.envs_per_actor as f64;
         MemoryEstimate {

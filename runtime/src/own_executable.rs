@@ -12,7 +12,9 @@ use anyhow::Context;
 /// tests from the deleted path, and a restarted actor would have run the new build beside
 /// the old learner). Asked at each start, since the file can change at any time; the
 /// usual path keeps the children's process name (`launcher`, where `/proc/self/exe`
-/// would name them `exe`).
+/// would name them `exe`). A file replaced between this check and the child's start
+/// still starts the new file: the price of that name (copy the binary aside for long
+/// experiments beside rebuilds, as docs/results/README.md's timed reproduction does).
 ///
 /// # Errors
 /// Where the path this process was started from is unknown.

@@ -1,7 +1,7 @@
 //! The actor's plain-Rust Q-function and the learner's burn network give the same
 //! Q-values from the same weights, one observation at a time and in batches (row by row
 //! below `GEMM_ROWS` observations, gemm's products from there on), a one-hot countdown
-//! included.
+//! included (in the countdown's place, and after it).
 
 use actor::QFunction;
 use envs::{Family, rng_from_seed};
@@ -25,6 +25,10 @@ fn plain_rust_inference_matches_burn() {
         NetworkLayout {
             one_hot: Some(OneHot { input: envs::tempreg::OBS_COUNTDOWN, count: 24, keep_value: false }),
             ..layout(Family::TempReg, vec![128, 128], false)
+        },
+        NetworkLayout {
+            one_hot: Some(OneHot { input: envs::tempreg::OBS_COUNTDOWN, count: 24, keep_value: true }),
+            ..layout(Family::TempReg, vec![16, 8], true)
         },
     ];
     for (k, layout) in cases.into_iter().enumerate() {
