@@ -77,16 +77,16 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     the +20's step, Adam's ε or a later start; raw inputs lift all four algorithms and leave \
     each 62–118 below its published reading";
 
-/// Table 4.2's target-copy curve (SPEC's reading) beside `target-copy-tempreg-final`'s
-/// configuration `label`: the sweep as if it had started from the choices made before it.
-const fn target_copy_at_the_final_preset(label: &'static str, change: &'static str) -> Cause {
+/// Table 4.2's target-copy curve (SPEC's reading) beside the configuration `label` of
+/// `experiment`, which differs from it in `change`.
+const fn target_copy_curve(experiment: &'static str, label: &'static str, change: &'static str) -> Cause {
     Cause {
         experiment: "sweeps-tempreg",
         label: Some("target_update=28800"),
         place: Place::Curve,
         metrics: &[],
         suffixes: &[""],
-        explanation: Explanation::Variant { experiment: "target-copy-tempreg-final", label, change },
+        explanation: Explanation::Variant { experiment, label, change },
     }
 }
 
@@ -112,8 +112,9 @@ pub const CAUSES: [Cause; 13] = [
         metrics: &["mean_reward", "success_rate"],
         suffixes: &["-raw"],
         explanation: Explanation::Measured(
-            "every raw network pushes left at the velocity cap (0.07), a speed the standard \
-             track's greedy episodes never reach, so each push right is undone the next step; \
+            "every raw network pushes left at the velocity cap (0.07) all along the track's left \
+             half but for raw seed 2's coasting at -0.9 and -0.8, a speed the standard track's \
+             greedy episodes never reach, so each push right is undone the next step; \
              the agents that solve force-0.05 push right or coast there \
              (final-mountaincar-raw/actions-at-the-velocity-cap.csv)",
         ),
@@ -174,20 +175,14 @@ pub const CAUSES: [Cause; 13] = [
         suffixes: &["", "-raw"],
         explanation: Explanation::Open(FIGURE_4_1),
     },
-    Cause {
-        experiment: "sweeps-tempreg",
-        label: Some("target_update=28800"),
-        place: Place::Curve,
-        metrics: &[],
-        suffixes: &[""],
-        explanation: Explanation::Variant {
-            experiment: "target-copy-tempreg-raw",
-            label: "target_update=28800",
-            change: "raw observations",
-        },
-    },
-    target_copy_at_the_final_preset("spec", "the other parameters at their final values"),
-    target_copy_at_the_final_preset("raw", "raw observations and the other parameters at their final values"),
+    target_copy_curve("target-copy-tempreg-raw", "target_update=28800", "raw observations"),
+    // The sweep as if it had started from the choices made before it (gap 1).
+    target_copy_curve("target-copy-tempreg-final", "spec", "the other parameters at their final values"),
+    target_copy_curve(
+        "target-copy-tempreg-final",
+        "raw",
+        "raw observations and the other parameters at their final values",
+    ),
     Cause {
         experiment: "sweeps-tempreg",
         label: None,
