@@ -359,7 +359,8 @@ fn explain(
 fn table(
     measured: &[(&'static Reading, Ours, Verdict)],
     choices: &[(&Choice, Swept)],
-    (suffix, agent): (&str, Agent),
+    suffix: &str,
+    agent: Agent,
     elsewhere: &[Elsewhere<'_>],
     experiments: &[Experiment],
 ) -> (String, Vec<Standing>) {
@@ -469,7 +470,7 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
     if !best.is_empty() {
         elsewhere.push(Elsewhere { name: "each seed's best agent", rows: &best });
     }
-    let (spec_table, standings) = table(&spec, &spec_choices, ("", Agent::Final), &elsewhere, experiments);
+    let (spec_table, standings) = table(&spec, &spec_choices, "", Agent::Final, &elsewhere, experiments);
     let published = readings().count() + dissertation::CHOICES.len();
     let mut md = String::from("## Fidelity\n\n");
     let _ = writeln!(md, "{}", count_line("Fidelity", &verdicts(&spec, &spec_choices)));
@@ -502,7 +503,7 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
         let line = count_line(&format!("Fidelity with {}", other.name), &verdicts(measured, choices));
         let _ = writeln!(md, "{line}\n");
         let (other_table, standings) =
-            table(measured, choices, (other.suffix, Agent::Final), &under_spec, experiments);
+            table(measured, choices, other.suffix, Agent::Final, &under_spec, experiments);
         let good = |v: &Verdict| *v != Verdict::Worse;
         let both: Vec<(bool, bool)> = measured
             .iter()
@@ -570,7 +571,7 @@ fn best_agents(
         tests(&best),
         changed.len()
     );
-    md.push_str(&table(&changed, &[], ("", Agent::Best), &[], experiments).0);
+    md.push_str(&table(&changed, &[], "", Agent::Best, &[], experiments).0);
 }
 
 #[cfg(test)]
