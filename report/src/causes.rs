@@ -15,8 +15,9 @@ pub enum Explanation {
     Variant {
         /// The experiment.
         experiment: &'static str,
-        /// Its configuration.
-        label: &'static str,
+        /// Its configuration, or where `None` the one named as the row's (an experiment
+        /// that repeats the row's whole grid with one thing changed).
+        label: Option<&'static str>,
         /// What it changes, for the table ("a terminal time limit").
         change: &'static str,
     },
@@ -75,7 +76,8 @@ impl Cause {
 const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-tempreg-raw): not in \
     the Rust code (a PyTorch DDQN written from SPEC.md alone follows ours), not the time limit, \
     the +20's step, Adam's ε or a later start; raw inputs lift all four algorithms and leave \
-    each 62–118 below its published reading";
+    each 62–118 below its published reading, and with the final preset's parameters as well \
+    they end at -110 to -128 (algorithms-tempreg-final-raw), none highest or clearly worst";
 
 /// Table 4.2's target-copy curve (SPEC's reading) beside the configuration `label` of
 /// `experiment`, which differs from it in `change`.
@@ -86,25 +88,30 @@ const fn target_copy_curve(experiment: &'static str, label: &'static str, change
         place: Place::Curve,
         metrics: &[],
         suffixes: &[""],
-        explanation: Explanation::Variant { experiment, label, change },
+        explanation: Explanation::Variant { experiment, label: Some(label), change },
     }
 }
 
-/// The final V4.1 agents' tests (SPEC's reading) beside those of `countdown-onehot-tempreg-final`'s
-/// configuration `label`.
-const fn countdown_onehot_tests(label: &'static str, change: &'static str) -> Cause {
+/// The final V4.1 agents' tests, in the table of the reading `suffixes` names, beside those
+/// of the configuration `label` of `experiment`, which differs from them in `change`.
+const fn final_v41_tests(
+    suffixes: &'static [&'static str],
+    experiment: &'static str,
+    label: &'static str,
+    change: &'static str,
+) -> Cause {
     Cause {
         experiment: "final-tempreg",
         label: Some("v4.1"),
         place: Place::Tests,
         metrics: &[],
-        suffixes: &[""],
-        explanation: Explanation::Variant { experiment: "countdown-onehot-tempreg-final", label, change },
+        suffixes,
+        explanation: Explanation::Variant { experiment, label: Some(label), change },
     }
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 13] = [
+pub const CAUSES: [Cause; 16] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -127,7 +134,7 @@ pub const CAUSES: [Cause; 13] = [
         suffixes: &[""],
         explanation: Explanation::Variant {
             experiment: "variants-mcv1-final",
-            label: "time-limit-terminal",
+            label: Some("time-limit-terminal"),
             change: "a terminal time limit",
         },
     },
@@ -139,7 +146,7 @@ pub const CAUSES: [Cause; 13] = [
         suffixes: &["-raw"],
         explanation: Explanation::Variant {
             experiment: "variants-mcv1-final",
-            label: "both",
+            label: Some("both"),
             change: "a terminal time limit as well",
         },
     },
@@ -163,8 +170,21 @@ pub const CAUSES: [Cause; 13] = [
         suffixes: &[""],
         explanation: Explanation::Variant {
             experiment: "countdown-onehot-tempreg",
-            label: "countdown-one-hot",
+            label: Some("countdown-one-hot"),
             change: "a one-hot countdown",
+        },
+    },
+    // Figure 4.1 as if drawn with the parameters chosen after it (gap 1).
+    Cause {
+        experiment: "algorithms-tempreg",
+        label: None,
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &["-raw"],
+        explanation: Explanation::Variant {
+            experiment: "algorithms-tempreg-final-raw",
+            label: None,
+            change: "the final preset's parameters",
         },
     },
     Cause {
@@ -191,8 +211,20 @@ pub const CAUSES: [Cause; 13] = [
         suffixes: &[""],
         explanation: Explanation::Open(FIGURE_4_1),
     },
-    countdown_onehot_tests("countdown-one-hot", "a one-hot countdown"),
-    countdown_onehot_tests("one-hot-and-countdown", "the countdown one-hot and scaled"),
+    final_v41_tests(&[""], "countdown-onehot-tempreg-final", "countdown-one-hot", "a one-hot countdown"),
+    final_v41_tests(
+        &[""],
+        "countdown-onehot-tempreg-final",
+        "one-hot-and-countdown",
+        "the countdown one-hot and scaled",
+    ),
+    final_v41_tests(
+        &["-raw"],
+        "variants-tempreg-final-raw",
+        "bonus-shows-1",
+        "the +20 on the step whose observation shows 1",
+    ),
+    final_v41_tests(&["-raw"], "variants-tempreg-final-raw", "time-limit-terminal", "a terminal time limit"),
     Cause {
         experiment: "final-tempreg",
         label: None,

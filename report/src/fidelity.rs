@@ -330,7 +330,8 @@ fn explain(
     for cause in CAUSES.iter().filter(|c| c.speaks_to(reading, suffix)) {
         match cause.explanation {
             Explanation::Variant { experiment, label, change } => {
-                let variant = Reading { experiment, label, ..*reading };
+                let variant = Reading { experiment, label: label.unwrap_or(reading.label), ..*reading };
+                let label = variant.label;
                 if let Some(ours) = ours(experiments, &variant, "", agent) {
                     let what = format!("with {change} ({experiment}/{label})");
                     parts.push(beside(verdict(&variant, &ours), &ours, what));
@@ -650,6 +651,46 @@ mod tests {
         assert_eq!(standing, Standing::Measured);
         let (why, standing) = explain(force, "", Agent::Final, &[], &[]);
         assert_eq!((why.as_str(), standing), ("none measured yet", Standing::Open));
+    }
+
+    /// An entry without a configuration of its own reads each row from the configuration
+    /// of the row's name: Figure 4.1's four curves from the same four at the final preset.
+    #[test]
+    fn a_variant_of_the_whole_grid_reads_the_rows_own_configuration() {
+        let end = |label: &str, mean: &str| crate::Configuration {
+            label: label.into(),
+            summary: Row::new(),
+            curve: vec![row(&[
+                ("episode", "1500"),
+                ("seeds", "5"),
+                ("mean_reward_mean", mean),
+                ("mean_reward_std", "10.7"),
+            ])],
+        };
+        let final_preset = Experiment {
+            name: "algorithms-tempreg-final-raw".into(),
+            title: String::new(),
+            dir: Default::default(),
+            configurations: vec![end("ddqn", "-116.0"), end("dueling", "-109.8")],
+            tests: Vec::new(),
+            seed_tests: Vec::new(),
+            first_goals: Vec::new(),
+            references: Vec::new(),
+        };
+        let dueling =
+            readings().find(|r| r.experiment == "algorithms-tempreg" && r.label == "dueling").unwrap();
+        let (why, standing) =
+            explain(dueling, "-raw", Agent::Final, &[], std::slice::from_ref(&final_preset));
+        assert!(
+            why.starts_with(
+                "reproduced with the final preset's parameters (algorithms-tempreg-final-raw/dueling): -109.8 ± 10.7; open: "
+            ),
+            "{why}"
+        );
+        assert_eq!(standing, Standing::Elsewhere);
+        let (why, standing) = explain(dueling, "", Agent::Final, &[], &[final_preset]);
+        assert!(why.starts_with("open: gap 1"), "SPEC's table changes two things there: {why}");
+        assert_eq!(standing, Standing::Open);
     }
 
     /// An experiment with every seed's tests, one with the representative's only and a
