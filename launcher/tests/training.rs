@@ -46,8 +46,8 @@ fn log_without_time(run: &Path) -> Vec<Vec<String>> {
 /// A random policy never reaches MountainCar's goal in 200 steps; within 500 episodes of
 /// DDQN on MCV2 the greedy policy must, for at least two of seeds 1–3, reach it in at
 /// least 90% of validation episodes at some validation point, within 170 steps on
-/// average. Three seeds, not one: a seed fixes a run only for one SIMD width (the narrow
-/// layers' kernels sum 8 or 16 lanes at a time), and seed 1, which passes by episode 300
+/// average. Three seeds, not one: a seed fixes this run only for one SIMD width (the
+/// kernels pick AVX-512 or AVX2 at run time), and seed 1, which passes by episode 300
 /// on AVX-512 (the Zen 4 of 2026-12-21), passes only by episode 400 on AVX2 (the Zen 3 of
 /// 2026-12-22; seeds 1–10 there: every one by episode 400).
 #[test]
