@@ -605,6 +605,34 @@ mod tests {
         pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect()
     }
 
+    /// An experiment of `name` whose configurations each have a one-point curve:
+    /// (label, episode, mean validation return, its standard deviation across 5 seeds).
+    fn curves_only(name: &str, points: &[(&str, &str, &str, &str)]) -> Experiment {
+        let configurations = points
+            .iter()
+            .map(|&(label, episode, mean, std)| crate::Configuration {
+                label: label.into(),
+                summary: Row::new(),
+                curve: vec![row(&[
+                    ("episode", episode),
+                    ("seeds", "5"),
+                    ("mean_reward_mean", mean),
+                    ("mean_reward_std", std),
+                ])],
+            })
+            .collect();
+        Experiment {
+            name: name.into(),
+            title: String::new(),
+            dir: Default::default(),
+            configurations,
+            tests: Vec::new(),
+            seed_tests: Vec::new(),
+            first_goals: Vec::new(),
+            references: Vec::new(),
+        }
+    }
+
     /// A row not reproduced is read again from the experiment an entry of [`CAUSES`]
     /// names, where it is there; a cause measured apart is quoted; with neither, the row
     /// says nothing was measured.
@@ -613,26 +641,8 @@ mod tests {
         let peak = readings()
             .find(|r| r.experiment == "final-mountaincar" && r.label == "mcv1" && r.at == At::Peak)
             .unwrap();
-        let terminal = crate::Configuration {
-            label: "time-limit-terminal".into(),
-            summary: Row::new(),
-            curve: vec![row(&[
-                ("episode", "1450"),
-                ("seeds", "5"),
-                ("mean_reward_mean", "-108.7"),
-                ("mean_reward_std", "4.1"),
-            ])],
-        };
-        let variants = Experiment {
-            name: "variants-mcv1-final".into(),
-            title: String::new(),
-            dir: Default::default(),
-            configurations: vec![terminal],
-            tests: Vec::new(),
-            seed_tests: Vec::new(),
-            first_goals: Vec::new(),
-            references: Vec::new(),
-        };
+        let variants =
+            curves_only("variants-mcv1-final", &[("time-limit-terminal", "1450", "-108.7", "4.1")]);
         let (why, standing) = explain(peak, "", Agent::Final, &[], std::slice::from_ref(&variants));
         assert_eq!(
             why,
@@ -657,26 +667,10 @@ mod tests {
     /// of the row's name: Figure 4.1's four curves from the same four at the final preset.
     #[test]
     fn a_variant_of_the_whole_grid_reads_the_rows_own_configuration() {
-        let end = |label: &str, mean: &str| crate::Configuration {
-            label: label.into(),
-            summary: Row::new(),
-            curve: vec![row(&[
-                ("episode", "1500"),
-                ("seeds", "5"),
-                ("mean_reward_mean", mean),
-                ("mean_reward_std", "10.7"),
-            ])],
-        };
-        let final_preset = Experiment {
-            name: "algorithms-tempreg-final-raw".into(),
-            title: String::new(),
-            dir: Default::default(),
-            configurations: vec![end("ddqn", "-116.0"), end("dueling", "-109.8")],
-            tests: Vec::new(),
-            seed_tests: Vec::new(),
-            first_goals: Vec::new(),
-            references: Vec::new(),
-        };
+        let final_preset = curves_only(
+            "algorithms-tempreg-final-raw",
+            &[("ddqn", "1500", "-116.0", "10.2"), ("dueling", "1500", "-109.8", "10.7")],
+        );
         let dueling =
             readings().find(|r| r.experiment == "algorithms-tempreg" && r.label == "dueling").unwrap();
         let (why, standing) =
