@@ -46,10 +46,9 @@ fn log_without_time(run: &Path) -> Vec<Vec<String>> {
 /// A random policy never reaches MountainCar's goal in 200 steps; within 500 episodes of
 /// DDQN on MCV2 the greedy policy must, for at least two of seeds 1–3, reach it in at
 /// least 90% of validation episodes at some validation point, within 170 steps on
-/// average. Three seeds, not one: a seed fixes this run only for one SIMD width (the
-/// kernels pick AVX-512 or AVX2 at run time), and seed 1, which passes by episode 300
-/// on AVX-512 (the Zen 4 of 2026-12-21), passes only by episode 400 on AVX2 (the Zen 3 of
-/// 2026-12-22; seeds 1–10 there: every one by episode 400).
+/// average. Three seeds, not one: at one commit (5e0eee8) seed 1's run differed between
+/// two machines, passing by episode 300 on the AVX-512 Zen 4 of 2026-12-21 and only by
+/// episode 400 on the AVX2 Zen 3 of 2026-12-22 (seeds 1–10 there: every one by 400).
 #[test]
 fn ddqn_learns_mountaincar_v2() {
     let dir = tempfile::tempdir().unwrap();

@@ -331,9 +331,8 @@ fn explain(
         match cause.explanation {
             Explanation::Variant { experiment, label, change } => {
                 let variant = Reading { experiment, label: label.unwrap_or(reading.label), ..*reading };
-                let label = variant.label;
                 if let Some(ours) = ours(experiments, &variant, "", agent) {
-                    let what = format!("with {change} ({experiment}/{label})");
+                    let what = format!("with {change} ({experiment}/{})", variant.label);
                     parts.push(beside(verdict(&variant, &ours), &ours, what));
                 }
             }
