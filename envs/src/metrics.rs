@@ -154,6 +154,7 @@ pub struct BucketReport {
 #[derive(Clone, Debug, Default, PartialEq)]
 pub struct TempRegMetrics {
     control: MeanStat,
+    control_shown_target: MeanStat,
     preheat: MeanStat,
     preheat_1deg: MeanStat,
     heater: MeanStat,
@@ -168,6 +169,7 @@ impl TempRegMetrics {
     pub fn record(&mut self, e: &TempRegEpisode) {
         let steps = f64::from(e.steps.max(1));
         self.control.push(f64::from(e.in_target_steps) / steps);
+        self.control_shown_target.push(f64::from(e.in_shown_target_steps) / steps);
         if e.switches > 0 {
             self.preheat.push(f64::from(e.preheated_switches) / f64::from(e.switches));
             self.preheat_1deg.push(f64::from(e.preheated_switches_1deg) / f64::from(e.switches));
@@ -183,6 +185,7 @@ impl TempRegMetrics {
         TempRegReport {
             control_score: self.control.mean(),
             control_score_stderr: self.control.std_error(),
+            control_score_shown_target: self.control_shown_target.mean(),
             preheat_score: self.preheat.mean(),
             preheat_score_stderr: self.preheat.std_error(),
             preheat_score_1deg: self.preheat_1deg.mean(),
@@ -201,6 +204,9 @@ pub struct TempRegReport {
     pub control_score: Option<f64>,
     /// Standard error of `control_score` across episodes.
     pub control_score_stderr: Option<f64>,
+    /// Share of steps ending within 0.5 of the target the next observation shows (on a
+    /// switch step the new one, where `control_score` reads the one in force).
+    pub control_score_shown_target: Option<f64>,
     /// Share of switches after which the inside was within 0.5 of the new target.
     pub preheat_score: Option<f64>,
     /// Standard error of `preheat_score` across episodes.
@@ -327,6 +333,7 @@ mod tests {
         m.record(&TempRegEpisode {
             steps: 288,
             in_target_steps: 144,
+            in_shown_target_steps: 153,
             switches: 12,
             preheated_switches: 9,
             preheated_switches_1deg: 12,
@@ -337,6 +344,7 @@ mod tests {
         m.record(&TempRegEpisode {
             steps: 288,
             in_target_steps: 0,
+            in_shown_target_steps: 3,
             switches: 12,
             preheated_switches: 3,
             preheated_switches_1deg: 6,
@@ -346,6 +354,7 @@ mod tests {
         });
         let r = m.report();
         assert!(close(r.control_score, 0.25));
+        assert!(close(r.control_score_shown_target, (153.0 + 3.0) / 288.0 / 2.0));
         assert!(close(r.preheat_score, 0.5) && close(r.preheat_score_1deg, 0.75));
         assert!(close(r.heater, 0.125) && close(r.cooler, 0.0625) && close(r.window, 0.5));
         assert!(close(r.energy_per_step, 0.5 * (72.0 + 36.0) / 288.0 / 2.0));

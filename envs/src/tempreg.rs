@@ -349,6 +349,10 @@ pub struct TempRegEpisode {
     pub steps: u32,
     /// Steps whose new inside temperature was within 0.5 of the target in force.
     pub in_target_steps: u32,
+    /// Steps whose new inside temperature was within 0.5 of the target the next
+    /// observation shows: the same as `in_target_steps` but on a switch step, where it is
+    /// the new target (another reading of the control score, docs/choices.md).
+    pub in_shown_target_steps: u32,
     /// Target switches.
     pub switches: u32,
     /// Switches after which the inside temperature was within 0.5 of the new target.
@@ -553,6 +557,7 @@ impl Env for TempReg {
             e.preheated_switches += u32::from(miss <= TARGET_BAND);
             e.preheated_switches_1deg += u32::from(miss <= 2.0 * TARGET_BAND);
         }
+        e.in_shown_target_steps += u32::from((self.inside - self.schedule.target).abs() <= TARGET_BAND);
         self.components = components;
         let truncated = e.steps >= self.params.episode_steps;
         Step { reward, terminated: false, truncated }

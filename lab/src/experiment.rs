@@ -580,7 +580,7 @@ fn write_summary(
 }
 
 /// The keys of an `eval --json` object that `generalization.csv` keeps, in its column order.
-const TEST_KEYS: [&str; 15] = [
+const TEST_KEYS: [&str; 16] = [
     "episodes",
     "mean_training_reward",
     "mean_reward",
@@ -596,13 +596,15 @@ const TEST_KEYS: [&str; 15] = [
     "energy_per_step",
     "mean_training_reward_stderr",
     "preheat_score_1deg",
+    "control_score_shown_target",
 ];
 
 /// The metrics of the tests that `generalization-seeds.csv` spreads across seeds.
-const SEED_TEST_KEYS: [&str; 9] = [
+const SEED_TEST_KEYS: [&str; 10] = [
     "mean_reward",
     "success_rate",
     "control_score",
+    "control_score_shown_target",
     "preheat_score",
     "preheat_score_1deg",
     "heater",

@@ -177,6 +177,7 @@ fn tempreg_rows(table: &mut Table, r: &TempRegReport) {
         "control score".to_owned(),
         percent_with_error(r.control_score, r.control_score_stderr),
     ]);
+    table.add_row(vec!["control at the shown target".to_owned(), percent(r.control_score_shown_target)]);
     table.add_row(vec![
         "preheating score".to_owned(),
         percent_with_error(r.preheat_score, r.preheat_score_stderr),

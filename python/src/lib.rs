@@ -51,6 +51,7 @@ fn summary<'py>(py: Python<'py>, episode: &EpisodeSummary) -> PyResult<Bound<'py
         EpisodeSummary::TempReg(e) => {
             dict.set_item("steps", e.steps)?;
             dict.set_item("in_target_steps", e.in_target_steps)?;
+            dict.set_item("in_shown_target_steps", e.in_shown_target_steps)?;
             dict.set_item("switches", e.switches)?;
             dict.set_item("preheated_switches", e.preheated_switches)?;
             dict.set_item("preheated_switches_1deg", e.preheated_switches_1deg)?;

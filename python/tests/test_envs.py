@@ -71,7 +71,9 @@ def test_info_and_metrics_follow_the_episodes():
     finished = 0
     while finished < 2:
         _, _, terminated, truncated, info = env.step(env.action_space.sample())
-        assert {"steps", "in_target_steps", "switches", "heater_steps"} <= set(info["episode"])
+        assert {"steps", "in_target_steps", "in_shown_target_steps", "switches", "heater_steps"} <= set(
+            info["episode"]
+        )
         if terminated or truncated:
             finished += 1
             env.reset()

@@ -10,14 +10,18 @@ use crate::dissertation::{At, Reading};
 /// What an entry says about its rows.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Explanation {
-    /// The same number read from another experiment's configuration (same place and
-    /// metric), which differs from the row's in the one thing `change` names.
+    /// The same number read from another experiment's configuration (same place, and
+    /// same metric unless `metric` names another reading of it), which differs from the
+    /// row's in the one thing `change` names.
     Variant {
         /// The experiment.
         experiment: &'static str,
         /// Its configuration, or where `None` the one named as the row's (an experiment
         /// that repeats the row's whole grid with one thing changed).
         label: Option<&'static str>,
+        /// The metric read there in place of the row's, where the one thing changed is
+        /// how the metric is counted (`control_score_shown_target`).
+        metric: Option<&'static str>,
         /// What it changes, for the table ("a terminal time limit").
         change: &'static str,
     },
@@ -88,7 +92,7 @@ const fn target_copy_curve(experiment: &'static str, label: &'static str, change
         place: Place::Curve,
         metrics: &[],
         suffixes: &[""],
-        explanation: Explanation::Variant { experiment, label: Some(label), change },
+        explanation: Explanation::Variant { experiment, label: Some(label), metric: None, change },
     }
 }
 
@@ -106,12 +110,31 @@ const fn final_v41_tests(
         place: Place::Tests,
         metrics: &[],
         suffixes,
-        explanation: Explanation::Variant { experiment, label: Some(label), change },
+        explanation: Explanation::Variant { experiment, label: Some(label), metric: None, change },
+    }
+}
+
+/// The final agents' control scores, in the table of the reading `suffixes` names, beside
+/// the same agents' (trained again in `experiment`) counted against the target the next
+/// observation shows (docs/choices.md, the open point in a metric).
+const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'static str) -> Cause {
+    Cause {
+        experiment: "final-tempreg",
+        label: None,
+        place: Place::Tests,
+        metrics: &["control_score"],
+        suffixes,
+        explanation: Explanation::Variant {
+            experiment,
+            label: None,
+            metric: Some("control_score_shown_target"),
+            change: "control counted at the target the next observation shows",
+        },
     }
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 16] = [
+pub const CAUSES: [Cause; 18] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -135,6 +158,7 @@ pub const CAUSES: [Cause; 16] = [
         explanation: Explanation::Variant {
             experiment: "variants-mcv1-final",
             label: Some("time-limit-terminal"),
+            metric: None,
             change: "a terminal time limit",
         },
     },
@@ -147,6 +171,7 @@ pub const CAUSES: [Cause; 16] = [
         explanation: Explanation::Variant {
             experiment: "variants-mcv1-final",
             label: Some("both"),
+            metric: None,
             change: "a terminal time limit as well",
         },
     },
@@ -171,6 +196,7 @@ pub const CAUSES: [Cause; 16] = [
         explanation: Explanation::Variant {
             experiment: "countdown-onehot-tempreg",
             label: Some("countdown-one-hot"),
+            metric: None,
             change: "a one-hot countdown",
         },
     },
@@ -184,6 +210,7 @@ pub const CAUSES: [Cause; 16] = [
         explanation: Explanation::Variant {
             experiment: "algorithms-tempreg-final-raw",
             label: None,
+            metric: None,
             change: "the final preset's parameters",
         },
     },
@@ -225,6 +252,8 @@ pub const CAUSES: [Cause; 16] = [
         "the +20 on the step whose observation shows 1",
     ),
     final_v41_tests(&["-raw"], "variants-tempreg-final-raw", "time-limit-terminal", "a terminal time limit"),
+    shown_target_control(&[""], "shown-target-tempreg-final"),
+    shown_target_control(&["-raw"], "shown-target-tempreg-final-raw"),
     Cause {
         experiment: "final-tempreg",
         label: None,
@@ -254,7 +283,14 @@ mod tests {
         let standard = Reading { at: At::Test("standard"), ..*force };
         assert!(!CAUSES[0].speaks_to(&standard, "-raw"));
         let tempreg = READINGS.iter().find(|r| r.experiment == "final-tempreg").unwrap();
-        let gap_2 = CAUSES.iter().find(|c| c.experiment == "final-tempreg" && c.label.is_none()).unwrap();
+        let gap_2 = CAUSES
+            .iter()
+            .find(|c| {
+                c.experiment == "final-tempreg"
+                    && c.label.is_none()
+                    && matches!(c.explanation, Explanation::Open(_))
+            })
+            .unwrap();
         assert!(gap_2.speaks_to(tempreg, "") && gap_2.speaks_to(tempreg, "-raw"));
         assert!(!gap_2.speaks_to(force, ""));
     }

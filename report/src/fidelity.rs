@@ -329,8 +329,13 @@ fn explain(
     let mut measured = false;
     for cause in CAUSES.iter().filter(|c| c.speaks_to(reading, suffix)) {
         match cause.explanation {
-            Explanation::Variant { experiment, label, change } => {
-                let variant = Reading { experiment, label: label.unwrap_or(reading.label), ..*reading };
+            Explanation::Variant { experiment, label, metric, change } => {
+                let variant = Reading {
+                    experiment,
+                    label: label.unwrap_or(reading.label),
+                    metric: metric.unwrap_or(reading.metric),
+                    ..*reading
+                };
                 if let Some(ours) = ours(experiments, &variant, "", agent) {
                     let what = format!("with {change} ({experiment}/{})", variant.label);
                     parts.push(beside(verdict(&variant, &ours), &ours, what));
@@ -684,6 +689,53 @@ mod tests {
         let (why, standing) = explain(dueling, "", Agent::Final, &[], &[final_preset]);
         assert!(why.starts_with("open: gap 1"), "SPEC's table changes two things there: {why}");
         assert_eq!(standing, Standing::Open);
+    }
+
+    /// An entry that reads the row in another metric column reads that column of the same
+    /// agents' tests, and of the agents the row reads (final or best).
+    #[test]
+    fn a_variant_of_the_metric_reads_its_column_of_the_same_agents() {
+        let seed_test = |agent: &str, control: &str, shown: &str| {
+            row(&[
+                ("label", "v4.1"),
+                ("agent", agent),
+                ("scenario", "standard"),
+                ("seeds", "5"),
+                ("control_score_mean", control),
+                ("control_score_std", "0.009"),
+                ("control_score_shown_target_mean", shown),
+                ("control_score_shown_target_std", "0.01"),
+            ])
+        };
+        let shown = Experiment {
+            seed_tests: vec![seed_test("final", "0.545", "0.566"), seed_test("best", "0.55", "0.62")],
+            ..curves_only("shown-target-tempreg-final-raw", &[])
+        };
+        let control = readings()
+            .find(|r| {
+                r.experiment == "final-tempreg"
+                    && r.label == "v4.1"
+                    && r.at == At::Test("standard")
+                    && r.metric == "control_score"
+            })
+            .unwrap();
+        let experiments = std::slice::from_ref(&shown);
+        let (why, standing) = explain(control, "-raw", Agent::Final, &[], experiments);
+        assert!(
+            why.starts_with(
+                "reproduced with control counted at the target the next observation shows \
+                 (shown-target-tempreg-final-raw/v4.1): 56.6% ± 1.0; "
+            ),
+            "{why}"
+        );
+        assert_eq!(standing, Standing::Elsewhere);
+        let (why, _) = explain(control, "-raw", Agent::Best, &[], experiments);
+        assert!(
+            why.contains("better with control counted at the target the next observation shows"),
+            "{why}"
+        );
+        let (why, _) = explain(control, "", Agent::Final, &[], experiments);
+        assert!(!why.contains("shown-target"), "SPEC's table reads its own experiment: {why}");
     }
 
     /// An experiment with every seed's tests, one with the representative's only and a

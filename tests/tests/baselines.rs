@@ -39,14 +39,17 @@ fn energy_pump_evaluation_succeeds_on_every_episode() {
     assert!(report.buckets.iter().all(|b| b.success_rate == Some(1.0) && b.episodes > 150));
 }
 
-/// The env's episode summary agrees with a recount made from the observations alone.
+/// The env's episode summary agrees with a recount made from the observations alone: the
+/// control score against the target in force when the action was taken, and its other
+/// reading against the target the next observation shows, which differ on switch steps.
 #[test]
 fn temperature_metrics_agree_with_a_recount_from_observations() {
+    let mut differ_on_switches = 0;
     for scenario in ["standard", "switch-12", "fast-small", "hot"] {
         let spec = EnvSpec::new(EnvId::TempRegV40, scenario).unwrap();
         let mut env = spec.build(17);
         let mut obs = [0.0; 9];
-        let (mut in_target, mut switches, mut preheated, mut heater) = (0, 0, 0, 0);
+        let (mut in_target, mut in_shown_target, mut switches, mut preheated, mut heater) = (0, 0, 0, 0, 0);
         let mut t = 0usize;
         loop {
             env.observe_exact(&mut obs);
@@ -57,6 +60,7 @@ fn temperature_metrics_agree_with_a_recount_from_observations() {
             let step = env.step(action);
             env.observe_exact(&mut obs);
             in_target += usize::from((obs[0] - target).abs() <= 0.5);
+            in_shown_target += usize::from((obs[0] - obs[3]).abs() <= 0.5);
             if countdown == 1.0 {
                 switches += 1;
                 preheated += usize::from((obs[0] - obs[3]).abs() <= 0.5);
@@ -71,15 +75,18 @@ fn temperature_metrics_agree_with_a_recount_from_observations() {
         assert_eq!(
             (
                 e.in_target_steps as usize,
+                e.in_shown_target_steps as usize,
                 e.switches as usize,
                 e.preheated_switches as usize,
                 e.heater_steps as usize
             ),
-            (in_target, switches, preheated, heater),
+            (in_target, in_shown_target, switches, preheated, heater),
             "{scenario}"
         );
         assert!(in_target > 0, "{scenario}: the thermostat should hold the target sometimes");
+        differ_on_switches += usize::from(in_target != in_shown_target);
     }
+    assert!(differ_on_switches > 0, "the two control readings never differed");
 }
 
 /// The temperature task's reference controllers hold what they are built for: the
