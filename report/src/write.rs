@@ -380,8 +380,12 @@ fn tests_section(
 }
 
 /// Every seed's final agent and the agent of its best validation, on each scenario:
-/// each metric's mean ± standard deviation across seeds.
+/// each metric's mean ± standard deviation across seeds. The control score at the target
+/// the observation shows (docs/choices.md) gets a column where the CSV has it: older
+/// experiments' files lack it.
 fn seed_tests_table(experiment: &Experiment, mountaincar: bool, episodes: &str, md: &mut String) {
+    let shown_target =
+        experiment.seed_tests.iter().any(|t| t.contains_key("control_score_shown_target_mean"));
     let _ = writeln!(
         md,
         "Every seed's agents, final (the network the run ended with) and best (the network of its best \
@@ -392,9 +396,11 @@ fn seed_tests_table(experiment: &Experiment, mountaincar: bool, episodes: &str, 
             "| configuration | agent | scenario | seeds | MCV1 score | success | dissertation |\n|---|---|---|---|---|---|---|\n",
         );
     } else {
-        md.push_str(
-            "| configuration | agent | scenario | seeds | control | preheating | preheating ±1° | heater | cooler | window | energy per step | dissertation |\n\
-             |---|---|---|---|---|---|---|---|---|---|---|---|\n",
+        let (extra, rule) = if shown_target { (" control at the shown target |", "---|") } else { ("", "") };
+        let _ = writeln!(
+            md,
+            "| configuration | agent | scenario | seeds | control |{extra} preheating | preheating ±1° | heater | cooler | window | energy per step | dissertation |\n\
+             |---|---|---|---|---|{rule}---|---|---|---|---|---|---|"
         );
     }
     for t in &experiment.seed_tests {
@@ -420,10 +426,13 @@ fn seed_tests_table(experiment: &Experiment, mountaincar: bool, episodes: &str, 
             );
         } else {
             let energy = energy(number(t, "energy_per_step_mean"), number(t, "energy_per_step_std"));
+            let _ = write!(md, " {} |", spread("control_score", true));
+            if shown_target {
+                let _ = write!(md, " {} |", spread("control_score_shown_target", true));
+            }
             let _ = writeln!(
                 md,
-                " {} | {} | {} | {} | {} | {} | {energy} | {published} |",
-                spread("control_score", true),
+                " {} | {} | {} | {} | {} | {energy} | {published} |",
                 spread("preheat_score", true),
                 spread("preheat_score_1deg", true),
                 spread("heater", true),
@@ -607,6 +616,54 @@ mod tests {
         references_table(&experiment, &mut md);
         let row = "| thermostat | tempreg-v4.1 | switch-12 | 200 | 38.7% ± 0.4 | 5.0% | 25.0% | 30.0% | 31.0% | 10.0% | 0.300 | -650.2 ± 3.5 |";
         assert!(md.contains(row), "{md}");
+    }
+
+    /// The control score at the shown target gets its column where the seeds' CSV has it,
+    /// and none in an older experiment's table.
+    #[test]
+    fn seed_tests_show_the_shown_target_column_where_the_csv_has_it() {
+        let seed_test: Row = [
+            ("label", "v4.1"),
+            ("env", "tempreg-v4.1"),
+            ("agent", "final"),
+            ("scenario", "standard"),
+            ("seeds", "5"),
+            ("control_score_mean", "0.5"),
+            ("control_score_std", "0.02"),
+            ("control_score_shown_target_mean", "0.52"),
+            ("control_score_shown_target_std", "0.03"),
+            ("preheat_score_mean", "0.4"),
+            ("preheat_score_std", "0.05"),
+        ]
+        .iter()
+        .map(|(k, v)| ((*k).to_owned(), (*v).to_owned()))
+        .collect();
+        let mut experiment = Experiment {
+            name: "x".into(),
+            title: "x".into(),
+            dir: PathBuf::new(),
+            configurations: Vec::new(),
+            tests: Vec::new(),
+            seed_tests: vec![seed_test],
+            first_goals: Vec::new(),
+            references: Vec::new(),
+        };
+        let mut md = String::new();
+        seed_tests_table(&experiment, false, "1000", &mut md);
+        assert!(md.contains("| control | control at the shown target | preheating |"), "{md}");
+        assert!(
+            md.contains("| v4.1 | final | standard | 5 | 50.0% ± 2.0 | 52.0% ± 3.0 | 40.0% ± 5.0 |"),
+            "{md}"
+        );
+        let older = &mut experiment.seed_tests[0];
+        older.remove("control_score_shown_target_mean");
+        older.remove("control_score_shown_target_std");
+        let mut md = String::new();
+        seed_tests_table(&experiment, false, "1000", &mut md);
+        assert!(
+            md.contains("| control | preheating |") && md.contains("| 50.0% ± 2.0 | 40.0% ± 5.0 |"),
+            "{md}"
+        );
     }
 
     #[test]
