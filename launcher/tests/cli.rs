@@ -113,7 +113,17 @@ fn eval_json_has_the_temperature_keys_as_fractions() {
     let r = &lines[0];
     assert_eq!(r["episodes"], 20);
     assert_eq!(r["scenario"], "fast-small");
-    for key in ["control_score", "preheat_score", "heater", "cooler", "window", "energy_per_step"] {
+    let keys = [
+        "control_score",
+        "control_score_shown_target",
+        "preheat_score",
+        "preheat_score_1deg",
+        "heater",
+        "cooler",
+        "window",
+        "energy_per_step",
+    ];
+    for key in keys {
         let share = r[key].as_f64().unwrap_or_else(|| panic!("{key} missing"));
         assert!((0.0..=1.0).contains(&share), "{key} = {share}");
     }
