@@ -134,7 +134,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 18] = [
+pub const CAUSES: [Cause; 20] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -252,6 +252,9 @@ pub const CAUSES: [Cause; 18] = [
         "the +20 on the step whose observation shows 1",
     ),
     final_v41_tests(&["-raw"], "variants-tempreg-final-raw", "time-limit-terminal", "a terminal time limit"),
+    // The same agents over 10 seeds where the row has 5 (gap 2).
+    final_v41_tests(&[""], "seeds-tempreg-final", "spec", "10 seeds"),
+    final_v41_tests(&["-raw"], "seeds-tempreg-final", "observations-raw", "10 seeds"),
     shown_target_control(&[""], "shown-target-tempreg-final"),
     shown_target_control(&["-raw"], "shown-target-tempreg-final-raw"),
     Cause {
@@ -261,8 +264,10 @@ pub const CAUSES: [Cause; 18] = [
         metrics: &[],
         suffixes: &["", "-raw"],
         explanation: Explanation::Open(
-            "gap 2 (docs/results, asymptote-tempreg): training to 3,000 episodes does not close it \
-             (one seed per reading)",
+            "gap 2 (docs/results, asymptote-tempreg and seeds-tempreg-final): training to 3,000 \
+             episodes does not close it (one seed per reading), nor do single seeds: of 20 final \
+             V4.1 agents (10 seeds, both readings) none holds the band 58% of the standard \
+             scenario's steps",
         ),
     },
 ];
