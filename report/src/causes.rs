@@ -81,7 +81,9 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     the Rust code (a PyTorch DDQN written from SPEC.md alone follows ours), not the time limit, \
     the +20's step, Adam's ε or a later start; raw inputs lift all four algorithms and leave \
     each 62–118 below its published reading, and with the final preset's parameters as well \
-    they end at -110 to -128 (algorithms-tempreg-final-raw), DDQN not the highest, PER not clearly worst";
+    they end at -110 to -128 (algorithms-tempreg-final-raw), DDQN not the highest, PER not clearly worst; \
+    not the reward's scale: an agent with the published V4.1 test figures earns -29 to -87 under \
+    SPEC's reward (seeds-tempreg-final/return-parts.csv), so the curves' gap is the agents' (gap 2)";
 
 /// Table 4.2's target-copy curve (SPEC's reading) beside the configuration `label` of
 /// `experiment`, which differs from it in `change`.
