@@ -98,9 +98,11 @@ const fn target_copy_curve(experiment: &'static str, label: &'static str, change
     }
 }
 
-/// The final V4.1 agents' tests, in the table of the reading `suffixes` names, beside those
-/// of the configuration `label` of `experiment`, which differs from them in `change`.
-const fn final_v41_tests(
+/// The tests of the final agents of `final-tempreg`'s configuration `agent` ("v4.0",
+/// "v4.1"), in the table of the reading `suffixes` names, beside those of the configuration
+/// `label` of `experiment`, which differs from them in `change`.
+const fn final_tests(
+    agent: &'static str,
     suffixes: &'static [&'static str],
     experiment: &'static str,
     label: &'static str,
@@ -108,7 +110,7 @@ const fn final_v41_tests(
 ) -> Cause {
     Cause {
         experiment: "final-tempreg",
-        label: Some("v4.1"),
+        label: Some(agent),
         place: Place::Tests,
         metrics: &[],
         suffixes,
@@ -136,7 +138,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 20] = [
+pub const CAUSES: [Cause; 22] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -240,23 +242,46 @@ pub const CAUSES: [Cause; 20] = [
         suffixes: &[""],
         explanation: Explanation::Open(FIGURE_4_1),
     },
-    final_v41_tests(&[""], "countdown-onehot-tempreg-final", "countdown-one-hot", "a one-hot countdown"),
-    final_v41_tests(
+    final_tests("v4.1", &[""], "countdown-onehot-tempreg-final", "countdown-one-hot", "a one-hot countdown"),
+    final_tests(
+        "v4.1",
         &[""],
         "countdown-onehot-tempreg-final",
         "one-hot-and-countdown",
         "the countdown one-hot and scaled",
     ),
-    final_v41_tests(
+    // V4.0's reward changes at countdown 8, which SPEC's scaled countdown sets close to 9.
+    final_tests(
+        "v4.0",
+        &[""],
+        "countdown-onehot-tempreg-final-v40",
+        "countdown-one-hot",
+        "a one-hot countdown",
+    ),
+    final_tests(
+        "v4.0",
+        &[""],
+        "countdown-onehot-tempreg-final-v40",
+        "one-hot-and-countdown",
+        "the countdown one-hot and scaled",
+    ),
+    final_tests(
+        "v4.1",
         &["-raw"],
         "variants-tempreg-final-raw",
         "bonus-shows-1",
         "the +20 on the step whose observation shows 1",
     ),
-    final_v41_tests(&["-raw"], "variants-tempreg-final-raw", "time-limit-terminal", "a terminal time limit"),
+    final_tests(
+        "v4.1",
+        &["-raw"],
+        "variants-tempreg-final-raw",
+        "time-limit-terminal",
+        "a terminal time limit",
+    ),
     // The same agents over 10 seeds where the row has 5 (gap 2).
-    final_v41_tests(&[""], "seeds-tempreg-final", "spec", "10 seeds"),
-    final_v41_tests(&["-raw"], "seeds-tempreg-final", "observations-raw", "10 seeds"),
+    final_tests("v4.1", &[""], "seeds-tempreg-final", "spec", "10 seeds"),
+    final_tests("v4.1", &["-raw"], "seeds-tempreg-final", "observations-raw", "10 seeds"),
     shown_target_control(&[""], "shown-target-tempreg-final"),
     shown_target_control(&["-raw"], "shown-target-tempreg-final-raw"),
     Cause {
