@@ -167,7 +167,7 @@ def main():
                            ("largest", distances[-1])]:
         for share in PUBLISHED_1DEG:
             writer.writerow([
-                "published V4.1 agent", f"mean distance {name} {distance:.4f}, 1deg {share:.2f}", "",
+                "published V4.1 agent", f"mean distance {name} {distance:.4f}; 1deg {share:.2f}", "",
                 f"{published_return(distance, share, overlap):.4f}", "", "", "", "", "", "", "", "",
             ])
 

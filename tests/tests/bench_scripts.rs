@@ -1,0 +1,100 @@
+//! The temperature analyses of `bench/` (docs/results, gaps 1 and 2) read a trained run's
+//! greedy `launcher rollout` episodes: `tempreg_return_parts.py` splits each V4.1 return
+//! into its bonus, energy and band parts and refuses a step whose reward is not their sum,
+//! so a change to the reward or to rollout's lines fails here; `tempreg_energy.py`
+//! measures the energy spent against the open window.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use integration_tests::{launcher_binary, python_with};
+
+/// The repository's `bench/SCRIPT`.
+fn script(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../bench").join(name)
+}
+
+/// A small single-process run of `env` into `run`.
+fn train(env: &str, run: &Path) {
+    let output = Command::new(launcher_binary())
+        .args(["--single-process", "--quiet", "--env", env, "--episodes", "2", "--hidden", "16,8"])
+        .args(["--validation-episodes", "0", "--run-dir", run.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+}
+
+fn run_script(python: &Path, name: &str, args: &[&str]) -> Output {
+    let launcher = launcher_binary();
+    Command::new(python)
+        .arg(script(name))
+        .args(["--launcher", launcher.to_str().unwrap()])
+        .args(args)
+        .output()
+        .unwrap()
+}
+
+/// The CSV rows of a script's stdout, each a map from the header's names.
+fn rows(output: &Output) -> Vec<std::collections::HashMap<String, String>> {
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let text = String::from_utf8(output.stdout.clone()).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_owned).collect();
+    lines.map(|line| header.iter().cloned().zip(line.split(',').map(str::to_owned)).collect()).collect()
+}
+
+fn number(row: &std::collections::HashMap<String, String>, key: &str) -> f64 {
+    row[key].parse().unwrap_or_else(|e| panic!("{key} = {:?}: {e}", row[key]))
+}
+
+#[test]
+fn the_return_parts_add_up_and_the_published_agents_return_follows_its_figures() {
+    let Some(python) = python_with(&[]) else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("v41");
+    train("tempreg-v4.1", &run);
+    let output = run_script(&python, "tempreg_return_parts.py", &["--episodes", "3", run.to_str().unwrap()]);
+    let rows = rows(&output);
+    let (ours, published): (Vec<_>, Vec<_>) =
+        rows.iter().partition(|r| r["configuration"] != "published V4.1 agent");
+    assert_eq!(ours.len(), 1, "{rows:?}");
+    let r = ours[0];
+    let sum = number(r, "bonus") + number(r, "energy") + number(r, "band");
+    assert!((number(r, "return") - sum).abs() < 1e-3, "{r:?}");
+    assert!((0.0..=1.0).contains(&number(r, "control_score")) && number(r, "band") <= 0.0, "{r:?}");
+    // Three mean distances, three 1° shares; at each distance a higher share earns more.
+    assert_eq!(published.len(), 9, "{rows:?}");
+    let returns: Vec<f64> = published.iter().map(|r| number(r, "return")).collect();
+    for by_distance in returns.chunks(3) {
+        assert!(by_distance[0] < by_distance[1] && by_distance[1] < by_distance[2], "{returns:?}");
+    }
+
+    // A V4.0 run has no such parts, and says so.
+    let v40 = dir.path().join("v40");
+    train("tempreg-v4.0", &v40);
+    let output = run_script(&python, "tempreg_return_parts.py", &["--episodes", "1", v40.to_str().unwrap()]);
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("the parts are V4.1's"));
+}
+
+#[test]
+fn the_energy_against_the_window_is_a_part_of_the_energy() {
+    let Some(python) = python_with(&[]) else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("v41");
+    train("tempreg-v4.1", &run);
+    let output = run_script(
+        &python,
+        "tempreg_energy.py",
+        &["--episodes", "2", "--scenarios", "standard,fast-small", run.to_str().unwrap()],
+    );
+    let rows = rows(&output);
+    // One row per scenario, then the configuration's mean and standard deviation of each.
+    assert_eq!(rows.len(), 2 + 2 * 2, "{rows:?}");
+    for r in rows.iter().filter(|r| r["run"] == "v41") {
+        let (energy, against) = (number(r, "energy_per_step"), number(r, "energy_against_window"));
+        assert!((0.0..=1.0).contains(&energy) && (0.0..=energy).contains(&against), "{r:?}");
+        let components = 0.5 * (number(r, "heater") + number(r, "cooler"));
+        assert!((components - energy).abs() < 1e-3, "{r:?}");
+    }
+}
