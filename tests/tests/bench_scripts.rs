@@ -43,16 +43,23 @@ fn rows(output: &Output) -> Vec<std::collections::HashMap<String, String>> {
     lines.map(|line| header.iter().cloned().zip(line.split(',').map(str::to_owned)).collect()).collect()
 }
 
+/// The Python to run the scripts with, and a small V4.1 run (in a directory that lives as
+/// long as the returned guard) for them to read.
+fn python_and_a_v41_run() -> Option<(PathBuf, tempfile::TempDir, PathBuf)> {
+    let python = python_with(&[])?;
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("v41");
+    train("tempreg-v4.1", &run);
+    Some((python, dir, run))
+}
+
 fn number(row: &std::collections::HashMap<String, String>, key: &str) -> f64 {
     row[key].parse().unwrap_or_else(|e| panic!("{key} = {:?}: {e}", row[key]))
 }
 
 #[test]
 fn the_return_parts_add_up_and_the_published_agents_return_follows_its_figures() {
-    let Some(python) = python_with(&[]) else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let run = dir.path().join("v41");
-    train("tempreg-v4.1", &run);
+    let Some((python, dir, run)) = python_and_a_v41_run() else { return };
     let output = run_script(&python, "tempreg_return_parts.py", &["--episodes", "3", run.to_str().unwrap()]);
     let rows = rows(&output);
     let (ours, published): (Vec<_>, Vec<_>) =
@@ -79,10 +86,7 @@ fn the_return_parts_add_up_and_the_published_agents_return_follows_its_figures()
 
 #[test]
 fn the_energy_against_the_window_is_a_part_of_the_energy() {
-    let Some(python) = python_with(&[]) else { return };
-    let dir = tempfile::tempdir().unwrap();
-    let run = dir.path().join("v41");
-    train("tempreg-v4.1", &run);
+    let Some((python, _dir, run)) = python_and_a_v41_run() else { return };
     let output = run_script(
         &python,
         "tempreg_energy.py",
