@@ -102,3 +102,39 @@ fn the_energy_against_the_window_is_a_part_of_the_energy() {
         assert!((components - energy).abs() < 1e-3, "{r:?}");
     }
 }
+
+#[test]
+fn the_validation_reach_counts_the_validations_that_score_the_published_pair() {
+    let Some(python) = python_with(&[]) else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let run = |path: &str, env: &str, learning_rate: &str, rows: &[(u32, f64, f64)]| {
+        let folder = dir.path().join(path);
+        std::fs::create_dir_all(&folder).unwrap();
+        let config = format!("env = \"{env}\"\n\n[learner]\nlearning_rate = {learning_rate}\n");
+        std::fs::write(folder.join("config.toml"), config).unwrap();
+        let mut csv = String::from("episode,control_score,preheat_score\n");
+        for (episode, control, preheat) in rows {
+            csv.push_str(&format!("{episode},{control},{preheat}\n"));
+        }
+        std::fs::write(folder.join("validation.csv"), csv).unwrap();
+    };
+    // V4.1's pair is 58% / 52%, with a margin of 2 points.
+    run("a/v41/seed-1", "tempreg-v4.1", "0.00025", &[(50, 0.59, 0.53), (100, 0.57, 0.51), (150, 0.60, 0.40)]);
+    run("a/v41/seed-2", "tempreg-v4.1", "0.00025", &[(50, 0.55, 0.60)]);
+    // Another learning rate (the base preset's) is not read.
+    run("b/v41/seed-1", "tempreg-v4.1", "0.0001", &[(50, 0.70, 0.70)]);
+    run("c/v40/seed-1", "tempreg-v4.0", "0.00025", &[(50, 0.52, 0.67)]);
+    let output =
+        Command::new(&python).arg(script("tempreg_validation_reach.py")).arg(dir.path()).output().unwrap();
+    let rows = rows(&output);
+    let by_env = |env: &str| rows.iter().find(|r| r["env"] == env).unwrap_or_else(|| panic!("{rows:?}"));
+    let v41 = by_env("tempreg-v4.1");
+    assert_eq!(
+        ["runs", "validations", "both_published", "both_within_margin"].map(|k| number(v41, k)),
+        [2.0, 4.0, 1.0, 2.0],
+        "{v41:?}"
+    );
+    assert!(v41["best_within_margin"].starts_with("a/v41/seed-1 at 50: 59.0% / 53.0%"), "{v41:?}");
+    let v40 = by_env("tempreg-v4.0");
+    assert_eq!(["both_published", "both_within_margin"].map(|k| number(v40, k)), [0.0, 1.0], "{v40:?}");
+}
