@@ -17,8 +17,8 @@ project's agents. So the script prints, from greedy `launcher rollout` episodes 
 run on the standard scenario (their seeds are rollout's, not `eval`'s), one CSV row per run
 with its parts, checked to add up to its return step by step; then the published agent's
 return under SPEC's reward with the mean distance at the runs' smallest, median and
-largest and the 1° share at 80, 90 and 100% (the 10 points a figure read in words is given,
-docs/choices.md "Fidelity"):
+largest and the 1° share at 85, 90 and 95% (the 5 points docs/choices.md "Fidelity" gives
+a share the seed estimates in words, as its best possible control scores):
 
     python3 bench/tempreg_return_parts.py --launcher target/release/launcher \
         --episodes 1000 runs/experiments/NAME/LABEL/seed-*
@@ -40,7 +40,7 @@ BAND = 0.5
 BONUS = 20.0
 # Section 4.5's V4.1 test agent on the standard scenario.
 PUBLISHED = {"control_score": 0.58, "heater": 0.34, "cooler": 0.34, "window": 0.65}
-PUBLISHED_1DEG = [0.8, 0.9, 1.0]
+PUBLISHED_1DEG = [0.85, 0.9, 0.95]
 COUNTDOWN = 5  # the countdown's place in the observation (SPEC.md: the sixth value)
 TOLERANCE = 1e-6
 

@@ -112,15 +112,24 @@ fn the_validation_reach_counts_the_validations_that_score_the_published_pair() {
         std::fs::create_dir_all(&folder).unwrap();
         let config = format!("env = \"{env}\"\n\n[learner]\nlearning_rate = {learning_rate}\n");
         std::fs::write(folder.join("config.toml"), config).unwrap();
-        let mut csv = String::from("episode,control_score,preheat_score\n");
+        let mut csv = String::from("episode,mean_reward,control_score,preheat_score\n");
         for (episode, control, preheat) in rows {
-            csv.push_str(&format!("{episode},{control},{preheat}\n"));
+            csv.push_str(&format!("{episode},-100.5,{control},{preheat}\n"));
         }
         std::fs::write(folder.join("validation.csv"), csv).unwrap();
     };
     // V4.1's pair is 58% / 52%, with a margin of 2 points.
     run("a/v41/seed-1", "tempreg-v4.1", "0.00025", &[(50, 0.59, 0.53), (100, 0.57, 0.51), (150, 0.60, 0.40)]);
     run("a/v41/seed-2", "tempreg-v4.1", "0.00025", &[(50, 0.55, 0.60)]);
+    // The same run in another experiment, and a longer run that extends it, add only the
+    // longer one's last validation.
+    run("d/v41/seed-1", "tempreg-v4.1", "0.00025", &[(50, 0.59, 0.53), (100, 0.57, 0.51)]);
+    run(
+        "e/v41/seed-1",
+        "tempreg-v4.1",
+        "0.00025",
+        &[(50, 0.59, 0.53), (100, 0.57, 0.51), (150, 0.60, 0.40), (200, 0.58, 0.52)],
+    );
     // Another learning rate (the base preset's) is not read.
     run("b/v41/seed-1", "tempreg-v4.1", "0.0001", &[(50, 0.70, 0.70)]);
     run("c/v40/seed-1", "tempreg-v4.0", "0.00025", &[(50, 0.52, 0.67)]);
@@ -131,10 +140,10 @@ fn the_validation_reach_counts_the_validations_that_score_the_published_pair() {
     let v41 = by_env("tempreg-v4.1");
     assert_eq!(
         ["runs", "validations", "both_published", "both_within_margin"].map(|k| number(v41, k)),
-        [2.0, 4.0, 1.0, 2.0],
+        [2.0, 5.0, 2.0, 3.0],
         "{v41:?}"
     );
-    assert!(v41["best_within_margin"].starts_with("a/v41/seed-1 at 50: 59.0% / 53.0%"), "{v41:?}");
+    assert!(v41["best_within_margin"].starts_with("e/v41/seed-1 at 50: 59.0% / 53.0%"), "{v41:?}");
     let v40 = by_env("tempreg-v4.0");
     assert_eq!(["both_published", "both_within_margin"].map(|k| number(v40, k)), [0.0, 1.0], "{v40:?}");
 }
