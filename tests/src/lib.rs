@@ -261,7 +261,8 @@ pub fn cannot_run(reason: &str) {
     eprintln!("NOT RUN (it runs in CI, where `CI` is set): {reason}");
 }
 
-/// The Python of a virtual environment with `packages` installed from PyPI, made (once,
+/// The Python of a virtual environment with `packages` (none: the standard library alone)
+/// installed from PyPI, made (once,
 /// under the build's target directory, shared by the tests that ask) for tests that check
 /// files with the tools users read them with; `None`, said as [`cannot_run`] says it,
 /// where no environment can be made (no `python3 -m venv`, no registry).
@@ -283,6 +284,9 @@ pub fn python_with(packages: &[&str]) -> Option<PathBuf> {
             cannot_run(&format!("python3 -m venv {} failed: {made:?}", venv.display()));
             return None;
         }
+    }
+    if packages.is_empty() {
+        return Some(python);
     }
     let installed = Command::new(&python)
         .args(["-m", "pip", "install", "--quiet", "--disable-pip-version-check"])
