@@ -109,6 +109,29 @@ impl Experiment {
         serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
     }
 
+    /// Each seed's test of the configuration `label` on `scenario`, of its best network
+    /// where `best`, as `launcher eval --json` wrote it (`LABEL/generalization/seed-N-SCENARIO.json`,
+    /// `.best.json`), in seed order: every seed's where every seed was tested, else the
+    /// representative's alone.
+    pub fn seed_test_jsons(&self, label: &str, scenario: &str, best: bool) -> Vec<serde_json::Value> {
+        let wanted = format!("{scenario}{}.json", if best { ".best" } else { "" });
+        let dir = self.dir.join(label).join("generalization");
+        let Ok(entries) = std::fs::read_dir(&dir) else { return Vec::new() };
+        let mut tests: Vec<(u64, serde_json::Value)> = entries
+            .filter_map(|entry| {
+                let name = entry.ok()?.file_name().into_string().ok()?;
+                let (seed, rest) = name.strip_prefix("seed-")?.split_once('-')?;
+                if rest != wanted {
+                    return None;
+                }
+                let text = std::fs::read_to_string(dir.join(&name)).ok()?;
+                Some((seed.parse().ok()?, serde_json::from_str(&text).ok()?))
+            })
+            .collect();
+        tests.sort_by_key(|(seed, _)| *seed);
+        tests.into_iter().map(|(_, test)| test).collect()
+    }
+
     /// The sample episodes of `configuration`'s representative agent on `scenario`:
     /// per episode, the exact observations of its steps (the first's before, then each
     /// after), as `launcher rollout --model` printed them.

@@ -108,6 +108,16 @@ fn named<'a>(experiments: &'a [Experiment], name: &str, suffix: &str) -> Option<
     experiments.iter().find(|e| e.name == name || e.name == quick)
 }
 
+/// The row of `experiment`'s `generalization-seeds.csv` for its configuration `label`'s
+/// `agent` networks on `scenario`, where every seed's were tested.
+fn seed_tests<'a>(experiment: &'a Experiment, label: &str, scenario: &str, agent: Agent) -> Option<&'a Row> {
+    experiment.seed_tests.iter().find(|r| {
+        [("label", label), ("scenario", scenario), ("agent", agent.name())]
+            .iter()
+            .all(|(key, value)| r.get(*key).map(String::as_str) == Some(*value))
+    })
+}
+
 /// Ours for `reading`, from the experiment it names with `suffix` ("" for SPEC's
 /// reading; or that experiment's `--quick` twin) among `experiments`, its tests those of
 /// `agent`; `None` where they do not have it.
@@ -121,11 +131,7 @@ pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str, agent: 
                 row.get("label").map(String::as_str) == Some(reading.label)
                     && row.get("scenario").map(String::as_str) == Some(scenario)
             };
-            if let Some(row) = experiment
-                .seed_tests
-                .iter()
-                .find(|r| matches(r) && r.get("agent").map(String::as_str) == Some(agent.name()))
-            {
+            if let Some(row) = seed_tests(experiment, reading.label, scenario, agent) {
                 return Some(Ours {
                     mean: number(row, &format!("{metric}_mean"))?,
                     spread: number(row, &format!("{metric}_std")),
@@ -303,6 +309,29 @@ fn shown(reading: &Reading, value: f64, spread: Option<f64>) -> String {
     }
 }
 
+/// How many of the single agents a test row's mean is taken over reproduce `reading` or
+/// do better, each read with the reading's margin alone (the dissertation's figure is of one
+/// agent): `(reaching, agents)` where every seed's agent was tested, from the experiment
+/// `reading` names with `suffix`, its `agent` networks.
+fn single_agents(
+    experiments: &[Experiment],
+    reading: &Reading,
+    suffix: &str,
+    agent: Agent,
+) -> Option<(usize, usize)> {
+    let At::Test(scenario) = reading.at else { return None };
+    let experiment = named(experiments, reading.experiment, suffix)?;
+    let seeds: usize = seed_tests(experiment, reading.label, scenario, agent)?.get("seeds")?.parse().ok()?;
+    let tests = experiment.seed_test_jsons(reading.label, scenario, agent == Agent::Best);
+    let values: Vec<f64> = tests.iter().filter_map(|test| test[reading.metric].as_f64()).collect();
+    if values.len() != seeds {
+        return None;
+    }
+    let single = |mean| Ours { mean, spread: None, of: String::new() };
+    let reaching = values.iter().filter(|&&v| verdict(reading, &single(v)) != Verdict::Worse).count();
+    Some((reaching, seeds))
+}
+
 /// The last column of a row of `reading` that is not reproduced, in the table of the
 /// reading `suffix` whose tests read `agent`, and how the row stands: the same reading
 /// `elsewhere`, then each entry of [`CAUSES`] that speaks to it (a variant's tests read
@@ -315,6 +344,14 @@ fn explain(
     experiments: &[Experiment],
 ) -> (String, Standing) {
     let (mut parts, mut standing) = (Vec::new(), Standing::Open);
+    // The published figure is one agent's: how many of the agents a mean is taken over reach it.
+    let singles = |reading: &Reading, suffix: &str| {
+        single_agents(experiments, reading, suffix, agent).map(|(reaching, agents)| {
+            let how = if reading.better == Better::Neither { "" } else { " or better" };
+            format!("single agents reproducing it{how}: {reaching} of {agents}")
+        })
+    };
+    parts.extend(singles(reading, suffix));
     let mut beside = |verdict: Verdict, ours: &Ours, what: String| {
         if verdict != Verdict::Worse {
             standing = Standing::Elsewhere;
@@ -338,7 +375,11 @@ fn explain(
                 };
                 if let Some(ours) = ours(experiments, &variant, "", agent) {
                     let what = format!("with {change} ({experiment}/{})", variant.label);
-                    parts.push(beside(verdict(&variant, &ours), &ours, what));
+                    let part = beside(verdict(&variant, &ours), &ours, what);
+                    parts.push(match singles(&variant, "") {
+                        Some(singles) => format!("{part} ({singles})"),
+                        None => part,
+                    });
                 }
             }
             Explanation::Measured(text) => {
@@ -736,6 +777,78 @@ mod tests {
         );
         let (why, _) = explain(control, "", Agent::Final, &[], experiments);
         assert!(!why.contains("shown-target"), "SPEC's table reads its own experiment: {why}");
+    }
+
+    /// A test row not reproduced counts the single agents it is the mean of that reach the
+    /// published figure, from each seed's test file of the row's networks, where every
+    /// seed's is there; so does a variant's part.
+    #[test]
+    fn a_test_row_counts_its_single_agents_that_reach_the_figure() {
+        let dir = tempfile::tempdir().unwrap();
+        // Published: 0.21 with a margin of 0.005; lower is better.
+        let experiment = |name: &str, label: &str, files: &[(&str, f64)], seeds: &str| {
+            let tests = dir.path().join(name).join(label).join("generalization");
+            std::fs::create_dir_all(&tests).unwrap();
+            for (file, energy) in files {
+                let json = serde_json::json!({ "energy_per_step": energy, "control_score": 0.5 });
+                std::fs::write(tests.join(file), json.to_string()).unwrap();
+            }
+            let seed_test = |agent: &str| {
+                row(&[
+                    ("label", label),
+                    ("agent", agent),
+                    ("scenario", "fast-small"),
+                    ("seeds", seeds),
+                    ("energy_per_step_mean", "0.231"),
+                    ("energy_per_step_std", "0.06"),
+                ])
+            };
+            Experiment {
+                dir: dir.path().join(name),
+                seed_tests: vec![seed_test("final"), seed_test("best")],
+                ..curves_only(name, &[])
+            }
+        };
+        let tempreg = experiment(
+            "final-tempreg",
+            "v4.1",
+            &[
+                ("seed-1-fast-small.json", 0.213),
+                ("seed-2-fast-small.json", 0.30),
+                ("seed-10-fast-small.json", 0.18),
+                ("seed-1-fast-small.best.json", 0.40),
+                ("seed-1-small-changes.json", 0.10),
+            ],
+            "3",
+        );
+        // The ten seeds' experiment, an entry of CAUSES beside the same rows.
+        let seeds = experiment("seeds-tempreg-final", "spec", &[("seed-1-fast-small.json", 0.20)], "1");
+        let energy = readings()
+            .find(|r| {
+                r.experiment == "final-tempreg"
+                    && r.label == "v4.1"
+                    && r.at == At::Test("fast-small")
+                    && r.metric == "energy_per_step"
+            })
+            .unwrap();
+        let experiments = [tempreg, seeds];
+        let experiments = &experiments[..];
+        let (why, _) = explain(energy, "", Agent::Final, &[], experiments);
+        assert!(why.starts_with("single agents reproducing it or better: 2 of 3; "), "{why}");
+        assert!(
+            why.contains(
+                "(seeds-tempreg-final/spec): 0.231 ± 0.060 (single agents reproducing it or better: 1 of 1)"
+            ),
+            "{why}"
+        );
+        // One best network's test alone is not every seed's: no count.
+        let (why, _) = explain(energy, "", Agent::Best, &[], experiments);
+        assert!(!why.contains("single agents"), "{why}");
+        let heater = readings()
+            .find(|r| r.experiment == "final-tempreg" && r.label == "v4.1" && r.metric == "heater")
+            .unwrap();
+        let (why, _) = explain(heater, "", Agent::Final, &[], experiments);
+        assert!(!why.contains("single agents"), "no seed row for this scenario and metric: {why}");
     }
 
     /// An experiment with every seed's tests, one with the representative's only and a
