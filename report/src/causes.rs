@@ -138,7 +138,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 22] = [
+pub const CAUSES: [Cause; 24] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -282,6 +282,8 @@ pub const CAUSES: [Cause; 22] = [
     // The same agents over 10 seeds where the row has 5 (gap 2).
     final_tests("v4.1", &[""], "seeds-tempreg-final", "spec", "10 seeds"),
     final_tests("v4.1", &["-raw"], "seeds-tempreg-final", "observations-raw", "10 seeds"),
+    final_tests("v4.0", &[""], "seeds-tempreg-final", "v4.0", "10 seeds"),
+    final_tests("v4.0", &["-raw"], "seeds-tempreg-final", "v4.0-observations-raw", "10 seeds"),
     shown_target_control(&[""], "shown-target-tempreg-final"),
     shown_target_control(&["-raw"], "shown-target-tempreg-final-raw"),
     Cause {
@@ -294,7 +296,7 @@ pub const CAUSES: [Cause; 22] = [
             "gap 2 (docs/results, asymptote-tempreg and seeds-tempreg-final): training to 3,000 \
              episodes does not close it (one seed per reading), nor do single seeds: of 20 final \
              V4.1 agents (10 seeds, both readings) none holds the band 58% of the standard \
-             scenario's steps",
+             scenario's steps, of 20 V4.0 agents none 53%",
         ),
     },
 ];
