@@ -650,6 +650,18 @@ mod tests {
         pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect()
     }
 
+    /// The published test row of the final V4.1 agent on `scenario` for `metric`.
+    fn final_v41_test(scenario: &str, metric: &str) -> &'static Reading {
+        readings()
+            .find(|r| {
+                r.experiment == "final-tempreg"
+                    && r.label == "v4.1"
+                    && matches!(r.at, At::Test(at) if at == scenario)
+                    && r.metric == metric
+            })
+            .unwrap()
+    }
+
     /// An experiment of `name` whose configurations each have a one-point curve:
     /// (label, episode, mean validation return, its standard deviation across 5 seeds).
     fn curves_only(name: &str, points: &[(&str, &str, &str, &str)]) -> Experiment {
@@ -752,14 +764,7 @@ mod tests {
             seed_tests: vec![seed_test("final", "0.545", "0.566"), seed_test("best", "0.55", "0.62")],
             ..curves_only("shown-target-tempreg-final-raw", &[])
         };
-        let control = readings()
-            .find(|r| {
-                r.experiment == "final-tempreg"
-                    && r.label == "v4.1"
-                    && r.at == At::Test("standard")
-                    && r.metric == "control_score"
-            })
-            .unwrap();
+        let control = final_v41_test("standard", "control_score");
         let experiments = std::slice::from_ref(&shown);
         let (why, standing) = explain(control, "-raw", Agent::Final, &[], experiments);
         assert!(
@@ -823,14 +828,7 @@ mod tests {
         );
         // The ten seeds' experiment, an entry of CAUSES beside the same rows.
         let seeds = experiment("seeds-tempreg-final", "spec", &[("seed-1-fast-small.json", 0.20)], "1");
-        let energy = readings()
-            .find(|r| {
-                r.experiment == "final-tempreg"
-                    && r.label == "v4.1"
-                    && r.at == At::Test("fast-small")
-                    && r.metric == "energy_per_step"
-            })
-            .unwrap();
+        let energy = final_v41_test("fast-small", "energy_per_step");
         let experiments = [tempreg, seeds];
         let experiments = &experiments[..];
         let (why, _) = explain(energy, "", Agent::Final, &[], experiments);
