@@ -21,12 +21,11 @@ its runs (the run directory's parent names the configuration):
 
 import argparse
 import csv
-import json
 import os
 import statistics
-import subprocess
 import sys
-import tomllib
+
+from rollout import components, greedy_steps
 
 SCENARIOS = ["standard", "switch-12", "switch-144", "hot", "small-changes", "fast-small"]
 FIELDS = ["heater", "cooler", "window", "energy_per_step", "energy_against_window"]
@@ -34,18 +33,10 @@ FIELDS = ["heater", "cooler", "window", "energy_per_step", "energy_against_windo
 
 def measure(launcher, run, scenario, episodes):
     """The shares of one run's greedy episodes on one scenario."""
-    env = tomllib.load(open(os.path.join(run, "config.toml"), "rb"))["env"]
-    out = subprocess.run(
-        [launcher, "rollout", "--env", env, "--scenario", scenario, "--model", run,
-         "--episodes", str(episodes)],
-        check=True, capture_output=True, text=True,
-    ).stdout
     steps = heater = cooler = window = against = 0
-    for line in out.splitlines():
-        step = json.loads(line)
+    for step in greedy_steps(launcher, run, scenario, episodes):
         inside, outside = step["obs"][0], step["obs"][1]
-        action = step["action"]
-        h, c, w = (action >> 2) & 1, (action >> 1) & 1, action & 1
+        h, c, w = components(step["action"])
         steps += 1
         heater += h
         cooler += c

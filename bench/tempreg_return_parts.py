@@ -26,12 +26,11 @@ a share the seed estimates in words, as its best possible control scores):
 
 import argparse
 import csv
-import json
 import os
 import statistics
-import subprocess
 import sys
-import tomllib
+
+from rollout import components, greedy_steps, trained_env
 
 # SPEC.md, section "Temperature regulation, version 4": the standard episode and target band.
 STEPS = 288
@@ -52,21 +51,13 @@ def energy_term(heater, cooler, window):
 
 def parts(launcher, run, episodes):
     """One run's greedy episodes on the standard scenario, split into the reward's parts."""
-    env = tomllib.load(open(os.path.join(run, "config.toml"), "rb"))["env"]
+    env = trained_env(run)
     if env != "tempreg-v4.1":
         sys.exit(f"{run} was trained on {env}; the parts are V4.1's")
-    out = subprocess.run(
-        [launcher, "rollout", "--env", env, "--scenario", "standard", "--model", run,
-         "--episodes", str(episodes)],
-        check=True, capture_output=True, text=True,
-    ).stdout
     steps = bonus_steps = penalised = in_band = bonus_in_band = 0
     total = bonus = energy = band = 0.0
-    for line in out.splitlines():
-        step = json.loads(line)
-        action = step["action"]
-        heater, cooler, window = (action >> 2) & 1, (action >> 1) & 1, action & 1
-        term = energy_term(heater, cooler, window)
+    for step in greedy_steps(launcher, run, "standard", episodes):
+        term = energy_term(*components(step["action"]))
         rest = step["reward"] - term
         # The distance to the target in force when the action was taken: the reward's d.
         target = step["obs"][3]
@@ -90,7 +81,7 @@ def parts(launcher, run, episodes):
             sys.exit(f"{run}: a step's reward {step['reward']} is not the V4.1 parts' sum")
     if abs(total - (bonus + energy + band)) > TOLERANCE * steps:
         sys.exit(f"{run}: the parts do not add up to the return")
-    runs = steps / STEPS
+    runs = steps / STEPS  # the episodes
     return {
         "return": total / runs,
         "bonus": bonus / runs,
@@ -100,7 +91,7 @@ def parts(launcher, run, episodes):
         "preheat_score_1deg": bonus_steps / (SWITCHES * runs),
         "bonus_steps_in_band": bonus_in_band / max(bonus_steps, 1),
         "penalised_steps": penalised / runs,
-        "mean_distance": -band / penalised,
+        "mean_distance": -band / max(penalised, 1),
     }
 
 
