@@ -30,6 +30,9 @@ pub const OBS_NEXT_TARGET: usize = 4;
 pub const OBS_COUNTDOWN: usize = 5;
 /// The standard scenario's switch interval, the countdown's range in training.
 pub const STANDARD_SWITCH_INTERVAL: usize = 24;
+/// The countdown's largest value as the seed's state space lists it ("{1, 2, …, 288}",
+/// section 4.2): an episode's length, not a switch interval of its scenarios.
+pub const SEED_COUNTDOWN_MAX: usize = 288;
 /// Heater on (0/1), the heater bit of the last action.
 pub const OBS_HEATER: usize = 6;
 /// Cooler on (0/1).

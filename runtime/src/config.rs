@@ -149,12 +149,21 @@ pub enum ObservationScaling {
     OneHotCountdown,
     /// SPEC's scaling with the countdown's 24 indicators beside its scaled value.
     OneHotAndCountdown,
+    /// SPEC's scaling with the countdown over the range the seed gives it, {1, …, 288}
+    /// (section 4.2), not over the standard switch interval.
+    SeedCountdownRange,
 }
 
 impl ObservationScaling {
     /// Every reading.
-    pub const ALL: [Self; 5] =
-        [Self::Spec, Self::None, Self::RawCountdown, Self::OneHotCountdown, Self::OneHotAndCountdown];
+    pub const ALL: [Self; 6] = [
+        Self::Spec,
+        Self::None,
+        Self::RawCountdown,
+        Self::OneHotCountdown,
+        Self::OneHotAndCountdown,
+        Self::SeedCountdownRange,
+    ];
 
     /// The name in configs and flags.
     pub fn name(self) -> &'static str {
@@ -164,12 +173,13 @@ impl ObservationScaling {
             Self::RawCountdown => "raw-countdown",
             Self::OneHotCountdown => "one-hot-countdown",
             Self::OneHotAndCountdown => "one-hot-and-countdown",
+            Self::SeedCountdownRange => "seed-countdown-range",
         }
     }
 
     /// Whether it reads the temperature task's countdown otherwise than SPEC.
     fn of_the_countdown(self) -> bool {
-        matches!(self, Self::RawCountdown | Self::OneHotCountdown | Self::OneHotAndCountdown)
+        !matches!(self, Self::Spec | Self::None)
     }
 
     /// The `(low, high)` range each value of `family`'s observations is mapped from onto
@@ -180,6 +190,9 @@ impl ObservationScaling {
             Self::Spec | Self::OneHotCountdown | Self::OneHotAndCountdown => {}
             Self::None => ranges.fill((-1.0, 1.0)),
             Self::RawCountdown => ranges[envs::tempreg::OBS_COUNTDOWN] = (-1.0, 1.0),
+            Self::SeedCountdownRange => {
+                ranges[envs::tempreg::OBS_COUNTDOWN] = (1.0, envs::tempreg::SEED_COUNTDOWN_MAX as f32);
+            }
         }
         ranges
     }
@@ -659,6 +672,21 @@ pub(crate) mod tests {
             assert_eq!((countdown.input_offset[k], countdown.input_scale[k]), expected, "input {k}");
         }
         assert_eq!(countdown.one_hot, None);
+        config.observation_scaling = ObservationScaling::SeedCountdownRange;
+        let seed_range = config.network_layout(&spec);
+        for k in 0..scaled.inputs {
+            let (offset, scale) = (seed_range.input_offset[k], seed_range.input_scale[k]);
+            if k == envs::tempreg::OBS_COUNTDOWN {
+                // 1 and 288 onto -1 and 1: the standard countdown's 24 values within [-1, -0.84].
+                assert!(
+                    ((1.0 - offset) * scale + 1.0).abs() < 1e-6
+                        && ((288.0 - offset) * scale - 1.0).abs() < 1e-6
+                );
+            } else {
+                assert_eq!((offset, scale), (scaled.input_offset[k], scaled.input_scale[k]), "input {k}");
+            }
+        }
+        assert_eq!(seed_range.one_hot, None);
         config.observation_scaling = ObservationScaling::OneHotCountdown;
         let one_hot = config.network_layout(&spec);
         let expected = OneHot { input: envs::tempreg::OBS_COUNTDOWN, count: 24, keep_value: false };
@@ -673,6 +701,7 @@ pub(crate) mod tests {
             ObservationScaling::RawCountdown,
             ObservationScaling::OneHotCountdown,
             ObservationScaling::OneHotAndCountdown,
+            ObservationScaling::SeedCountdownRange,
         ] {
             let mut mountaincar = TrainConfig::preset(Preset::MountaincarFinal, EnvId::MountainCarV1);
             mountaincar.observation_scaling = scaling;
