@@ -4,7 +4,7 @@
 //! and the [`Adder`] that turns its env steps into (n-step) transitions.
 //!
 //! An actor owns env copies and something that picks actions; it never learns. Fixed
-//! policies ([`UniformRandom`], [`EnergyPump`]) and trained networks ([`QFunction`], the
+//! policies ([`UniformRandom`], [`EnergyPump`], [`Thermostat`], [`Planner`]) and trained networks ([`QFunction`], the
 //! learner's weights evaluated in plain Rust from a `protocol::WeightSnapshot`) plug in
 //! through the same [`Policy`] trait, so validation and evaluation share one loop.
 //!
@@ -28,6 +28,7 @@
 mod adder;
 mod evaluate;
 mod exploration;
+mod planner;
 mod policy;
 mod qfunction;
 mod training;
@@ -35,6 +36,7 @@ mod training;
 pub use adder::{Adder, StepEnd};
 pub use evaluate::{Evaluation, evaluate};
 pub use exploration::{Exploration, LinearSchedule, apex_epsilon};
+pub use planner::Planner;
 pub use policy::{EnergyPump, FixedPolicy, Policy, Thermostat, UniformRandom};
 pub use qfunction::QFunction;
 pub use training::{NStep, TimeLimit, TrainingActor};

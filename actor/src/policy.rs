@@ -15,11 +15,14 @@ pub enum FixedPolicy {
     Thermostat,
     /// [`Thermostat`] that also preheats, temperature only.
     PreheatThermostat,
+    /// [`crate::Planner`], temperature only.
+    Planner,
 }
 
 impl FixedPolicy {
     /// Every fixed policy.
-    pub const ALL: [Self; 4] = [Self::Random, Self::EnergyPump, Self::Thermostat, Self::PreheatThermostat];
+    pub const ALL: [Self; 5] =
+        [Self::Random, Self::EnergyPump, Self::Thermostat, Self::PreheatThermostat, Self::Planner];
 
     /// Its name, as users write it.
     pub fn name(self) -> &'static str {
@@ -28,6 +31,7 @@ impl FixedPolicy {
             Self::EnergyPump => "energy-pump",
             Self::Thermostat => "thermostat",
             Self::PreheatThermostat => "preheat-thermostat",
+            Self::Planner => "planner",
         }
     }
 
@@ -45,10 +49,9 @@ impl FixedPolicy {
             (Self::EnergyPump, Family::TempReg) => {
                 Err(format!("policy energy-pump is a MountainCar policy; {env} has no velocity to follow"))
             }
-            (Self::Thermostat | Self::PreheatThermostat, Family::MountainCar) => Err(format!(
-                "policy {} is a temperature policy; {env} has no temperature to hold",
-                self.name()
-            )),
+            (Self::Thermostat | Self::PreheatThermostat | Self::Planner, Family::MountainCar) => Err(
+                format!("policy {} is a temperature policy; {env} has no temperature to hold", self.name()),
+            ),
             _ => Ok(()),
         }
     }
@@ -115,20 +118,11 @@ pub struct Thermostat {
     pub preheat: bool,
 }
 
-impl Thermostat {
-    /// The inside temperature after `action` from `inside` with `outside` out there.
-    fn predict(inside: f64, outside: f64, action: usize) -> f64 {
-        use envs::tempreg::{COOLING, POWER, WINDOW_FACTOR};
-        let (heater, cooler, window) = (action & 4 != 0, action & 2 != 0, action & 1 != 0);
-        let k = if window { WINDOW_FACTOR * COOLING } else { COOLING };
-        inside + k * (inside - outside) + POWER * (f64::from(u8::from(heater)) - f64::from(u8::from(cooler)))
-    }
-}
-
 impl Policy for Thermostat {
     fn act(&mut self, observation: &[f32]) -> usize {
         use envs::tempreg::{
-            ACTIONS, OBS_COUNTDOWN, OBS_INSIDE, OBS_NEXT_TARGET, OBS_OUTSIDE, OBS_TARGET, POWER, TARGET_BAND,
+            Components, OBS_COUNTDOWN, OBS_INSIDE, OBS_NEXT_TARGET, OBS_OUTSIDE, OBS_TARGET, POWER,
+            TARGET_BAND, next_inside,
         };
         let value = |k: usize| f64::from(observation[k]);
         let (inside, outside, target, next) =
@@ -136,12 +130,19 @@ impl Policy for Thermostat {
         // Steps the heater or cooler takes to bring the inside into the next band's inner half.
         let needed = (((next - inside).abs() - TARGET_BAND / 2.0).max(0.0) / POWER).ceil();
         let aim = if self.preheat && value(OBS_COUNTDOWN) <= needed { next } else { target };
-        let cost = |action: usize| (u8::from(action & 4 != 0) + u8::from(action & 2 != 0), action & 1);
-        let miss = |action: usize| (Self::predict(inside, outside, action) - aim).abs();
-        let mut actions: Vec<usize> = (0..ACTIONS).collect();
-        actions.sort_by_key(|&a| cost(a));
+        let miss =
+            |action: usize| (next_inside(inside, outside, Components::from_action(action)) - aim).abs();
+        let actions = cheapest_first();
         actions.iter().copied().find(|&a| miss(a) <= TARGET_BAND / 2.0).unwrap_or_else(|| {
             actions.iter().copied().min_by(|&a, &b| miss(a).total_cmp(&miss(b))).expect("8 actions")
         })
     }
+}
+
+/// The temperature task's actions, cheapest first: fewest of heater and cooler on, then
+/// the window shut (the order the reference policies break ties in).
+pub(crate) fn cheapest_first() -> [usize; envs::tempreg::ACTIONS] {
+    let mut actions: [usize; envs::tempreg::ACTIONS] = std::array::from_fn(|a| a);
+    actions.sort_by_key(|&a| (u8::from(a & 4 != 0) + u8::from(a & 2 != 0), a & 1));
+    actions
 }

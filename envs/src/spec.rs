@@ -9,7 +9,7 @@ use serde::{Deserialize, Serialize};
 use crate::env::{Env, Step};
 use crate::mountain_car::{MountainCar, MountainCarEpisode, MountainCarReward, MountainCarScenario};
 use crate::reading::Reading;
-use crate::tempreg::{TempReg, TempRegEpisode, TempRegReward, TempRegScenario};
+use crate::tempreg::{TempReg, TempRegEpisode, TempRegParams, TempRegReward, TempRegScenario};
 
 /// The five env ids: an environment together with its reward structure.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
@@ -230,16 +230,24 @@ impl EnvSpec {
                 };
                 AnyEnv::MountainCar(MountainCar::with_reading(s.params(), reward, self.reading, seed))
             }
-            (EnvId::TempRegV40 | EnvId::TempRegV41 | EnvId::TempRegV42, Scenario::TempReg(s)) => {
-                let reward = match self.id {
-                    EnvId::TempRegV40 => TempRegReward::V40,
-                    EnvId::TempRegV41 => TempRegReward::V41,
-                    _ => TempRegReward::V42,
-                };
-                AnyEnv::TempReg(TempReg::with_reading(s.params(), reward, self.reading, seed))
+            (EnvId::TempRegV40 | EnvId::TempRegV41 | EnvId::TempRegV42, Scenario::TempReg(_)) => {
+                let (params, reward) = self.tempreg().expect("a temperature id with a temperature scenario");
+                AnyEnv::TempReg(TempReg::with_reading(params, reward, self.reading, seed))
             }
             _ => unreachable!("EnvSpec::new pairs every id with a scenario of its own family"),
         }
+    }
+
+    /// A temperature spec's scenario parameters and reward structure; `None` for MountainCar.
+    pub fn tempreg(&self) -> Option<(TempRegParams, TempRegReward)> {
+        let Scenario::TempReg(scenario) = self.scenario else { return None };
+        let reward = match self.id {
+            EnvId::TempRegV40 => TempRegReward::V40,
+            EnvId::TempRegV41 => TempRegReward::V41,
+            EnvId::TempRegV42 => TempRegReward::V42,
+            EnvId::MountainCarV1 | EnvId::MountainCarV2 => return None,
+        };
+        Some((scenario.params(), reward))
     }
 }
 

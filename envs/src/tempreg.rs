@@ -205,6 +205,15 @@ pub struct RewardInputs {
     pub components: Components,
 }
 
+/// The inside temperature one step after `inside` with `outside` out there and
+/// `components` set (section 4.2's equations 4.1 and 4.2: Newton's cooling, `WINDOW_FACTOR`
+/// times faster with the window open, ±`POWER` from heater and cooler).
+pub fn next_inside(inside: f64, outside: f64, components: Components) -> f64 {
+    let k = if components.window { WINDOW_FACTOR * COOLING } else { COOLING };
+    inside + k * (inside - outside) + POWER * f64::from(components.heater)
+        - POWER * f64::from(components.cooler)
+}
+
 /// The three switches an action sets.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Components {
@@ -534,9 +543,7 @@ impl Env for TempReg {
         let components = Components::from_action(action);
         let outside = self.outside_at(self.episode.steps as usize);
         let before = self.inside;
-        let k = if components.window { WINDOW_FACTOR * COOLING } else { COOLING };
-        self.inside = before + k * (before - outside) + POWER * f64::from(components.heater)
-            - POWER * f64::from(components.cooler);
+        self.inside = next_inside(before, outside, components);
         let inputs = RewardInputs {
             inside_before: before,
             inside_after: self.inside,

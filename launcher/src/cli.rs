@@ -651,7 +651,9 @@ pub struct EvalArgs {
     /// direction of the velocity); thermostat (temperature: the reference controller
     /// holding the current target band, by exact one-step prediction, cheapest action that
     /// lands in the band's inner half); preheat-thermostat (the same, aiming at the next
-    /// target once the countdown leaves just the steps reaching it takes).
+    /// target once the countdown leaves just the steps reaching it takes); planner
+    /// (temperature: plans the env's reward by dynamic programming to a few steps past the
+    /// next switch, from what the observation shows).
     #[arg(
         long,
         value_parser = named_parser(FixedPolicy::ALL, FixedPolicy::name),

@@ -3,7 +3,7 @@
 
 use std::path::PathBuf;
 
-use actor::{EnergyPump, Evaluation, FixedPolicy, QFunction, Thermostat, UniformRandom, evaluate};
+use actor::{EnergyPump, Evaluation, FixedPolicy, Planner, QFunction, Thermostat, UniformRandom, evaluate};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
 use envs::{Env, EnvSpec, MetricsReport, MountainCarReport, TempRegReport};
 use serde::Serialize;
@@ -105,6 +105,10 @@ fn run_policy(spec: &EnvSpec, evaluated: &Evaluated, episodes: u64, seed: u64, t
         }
         Evaluated::Fixed(FixedPolicy::PreheatThermostat) => {
             evaluate(spec, || Thermostat { preheat: true }, episodes, seed, threads)
+        }
+        Evaluated::Fixed(FixedPolicy::Planner) => {
+            let planner = Planner::for_spec(spec, runtime::GAMMA).expect("checked: a temperature env");
+            evaluate(spec, || planner.clone(), episodes, seed, threads)
         }
         Evaluated::Model { q, .. } => evaluate(spec, || q.as_ref().clone(), episodes, seed, threads),
     }

@@ -333,6 +333,7 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
         ),
         (&["rollout", "--env", "tempreg-v4.2"], "--actions"),
         (&["eval", "--env", "tempreg-v4.1", "--policy", "energy-pump"], "MountainCar policy"),
+        (&["eval", "--env", "mountaincar-v2", "--policy", "planner"], "planner is a temperature policy"),
         (&["eval", "--env", "tempreg-v4.1", "--policy", "greedy"], "greedy"),
         (&["eval", "--env", "tempreg-v4.1", "--policy", "random", "--episodes", "0"], "--episodes"),
         (&["eval", "--model", "/nonexistent/run"], "/nonexistent/run"),

@@ -132,6 +132,9 @@ pub struct TrainConfig {
     pub learner: LearnerConfig,
 }
 
+/// The discount of every preset (SPEC: "γ = 0.99 everywhere").
+pub const GAMMA: f64 = 0.99;
+
 /// How the network scales each observation value before its first layer. SPEC fixes
 /// ranges mapped onto [-1, 1]; the seed does not say whether its networks scaled at all.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -248,7 +251,7 @@ impl TrainConfig {
                 replay,
                 loss: Loss::Mse,
                 learning_rate: lr,
-                gamma: 0.99,
+                gamma: GAMMA,
                 batch_size: batch,
                 memory_size: memory,
                 target_update: target,

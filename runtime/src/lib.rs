@@ -32,7 +32,7 @@ pub mod signals;
 mod single_process;
 mod supervisor;
 
-pub use config::{MemoryEstimate, ObservationScaling, Preset, TrainConfig, merge};
+pub use config::{GAMMA, MemoryEstimate, ObservationScaling, Preset, TrainConfig, merge};
 pub use joiner::{JoinOrders, RemoteActorEnd, join};
 pub use learner_loop::{ActorStatsSummary, ActorSummary, RunSummary, Start, ValidationRow};
 pub use observer::Observer;

@@ -108,3 +108,38 @@ fn the_thermostats_hold_the_band_and_the_preheating_one_meets_the_switches() {
     // V4.1 pays for preheating: the preheating controller earns more.
     assert!(preheat_return > hold_return, "{preheat_return} against {hold_return}");
 }
+
+/// The planner earns more of each reward than both thermostats, as a policy that plans
+/// the reward it is paid must; under V4.1 it meets the +20's band (1° of the next target)
+/// at most switches but lands within 0.5° of it at few, since the reward asks for no more
+/// (docs/results: what SPEC's rewards ask for); without the +20 (V4.2) it does not preheat.
+#[test]
+fn the_planner_earns_more_of_each_reward_than_the_thermostats() {
+    use actor::{Planner, Thermostat};
+    for id in [EnvId::TempRegV40, EnvId::TempRegV41, EnvId::TempRegV42] {
+        let spec = EnvSpec::standard(id);
+        let report = |result: actor::Evaluation| {
+            let MetricsReport::TempReg(report) = result.metrics.report() else {
+                panic!("temperature report")
+            };
+            (result.training_reward.mean().unwrap(), report)
+        };
+        let planner = Planner::for_spec(&spec, runtime::GAMMA).unwrap();
+        let (planned, metrics) = report(evaluate(&spec, || planner.clone(), 40, 0, 2));
+        for preheat in [false, true] {
+            let (thermostat, _) = report(evaluate(&spec, || Thermostat { preheat }, 40, 0, 2));
+            assert!(
+                planned > thermostat,
+                "{id}: planner {planned}, thermostat (preheat {preheat}) {thermostat}"
+            );
+        }
+        let (near, within_1deg) = (metrics.preheat_score.unwrap(), metrics.preheat_score_1deg.unwrap());
+        match id {
+            EnvId::TempRegV41 => assert!(within_1deg > 0.8 && near < 0.2, "{id}: {within_1deg}, {near}"),
+            EnvId::TempRegV42 => assert!(within_1deg < 0.2 && near < 0.1, "{id}: {within_1deg}, {near}"),
+            _ => assert!(within_1deg > 0.8, "{id}: {within_1deg}"),
+        }
+    }
+    let mountaincar = EnvSpec::standard(EnvId::MountainCarV1);
+    assert!(Planner::for_spec(&mountaincar, runtime::GAMMA).is_none());
+}
