@@ -25,6 +25,17 @@ pub enum Explanation {
         /// What it changes, for the table ("a terminal time limit").
         change: &'static str,
     },
+    /// The same number scored by the fixed policy `policy` of `experiment`'s references on
+    /// the row's env and scenario (a test row's only): shown beside the row, and not counted,
+    /// since a policy that is not trained is no reading of the agents.
+    Reference {
+        /// The experiment whose `references.csv` has it.
+        experiment: &'static str,
+        /// The policy, as `eval --policy` names it.
+        policy: &'static str,
+        /// What it is, for the table ("the reward planned").
+        what: &'static str,
+    },
     /// A cause measured apart, in words, with its evidence.
     Measured(&'static str),
     /// No cause found: what was measured and excluded, with its evidence.
@@ -138,7 +149,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 24] = [
+pub const CAUSES: [Cause; 25] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -286,6 +297,20 @@ pub const CAUSES: [Cause; 24] = [
     final_tests("v4.0", &["-raw"], "seeds-tempreg-final", "v4.0-observations-raw", "10 seeds"),
     shown_target_control(&[""], "shown-target-tempreg-final"),
     shown_target_control(&["-raw"], "shown-target-tempreg-final-raw"),
+    // What the reward asks for: a policy that plans it from the observation (docs/results,
+    // "Reference controllers"), beside every temperature test of both readings.
+    Cause {
+        experiment: "final-tempreg",
+        label: None,
+        place: Place::Tests,
+        metrics: &[],
+        suffixes: &["", "-raw"],
+        explanation: Explanation::Reference {
+            experiment: "final-tempreg",
+            policy: "planner",
+            what: "the reward planned from the observation",
+        },
+    },
     Cause {
         experiment: "final-tempreg",
         label: None,

@@ -382,6 +382,15 @@ fn explain(
                     });
                 }
             }
+            Explanation::Reference { experiment, policy, what } => {
+                let At::Test(scenario) = reading.at else { continue };
+                let reference =
+                    Reading { experiment, label: policy, at: At::Reference(scenario), ..*reading };
+                if let Some(scored) = ours(experiments, &reference, "", Agent::Final) {
+                    let score = shown(reading, scored.mean, scored.spread);
+                    parts.push(format!("{what} ({experiment} reference {policy}): {score}"));
+                }
+            }
             Explanation::Measured(text) => {
                 measured = true;
                 parts.push(format!("measured: {text}"));
@@ -782,6 +791,44 @@ mod tests {
         );
         let (why, _) = explain(control, "", Agent::Final, &[], experiments);
         assert!(!why.contains("shown-target"), "SPEC's table reads its own experiment: {why}");
+    }
+
+    /// A temperature test row not reproduced shows what the planning reference scores on its
+    /// env and scenario, read from `final-tempreg`'s references, and its standing stays
+    /// what the agents' readings make it.
+    #[test]
+    fn a_test_row_shows_the_planners_score_without_counting_it() {
+        let reference = |policy: &str, env: &str, scenario: &str, control: &str| {
+            row(&[
+                ("policy", policy),
+                ("env", env),
+                ("scenario", scenario),
+                ("episodes", "1000"),
+                ("control_score", control),
+                ("control_score_stderr", "0.002"),
+            ])
+        };
+        let references = Experiment {
+            references: vec![
+                reference("thermostat", "tempreg-v4.1", "standard", "0.661"),
+                reference("planner", "tempreg-v4.1", "switch-12", "0.30"),
+                reference("planner", "tempreg-v4.1", "standard", "0.656"),
+                reference("planner", "tempreg-v4.0", "standard", "0.528"),
+            ],
+            ..curves_only("final-tempreg", &[])
+        };
+        let control = final_v41_test("standard", "control_score");
+        for suffix in ["", "-raw"] {
+            let (why, standing) =
+                explain(control, suffix, Agent::Final, &[], std::slice::from_ref(&references));
+            assert!(
+                why.starts_with("the reward planned from the observation (final-tempreg reference planner): 65.6% ± 0.2; open: gap 2"),
+                "{why}"
+            );
+            assert_eq!(standing, Standing::Open);
+        }
+        let (why, _) = explain(control, "", Agent::Final, &[], &[]);
+        assert!(!why.contains("planned"), "no references, no planner: {why}");
     }
 
     /// A test row not reproduced counts the single agents it is the mean of that reach the
