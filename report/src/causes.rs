@@ -90,11 +90,14 @@ impl Cause {
 
 const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-tempreg-raw): not in \
     the Rust code (a PyTorch DDQN written from SPEC.md alone follows ours), not the time limit, \
-    the +20's step, Adam's ε or a later start; raw inputs lift all four algorithms and leave \
+    the +20's step, Adam's ε, a later start or the countdown over the seed's range; raw inputs lift all four algorithms and leave \
     each 62–118 below its published reading, and with the final preset's parameters as well \
     they end at -110 to -128 (algorithms-tempreg-final-raw), DDQN not the highest, PER not clearly worst; \
     not the reward's scale: an agent with the published V4.1 test figures earns -29 to -87 under \
     SPEC's reward (seeds-tempreg-final/return-parts.csv), so the curves' gap is the agents' (gap 2)";
+
+/// The seed's range for the countdown (section 4.2), where SPEC scales it over [1, 24].
+const SEED_COUNTDOWN_RANGE: &str = "the countdown scaled over the seed's range {1, …, 288}";
 
 /// Table 4.2's target-copy curve (SPEC's reading) beside the configuration `label` of
 /// `experiment`, which differs from it in `change`.
@@ -149,7 +152,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 25] = [
+pub const CAUSES: [Cause; 28] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -213,6 +216,19 @@ pub const CAUSES: [Cause; 25] = [
             label: Some("countdown-one-hot"),
             metric: None,
             change: "a one-hot countdown",
+        },
+    },
+    Cause {
+        experiment: "algorithms-tempreg",
+        label: Some("ddqn"),
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Variant {
+            experiment: "countdown-range-tempreg",
+            label: Some("countdown-seed-range"),
+            metric: None,
+            change: SEED_COUNTDOWN_RANGE,
         },
     },
     // Figure 4.1 as if drawn with the parameters chosen after it (gap 1).
@@ -290,6 +306,8 @@ pub const CAUSES: [Cause; 25] = [
         "time-limit-terminal",
         "a terminal time limit",
     ),
+    final_tests("v4.1", &[""], "countdown-range-tempreg-final", "v4.1", SEED_COUNTDOWN_RANGE),
+    final_tests("v4.0", &[""], "countdown-range-tempreg-final", "v4.0", SEED_COUNTDOWN_RANGE),
     // The same agents over 10 seeds where the row has 5 (gap 2).
     final_tests("v4.1", &[""], "seeds-tempreg-final", "spec", "10 seeds"),
     final_tests("v4.1", &["-raw"], "seeds-tempreg-final", "observations-raw", "10 seeds"),

@@ -332,6 +332,37 @@ fn single_agents(
     Some((reaching, seeds))
 }
 
+/// How much lower another reading's control or preheating on a temperature test's scenario
+/// may be than the row's own agents' (or the published figure, where that is lower still)
+/// before a figure it reproduces there no longer settles the row: the dissertation's ±2%
+/// on its shares. An agent that preheats less uses less energy, and one that leaves the band
+/// earlier preheats more; neither reproduces the published agent by doing less of the task.
+const TRADED_TASK: f64 = 0.02;
+
+/// The published figure of `metric` where `reading` is read (its experiment, configuration
+/// and scenario), if the dissertation gives one.
+fn published(reading: &Reading, metric: &str) -> Option<f64> {
+    readings()
+        .find(|r| {
+            (r.experiment, r.label, r.at, r.metric) == (reading.experiment, reading.label, reading.at, metric)
+        })
+        .map(|r| r.value)
+}
+
+/// The scores of the task a temperature test row's metric is a side of, other than the
+/// metric itself: control and preheating (for a preheating row, control alone); none for
+/// MountainCar's rows and the curves.
+fn task_metrics(reading: &Reading) -> &'static [&'static str] {
+    if !reading.env.starts_with("tempreg") || !matches!(reading.at, At::Test(_)) {
+        return &[];
+    }
+    match reading.metric {
+        "control_score" => &["preheat_score"],
+        "preheat_score" | "preheat_score_1deg" => &["control_score"],
+        _ => &["control_score", "preheat_score"],
+    }
+}
+
 /// The last column of a row of `reading` that is not reproduced, in the table of the
 /// reading `suffix` whose tests read `agent`, and how the row stands: the same reading
 /// `elsewhere`, then each entry of [`CAUSES`] that speaks to it (a variant's tests read
@@ -352,15 +383,46 @@ fn explain(
         })
     };
     parts.extend(singles(reading, suffix));
-    let mut beside = |verdict: Verdict, ours: &Ours, what: String| {
-        if verdict != Verdict::Worse {
-            standing = Standing::Elsewhere;
+    // The row's own agents' task scores, against which another reading's are weighed.
+    let own = |metric: &'static str| ours(experiments, &Reading { metric, ..*reading }, suffix, agent);
+    let mut beside = |verdict: Verdict,
+                      ours: &Ours,
+                      what: String,
+                      task: &dyn Fn(&'static str) -> Option<f64>| {
+        let figure =
+            format!("{} {what}: {}", verdict.name(reading.better), shown(reading, ours.mean, ours.spread));
+        if verdict == Verdict::Worse {
+            return figure;
         }
-        format!("{} {what}: {}", verdict.name(reading.better), shown(reading, ours.mean, ours.spread))
+        let traded = task_metrics(reading).iter().find_map(|&metric| {
+            let (there, here) = (task(metric)?, own(metric)?.mean);
+            // Where the row's agents score below the published figure, no lower than they do.
+            let floor = published(reading, metric).map_or(here, |published| here.min(published));
+            (there < floor - TRADED_TASK).then_some((metric, there, here))
+        });
+        match traded {
+            Some((metric, there, here)) => format!(
+                "{figure} (at {} {} there against {}: not counted)",
+                metric.trim_end_matches("_score"),
+                with_spread(Some(there), None, true),
+                with_spread(Some(here), None, true)
+            ),
+            None => {
+                standing = Standing::Elsewhere;
+                figure
+            }
+        }
     };
     for other in elsewhere {
         if let Some((_, ours, verdict)) = other.rows.iter().find(|(r, ..)| std::ptr::eq(*r, reading)) {
-            parts.push(beside(*verdict, ours, format!("with {}", other.name)));
+            let task = |metric: &'static str| {
+                let same = |r: &Reading| {
+                    (r.experiment, r.label, r.at, r.metric)
+                        == (reading.experiment, reading.label, reading.at, metric)
+                };
+                other.rows.iter().find(|(r, ..)| same(r)).map(|(_, ours, _)| ours.mean)
+            };
+            parts.push(beside(*verdict, ours, format!("with {}", other.name), &task));
         }
     }
     let mut measured = false;
@@ -375,7 +437,11 @@ fn explain(
                 };
                 if let Some(ours) = ours(experiments, &variant, "", agent) {
                     let what = format!("with {change} ({experiment}/{})", variant.label);
-                    let part = beside(verdict(&variant, &ours), &ours, what);
+                    let task = |metric: &'static str| {
+                        let reading = Reading { metric, ..variant };
+                        self::ours(experiments, &reading, "", agent).map(|ours| ours.mean)
+                    };
+                    let part = beside(verdict(&variant, &ours), &ours, what, &task);
                     parts.push(match singles(&variant, "") {
                         Some(singles) => format!("{part} ({singles})"),
                         None => part,
@@ -791,6 +857,44 @@ mod tests {
         );
         let (why, _) = explain(control, "", Agent::Final, &[], experiments);
         assert!(!why.contains("shown-target"), "SPEC's table reads its own experiment: {why}");
+    }
+
+    /// A figure another reading reproduces settles a temperature test row only where its
+    /// agents do not do less of the task there: control and preheating no more than 2 points
+    /// below the row's own agents' (or the published figure's, where that is lower).
+    #[test]
+    fn a_figure_reproduced_by_doing_less_of_the_task_does_not_settle_the_row() {
+        let seed_test = |label: &str, energy: &str, control: &str, preheat: &str| {
+            row(&[
+                ("label", label),
+                ("agent", "final"),
+                ("scenario", "fast-small"),
+                ("seeds", "5"),
+                ("energy_per_step_mean", energy),
+                ("energy_per_step_std", "0.04"),
+                ("control_score_mean", control),
+                ("control_score_std", "0.05"),
+                ("preheat_score_mean", preheat),
+                ("preheat_score_std", "0.05"),
+            ])
+        };
+        let own = Experiment {
+            seed_tests: vec![seed_test("v4.1", "0.364", "0.462", "0.627")],
+            ..curves_only("final-tempreg", &[])
+        };
+        let variant = |control: &str| Experiment {
+            seed_tests: vec![seed_test("v4.1", "0.205", control, "0.65")],
+            ..curves_only("countdown-range-tempreg-final", &[])
+        };
+        let energy = final_v41_test("fast-small", "energy_per_step");
+        let (why, standing) = explain(energy, "", Agent::Final, &[], &[own.clone(), variant("0.388")]);
+        assert!(why.contains(": 0.205 ± 0.040 (at control 38.8% there against 46.2%: not counted)"), "{why}");
+        assert_eq!(standing, Standing::Open);
+        // Within 2 points of the row's own control, it counts.
+        let (why, standing) = explain(energy, "", Agent::Final, &[], &[own, variant("0.445")]);
+        assert!(why.contains("reproduced with the countdown scaled over the seed's range"), "{why}");
+        assert!(!why.contains("not counted"), "{why}");
+        assert_eq!(standing, Standing::Elsewhere);
     }
 
     /// A temperature test row not reproduced shows what the planning reference scores on its
