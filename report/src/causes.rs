@@ -99,6 +99,19 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
 /// The seed's range for the countdown (section 4.2), where SPEC scales it over [1, 24].
 const SEED_COUNTDOWN_RANGE: &str = "the countdown scaled over the seed's range {1, …, 288}";
 
+/// Figure 4.1's DDQN curve (SPEC's reading) beside the configuration `label` of
+/// `experiment`, the same base-preset DDQN with `change`.
+const fn figure_4_1_ddqn(experiment: &'static str, label: &'static str, change: &'static str) -> Cause {
+    Cause {
+        experiment: "algorithms-tempreg",
+        label: Some("ddqn"),
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Variant { experiment, label: Some(label), metric: None, change },
+    }
+}
+
 /// Table 4.2's target-copy curve (SPEC's reading) beside the configuration `label` of
 /// `experiment`, which differs from it in `change`.
 const fn target_copy_curve(experiment: &'static str, label: &'static str, change: &'static str) -> Cause {
@@ -205,32 +218,8 @@ pub const CAUSES: [Cause; 28] = [
              and 23 of 25 with raw inputs (gap 4, variants-mcv1-first-goal)",
         ),
     },
-    Cause {
-        experiment: "algorithms-tempreg",
-        label: Some("ddqn"),
-        place: Place::Curve,
-        metrics: &[],
-        suffixes: &[""],
-        explanation: Explanation::Variant {
-            experiment: "countdown-onehot-tempreg",
-            label: Some("countdown-one-hot"),
-            metric: None,
-            change: "a one-hot countdown",
-        },
-    },
-    Cause {
-        experiment: "algorithms-tempreg",
-        label: Some("ddqn"),
-        place: Place::Curve,
-        metrics: &[],
-        suffixes: &[""],
-        explanation: Explanation::Variant {
-            experiment: "countdown-range-tempreg",
-            label: Some("countdown-seed-range"),
-            metric: None,
-            change: SEED_COUNTDOWN_RANGE,
-        },
-    },
+    figure_4_1_ddqn("countdown-onehot-tempreg", "countdown-one-hot", "a one-hot countdown"),
+    figure_4_1_ddqn("countdown-range-tempreg", "countdown-seed-range", SEED_COUNTDOWN_RANGE),
     // Figure 4.1 as if drawn with the parameters chosen after it (gap 1).
     Cause {
         experiment: "algorithms-tempreg",

@@ -145,7 +145,11 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
         let references_path = dir.join("references.csv");
         if name == "final-tempreg-quick" {
             let references = report::read_csv(&references_path).unwrap();
-            assert_eq!(references.len(), 6 * 6, "six references on six scenarios");
+            assert_eq!(
+                references.len(),
+                9 * 6,
+                "nine references (two thermostats and the planner on three rewards) on six scenarios"
+            );
             for reference in references {
                 let cells =
                     [&reference["policy"], &reference["env"], &reference["scenario"], &reference["episodes"]];
