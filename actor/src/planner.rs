@@ -26,10 +26,11 @@ const TREND_STEPS: u32 = 12;
 /// (the target it would be judged against is not drawn yet).
 const NO_BONUS_COUNTDOWN: u32 = 3;
 
-/// A receding-horizon planner for the temperature task: at each step it solves, by
-/// dynamic programming over a grid of inside temperatures, the reward the env pays
-/// (`reward`, with V4.1's +20 on `bonus`'s step) from now to a few steps past the next
-/// switch, discounted by the agents' γ, and takes the first action of the best plan. It
+/// A receding-horizon planner for the temperature task: every few steps, and after each
+/// switch, it solves by dynamic programming over a grid of inside temperatures the reward
+/// the env pays (`reward`, with V4.1's +20 on `bonus`'s step) from then to a few steps past
+/// the next switch, discounted by the agents' γ; at each step it takes the action that is
+/// best by that plan's values from the state the observation shows. It
 /// predicts the inside temperature exactly (`envs::tempreg::next_inside`) and the outside
 /// from the observation's two readings (their change carried forward a few steps); after
 /// the switch it takes the target it cannot see yet to be the new one. An upper reference
