@@ -165,7 +165,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 28] = [
+pub const CAUSES: [Cause; 29] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -297,6 +297,13 @@ pub const CAUSES: [Cause; 28] = [
     ),
     final_tests("v4.1", &[""], "countdown-range-tempreg-final", "v4.1", SEED_COUNTDOWN_RANGE),
     final_tests("v4.0", &[""], "countdown-range-tempreg-final", "v4.0", SEED_COUNTDOWN_RANGE),
+    final_tests(
+        "v4.1",
+        &["-raw"],
+        "updates-tempreg-final-raw",
+        "two-updates-per-step",
+        "two updates per env step",
+    ),
     // The same agents over 10 seeds where the row has 5 (gap 2).
     final_tests("v4.1", &[""], "seeds-tempreg-final", "spec", "10 seeds"),
     final_tests("v4.1", &["-raw"], "seeds-tempreg-final", "observations-raw", "10 seeds"),
