@@ -94,7 +94,8 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     each 62–118 below its published reading, and with the final preset's parameters as well \
     they end at -110 to -128 (algorithms-tempreg-final-raw), DDQN not the highest, PER not clearly worst; \
     not the reward's scale: an agent with the published V4.1 test figures earns -29 to -87 under \
-    SPEC's reward (seeds-tempreg-final/return-parts.csv), so the curves' gap is the agents' (gap 2)";
+    SPEC's reward (seeds-tempreg-final/return-parts.csv) and a planner of it -24 (final-tempreg's \
+    references), so the curves' gap is the agents' (gap 2)";
 
 /// The seed's range for the countdown (section 4.2), where SPEC scales it over [1, 24].
 const SEED_COUNTDOWN_RANGE: &str = "the countdown scaled over the seed's range {1, …, 288}";
