@@ -54,7 +54,6 @@ pub struct Planner {
 struct Plan {
     made_at: u32,
     low: f64,
-    points: usize,
     steps: Vec<PlannedStep>,
     values: Vec<Vec<f64>>,
 }
@@ -146,7 +145,7 @@ impl Planner {
                     .fold(f64::NEG_INFINITY, f64::max);
             }
         }
-        Plan { made_at: self.step, low, points, steps, values }
+        Plan { made_at: self.step, low, steps, values }
     }
 }
 
@@ -174,7 +173,8 @@ impl Policy for Planner {
         let switched = f64::from(observation[OBS_COUNTDOWN]) == f64::from(self.switch_interval);
         let usable = self.plan.as_ref().is_some_and(|plan| {
             let j = self.step - plan.made_at;
-            let on_grid = inside >= plan.low && inside <= plan.low + GRID_STEP * (plan.points - 1) as f64;
+            let on_grid =
+                inside >= plan.low && inside <= plan.low + GRID_STEP * (plan.values[0].len() - 1) as f64;
             j < REPLAN_EVERY && (j as usize) < plan.steps.len() && on_grid && !(switched && j > 0)
         });
         if !usable {

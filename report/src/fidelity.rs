@@ -342,11 +342,13 @@ const TRADED_TASK: f64 = 0.02;
 /// The published figure of `metric` where `reading` is read (its experiment, configuration
 /// and scenario), if the dissertation gives one.
 fn published(reading: &Reading, metric: &str) -> Option<f64> {
-    readings()
-        .find(|r| {
-            (r.experiment, r.label, r.at, r.metric) == (reading.experiment, reading.label, reading.at, metric)
-        })
-        .map(|r| r.value)
+    readings().find(|r| read_beside(r, reading, metric)).map(|r| r.value)
+}
+
+/// Whether `r` reads `metric` where `reading` is read (its experiment, configuration and
+/// scenario or curve point).
+fn read_beside(r: &Reading, reading: &Reading, metric: &str) -> bool {
+    (r.experiment, r.label, r.at, r.metric) == (reading.experiment, reading.label, reading.at, metric)
 }
 
 /// The scores of the task a temperature test row's metric is a side of, other than the
@@ -416,11 +418,11 @@ fn explain(
     for other in elsewhere {
         if let Some((_, ours, verdict)) = other.rows.iter().find(|(r, ..)| std::ptr::eq(*r, reading)) {
             let task = |metric: &'static str| {
-                let same = |r: &Reading| {
-                    (r.experiment, r.label, r.at, r.metric)
-                        == (reading.experiment, reading.label, reading.at, metric)
-                };
-                other.rows.iter().find(|(r, ..)| same(r)).map(|(_, ours, _)| ours.mean)
+                other
+                    .rows
+                    .iter()
+                    .find(|(r, ..)| read_beside(r, reading, metric))
+                    .map(|(_, ours, _)| ours.mean)
             };
             parts.push(beside(*verdict, ours, format!("with {}", other.name), &task));
         }
