@@ -25,17 +25,38 @@ pub struct Evaluation {
 /// the order of `k`, so the result is the same to the bit whatever the number of workers.
 pub fn evaluate<P, F>(spec: &EnvSpec, make_policy: F, episodes: u64, seed: u64, workers: usize) -> Evaluation
 where
-    P: Policy,
+    P: Policy + Send,
+    F: Fn() -> P + Sync,
+{
+    evaluate_keeping(spec, make_policy, episodes, seed, workers).0
+}
+
+/// [`evaluate`], handing back each worker's policy after its episodes, in the order of
+/// the episodes they ran, for what they recorded.
+pub(crate) fn evaluate_keeping<P, F>(
+    spec: &EnvSpec,
+    make_policy: F,
+    episodes: u64,
+    seed: u64,
+    workers: usize,
+) -> (Evaluation, Vec<P>)
+where
+    P: Policy + Send,
     F: Fn() -> P + Sync,
 {
     let workers = workers.clamp(1, episodes.max(1) as usize) as u64;
     let share = episodes.div_ceil(workers);
     let ranges: Vec<Range<u64>> =
         (0..workers).map(|w| (w * share).min(episodes)..((w + 1) * share).min(episodes)).collect();
-    let parts: Vec<Vec<(f64, EpisodeSummary)>> = std::thread::scope(|scope| {
+    let parts: Vec<(Vec<(f64, EpisodeSummary)>, P)> = std::thread::scope(|scope| {
         let handles: Vec<_> = ranges
             .into_iter()
-            .map(|range| scope.spawn(|| run_episodes(spec, &mut make_policy(), range, seed)))
+            .map(|range| {
+                scope.spawn(|| {
+                    let mut policy = make_policy();
+                    (run_episodes(spec, &mut policy, range, seed), policy)
+                })
+            })
             .collect();
         handles.into_iter().map(|h| h.join().expect("an evaluation worker panicked")).collect()
     });
@@ -44,12 +65,16 @@ where
         training_reward: MeanStat::default(),
         metrics: Metrics::for_env(&spec.build(seed)),
     };
-    for (training_reward, episode) in parts.into_iter().flatten() {
-        total.episodes += 1;
-        total.training_reward.push(training_reward);
-        total.metrics.record(&episode);
+    let mut policies = Vec::with_capacity(parts.len());
+    for (results, policy) in parts {
+        for (training_reward, episode) in results {
+            total.episodes += 1;
+            total.training_reward.push(training_reward);
+            total.metrics.record(&episode);
+        }
+        policies.push(policy);
     }
-    total
+    (total, policies)
 }
 
 /// The return and summary of each of `episodes`, in order.

@@ -26,6 +26,7 @@
 //! changing its result.
 
 mod adder;
+mod demonstration;
 mod evaluate;
 mod exploration;
 mod planner;
@@ -34,9 +35,10 @@ mod qfunction;
 mod training;
 
 pub use adder::{Adder, StepEnd};
+pub use demonstration::{Demonstrations, demonstrate};
 pub use evaluate::{Evaluation, evaluate};
 pub use exploration::{Exploration, LinearSchedule, apex_epsilon};
 pub use planner::Planner;
-pub use policy::{EnergyPump, FixedPolicy, Policy, Thermostat, UniformRandom};
+pub use policy::{EnergyPump, Fixed, FixedPolicy, Policy, Thermostat, UniformRandom};
 pub use qfunction::QFunction;
 pub use training::{NStep, TimeLimit, TrainingActor};

@@ -1,6 +1,8 @@
 //! What picks actions, and the baseline policies.
 
-use envs::{EnvRng, Family, rng_from_seed};
+use envs::{Env, EnvRng, EnvSpec, Family, rng_from_seed};
+
+use crate::Planner;
 use rand::RngExt;
 
 /// The fixed policies a user names (`eval --policy`, an experiment's references), each
@@ -53,6 +55,59 @@ impl FixedPolicy {
                 format!("policy {} is a temperature policy; {env} has no temperature to hold", self.name()),
             ),
             _ => Ok(()),
+        }
+    }
+}
+
+impl FixedPolicy {
+    /// The policy itself, to act on `spec`'s env, with the agents' discount `gamma` (the
+    /// planner's).
+    ///
+    /// # Errors
+    /// [`FixedPolicy::check`]'s, if it cannot act there.
+    pub fn on(self, spec: &EnvSpec, gamma: f64) -> Result<Fixed, String> {
+        self.check(spec.id.family(), spec.id)?;
+        Ok(match self {
+            Self::Random => Fixed::Random(UniformRandom::new(spec.build(0).action_count())),
+            Self::EnergyPump => Fixed::EnergyPump(EnergyPump),
+            Self::Thermostat => Fixed::Thermostat(Thermostat { preheat: false }),
+            Self::PreheatThermostat => Fixed::Thermostat(Thermostat { preheat: true }),
+            Self::Planner => {
+                Fixed::Planner(Box::new(Planner::for_spec(spec, gamma).expect("checked: a temperature env")))
+            }
+        })
+    }
+}
+
+/// A [`FixedPolicy`] ready to act ([`FixedPolicy::on`]).
+#[derive(Clone, Debug)]
+pub enum Fixed {
+    /// See [`UniformRandom`].
+    Random(UniformRandom),
+    /// See [`EnergyPump`].
+    EnergyPump(EnergyPump),
+    /// See [`Thermostat`].
+    Thermostat(Thermostat),
+    /// See [`Planner`].
+    Planner(Box<Planner>),
+}
+
+impl Policy for Fixed {
+    fn begin_episode(&mut self, seed: u64) {
+        match self {
+            Self::Random(policy) => policy.begin_episode(seed),
+            Self::EnergyPump(policy) => policy.begin_episode(seed),
+            Self::Thermostat(policy) => policy.begin_episode(seed),
+            Self::Planner(policy) => policy.begin_episode(seed),
+        }
+    }
+
+    fn act(&mut self, observation: &[f32]) -> usize {
+        match self {
+            Self::Random(policy) => policy.act(observation),
+            Self::EnergyPump(policy) => policy.act(observation),
+            Self::Thermostat(policy) => policy.act(observation),
+            Self::Planner(policy) => policy.act(observation),
         }
     }
 }

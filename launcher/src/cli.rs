@@ -29,6 +29,10 @@ pub enum Command {
     Rollout(RolloutArgs),
     /// Evaluate a fixed policy and print the dissertation's metrics.
     Eval(EvalArgs),
+    /// Teach a network a fixed policy by supervised learning (the first round's episodes
+    /// acted by the policy, each later round's by the network, labelled by the policy),
+    /// saved as a run directory that `eval --model` reads.
+    Imitate(ImitateArgs),
     /// Run an experiment file: a grid of configurations × seeds, their curves across
     /// seeds, and greedy tests of the representative agents (resumable).
     Experiment(ExperimentArgs),
@@ -151,6 +155,7 @@ impl Command {
         match self {
             Self::Rollout(_) => "rollout",
             Self::Eval(_) => "eval",
+            Self::Imitate(_) => "imitate",
             Self::Experiment(_) => "experiment",
             Self::Report(_) => "report",
             Self::Reproduce(_) => "reproduce",
@@ -680,6 +685,44 @@ pub struct EvalArgs {
     /// Print one JSON object instead of a table.
     #[arg(long)]
     pub json: bool,
+}
+
+/// `launcher imitate`.
+#[derive(Debug, Args)]
+pub struct ImitateArgs {
+    /// The fixed policy imitated (see `eval --policy`).
+    #[arg(long, default_value = "planner", value_parser = named_parser(FixedPolicy::ALL, FixedPolicy::name))]
+    pub teacher: FixedPolicy,
+    /// Environment and reward structure [default: tempreg-v4.1, or the --config file's].
+    #[arg(long, value_parser = env_id_parser())]
+    pub env: Option<EnvId>,
+    /// Hyper-parameter preset whose network, Adam and batch size are fitted with
+    /// [default: the env's final preset].
+    #[arg(long, value_parser = named_parser(Preset::ALL, Preset::name))]
+    pub preset: Option<Preset>,
+    /// TOML file whose keys override the preset, as for training.
+    #[arg(long)]
+    pub config: Option<PathBuf>,
+    /// Seed of the network's initial weights, the shuffles and the episodes [default: 0].
+    #[arg(long)]
+    pub seed: Option<u64>,
+    /// Episodes of demonstrations each round adds.
+    #[arg(long, default_value_t = 500, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub episodes: u64,
+    /// Rounds: 1 is behaviour cloning; each further one is a DAgger round, its episodes
+    /// acted by the network so far and labelled by the teacher.
+    #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100))]
+    pub rounds: u32,
+    /// Passes over all demonstrations so far after each round's episodes.
+    #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=10_000))]
+    pub epochs: u32,
+    /// Threads the episodes run on; the result does not depend on it [default: all cores].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
+    pub threads: Option<u64>,
+    /// Directory for the network and its log, new or empty [default:
+    /// runs/imitate-ENV-TIMESTAMP].
+    #[arg(long)]
+    pub run_dir: Option<PathBuf>,
 }
 
 fn env_id_parser() -> impl TypedValueParser<Value = EnvId> {

@@ -3,9 +3,9 @@
 
 use std::path::PathBuf;
 
-use actor::{EnergyPump, Evaluation, FixedPolicy, Planner, QFunction, Thermostat, UniformRandom, evaluate};
+use actor::{Evaluation, FixedPolicy, QFunction, evaluate};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
-use envs::{Env, EnvSpec, MetricsReport, MountainCarReport, TempRegReport};
+use envs::{EnvSpec, MetricsReport, MountainCarReport, TempRegReport};
 use serde::Serialize;
 
 use crate::cli::{EvalArgs, Which};
@@ -82,33 +82,23 @@ pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
         }
         (None, Some(kind)) => {
             let spec = env_spec(args.env.expect("clap requires --env without --model"), &args.scenario)?;
-            kind.check(spec.id.family(), spec.id).map_err(|e| UsageError(format!("--{e}")))?;
+            kind.on(&spec, runtime::GAMMA).map_err(|e| UsageError(format!("--{e}")))?;
             (spec, Evaluated::Fixed(kind))
         }
         (None, None) => unreachable!("clap requires --policy or --model"),
     })
 }
 
-fn default_threads() -> usize {
+/// Every core the process may use.
+pub fn default_threads() -> usize {
     std::thread::available_parallelism().map_or(1, usize::from)
 }
 
 fn run_policy(spec: &EnvSpec, evaluated: &Evaluated, episodes: u64, seed: u64, threads: usize) -> Evaluation {
     match evaluated {
-        Evaluated::Fixed(FixedPolicy::Random) => {
-            let actions = spec.build(seed).action_count();
-            evaluate(spec, || UniformRandom::new(actions), episodes, seed, threads)
-        }
-        Evaluated::Fixed(FixedPolicy::EnergyPump) => evaluate(spec, || EnergyPump, episodes, seed, threads),
-        Evaluated::Fixed(FixedPolicy::Thermostat) => {
-            evaluate(spec, || Thermostat { preheat: false }, episodes, seed, threads)
-        }
-        Evaluated::Fixed(FixedPolicy::PreheatThermostat) => {
-            evaluate(spec, || Thermostat { preheat: true }, episodes, seed, threads)
-        }
-        Evaluated::Fixed(FixedPolicy::Planner) => {
-            let planner = Planner::for_spec(spec, runtime::GAMMA).expect("checked: a temperature env");
-            evaluate(spec, || planner.clone(), episodes, seed, threads)
+        Evaluated::Fixed(kind) => {
+            let policy = kind.on(spec, runtime::GAMMA).expect("checked by plan");
+            evaluate(spec, || policy.clone(), episodes, seed, threads)
         }
         Evaluated::Model { q, .. } => evaluate(spec, || q.as_ref().clone(), episodes, seed, threads),
     }

@@ -1,7 +1,7 @@
 //! `launcher`: the one command of the project. It turns flags into work: the main job
 //! trains an agent (a learner and actor processes under a supervisor, or everything in
 //! one thread with `--single-process`), `eval` evaluates fixed policies and trained
-//! models, `rollout` prints exact trajectories, `join` runs actors for a learner on
+//! models, `imitate` teaches a network a fixed policy, `rollout` prints exact trajectories, `join` runs actors for a learner on
 //! another host; the hidden `learner-process` and
 //! `actor-process` subcommands are the distributed run's processes; `experiment`,
 //! `report` and `reproduce` run the dissertation's comparisons, `bench` times the system.
@@ -15,6 +15,7 @@ mod bad_input;
 mod cli;
 mod eval;
 mod export;
+mod imitate;
 mod join;
 mod progress;
 mod rollout;
@@ -38,6 +39,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Some(Command::Rollout(args)) => rollout::run(&args),
         Some(Command::Eval(args)) => eval::run(&args),
+        Some(Command::Imitate(args)) => imitate::run(&args).map(print_path),
         Some(Command::Experiment(args)) => {
             lab::experiment::run(&args.file, &args.options.lab()).map(print_path)
         }

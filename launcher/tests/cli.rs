@@ -338,6 +338,8 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
         (&["eval", "--env", "tempreg-v4.1", "--policy", "random", "--episodes", "0"], "--episodes"),
         (&["eval", "--model", "/nonexistent/run"], "/nonexistent/run"),
         (&["eval", "--env", "tempreg-v4.1"], "--policy"),
+        (&["imitate", "--rounds", "0"], "--rounds"),
+        (&["imitate", "--env", "mountaincar-v1", "--teacher", "planner"], "planner is a temperature policy"),
         (&["--bogus"], "--bogus"),
     ];
     for (args, expected) in cases {
@@ -347,6 +349,52 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
         assert!(stderr.contains(expected), "{args:?}: expected '{expected}' in {stderr}");
         assert!(output.stdout.is_empty(), "{args:?} printed before failing");
     }
+}
+
+/// `imitate` logs every epoch of every round, the first acted by the teacher and the
+/// second by the network, and leaves a run directory `eval --model` reads; a teacher
+/// that cannot act on the env is refused before any directory is made.
+#[test]
+fn imitate_writes_a_network_that_eval_reads() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("imitated");
+    let args = ["imitate", "--teacher", "preheat-thermostat", "--env", "tempreg-v4.1", "--episodes", "4"];
+    let more = ["--rounds", "2", "--epochs", "3", "--threads", "1", "--run-dir", run.to_str().unwrap()];
+    let output = launcher(&[&args[..], &more[..]].concat());
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    assert_eq!(String::from_utf8(output.stdout).unwrap().trim(), run.to_str().unwrap());
+    let log = std::fs::read_to_string(run.join("imitation.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = log.lines().skip(1).map(|line| line.split(',').collect()).collect();
+    let rounds: Vec<(&str, &str, &str)> = rows.iter().map(|r| (r[0], r[1], r[5])).collect();
+    assert_eq!(
+        rounds,
+        [
+            ("1", "preheat-thermostat", "1"),
+            ("1", "preheat-thermostat", "2"),
+            ("1", "preheat-thermostat", "3"),
+            ("2", "network", "1"),
+            ("2", "network", "2"),
+            ("2", "network", "3"),
+        ],
+        "{log}"
+    );
+    // The passes over one round's demonstrations fit them better.
+    let loss = |row: &[&str]| row[6].parse::<f64>().unwrap();
+    assert!(loss(&rows[2]) < loss(&rows[0]), "{log}");
+    // Four episodes of 288 steps each round, all kept.
+    assert_eq!(rows[0][4], "1152");
+    assert_eq!(rows[5][4], "2304");
+    let evaluated =
+        stdout_lines(&launcher(&["eval", "--model", run.to_str().unwrap(), "--episodes", "3", "--json"]));
+    assert_eq!(evaluated[0]["policy"], "greedy");
+    assert_eq!(evaluated[0]["episodes"], 3);
+
+    let refused = dir.path().join("refused");
+    let output = launcher(&["imitate", "--teacher", "energy-pump", "--run-dir", refused.to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(output.status.code(), Some(2), "{stderr}");
+    assert!(stderr.contains("--teacher: policy energy-pump is a MountainCar policy"), "{stderr}");
+    assert!(!refused.exists(), "a refused imitation made its directory");
 }
 
 /// A run with a checkpoint that has not finished (its summary and model removed).

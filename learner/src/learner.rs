@@ -13,7 +13,7 @@ use crate::network::{Network, QNetwork, initial_parameters};
 use crate::replay::{Replay, ReplayKind, SampledBatch};
 use crate::target::TargetRule;
 use crate::target_cache::TargetCache;
-use crate::trainer::{BurnTrainer, Trainer};
+use crate::trainer::{self, BurnTrainer, Trainer};
 
 /// What computes the networks' forward and backward passes and Adam's step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -195,21 +195,7 @@ impl Learner {
         let layout = Self::network_layout(&config, layout);
         let mut rng = rng_from_seed(seed);
         let parameters = initial_parameters(&layout, &mut rng);
-        let trainer: Box<dyn Trainer> = match config.backend {
-            Backend::Fused => Box::new(FusedTrainer::new(
-                &layout,
-                parameters,
-                config.batch_size,
-                config.adam_epsilon as f32,
-                config.update_threads,
-            )),
-            burn => Box::new(BurnTrainer::new(
-                &layout,
-                &parameters,
-                burn.device().autodiff(),
-                config.adam_epsilon as f32,
-            )),
-        };
+        let trainer = trainer::start(&config, &layout, parameters, config.batch_size);
         let replay = if config.replay == ReplayKind::Prioritized {
             Replay::prioritized(config.memory_size, layout.inputs, config.per_tau, config.per_beta)
         } else {

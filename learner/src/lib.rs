@@ -33,6 +33,7 @@
 
 mod algorithm;
 mod fused;
+mod imitation;
 mod learner;
 mod loss;
 mod network;
@@ -43,6 +44,7 @@ mod target_cache;
 mod trainer;
 
 pub use algorithm::Algorithm;
+pub use imitation::{EpochStats, Imitation};
 pub use learner::{Backend, Learner, LearnerConfig, LearnerState, NumericalError, StateError, UpdateStats};
 pub use loss::Loss;
 pub use network::{Network, QNetwork, initial_parameters};

@@ -20,6 +20,7 @@
 mod actor_loop;
 mod config;
 mod cpu;
+mod imitation;
 mod joiner;
 mod learner_loop;
 mod observer;
@@ -33,6 +34,7 @@ mod single_process;
 mod supervisor;
 
 pub use config::{GAMMA, MemoryEstimate, ObservationScaling, Preset, TrainConfig, merge};
+pub use imitation::{ImitationOrders, ImitationRow, imitate};
 pub use joiner::{JoinOrders, RemoteActorEnd, join};
 pub use learner_loop::{ActorStatsSummary, ActorSummary, RunSummary, Start, ValidationRow};
 pub use observer::Observer;

@@ -139,6 +139,17 @@ impl RunDir {
         parse_config(&text).with_context(|| format!("parsing {}", path.display()))
     }
 
+    /// A CSV writer of a new log `name`, with a header line (an earlier file is emptied).
+    ///
+    /// # Errors
+    /// If the file cannot be created.
+    pub(crate) fn new_log(&self, name: &str) -> anyhow::Result<csv::Writer<File>> {
+        let path = self.path.join(name);
+        let file = private_file().truncate(true).open(&path);
+        let file = file.with_context(|| format!("creating {}", path.display()))?;
+        Ok(csv::Writer::from_writer(file))
+    }
+
     /// A CSV writer appending to `validation.csv`, which holds exactly the `earlier`
     /// rows: none for a new run, those of the checkpoint for a resumed one (rows logged
     /// after the checkpoint are dropped, and come again).
@@ -146,12 +157,10 @@ impl RunDir {
     /// # Errors
     /// If the file cannot be written.
     pub fn validation_log<Row: Serialize>(&self, earlier: &[Row]) -> anyhow::Result<csv::Writer<File>> {
-        let path = self.path.join(Self::VALIDATION);
         if earlier.is_empty() {
-            let file = private_file().truncate(true).open(&path);
-            let file = file.with_context(|| format!("creating {}", path.display()))?;
-            return Ok(csv::Writer::from_writer(file));
+            return self.new_log(Self::VALIDATION);
         }
+        let path = self.path.join(Self::VALIDATION);
         let mut text = csv::Writer::from_writer(Vec::new());
         earlier.iter().try_for_each(|row| text.serialize(row)).context("serialising the validation log")?;
         self.write(Self::VALIDATION, &text.into_inner().context("serialising the validation log")?)?;

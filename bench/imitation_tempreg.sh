@@ -1,0 +1,49 @@
+#!/bin/bash
+# Can the agents' network hold the planner's policy? (docs/results/README.md, "Can the
+# network hold the planner's policy"). Teaches each configuration's network the planner
+# (`launcher imitate`: behaviour cloning, or DAgger rounds), then tests the network on
+# every scenario of its env, 1000 episodes each, as the experiments test their agents:
+#
+#     bash bench/imitation_tempreg.sh [RUNS_DIR] [OUT_DIR] [NAME...]
+#
+# RUNS_DIR (default runs/imitate) holds the networks; a run whose imitation.csv has all its
+# rows is kept, one that stopped short is begun again. OUT_DIR (default
+# docs/results/imitation-tempreg) gets NAME/config.toml, NAME/imitation.csv and
+# NAME/SCENARIO.json (`eval --json`). Without NAMEs every configuration runs.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+runs=${1:-runs/imitate}
+out=${2:-docs/results/imitation-tempreg}
+shift $(( $# < 2 ? $# : 2 ))
+launcher=./target/release/launcher
+[ -x $launcher ] || { echo "build first: cargo build --release --workspace" >&2; exit 2; }
+wide=$(mktemp)
+trap 'rm -f "$wide"' EXIT
+printf 'learner.hidden = [256, 256]\n' > "$wide"
+# NAME ROUNDS EPOCHS FLAGS...
+configurations=(
+  "v41-bc 1 20 --env tempreg-v4.1"
+  "v41-dagger 6 10 --env tempreg-v4.1"
+  "v41-dagger-seed1 6 10 --env tempreg-v4.1 --seed 1"
+  "v41-raw-dagger 6 10 --env tempreg-v4.1 --preset tempreg-final-raw"
+  "v41-raw-dagger-seed1 6 10 --env tempreg-v4.1 --preset tempreg-final-raw --seed 1"
+  "v41-wide-dagger 4 10 --env tempreg-v4.1 --config $wide"
+  "v40-dagger 6 10 --env tempreg-v4.0"
+  "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
+)
+scenarios="standard switch-12 switch-144 hot small-changes fast-small"
+for configuration in "${configurations[@]}"; do
+  read -r name rounds epochs flags <<< "$configuration"
+  if [ $# -gt 0 ] && [[ ! " $* " =~ " $name " ]]; then continue; fi
+  dir=$runs/$name
+  if [ "$(tail -n +2 "$dir/imitation.csv" 2>/dev/null | wc -l)" -ne $((rounds * epochs)) ]; then
+    rm -rf "$dir"
+    # shellcheck disable=SC2086 # the flags are words
+    $launcher imitate $flags --episodes 500 --rounds "$rounds" --epochs "$epochs" --run-dir "$dir"
+  fi
+  mkdir -p "$out/$name"
+  cp "$dir/config.toml" "$dir/imitation.csv" "$out/$name/"
+  for scenario in $scenarios; do
+    $launcher eval --model "$dir" --scenario "$scenario" --episodes 1000 --json > "$out/$name/$scenario.json"
+  done
+done

@@ -1,0 +1,241 @@
+//! Imitation: fitting a Q-network's greedy policy to a teacher's actions by supervised
+//! learning, which asks whether the network can represent a policy at all, apart from
+//! whether Q-learning finds it (docs/results/README.md, "Can the network hold the
+//! planner's policy").
+//!
+//! The network's outputs are read as the logits of a softmax over actions and fitted by
+//! cross-entropy to the teacher's action, so its greedy action is the classifier's choice.
+//! The outputs are then scores, not Q-values of any return.
+//!
+//! Design decision: the step goes through the learner's own [`Trainer`], whose
+//! `descend` takes the slope of one output per row; a demonstration therefore enters the
+//! batch as one row per action, each carrying that output's slope. The cross-entropy's
+//! slopes reach every output, and the fused and burn trainers serve unchanged.
+
+use envs::{EnvRng, rng_from_seed};
+use protocol::{NetworkLayout, WeightSnapshot};
+use rand::seq::SliceRandom;
+
+use crate::learner::{LearnerConfig, NumericalError};
+use crate::network::{Network, QNetwork, initial_parameters};
+use crate::replay::SampledBatch;
+use crate::trainer::{self, Trainer};
+
+/// What one pass over the demonstrations reports.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct EpochStats {
+    /// Mean cross-entropy of the teacher's actions, each as its step found it.
+    pub loss: f64,
+    /// Share of the demonstrations whose greedy action, as its step found the network,
+    /// was the teacher's.
+    pub agreement: f64,
+}
+
+/// A network being fitted to demonstrations, with its optimiser and shuffling generator.
+pub struct Imitation {
+    layout: NetworkLayout,
+    trainer: Box<dyn Trainer>,
+    learning_rate: f64,
+    batch_size: usize,
+    rng: EnvRng,
+    batch: SampledBatch,
+    actions: Vec<i64>,
+    slopes: Vec<f32>,
+    /// The steps made, for the error that stops a diverged fit.
+    updates: u64,
+}
+
+impl Imitation {
+    /// A network shaped like `layout` with `config`'s hidden layers and shape, fitted with
+    /// its backend, Adam (learning rate and ε) and batch size, `config.batch_size`
+    /// demonstrations per step; its weights and the shuffles are drawn from `seed`. The
+    /// config's Q-learning keys (target rule, replay, loss, γ) play no part.
+    pub fn new(config: &LearnerConfig, layout: &NetworkLayout, seed: u64) -> Self {
+        let layout = NetworkLayout {
+            hidden: config.hidden.clone(),
+            dueling: config.network == Network::Dueling,
+            ..layout.clone()
+        };
+        let mut rng = rng_from_seed(seed);
+        let parameters = initial_parameters(&layout, &mut rng);
+        let rows = config.batch_size * layout.actions;
+        Self {
+            trainer: trainer::start(config, &layout, parameters, rows),
+            learning_rate: config.learning_rate,
+            batch_size: config.batch_size,
+            rng,
+            batch: SampledBatch::default(),
+            actions: (0..rows).map(|row| (row % layout.actions) as i64).collect(),
+            slopes: vec![0.0; rows],
+            updates: 0,
+            layout,
+        }
+    }
+
+    /// One pass over the demonstrations in a fresh random order, a step per batch (the
+    /// last one may be smaller): `actions[i]` is the teacher's action on the `i`-th
+    /// observation of `observations`, laid end to end.
+    ///
+    /// # Errors
+    /// If the loss is not finite; the network is left as the step before found it.
+    ///
+    /// # Panics
+    /// If there are no demonstrations, or observations and actions do not pair up.
+    pub fn epoch(&mut self, observations: &[f32], actions: &[usize]) -> Result<EpochStats, NumericalError> {
+        let (inputs, width) = (self.layout.inputs, self.layout.actions);
+        let count = actions.len();
+        assert!(count > 0, "an epoch needs demonstrations");
+        assert_eq!(observations.len(), count * inputs, "an observation per action");
+        let mut order: Vec<usize> = (0..count).collect();
+        order.shuffle(&mut self.rng);
+        let (mut loss, mut agreed) = (0.0, 0usize);
+        for chunk in order.chunks(self.batch_size) {
+            let rows = chunk.len() * width;
+            let b = &mut self.batch;
+            b.indices.clear();
+            b.indices.extend(0..rows);
+            b.observations.clear();
+            for &i in chunk {
+                let observation = &observations[i * inputs..(i + 1) * inputs];
+                for _ in 0..width {
+                    b.observations.extend_from_slice(observation);
+                }
+            }
+            // The trainers scale s' beside s; imitation reads no s'.
+            b.next_observations.clone_from(&b.observations);
+            let q = self.trainer.evaluate(b, false, &[]).online;
+            let mut batch_loss = 0.0;
+            for (k, &i) in chunk.iter().enumerate() {
+                // The demonstration's rows are alike; its first one's outputs are its scores.
+                let scores = &q[k * width * width..][..width];
+                let taught = actions[i];
+                agreed += usize::from(kernels::argmax(scores) == taught);
+                let most = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+                let total: f32 = scores.iter().map(|s| (s - most).exp()).sum();
+                batch_loss += f64::from(total.ln() + most - scores[taught]);
+                // The cross-entropy's slope on output a is softmax(a) − [a is taught].
+                for (a, slope) in self.slopes[k * width..(k + 1) * width].iter_mut().enumerate() {
+                    let taught_here = if a == taught { 1.0 } else { 0.0 };
+                    *slope = ((scores[a] - most).exp() / total - taught_here) / chunk.len() as f32;
+                }
+            }
+            if !batch_loss.is_finite() {
+                return Err(NumericalError { loss: batch_loss as f32, update: self.updates });
+            }
+            loss += batch_loss;
+            self.trainer.descend(&self.actions[..rows], &self.slopes[..rows], self.learning_rate);
+            self.updates += 1;
+        }
+        Ok(EpochStats { loss: loss / count as f64, agreement: agreed as f64 / count as f64 })
+    }
+
+    /// The network as a burn module (for model files).
+    pub fn model(&self) -> QNetwork {
+        QNetwork::from_parameters(
+            &self.layout,
+            &self.trainer.online_parameters(),
+            &burn::tensor::Device::flex(),
+        )
+    }
+
+    /// The network's weights, for an actor to act greedily with.
+    pub fn snapshot(&self) -> WeightSnapshot {
+        WeightSnapshot {
+            version: self.updates,
+            learner_updates: self.updates,
+            env_steps: 0,
+            layout: self.layout.clone(),
+            parameters: self.trainer.online_parameters(),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::learner::Backend;
+    use crate::{Algorithm, Loss, ReplayKind, TargetRule};
+
+    fn config(backend: Backend) -> LearnerConfig {
+        LearnerConfig {
+            target: TargetRule::Double,
+            network: Network::Plain,
+            replay: ReplayKind::Uniform,
+            loss: Loss::Mse,
+            learning_rate: 1e-2,
+            gamma: 0.99,
+            batch_size: 16,
+            memory_size: 1,
+            target_update: 1,
+            per_tau: 0.6,
+            per_beta: 0.4,
+            hidden: vec![32],
+            backend,
+            adam_epsilon: 1e-8,
+            learning_starts: 0,
+            update_threads: 1,
+        }
+        .with_algorithm(Algorithm::Ddqn)
+    }
+
+    /// A teacher that takes action 0 left of 0, 1 right of 0.5 and 2 between, on one
+    /// input in [−1, 1].
+    fn taught(count: usize) -> (Vec<f32>, Vec<usize>) {
+        let observations: Vec<f32> = (0..count).map(|k| (k as f32 * 0.618_034).fract() * 2.0 - 1.0).collect();
+        let actions = observations
+            .iter()
+            .map(|&x| {
+                if x < 0.0 {
+                    0
+                } else if x > 0.5 {
+                    1
+                } else {
+                    2
+                }
+            })
+            .collect();
+        (observations, actions)
+    }
+
+    /// Both trainers fit a teacher a small network can represent: the loss falls, the
+    /// greedy actions come to agree with the teacher's, and the saved network acts so.
+    #[test]
+    fn the_fit_learns_a_representable_teacher_on_either_backend() {
+        let layout = NetworkLayout::scaled(&[(-1.0, 1.0)], vec![32], 3, false);
+        let (observations, actions) = taught(400);
+        for backend in [Backend::Fused, Backend::Flex] {
+            let mut imitation = Imitation::new(&config(backend), &layout, 3);
+            let first = imitation.epoch(&observations, &actions).unwrap();
+            let mut last = first;
+            for _ in 0..40 {
+                last = imitation.epoch(&observations, &actions).unwrap();
+            }
+            assert!(last.loss < first.loss / 3.0, "{backend:?}: loss {} then {}", first.loss, last.loss);
+            assert!(last.agreement > 0.95, "{backend:?}: agreement {}", last.agreement);
+            let mut q = actor_like_greedy(&imitation);
+            let (probes, expected) = taught(50);
+            let agreed = probes.iter().zip(&expected).filter(|&(&x, &a)| q(x) == a).count();
+            assert!(agreed >= 46, "{backend:?}: the snapshot agrees on {agreed} of 50");
+        }
+    }
+
+    /// The greedy action of the imitation's snapshot, by burn's forward pass of its model.
+    fn actor_like_greedy(imitation: &Imitation) -> impl FnMut(f32) -> usize {
+        let snapshot = imitation.snapshot();
+        let model = imitation.model();
+        assert_eq!(model.parameters(), snapshot.parameters, "the model file holds the snapshot's weights");
+        move |x| kernels::argmax(&model.q_values(&[x]))
+    }
+
+    /// The slopes point down the cross-entropy: one step on a batch lowers that batch's
+    /// loss (the second epoch of one batch reports the loss after the first's step).
+    #[test]
+    fn one_step_lowers_the_loss_of_its_batch() {
+        let layout = NetworkLayout::scaled(&[(-1.0, 1.0)], vec![32], 3, false);
+        let (observations, actions) = taught(16);
+        let mut imitation = Imitation::new(&config(Backend::Fused), &layout, 9);
+        let before = imitation.epoch(&observations, &actions).unwrap();
+        let after = imitation.epoch(&observations, &actions).unwrap();
+        assert!(after.loss < before.loss, "{} then {}", before.loss, after.loss);
+    }
+}

@@ -1,0 +1,151 @@
+//! The imitation job: a network of a run's config taught a fixed policy's actions by
+//! supervised learning, in rounds of fresh episodes (DAgger's after the first: the
+//! network acts, the teacher labels), saved as a run directory that `eval --model`
+//! reads like a trained one.
+
+use std::path::Path;
+
+use actor::{Demonstrations, FixedPolicy, QFunction, demonstrate};
+use envs::{MetricsReport, derive_seed};
+use learner::Imitation;
+use serde::{Deserialize, Serialize};
+
+use crate::config::{GAMMA, TrainConfig};
+use crate::{RunDir, UsageError};
+
+/// What to imitate and for how long.
+#[derive(Clone, Debug)]
+pub struct ImitationOrders {
+    /// The network, its optimiser, batch size, env, scenario and seed.
+    pub config: TrainConfig,
+    /// The policy imitated.
+    pub teacher: FixedPolicy,
+    /// Episodes of demonstrations each round adds.
+    pub episodes: u64,
+    /// Rounds: the first acted by the teacher, each later one by the network so far.
+    pub rounds: u32,
+    /// Passes over all demonstrations so far after each round's episodes.
+    pub epochs: u32,
+    /// Threads the episodes run on.
+    pub threads: usize,
+}
+
+/// A line of `imitation.csv`: one epoch, with the round's episodes beside it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ImitationRow {
+    /// From 1.
+    pub round: u32,
+    /// Who acted in the round's episodes: the teacher's name, or `network`.
+    pub acted_by: String,
+    /// The mean return of the round's episodes under the env's own reward.
+    pub acted_return: Option<f64>,
+    /// Their control score (temperature only).
+    pub acted_control: Option<f64>,
+    /// Demonstrations held after the round's episodes.
+    pub demonstrations: usize,
+    /// From 1 within the round.
+    pub epoch: u32,
+    /// See [`learner::EpochStats::loss`].
+    pub loss: f64,
+    /// See [`learner::EpochStats::agreement`].
+    pub agreement: f64,
+}
+
+impl RunDir {
+    /// Name of the imitation job's log.
+    pub const IMITATION: &'static str = "imitation.csv";
+}
+
+/// Runs the imitation into the new run directory `dir`, telling `on_epoch` each row as
+/// it is written; `model.bin` is written after every round, so a failure keeps the
+/// rounds before it.
+///
+/// # Errors
+/// A usage error for a teacher that cannot act on the config's env, a bad config or an
+/// unusable directory; an error if a write fails or the fit diverges.
+pub fn imitate(
+    dir: &Path,
+    orders: &ImitationOrders,
+    on_epoch: &mut dyn FnMut(&ImitationRow),
+) -> anyhow::Result<()> {
+    let config = &orders.config;
+    let spec = config.validate_to_start()?;
+    let teacher = orders.teacher.on(&spec, GAMMA).map_err(|e| UsageError(format!("--teacher: {e}")))?;
+    for (flag, value) in [
+        ("--episodes", orders.episodes),
+        ("--rounds", orders.rounds.into()),
+        ("--epochs", orders.epochs.into()),
+    ] {
+        if value == 0 {
+            return Err(UsageError(format!("{flag} must be at least 1")).into());
+        }
+    }
+    let run = RunDir::create(dir, config)?;
+    let mut log = run.new_log(RunDir::IMITATION)?;
+    let layout = config.network_layout(&spec);
+    let mut imitation = Imitation::new(&config.learner, &layout, config.seed);
+    let mut demonstrations = Demonstrations::default();
+    for round in 1..=orders.rounds {
+        let seed = derive_seed(config.seed, u64::from(round));
+        let make_teacher = || teacher.clone();
+        let (acted, taught) = if round == 1 {
+            let no_pupil: Option<&(dyn Fn() -> QFunction + Sync)> = None;
+            demonstrate(&spec, make_teacher, no_pupil, orders.episodes, seed, orders.threads)
+        } else {
+            let pupil = QFunction::new(&imitation.snapshot()).map_err(anyhow::Error::msg)?;
+            demonstrate(&spec, make_teacher, Some(&|| pupil.clone()), orders.episodes, seed, orders.threads)
+        };
+        demonstrations.extend(taught);
+        let control = match acted.metrics.report() {
+            MetricsReport::TempReg(report) => report.control_score,
+            MetricsReport::MountainCar(_) => None,
+        };
+        for epoch in 1..=orders.epochs {
+            let stats = imitation.epoch(&demonstrations.observations, &demonstrations.actions)?;
+            let row = ImitationRow {
+                round,
+                acted_by: if round == 1 { orders.teacher.name().to_owned() } else { "network".to_owned() },
+                acted_return: acted.training_reward.mean(),
+                acted_control: control,
+                demonstrations: demonstrations.len(),
+                epoch,
+                loss: stats.loss,
+                agreement: stats.agreement,
+            };
+            log.serialize(&row)?;
+            log.flush()?;
+            on_epoch(&row);
+        }
+        run.write_model(RunDir::MODEL, &imitation.model())?;
+    }
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::config::Preset;
+    use envs::EnvId;
+
+    fn orders(teacher: FixedPolicy, rounds: u32) -> ImitationOrders {
+        let config = TrainConfig::preset(Preset::TempregFinal, EnvId::TempRegV41);
+        ImitationOrders { config, teacher, episodes: 1, rounds, epochs: 1, threads: 1 }
+    }
+
+    /// A teacher that cannot act on the env and a zero count are refused as usage errors
+    /// before the directory exists.
+    #[test]
+    fn bad_orders_are_refused_before_the_directory_is_made() {
+        let dir = tempfile::tempdir().unwrap();
+        for (orders, expected) in [
+            (orders(FixedPolicy::EnergyPump, 1), "--teacher: policy energy-pump is a MountainCar policy"),
+            (orders(FixedPolicy::Planner, 0), "--rounds must be at least 1"),
+        ] {
+            let run = dir.path().join("run");
+            let err = imitate(&run, &orders, &mut |_| panic!("no epoch runs")).unwrap_err();
+            assert!(err.downcast_ref::<UsageError>().is_some(), "{err:#}");
+            assert!(err.to_string().contains(expected), "{err:#}");
+            assert!(!run.exists());
+        }
+    }
+}
