@@ -9,17 +9,21 @@
 # RUNS_DIR (default runs/imitate) holds the networks; a run whose imitation.csv has all its
 # rows is kept, one that stopped short is begun again. OUT_DIR (default
 # docs/results/imitation-tempreg) gets NAME/config.toml, NAME/imitation.csv and
-# NAME/SCENARIO.json (`eval --json`). Without NAMEs every configuration runs.
+# NAME/SCENARIO.json (`eval --json`), and summary.csv of them all beside the planner
+# (`bench/imitation_summary.py`). Without NAMEs every configuration runs. LAUNCHER names
+# the binary (default target/release/launcher; a copy lets a build go on meanwhile).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 runs=${1:-runs/imitate}
 out=${2:-docs/results/imitation-tempreg}
 shift $(( $# < 2 ? $# : 2 ))
-launcher=./target/release/launcher
-[ -x $launcher ] || { echo "build first: cargo build --release --workspace" >&2; exit 2; }
-wide=$(mktemp)
-trap 'rm -f "$wide"' EXIT
-printf 'learner.hidden = [256, 256]\n' > "$wide"
+launcher=${LAUNCHER:-./target/release/launcher}
+[ -x "$launcher" ] || { echo "build first: cargo build --release --workspace" >&2; exit 2; }
+configs=$(mktemp -d)
+trap 'rm -rf "$configs"' EXIT
+printf 'learner.hidden = [256, 256]\n' > "$configs/wide.toml"
+printf 'observation_scaling = "raw-countdown"\n' > "$configs/raw-countdown.toml"
+printf 'learner.learning_rate = 2.5e-3\n' > "$configs/lr-2.5e-3.toml"
 # NAME ROUNDS EPOCHS FLAGS...
 configurations=(
   "v41-bc 1 20 --env tempreg-v4.1"
@@ -27,7 +31,9 @@ configurations=(
   "v41-dagger-seed1 6 10 --env tempreg-v4.1 --seed 1"
   "v41-raw-dagger 6 10 --env tempreg-v4.1 --preset tempreg-final-raw"
   "v41-raw-dagger-seed1 6 10 --env tempreg-v4.1 --preset tempreg-final-raw --seed 1"
-  "v41-wide-dagger 4 10 --env tempreg-v4.1 --config $wide"
+  "v41-wide-dagger 4 10 --env tempreg-v4.1 --config $configs/wide.toml"
+  "v41-raw-countdown-dagger 6 10 --env tempreg-v4.1 --config $configs/raw-countdown.toml"
+  "v41-lr-dagger 6 10 --env tempreg-v4.1 --config $configs/lr-2.5e-3.toml"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
 )
@@ -39,11 +45,12 @@ for configuration in "${configurations[@]}"; do
   if [ "$(tail -n +2 "$dir/imitation.csv" 2>/dev/null | wc -l)" -ne $((rounds * epochs)) ]; then
     rm -rf "$dir"
     # shellcheck disable=SC2086 # the flags are words
-    $launcher imitate $flags --episodes 500 --rounds "$rounds" --epochs "$epochs" --run-dir "$dir"
+    "$launcher" imitate $flags --episodes 500 --rounds "$rounds" --epochs "$epochs" --run-dir "$dir"
   fi
   mkdir -p "$out/$name"
   cp "$dir/config.toml" "$dir/imitation.csv" "$out/$name/"
   for scenario in $scenarios; do
-    $launcher eval --model "$dir" --scenario "$scenario" --episodes 1000 --json > "$out/$name/$scenario.json"
+    "$launcher" eval --model "$dir" --scenario "$scenario" --episodes 1000 --json > "$out/$name/$scenario.json"
   done
 done
+python3 bench/imitation_summary.py "$out"

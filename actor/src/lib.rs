@@ -1,7 +1,8 @@
 //! Runs policies on environments: the [`Policy`] interface, the baseline policies, the
 //! evaluation loop that turns episodes into the dissertation's metrics, and the
 //! epsilon-greedy [`TrainingActor`] that feeds the learner, with its [`Exploration`] rule
-//! and the [`Adder`] that turns its env steps into (n-step) transitions.
+//! and the [`Adder`] that turns its env steps into (n-step) transitions; and
+//! [`demonstrate`], a teacher's actions on episodes for a network to imitate.
 //!
 //! An actor owns env copies and something that picks actions; it never learns. Fixed
 //! policies ([`UniformRandom`], [`EnergyPump`], [`Thermostat`], [`Planner`]) and trained networks ([`QFunction`], the

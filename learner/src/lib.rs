@@ -20,6 +20,10 @@
 //! four combinations. The two lines that differ between DQN and DDQN stand side by side
 //! in [`TargetRule::next_state_value`], which [`Learner::update`] calls.
 //!
+//! Beside it, [`Imitation`] fits the same networks, on the same trainers, to a teacher's
+//! actions by supervised learning (`imitation.rs`): a diagnostic of what a network can
+//! hold apart from what Q-learning finds.
+//!
 //! Design decision: the update computes targets, the loss and its slopes itself, from
 //! plain Q-values; what computes those Q-values and steps down the slopes is a trainer
 //! behind one small trait, chosen by [`Backend`]: the fused trainer (the learner's own

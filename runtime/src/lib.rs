@@ -2,7 +2,8 @@
 //! keeps its run directory. It holds the config model (presets, a TOML overlay, the
 //! checks every value passes), the [`RunDir`] with its checkpoints and typed output rows,
 //! the actor and learner loops, and the two drivers of those loops: [`train`] in one
-//! thread and [`supervise`] over processes.
+//! thread and [`supervise`] over processes. Beside training, [`imitate`] teaches a
+//! config's network a fixed policy into a run directory of its own.
 //!
 //! ```text
 //! config ──▶ RunDir::create ──▶ train (LocalHub, one thread)      ─┐
