@@ -16,10 +16,10 @@ use envs::{EnvRng, rng_from_seed};
 use protocol::{NetworkLayout, WeightSnapshot};
 use rand::seq::SliceRandom;
 
-use crate::learner::{LearnerConfig, NumericalError};
+use crate::learner::{LearnerConfig, NumericalError, start_trainer};
 use crate::network::{Network, QNetwork, initial_parameters};
 use crate::replay::SampledBatch;
-use crate::trainer::{self, Trainer};
+use crate::trainer::Trainer;
 
 /// What one pass over the demonstrations reports.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -60,7 +60,7 @@ impl Imitation {
         let parameters = initial_parameters(&layout, &mut rng);
         let rows = config.batch_size * layout.actions;
         Self {
-            trainer: trainer::start(config, &layout, parameters, rows),
+            trainer: start_trainer(config, &layout, parameters, rows),
             learning_rate: config.learning_rate,
             batch_size: config.batch_size,
             rng,

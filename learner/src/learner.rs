@@ -13,7 +13,7 @@ use crate::network::{Network, QNetwork, initial_parameters};
 use crate::replay::{Replay, ReplayKind, SampledBatch};
 use crate::target::TargetRule;
 use crate::target_cache::TargetCache;
-use crate::trainer::{self, BurnTrainer, Trainer};
+use crate::trainer::{BurnTrainer, Trainer};
 
 /// What computes the networks' forward and backward passes and Adam's step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -115,6 +115,23 @@ impl LearnerConfig {
     }
 }
 
+/// The trainer `config.backend` names, with Adam's ε and the update threads of `config`,
+/// both networks starting at `parameters`, for evaluations of up to `rows` rows.
+pub(crate) fn start_trainer(
+    config: &LearnerConfig,
+    layout: &NetworkLayout,
+    parameters: Vec<f32>,
+    rows: usize,
+) -> Box<dyn Trainer> {
+    let adam_epsilon = config.adam_epsilon as f32;
+    match config.backend {
+        Backend::Fused => {
+            Box::new(FusedTrainer::new(layout, parameters, rows, adam_epsilon, config.update_threads))
+        }
+        burn => Box::new(BurnTrainer::new(layout, &parameters, burn.device().autodiff(), adam_epsilon)),
+    }
+}
+
 /// What one gradient step reports.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct UpdateStats {
@@ -195,7 +212,7 @@ impl Learner {
         let layout = Self::network_layout(&config, layout);
         let mut rng = rng_from_seed(seed);
         let parameters = initial_parameters(&layout, &mut rng);
-        let trainer = trainer::start(&config, &layout, parameters, config.batch_size);
+        let trainer = start_trainer(&config, &layout, parameters, config.batch_size);
         let replay = if config.replay == ReplayKind::Prioritized {
             Replay::prioritized(config.memory_size, layout.inputs, config.per_tau, config.per_beta)
         } else {

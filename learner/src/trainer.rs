@@ -9,8 +9,6 @@ use burn::optim::{AdamConfig, GradientsParams, ModuleOptimizer, OptimizerRecord}
 use burn::tensor::{Bytes, Device, Int, Tensor, TensorData};
 use protocol::NetworkLayout;
 
-use crate::fused::FusedTrainer;
-use crate::learner::{Backend, LearnerConfig};
 use crate::network::QNetwork;
 use crate::replay::SampledBatch;
 
@@ -56,23 +54,6 @@ pub(crate) trait Trainer: Send {
                 .map_err(|e| e.to_string())
         };
         Ok([bytes(self.online_parameters())?, bytes(self.target_parameters())?])
-    }
-}
-
-/// The trainer `config.backend` names, with Adam's ε and the update threads of `config`,
-/// both networks starting at `parameters`, for evaluations of up to `rows` rows.
-pub(crate) fn start(
-    config: &LearnerConfig,
-    layout: &NetworkLayout,
-    parameters: Vec<f32>,
-    rows: usize,
-) -> Box<dyn Trainer> {
-    let adam_epsilon = config.adam_epsilon as f32;
-    match config.backend {
-        Backend::Fused => {
-            Box::new(FusedTrainer::new(layout, parameters, rows, adam_epsilon, config.update_threads))
-        }
-        burn => Box::new(BurnTrainer::new(layout, &parameters, burn.device().autodiff(), adam_epsilon)),
     }
 }
 
