@@ -16,8 +16,8 @@ use envs::{EnvRng, rng_from_seed};
 use protocol::{NetworkLayout, WeightSnapshot};
 use rand::seq::SliceRandom;
 
-use crate::learner::{LearnerConfig, NumericalError, start_trainer};
-use crate::network::{Network, QNetwork, initial_parameters};
+use crate::learner::{Learner, LearnerConfig, NumericalError, start_trainer};
+use crate::network::{QNetwork, initial_parameters};
 use crate::replay::SampledBatch;
 use crate::trainer::Trainer;
 
@@ -51,11 +51,7 @@ impl Imitation {
     /// demonstrations per step; its weights and the shuffles are drawn from `seed`. The
     /// config's Q-learning keys (target rule, replay, loss, γ) play no part.
     pub fn new(config: &LearnerConfig, layout: &NetworkLayout, seed: u64) -> Self {
-        let layout = NetworkLayout {
-            hidden: config.hidden.clone(),
-            dueling: config.network == Network::Dueling,
-            ..layout.clone()
-        };
+        let layout = Learner::network_layout(config, layout);
         let mut rng = rng_from_seed(seed);
         let parameters = initial_parameters(&layout, &mut rng);
         let rows = config.batch_size * layout.actions;
@@ -154,7 +150,7 @@ impl Imitation {
 mod tests {
     use super::*;
     use crate::learner::Backend;
-    use crate::{Algorithm, Loss, ReplayKind, TargetRule};
+    use crate::{Algorithm, Loss, Network, ReplayKind, TargetRule};
 
     fn config(backend: Backend) -> LearnerConfig {
         LearnerConfig {

@@ -322,7 +322,7 @@ impl Learner {
     }
 
     /// `layout` with the config's hidden layers and duelling.
-    fn network_layout(config: &LearnerConfig, layout: &NetworkLayout) -> NetworkLayout {
+    pub(crate) fn network_layout(config: &LearnerConfig, layout: &NetworkLayout) -> NetworkLayout {
         NetworkLayout {
             hidden: config.hidden.clone(),
             dueling: config.network == Network::Dueling,
