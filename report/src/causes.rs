@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 30] = [
+pub const CAUSES: [Cause; 31] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -299,6 +299,13 @@ pub const CAUSES: [Cause; 30] = [
     final_tests("v4.1", &[""], "countdown-range-tempreg-final", "v4.1", SEED_COUNTDOWN_RANGE),
     final_tests("v4.0", &[""], "countdown-range-tempreg-final", "v4.0", SEED_COUNTDOWN_RANGE),
     final_tests("v4.1", &[""], "learning-rate-tempreg-final", "v4.1", "Adam's learning rate 1e-3"),
+    final_tests(
+        "v4.1",
+        &[""],
+        "learning-rate-tempreg-final",
+        "v4.1-lr-2.5e-3",
+        "Adam's learning rate 2.5e-3",
+    ),
     final_tests(
         "v4.1",
         &["-raw"],
