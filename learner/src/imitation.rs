@@ -1,7 +1,7 @@
 //! Imitation: fitting a Q-network's greedy policy to a teacher's actions by supervised
-//! learning, which asks whether the network can represent a policy at all, apart from
-//! whether Q-learning finds it (docs/results/README.md, "Can the network hold the
-//! planner's policy").
+//! learning, which asks what policy the network, its inputs and its optimiser can be
+//! fitted to hold, apart from what Q-learning finds (docs/results/README.md, "Can the
+//! network hold the planner's policy").
 //!
 //! The network's outputs are read as the logits of a softmax over actions and fitted by
 //! cross-entropy to the teacher's action, so its greedy action is the classifier's choice.
