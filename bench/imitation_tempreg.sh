@@ -1,7 +1,8 @@
 #!/bin/bash
 # Can the agents' network hold the planner's policy? (docs/results/README.md, "Can the
 # network hold the planner's policy"). Teaches each configuration's network the planner
-# (`launcher imitate`: behaviour cloning, or DAgger rounds), then tests the network on
+# (`launcher imitate`: behaviour cloning, or DAgger rounds; its actions, or with `--fit
+# values` its action values), then tests the network on
 # every scenario of its env, 1000 episodes each, as the experiments test their agents:
 #
 #     bash bench/imitation_tempreg.sh [RUNS_DIR] [OUT_DIR] [NAME...]
@@ -34,8 +35,12 @@ configurations=(
   "v41-wide-dagger 4 10 --env tempreg-v4.1 --config $configs/wide.toml"
   "v41-raw-countdown-dagger 6 10 --env tempreg-v4.1 --config $configs/raw-countdown.toml"
   "v41-lr-dagger 6 10 --env tempreg-v4.1 --config $configs/lr-2.5e-3.toml"
+  "v41-values-dagger 6 10 --env tempreg-v4.1 --fit values"
+  "v41-values-dagger-seed1 6 10 --env tempreg-v4.1 --fit values --seed 1"
+  "v41-raw-values-dagger 6 10 --env tempreg-v4.1 --preset tempreg-final-raw --fit values"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
+  "v40-values-dagger 6 10 --env tempreg-v4.0 --fit values"
 )
 scenarios="standard switch-12 switch-144 hot small-changes fast-small"
 for configuration in "${configurations[@]}"; do

@@ -16,6 +16,9 @@ pub struct Demonstrations {
     pub observations: Vec<f32>,
     /// The teacher's action on each.
     pub actions: Vec<usize>,
+    /// The teacher's value of every action on each, laid end to end, for a teacher that
+    /// chooses by values ([`Policy::action_values`]); empty for one that follows a rule.
+    pub values: Vec<f32>,
 }
 
 impl Demonstrations {
@@ -33,12 +36,13 @@ impl Demonstrations {
     pub fn extend(&mut self, other: Self) {
         self.observations.extend(other.observations);
         self.actions.extend(other.actions);
+        self.values.extend(other.values);
     }
 }
 
 /// Runs `episodes` episodes of `spec` as [`crate::evaluate`] does, acted by
 /// `make_pupil`'s policies if given, else by the teacher's, and records the teacher's
-/// action on every observation. The same seeds give the same episodes whatever `workers`.
+/// action, and its action values if it has them, on every observation. The same seeds give the same episodes whatever `workers`.
 pub fn demonstrate<T, P>(
     spec: &EnvSpec,
     make_teacher: impl Fn() -> T + Sync,
@@ -85,6 +89,11 @@ impl<T: Policy, P: Policy> Policy for Demonstrated<T, P> {
         let taught = self.teacher.act(observation);
         self.recorded.observations.extend_from_slice(observation);
         self.recorded.actions.push(taught);
+        if let Some(values) = self.teacher.action_values() {
+            // The network's outputs are f32; so are the values it is fitted to.
+            #[expect(clippy::cast_possible_truncation)]
+            self.recorded.values.extend(values.iter().map(|&v| v as f32));
+        }
         self.pupil.as_mut().map_or(taught, |pupil| pupil.act(observation))
     }
 }
@@ -114,6 +123,7 @@ mod tests {
         let replayed: Vec<usize> =
             taught.observations.chunks_exact(envs::tempreg::OBSERVATION_LEN).map(|o| replay.act(o)).collect();
         assert_eq!(replayed, taught.actions, "the thermostat's labels are its actions");
+        assert!(taught.values.is_empty(), "a thermostat follows a rule, it has no values");
 
         let pupil: &(dyn Fn() -> UniformRandom + Sync) = &|| UniformRandom::new(envs::tempreg::ACTIONS);
         let (pupil_acted, labelled) = demonstrate(&spec, teacher, Some(pupil), 6, 2, 1);
@@ -126,5 +136,28 @@ mod tests {
             .collect();
         assert_eq!(relabelled, labelled.actions);
         assert_eq!(demonstrate(&spec, teacher, Some(pupil), 6, 2, 3), (pupil_acted, labelled));
+    }
+
+    /// A teacher that chooses by values hands over all of them, and its action is the
+    /// best by them.
+    #[test]
+    fn the_planner_labels_every_action_with_its_value() {
+        let spec = EnvSpec::standard(EnvId::TempRegV41);
+        let teacher = || crate::Planner::for_spec(&spec, 0.99).unwrap();
+        let (_, taught) = demonstrate(&spec, teacher, None::<&(dyn Fn() -> UniformRandom + Sync)>, 2, 5, 2);
+        let actions = envs::tempreg::ACTIONS;
+        assert_eq!(taught.values.len(), taught.len() * actions);
+        for (values, &action) in taught.values.chunks_exact(actions).zip(&taught.actions) {
+            let best = values.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+            assert_eq!(values[action], best, "{values:?}: the planner took {action}");
+        }
+        let spread = |v: &[f32]| {
+            v.iter().copied().fold(f32::NEG_INFINITY, f32::max)
+                - v.iter().copied().fold(f32::INFINITY, f32::min)
+        };
+        assert!(
+            taught.values.chunks_exact(actions).any(|v| spread(v) > 1.0),
+            "the values tell actions apart"
+        );
     }
 }

@@ -46,6 +46,8 @@ pub struct Planner {
     /// Steps taken this episode.
     step: u32,
     plan: Option<Plan>,
+    /// What the last action chose between: each action's reward and discounted plan value.
+    values: [f64; envs::tempreg::ACTIONS],
 }
 
 /// The values of one plan: `values[j]` over the grid is the best discounted reward from
@@ -85,6 +87,7 @@ impl Planner {
             gamma,
             step: 0,
             plan: None,
+            values: [0.0; envs::tempreg::ACTIONS],
         }
     }
 
@@ -184,16 +187,23 @@ impl Policy for Planner {
         let j = (self.step - plan.made_at) as usize;
         // This step's reward from the observation itself; the plan's values for what follows.
         let now = PlannedStep { outside: f64::from(observation[OBS_OUTSIDE]), ..plan.steps[j] };
-        let mut best = (f64::NEG_INFINITY, 0);
-        for action in cheapest_first() {
+        for action in 0..envs::tempreg::ACTIONS {
             let (reward, after) = self.outcome(inside, &now, action);
-            let value = reward + self.gamma * interpolate(&plan.values[j + 1], plan.low, after);
-            if value > best.0 {
-                best = (value, action);
-            }
+            self.values[action] = reward + self.gamma * interpolate(&plan.values[j + 1], plan.low, after);
         }
         self.step += 1;
-        best.1
+        // Ties go to the cheapest action.
+        cheapest_first()
+            .into_iter()
+            .fold(
+                (f64::NEG_INFINITY, 0),
+                |best, a| if self.values[a] > best.0 { (self.values[a], a) } else { best },
+            )
+            .1
+    }
+
+    fn action_values(&self) -> Option<&[f64]> {
+        Some(&self.values)
     }
 }
 

@@ -42,6 +42,11 @@ impl FixedPolicy {
         Self::ALL.into_iter().find(|p| p.name() == name)
     }
 
+    /// Whether it chooses by values that [`Policy::action_values`] hands out.
+    pub fn values_its_actions(self) -> bool {
+        matches!(self, Self::Planner)
+    }
+
     /// Checks that it can act in envs of `family`.
     ///
     /// # Errors
@@ -110,6 +115,13 @@ impl Policy for Fixed {
             Self::Planner(policy) => policy.act(observation),
         }
     }
+
+    fn action_values(&self) -> Option<&[f64]> {
+        match self {
+            Self::Planner(policy) => policy.action_values(),
+            Self::Random(_) | Self::EnergyPump(_) | Self::Thermostat(_) => None,
+        }
+    }
 }
 
 /// Picks an action from an observation.
@@ -122,6 +134,12 @@ pub trait Policy {
 
     /// The action for `observation`, in `0..action_count` of the env.
     fn act(&mut self, observation: &[f32]) -> usize;
+
+    /// The value the last [`Policy::act`] gave each action, for a policy that chooses by
+    /// values (the planner's discounted rewards); `None` for one that follows a rule.
+    fn action_values(&self) -> Option<&[f64]> {
+        None
+    }
 }
 
 /// Uniformly random actions: the floor any learned policy must beat.

@@ -7,7 +7,7 @@ use std::path::PathBuf;
 
 use actor::{Exploration, FixedPolicy, TimeLimit};
 use envs::{BonusStep, EnvId, RecordScope, RecordStart};
-use learner::{Algorithm, Network, ReplayKind, TargetRule};
+use learner::{Algorithm, Fit, Network, ReplayKind, TargetRule};
 use runtime::{ObservationScaling, Preset, UsageError};
 
 /// Train and evaluate DQN-family agents on the dissertation's shaped-reward tasks.
@@ -693,6 +693,11 @@ pub struct ImitateArgs {
     /// The fixed policy imitated (see `eval --policy`).
     #[arg(long, default_value = "planner", value_parser = named_parser(FixedPolicy::ALL, FixedPolicy::name))]
     pub teacher: FixedPolicy,
+    /// What the network's outputs are fitted to: the teacher's actions (cross-entropy,
+    /// the outputs as logits) or its value of every action (the config's loss, as
+    /// Q-learning fits values; a teacher that chooses by values only: the planner).
+    #[arg(long, default_value = "actions", value_parser = named_parser(Fit::ALL, Fit::name))]
+    pub fit: Fit,
     /// Environment and reward structure [default: tempreg-v4.1, or the --config file's].
     #[arg(long, value_parser = env_id_parser())]
     pub env: Option<EnvId>,

@@ -340,6 +340,11 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
         (&["eval", "--env", "tempreg-v4.1"], "--policy"),
         (&["imitate", "--rounds", "0"], "--rounds"),
         (&["imitate", "--env", "mountaincar-v1", "--teacher", "planner"], "planner is a temperature policy"),
+        (
+            &["imitate", "--teacher", "thermostat", "--fit", "values"],
+            "thermostat follows a rule and has no action values",
+        ),
+        (&["imitate", "--fit", "q-values"], "q-values"),
         (&["--bogus"], "--bogus"),
     ];
     for (args, expected) in cases {
@@ -352,8 +357,9 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
 }
 
 /// `imitate` logs every epoch of every round, the first acted by the teacher and the
-/// second by the network, and leaves a run directory `eval --model` reads; a teacher
-/// that cannot act on the env is refused before any directory is made.
+/// second by the network, and leaves a run directory `eval --model` reads; the value
+/// fit lowers its loss; a teacher that cannot act on the env is refused before any
+/// directory is made.
 #[test]
 fn imitate_writes_a_network_that_eval_reads() {
     let dir = tempfile::tempdir().unwrap();
@@ -388,6 +394,16 @@ fn imitate_writes_a_network_that_eval_reads() {
         stdout_lines(&launcher(&["eval", "--model", run.to_str().unwrap(), "--episodes", "3", "--json"]));
     assert_eq!(evaluated[0]["policy"], "greedy");
     assert_eq!(evaluated[0]["episodes"], 3);
+
+    // Fitted to the planner's values, the outputs come nearer them pass by pass.
+    let valued = dir.path().join("valued");
+    let args = ["imitate", "--fit", "values", "--episodes", "2", "--epochs", "3", "--threads", "1"];
+    let output = launcher(&[&args[..], &["--run-dir", valued.to_str().unwrap()][..]].concat());
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let log = std::fs::read_to_string(valued.join("imitation.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = log.lines().skip(1).map(|line| line.split(',').collect()).collect();
+    assert_eq!(rows.iter().map(|r| r[1]).collect::<Vec<_>>(), ["planner"; 3], "{log}");
+    assert!(loss(&rows[2]) < loss(&rows[0]), "{log}");
 
     let refused = dir.path().join("refused");
     let output = launcher(&["imitate", "--teacher", "energy-pump", "--run-dir", refused.to_str().unwrap()]);

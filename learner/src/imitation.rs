@@ -3,9 +3,14 @@
 //! fitted to hold, apart from what Q-learning finds (docs/results/README.md, "Can the
 //! network hold the planner's policy").
 //!
-//! The network's outputs are read as the logits of a softmax over actions and fitted by
-//! cross-entropy to the teacher's action, so its greedy action is the classifier's choice.
-//! The outputs are then scores, not Q-values of any return.
+//! Two fits ([`Fit`]). By the teacher's actions: the network's outputs are read as the
+//! logits of a softmax over actions and fitted by cross-entropy to the teacher's action,
+//! so its greedy action is the classifier's choice, and the outputs are scores, not
+//! Q-values of any return. By the teacher's values: every output is regressed, with the
+//! config's Q-learning loss, on the teacher's value of that action, as Q-learning
+//! regresses one output on its target; this asks whether a greedy policy read off fitted
+//! values holds what the classifier holds, when the values' targets are given rather
+//! than bootstrapped.
 //!
 //! Design decision: the step goes through the learner's own [`Trainer`], whose
 //! `descend` takes the slope of one output per row; a demonstration therefore enters the
@@ -21,10 +26,33 @@ use crate::network::{QNetwork, initial_parameters};
 use crate::replay::SampledBatch;
 use crate::trainer::Trainer;
 
+/// What the network's outputs are fitted to.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Fit {
+    /// The teacher's action, by cross-entropy with the outputs as logits.
+    Actions,
+    /// The teacher's value of every action, by the config's loss (MSE or Huber).
+    Values,
+}
+
+impl Fit {
+    /// Both, in the order users see them.
+    pub const ALL: [Self; 2] = [Self::Actions, Self::Values];
+
+    /// Its name, as users write it.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Actions => "actions",
+            Self::Values => "values",
+        }
+    }
+}
+
 /// What one pass over the demonstrations reports.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EpochStats {
-    /// Mean cross-entropy of the teacher's actions, each as its step found it.
+    /// The fit's loss, each demonstration's as its step found it: the mean cross-entropy
+    /// of the teacher's actions, or the mean over actions of the loss on their values.
     pub loss: f64,
     /// Share of the demonstrations whose greedy action, as its step found the network,
     /// was the teacher's.
@@ -35,6 +63,8 @@ pub struct EpochStats {
 pub struct Imitation {
     layout: NetworkLayout,
     trainer: Box<dyn Trainer>,
+    fit: Fit,
+    loss: crate::Loss,
     learning_rate: f64,
     batch_size: usize,
     rng: EnvRng,
@@ -46,17 +76,20 @@ pub struct Imitation {
 }
 
 impl Imitation {
-    /// A network shaped like `layout` with `config`'s hidden layers and shape, fitted with
-    /// its backend, Adam (learning rate and ε) and batch size, `config.batch_size`
-    /// demonstrations per step; its weights and the shuffles are drawn from `seed`. The
-    /// config's Q-learning keys (target rule, replay, loss, γ) play no part.
-    pub fn new(config: &LearnerConfig, layout: &NetworkLayout, seed: u64) -> Self {
+    /// A network shaped like `layout` with `config`'s hidden layers and shape, fitted by
+    /// `fit` with its backend, Adam (learning rate and ε) and batch size,
+    /// `config.batch_size` demonstrations per step; its weights and the shuffles are drawn
+    /// from `seed`. The config's loss serves the value fit; its other Q-learning keys
+    /// (target rule, replay, γ) play no part.
+    pub fn new(config: &LearnerConfig, layout: &NetworkLayout, fit: Fit, seed: u64) -> Self {
         let layout = Learner::network_layout(config, layout);
         let mut rng = rng_from_seed(seed);
         let parameters = initial_parameters(&layout, &mut rng);
         let rows = config.batch_size * layout.actions;
         Self {
             trainer: start_trainer(config, &layout, parameters, rows),
+            fit,
+            loss: config.loss,
             learning_rate: config.learning_rate,
             batch_size: config.batch_size,
             rng,
@@ -70,18 +103,29 @@ impl Imitation {
 
     /// One pass over the demonstrations in a fresh random order, a step per batch (the
     /// last one may be smaller): `actions[i]` is the teacher's action on the `i`-th
-    /// observation of `observations`, laid end to end.
+    /// observation of `observations`, laid end to end, and, for the value fit, `values`
+    /// holds its value of every action on each observation, laid end to end (else empty).
     ///
     /// # Errors
     /// If the loss is not finite; the network is left as the step before found it.
     ///
     /// # Panics
-    /// If there are no demonstrations, or observations and actions do not pair up.
-    pub fn epoch(&mut self, observations: &[f32], actions: &[usize]) -> Result<EpochStats, NumericalError> {
+    /// If there are no demonstrations, or observations, actions and values do not pair up.
+    pub fn epoch(
+        &mut self,
+        observations: &[f32],
+        actions: &[usize],
+        values: &[f32],
+    ) -> Result<EpochStats, NumericalError> {
         let (inputs, width) = (self.layout.inputs, self.layout.actions);
         let count = actions.len();
         assert!(count > 0, "an epoch needs demonstrations");
         assert_eq!(observations.len(), count * inputs, "an observation per action");
+        let valued = match self.fit {
+            Fit::Actions => 0,
+            Fit::Values => count * width,
+        };
+        assert_eq!(values.len(), valued, "values for the value fit only, one per action");
         let mut order: Vec<usize> = (0..count).collect();
         order.shuffle(&mut self.rng);
         let (mut loss, mut agreed) = (0.0, 0usize);
@@ -106,14 +150,13 @@ impl Imitation {
                 let scores = &q[k * width * width..][..width];
                 let taught = actions[i];
                 agreed += usize::from(kernels::argmax(scores) == taught);
-                let most = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-                let total: f32 = scores.iter().map(|s| (s - most).exp()).sum();
-                batch_loss += f64::from(total.ln() + most - scores[taught]);
-                // The cross-entropy's slope on output a is softmax(a) − [a is taught].
-                for (a, slope) in self.slopes[k * width..(k + 1) * width].iter_mut().enumerate() {
-                    let taught_here = if a == taught { 1.0 } else { 0.0 };
-                    *slope = ((scores[a] - most).exp() / total - taught_here) / chunk.len() as f32;
-                }
+                let slopes = &mut self.slopes[k * width..(k + 1) * width];
+                batch_loss += match self.fit {
+                    Fit::Actions => cross_entropy(scores, taught, chunk.len(), slopes),
+                    Fit::Values => {
+                        regression(self.loss, scores, &values[i * width..][..width], chunk.len(), slopes)
+                    }
+                };
             }
             if !batch_loss.is_finite() {
                 return Err(NumericalError { loss: batch_loss as f32, update: self.updates });
@@ -144,6 +187,32 @@ impl Imitation {
             parameters: self.trainer.online_parameters(),
         }
     }
+}
+
+/// The cross-entropy of `taught` under `scores` as logits; writes its slopes, for a batch
+/// of `batch` demonstrations, to `slopes`.
+fn cross_entropy(scores: &[f32], taught: usize, batch: usize, slopes: &mut [f32]) -> f64 {
+    let most = scores.iter().copied().fold(f32::NEG_INFINITY, f32::max);
+    let total: f32 = scores.iter().map(|s| (s - most).exp()).sum();
+    // The slope on output a is softmax(a) − [a is taught].
+    for (a, slope) in slopes.iter_mut().enumerate() {
+        let taught_here = if a == taught { 1.0 } else { 0.0 };
+        *slope = ((scores[a] - most).exp() / total - taught_here) / batch as f32;
+    }
+    f64::from(total.ln() + most - scores[taught])
+}
+
+/// `loss` of the outputs `scores` against `values`, the mean over actions; writes its
+/// slopes, for a batch of `batch` demonstrations, to `slopes`.
+fn regression(loss: crate::Loss, scores: &[f32], values: &[f32], batch: usize, slopes: &mut [f32]) -> f64 {
+    let rows = (batch * scores.len()) as f32;
+    let mut total = 0.0;
+    for ((slope, &score), &value) in slopes.iter_mut().zip(scores).zip(values) {
+        let (loss, d) = loss.value_and_slope(score - value);
+        *slope = d / rows;
+        total += f64::from(loss);
+    }
+    total / scores.len() as f64
 }
 
 #[cfg(test)]
@@ -200,11 +269,11 @@ mod tests {
         let layout = NetworkLayout::scaled(&[(-1.0, 1.0)], vec![32], 3, false);
         let (observations, actions) = taught(400);
         for backend in [Backend::Fused, Backend::Flex] {
-            let mut imitation = Imitation::new(&config(backend), &layout, 3);
-            let first = imitation.epoch(&observations, &actions).unwrap();
+            let mut imitation = Imitation::new(&config(backend), &layout, Fit::Actions, 3);
+            let first = imitation.epoch(&observations, &actions, &[]).unwrap();
             let mut last = first;
             for _ in 0..40 {
-                last = imitation.epoch(&observations, &actions).unwrap();
+                last = imitation.epoch(&observations, &actions, &[]).unwrap();
             }
             assert!(last.loss < first.loss / 3.0, "{backend:?}: loss {} then {}", first.loss, last.loss);
             assert!(last.agreement > 0.95, "{backend:?}: agreement {}", last.agreement);
@@ -229,9 +298,32 @@ mod tests {
     fn one_step_lowers_the_loss_of_its_batch() {
         let layout = NetworkLayout::scaled(&[(-1.0, 1.0)], vec![32], 3, false);
         let (observations, actions) = taught(16);
-        let mut imitation = Imitation::new(&config(Backend::Fused), &layout, 9);
-        let before = imitation.epoch(&observations, &actions).unwrap();
-        let after = imitation.epoch(&observations, &actions).unwrap();
+        let mut imitation = Imitation::new(&config(Backend::Fused), &layout, Fit::Actions, 9);
+        let before = imitation.epoch(&observations, &actions, &[]).unwrap();
+        let after = imitation.epoch(&observations, &actions, &[]).unwrap();
         assert!(after.loss < before.loss, "{} then {}", before.loss, after.loss);
+    }
+
+    /// The value fit on both trainers: regressed on values whose best action is the
+    /// teacher's, the outputs come near the values and the greedy actions agree.
+    #[test]
+    fn the_value_fit_learns_representable_values_on_either_backend() {
+        let layout = NetworkLayout::scaled(&[(-1.0, 1.0)], vec![32], 3, false);
+        let (observations, _) = taught(400);
+        // Each action's value falls with the distance from its own point; the nearest wins.
+        let centres = [-0.6f32, 0.8, 0.2];
+        let values: Vec<f32> =
+            observations.iter().flat_map(|&x| centres.map(|c| 1.0 - 4.0 * (x - c).abs())).collect();
+        let actions: Vec<usize> = values.chunks_exact(3).map(kernels::argmax).collect();
+        for backend in [Backend::Fused, Backend::Flex] {
+            let mut imitation = Imitation::new(&config(backend), &layout, Fit::Values, 3);
+            let first = imitation.epoch(&observations, &actions, &values).unwrap();
+            let mut last = first;
+            for _ in 0..60 {
+                last = imitation.epoch(&observations, &actions, &values).unwrap();
+            }
+            assert!(last.loss < first.loss / 10.0, "{backend:?}: loss {} then {}", first.loss, last.loss);
+            assert!(last.agreement > 0.9, "{backend:?}: agreement {}", last.agreement);
+        }
     }
 }

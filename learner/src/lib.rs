@@ -48,7 +48,7 @@ mod target_cache;
 mod trainer;
 
 pub use algorithm::Algorithm;
-pub use imitation::{EpochStats, Imitation};
+pub use imitation::{EpochStats, Fit, Imitation};
 pub use learner::{Backend, Learner, LearnerConfig, LearnerState, NumericalError, StateError, UpdateStats};
 pub use loss::Loss;
 pub use network::{Network, QNetwork, initial_parameters};

@@ -7,7 +7,7 @@ use std::path::Path;
 
 use actor::{Demonstrations, FixedPolicy, QFunction, demonstrate};
 use envs::{MetricsReport, derive_seed};
-use learner::Imitation;
+use learner::{Fit, Imitation};
 use serde::{Deserialize, Serialize};
 
 use crate::config::{GAMMA, TrainConfig};
@@ -20,6 +20,8 @@ pub struct ImitationOrders {
     pub config: TrainConfig,
     /// The policy imitated.
     pub teacher: FixedPolicy,
+    /// Fitted to its actions or to its values of them.
+    pub fit: Fit,
     /// Episodes of demonstrations each round adds.
     pub episodes: u64,
     /// Rounds: the first acted by the teacher, each later one by the network so far.
@@ -71,6 +73,12 @@ pub fn imitate(
     let config = &orders.config;
     let spec = config.validate_to_start()?;
     let teacher = orders.teacher.on(&spec, GAMMA).map_err(|e| UsageError(format!("--teacher: {e}")))?;
+    if orders.fit == Fit::Values && !orders.teacher.values_its_actions() {
+        let teacher = orders.teacher.name();
+        return Err(
+            UsageError(format!("--fit values: {teacher} follows a rule and has no action values")).into()
+        );
+    }
     for (flag, value) in [
         ("--episodes", orders.episodes),
         ("--rounds", orders.rounds.into()),
@@ -83,7 +91,7 @@ pub fn imitate(
     let run = RunDir::create(dir, config)?;
     let mut log = run.new_log(RunDir::IMITATION)?;
     let layout = config.network_layout(&spec);
-    let mut imitation = Imitation::new(&config.learner, &layout, config.seed);
+    let mut imitation = Imitation::new(&config.learner, &layout, orders.fit, config.seed);
     let mut demonstrations = Demonstrations::default();
     for round in 1..=orders.rounds {
         let seed = derive_seed(config.seed, u64::from(round));
@@ -101,7 +109,11 @@ pub fn imitate(
             MetricsReport::MountainCar(_) => None,
         };
         for epoch in 1..=orders.epochs {
-            let stats = imitation.epoch(&demonstrations.observations, &demonstrations.actions)?;
+            let stats = imitation.epoch(
+                &demonstrations.observations,
+                &demonstrations.actions,
+                &demonstrations.values,
+            )?;
             let row = ImitationRow {
                 round,
                 acted_by: if round == 1 { orders.teacher.name().to_owned() } else { "network".to_owned() },
@@ -127,19 +139,23 @@ mod tests {
     use crate::config::Preset;
     use envs::EnvId;
 
-    fn orders(teacher: FixedPolicy, rounds: u32) -> ImitationOrders {
+    fn orders(teacher: FixedPolicy, fit: Fit, rounds: u32) -> ImitationOrders {
         let config = TrainConfig::preset(Preset::TempregFinal, EnvId::TempRegV41);
-        ImitationOrders { config, teacher, episodes: 1, rounds, epochs: 1, threads: 1 }
+        ImitationOrders { config, teacher, fit, episodes: 1, rounds, epochs: 1, threads: 1 }
     }
 
-    /// A teacher that cannot act on the env and a zero count are refused as usage errors
-    /// before the directory exists.
+    /// A teacher that cannot act on the env, a value fit of a teacher without values and
+    /// a zero count are refused as usage errors before the directory exists.
     #[test]
     fn bad_orders_are_refused_before_the_directory_is_made() {
         let dir = tempfile::tempdir().unwrap();
         for (orders, expected) in [
-            (orders(FixedPolicy::EnergyPump, 1), "--teacher: policy energy-pump is a MountainCar policy"),
-            (orders(FixedPolicy::Planner, 0), "--rounds must be at least 1"),
+            (
+                orders(FixedPolicy::EnergyPump, Fit::Actions, 1),
+                "--teacher: policy energy-pump is a MountainCar policy",
+            ),
+            (orders(FixedPolicy::Thermostat, Fit::Values, 1), "--fit values: thermostat follows a rule"),
+            (orders(FixedPolicy::Planner, Fit::Values, 0), "--rounds must be at least 1"),
         ] {
             let run = dir.path().join("run");
             let err = imitate(&run, &orders, &mut |_| panic!("no epoch runs")).unwrap_err();
