@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 31] = [
+pub const CAUSES: [Cause; 33] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -306,6 +306,8 @@ pub const CAUSES: [Cause; 31] = [
         "v4.1-lr-2.5e-3",
         "Adam's learning rate 2.5e-3",
     ),
+    final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n3", "3-step returns"),
+    final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n8", "8-step returns"),
     final_tests(
         "v4.1",
         &["-raw"],
