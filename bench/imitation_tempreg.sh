@@ -38,6 +38,7 @@ configurations=(
   "v41-values-dagger 6 10 --env tempreg-v4.1 --fit values"
   "v41-values-dagger-seed1 6 10 --env tempreg-v4.1 --fit values --seed 1"
   "v41-raw-values-dagger 6 10 --env tempreg-v4.1 --preset tempreg-final-raw --fit values"
+  "v41-values-dagger-12 12 5 --env tempreg-v4.1 --fit values"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
   "v40-values-dagger 6 10 --env tempreg-v4.0 --fit values"
