@@ -2,8 +2,9 @@
 # Can the agents' network hold the planner's policy? (docs/results/README.md, "Can the
 # network hold the planner's policy"). Teaches each configuration's network the planner
 # (`launcher imitate`: behaviour cloning, or DAgger rounds; its actions, or with `--fit
-# values` its action values), then tests the network on
-# every scenario of its env, 1000 episodes each, as the experiments test their agents:
+# values` its action values, with `--fit advantages` those less their mean), then tests
+# the network on every scenario of its env, 1000 episodes each, as the experiments test
+# their agents:
 #
 #     bash bench/imitation_tempreg.sh [RUNS_DIR] [OUT_DIR] [NAME...]
 #
@@ -39,6 +40,8 @@ configurations=(
   "v41-values-dagger-seed1 6 10 --env tempreg-v4.1 --fit values --seed 1"
   "v41-raw-values-dagger 6 10 --env tempreg-v4.1 --preset tempreg-final-raw --fit values"
   "v41-values-dagger-12 12 5 --env tempreg-v4.1 --fit values"
+  "v41-advantages-dagger 6 10 --env tempreg-v4.1 --fit advantages"
+  "v41-lr-values-dagger 6 10 --env tempreg-v4.1 --config $configs/lr-2.5e-3.toml --fit values"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
   "v40-values-dagger 6 10 --env tempreg-v4.0 --fit values"

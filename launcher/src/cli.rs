@@ -694,8 +694,9 @@ pub struct ImitateArgs {
     #[arg(long, default_value = "planner", value_parser = named_parser(FixedPolicy::ALL, FixedPolicy::name))]
     pub teacher: FixedPolicy,
     /// What the network's outputs are fitted to: the teacher's actions (cross-entropy,
-    /// the outputs as logits) or its value of every action (the config's loss, as
-    /// Q-learning fits values; a teacher that chooses by values only: the planner).
+    /// the outputs as logits), its value of every action (the config's loss, as
+    /// Q-learning fits values) or those values less their mean in the state (advantages);
+    /// the last two need a teacher that chooses by values: the planner.
     #[arg(long, default_value = "actions", value_parser = named_parser(Fit::ALL, Fit::name))]
     pub fit: Fit,
     /// Environment and reward structure [default: tempreg-v4.1, or the --config file's].

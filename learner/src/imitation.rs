@@ -10,7 +10,9 @@
 //! config's Q-learning loss, on the teacher's value of that action, as Q-learning
 //! regresses one output on its target; this asks whether a greedy policy read off fitted
 //! values holds what the classifier holds, when the values' targets are given rather
-//! than bootstrapped.
+//! than bootstrapped. By the teacher's advantages: the same regression on the values less
+//! their mean in each state, which leaves the network only the differences between
+//! actions to fit.
 //!
 //! Design decision: the step goes through the learner's own [`Trainer`], whose
 //! `descend` takes the slope of one output per row; a demonstration therefore enters the
@@ -33,18 +35,28 @@ pub enum Fit {
     Actions,
     /// The teacher's value of every action, by the config's loss (MSE or Huber).
     Values,
+    /// The teacher's advantage of every action, its value less the mean of its values in
+    /// that state (Duelling's centring), by the config's loss: the value fit without the
+    /// spread of values across states, which a greedy choice does not read.
+    Advantages,
 }
 
 impl Fit {
     /// Both, in the order users see them.
-    pub const ALL: [Self; 2] = [Self::Actions, Self::Values];
+    pub const ALL: [Self; 3] = [Self::Actions, Self::Values, Self::Advantages];
 
     /// Its name, as users write it.
     pub fn name(self) -> &'static str {
         match self {
             Self::Actions => "actions",
             Self::Values => "values",
+            Self::Advantages => "advantages",
         }
+    }
+
+    /// Whether it reads the teacher's action values.
+    pub fn needs_values(self) -> bool {
+        self != Self::Actions
     }
 }
 
@@ -121,11 +133,8 @@ impl Imitation {
         let count = actions.len();
         assert!(count > 0, "an epoch needs demonstrations");
         assert_eq!(observations.len(), count * inputs, "an observation per action");
-        let valued = match self.fit {
-            Fit::Actions => 0,
-            Fit::Values => count * width,
-        };
-        assert_eq!(values.len(), valued, "values for the value fit only, one per action");
+        let valued = if self.fit.needs_values() { count * width } else { 0 };
+        assert_eq!(values.len(), valued, "values for the value fits only, one per action");
         let mut order: Vec<usize> = (0..count).collect();
         order.shuffle(&mut self.rng);
         let (mut loss, mut agreed) = (0.0, 0usize);
@@ -153,8 +162,14 @@ impl Imitation {
                 let slopes = &mut self.slopes[k * width..(k + 1) * width];
                 batch_loss += match self.fit {
                     Fit::Actions => cross_entropy(scores, taught, chunk.len(), slopes),
-                    Fit::Values => {
-                        regression(self.loss, scores, &values[i * width..][..width], chunk.len(), slopes)
+                    Fit::Values | Fit::Advantages => {
+                        let values = &values[i * width..][..width];
+                        let centre = if self.fit == Fit::Advantages {
+                            values.iter().sum::<f32>() / width as f32
+                        } else {
+                            0.0
+                        };
+                        regression(self.loss, scores, values, centre, chunk.len(), slopes)
                     }
                 };
             }
@@ -202,13 +217,20 @@ fn cross_entropy(scores: &[f32], taught: usize, batch: usize, slopes: &mut [f32]
     f64::from(total.ln() + most - scores[taught])
 }
 
-/// `loss` of the outputs `scores` against `values`, the mean over actions; writes its
-/// slopes, for a batch of `batch` demonstrations, to `slopes`.
-fn regression(loss: crate::Loss, scores: &[f32], values: &[f32], batch: usize, slopes: &mut [f32]) -> f64 {
+/// `loss` of the outputs `scores` against `values` less `centre`, the mean over actions;
+/// writes its slopes, for a batch of `batch` demonstrations, to `slopes`.
+fn regression(
+    loss: crate::Loss,
+    scores: &[f32],
+    values: &[f32],
+    centre: f32,
+    batch: usize,
+    slopes: &mut [f32],
+) -> f64 {
     let rows = (batch * scores.len()) as f32;
     let mut total = 0.0;
     for ((slope, &score), &value) in slopes.iter_mut().zip(scores).zip(values) {
-        let (loss, d) = loss.value_and_slope(score - value);
+        let (loss, d) = loss.value_and_slope(score - (value - centre));
         *slope = d / rows;
         total += f64::from(loss);
     }
@@ -304,10 +326,11 @@ mod tests {
         assert!(after.loss < before.loss, "{} then {}", before.loss, after.loss);
     }
 
-    /// The value fit on both trainers: regressed on values whose best action is the
-    /// teacher's, the outputs come near the values and the greedy actions agree.
+    /// The value fits on both trainers: regressed on values whose best action is the
+    /// teacher's, or on their advantages, the outputs come near them and the greedy
+    /// actions agree.
     #[test]
-    fn the_value_fit_learns_representable_values_on_either_backend() {
+    fn the_value_fits_learn_representable_values_on_either_backend() {
         let layout = NetworkLayout::scaled(&[(-1.0, 1.0)], vec![32], 3, false);
         let (observations, _) = taught(400);
         // Each action's value falls with the distance from its own point; the nearest wins.
@@ -315,15 +338,22 @@ mod tests {
         let values: Vec<f32> =
             observations.iter().flat_map(|&x| centres.map(|c| 1.0 - 4.0 * (x - c).abs())).collect();
         let actions: Vec<usize> = values.chunks_exact(3).map(kernels::argmax).collect();
-        for backend in [Backend::Fused, Backend::Flex] {
-            let mut imitation = Imitation::new(&config(backend), &layout, Fit::Values, 3);
+        for (backend, fit) in
+            [Backend::Fused, Backend::Flex].into_iter().flat_map(|b| [(b, Fit::Values), (b, Fit::Advantages)])
+        {
+            let mut imitation = Imitation::new(&config(backend), &layout, fit, 3);
             let first = imitation.epoch(&observations, &actions, &values).unwrap();
             let mut last = first;
             for _ in 0..60 {
                 last = imitation.epoch(&observations, &actions, &values).unwrap();
             }
-            assert!(last.loss < first.loss / 10.0, "{backend:?}: loss {} then {}", first.loss, last.loss);
-            assert!(last.agreement > 0.9, "{backend:?}: agreement {}", last.agreement);
+            assert!(
+                last.loss < first.loss / 10.0,
+                "{backend:?} {fit:?}: loss {} then {}",
+                first.loss,
+                last.loss
+            );
+            assert!(last.agreement > 0.9, "{backend:?} {fit:?}: agreement {}", last.agreement);
         }
     }
 }

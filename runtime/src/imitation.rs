@@ -73,10 +73,10 @@ pub fn imitate(
     let config = &orders.config;
     let spec = config.validate_to_start()?;
     let teacher = orders.teacher.on(&spec, GAMMA).map_err(|e| UsageError(format!("--teacher: {e}")))?;
-    if orders.fit == Fit::Values && !orders.teacher.values_its_actions() {
-        let teacher = orders.teacher.name();
+    if orders.fit.needs_values() && !orders.teacher.values_its_actions() {
+        let (fit, teacher) = (orders.fit.name(), orders.teacher.name());
         return Err(
-            UsageError(format!("--fit values: {teacher} follows a rule and has no action values")).into()
+            UsageError(format!("--fit {fit}: {teacher} follows a rule and has no action values")).into()
         );
     }
     for (flag, value) in [
@@ -155,6 +155,7 @@ mod tests {
                 "--teacher: policy energy-pump is a MountainCar policy",
             ),
             (orders(FixedPolicy::Thermostat, Fit::Values, 1), "--fit values: thermostat follows a rule"),
+            (orders(FixedPolicy::Random, Fit::Advantages, 1), "--fit advantages: random follows a rule"),
             (orders(FixedPolicy::Planner, Fit::Values, 0), "--rounds must be at least 1"),
         ] {
             let run = dir.path().join("run");
