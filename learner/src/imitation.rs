@@ -3,7 +3,7 @@
 //! fitted to hold, apart from what Q-learning finds (docs/results/README.md, "Can the
 //! network hold the planner's policy").
 //!
-//! Two fits ([`Fit`]). By the teacher's actions: the network's outputs are read as the
+//! Three fits ([`Fit`]). By the teacher's actions: the network's outputs are read as the
 //! logits of a softmax over actions and fitted by cross-entropy to the teacher's action,
 //! so its greedy action is the classifier's choice, and the outputs are scores, not
 //! Q-values of any return. By the teacher's values: every output is regressed, with the
@@ -42,7 +42,7 @@ pub enum Fit {
 }
 
 impl Fit {
-    /// Both, in the order users see them.
+    /// Every fit, in the order users see them.
     pub const ALL: [Self; 3] = [Self::Actions, Self::Values, Self::Advantages];
 
     /// Its name, as users write it.
@@ -64,7 +64,8 @@ impl Fit {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EpochStats {
     /// The fit's loss, each demonstration's as its step found it: the mean cross-entropy
-    /// of the teacher's actions, or the mean over actions of the loss on their values.
+    /// of the teacher's actions, or the mean over actions of the loss on their values (or
+    /// advantages).
     pub loss: f64,
     /// Share of the demonstrations whose greedy action, as its step found the network,
     /// was the teacher's.
@@ -91,7 +92,7 @@ impl Imitation {
     /// A network shaped like `layout` with `config`'s hidden layers and shape, fitted by
     /// `fit` with its backend, Adam (learning rate and ε) and batch size,
     /// `config.batch_size` demonstrations per step; its weights and the shuffles are drawn
-    /// from `seed`. The config's loss serves the value fit; its other Q-learning keys
+    /// from `seed`. The config's loss serves the value fits; its other Q-learning keys
     /// (target rule, replay, γ) play no part.
     pub fn new(config: &LearnerConfig, layout: &NetworkLayout, fit: Fit, seed: u64) -> Self {
         let layout = Learner::network_layout(config, layout);
@@ -115,8 +116,9 @@ impl Imitation {
 
     /// One pass over the demonstrations in a fresh random order, a step per batch (the
     /// last one may be smaller): `actions[i]` is the teacher's action on the `i`-th
-    /// observation of `observations`, laid end to end, and, for the value fit, `values`
-    /// holds its value of every action on each observation, laid end to end (else empty).
+    /// observation of `observations`, laid end to end, and, for the value and advantage
+    /// fits, `values` holds its value of every action on each observation, laid end to end
+    /// (else empty).
     ///
     /// # Errors
     /// If the loss is not finite; the network is left as the step before found it.
