@@ -41,6 +41,8 @@ configurations=(
   "v41-raw-values-dagger 6 10 --env tempreg-v4.1 --preset tempreg-final-raw --fit values"
   "v41-values-dagger-12 12 5 --env tempreg-v4.1 --fit values"
   "v41-advantages-dagger 6 10 --env tempreg-v4.1 --fit advantages"
+  "v41-advantages-dagger-seed1 6 10 --env tempreg-v4.1 --fit advantages --seed 1"
+  "v40-advantages-dagger 6 10 --env tempreg-v4.0 --fit advantages"
   "v41-lr-values-dagger 6 10 --env tempreg-v4.1 --config $configs/lr-2.5e-3.toml --fit values"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
