@@ -42,7 +42,8 @@ impl Demonstrations {
 
 /// Runs `episodes` episodes of `spec` as [`crate::evaluate`] does, acted by
 /// `make_pupil`'s policies if given, else by the teacher's, and records the teacher's
-/// action, and its action values if it has them, on every observation. The same seeds give the same episodes whatever `workers`.
+/// action, and its action values if it has them, on every observation. The same seeds
+/// give the same episodes whatever `workers`.
 pub fn demonstrate<T, P>(
     spec: &EnvSpec,
     make_teacher: impl Fn() -> T + Sync,
