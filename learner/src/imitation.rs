@@ -164,14 +164,13 @@ impl Imitation {
                 let slopes = &mut self.slopes[k * width..(k + 1) * width];
                 batch_loss += match self.fit {
                     Fit::Actions => cross_entropy(scores, taught, chunk.len(), slopes),
-                    Fit::Values | Fit::Advantages => {
+                    Fit::Values => {
+                        regression(self.loss, scores, &values[i * width..][..width], 0.0, chunk.len(), slopes)
+                    }
+                    Fit::Advantages => {
                         let values = &values[i * width..][..width];
-                        let centre = if self.fit == Fit::Advantages {
-                            values.iter().sum::<f32>() / width as f32
-                        } else {
-                            0.0
-                        };
-                        regression(self.loss, scores, values, centre, chunk.len(), slopes)
+                        let mean = values.iter().sum::<f32>() / width as f32;
+                        regression(self.loss, scores, values, mean, chunk.len(), slopes)
                     }
                 };
             }
@@ -356,6 +355,19 @@ mod tests {
                 last.loss
             );
             assert!(last.agreement > 0.9, "{backend:?} {fit:?}: agreement {}", last.agreement);
+            // The advantage fit's outputs average to 0 over the actions; the value fit's
+            // to the values' mean, which is well below 0 here.
+            let model = imitation.model();
+            let mean_gap = observations
+                .iter()
+                .zip(values.chunks_exact(3))
+                .map(|(&x, v)| {
+                    let centre = if fit == Fit::Advantages { 0.0 } else { v.iter().sum::<f32>() / 3.0 };
+                    (model.q_values(&[x]).iter().sum::<f32>() / 3.0 - centre).abs()
+                })
+                .sum::<f32>()
+                / observations.len() as f32;
+            assert!(mean_gap < 0.1, "{backend:?} {fit:?}: the outputs' mean is {mean_gap} off");
         }
     }
 }
