@@ -338,6 +338,11 @@ pub struct RunArgs {
     /// [default: 0, a batch].
     #[arg(long)]
     pub learning_starts: Option<usize>,
+    /// Advantage learning's α in [0, 1), on either target rule: the target less α times
+    /// how far the taken action falls below the best in s, by the target network
+    /// (Bellemare et al., 2016) [default: 0, off].
+    #[arg(long)]
+    pub advantage_learning: Option<f64>,
     /// Threads of each gradient step, 1 or 2 (the fused backend): 2 halve the minibatch
     /// over a second core, which they keep busy while training; a run's last bits depend
     /// on the count [default: 1].
@@ -353,7 +358,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` takes from the run instead.
-const TRAINING_FLAGS: [&str; 40] = [
+const TRAINING_FLAGS: [&str; 41] = [
     "actors",
     "remote_actors",
     "env",
@@ -393,6 +398,7 @@ const TRAINING_FLAGS: [&str; 40] = [
     "mcv2_record_start",
     "adam_epsilon",
     "learning_starts",
+    "advantage_learning",
     "update_threads",
 ];
 
@@ -403,7 +409,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 39] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 40] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -446,6 +452,7 @@ impl RunArgs {
             ("backend", "learner.backend", value(&self.backend)),
             ("adam_epsilon", "learner.adam_epsilon", value(&self.adam_epsilon)),
             ("learning_starts", "learner.learning_starts", value(&self.learning_starts)),
+            ("advantage_learning", "learner.advantage_learning", value(&self.advantage_learning)),
             ("update_threads", "learner.update_threads", value(&self.update_threads)),
         ]
     }
@@ -778,7 +785,7 @@ mod tests {
         --batch-size 8 --memory-size 80 --target-update 9 --per-tau 0.6 --per-beta 0.4 \
         --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
         --bonus-step taken-at-1 --mcv2-records episode --mcv2-record-start start \
-        --adam-epsilon 1e-8 --learning-starts 50 --update-threads 1";
+        --adam-epsilon 1e-8 --learning-starts 50 --advantage-learning 0.5 --update-threads 1";
 
     fn keys(table: &toml::Table, prefix: &str, found: &mut Vec<String>) {
         for (key, value) in table {
@@ -814,9 +821,10 @@ mod tests {
                 config.observation_scaling,
                 config.time_limit,
                 config.learner.adam_epsilon,
-                config.learner.learning_starts
+                config.learner.learning_starts,
+                config.learner.advantage_learning
             ),
-            (ObservationScaling::None, TimeLimit::Terminal, 1e-8, 50)
+            (ObservationScaling::None, TimeLimit::Terminal, 1e-8, 50, 0.5)
         );
     }
 

@@ -38,6 +38,7 @@ fn learner(
         backend,
         adam_epsilon: 1e-5,
         learning_starts: 0,
+        advantage_learning: 0.0,
         update_threads,
     };
     let layout = NetworkLayout::scaled(&vec![(-1.0, 1.0); inputs], hidden, actions, false);

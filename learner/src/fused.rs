@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::replay::SampledBatch;
 use crate::rows;
-use crate::trainer::{Evaluation, Trainer};
+use crate::trainer::{Evaluation, TargetRows, Trainer};
 
 /// A layer with at most this many inputs (observation values) is computed row by row:
 /// gemm's packing and microkernels waste most of their work on a dimension of 2 or 3.
@@ -597,7 +597,8 @@ impl Helper {
             staged: vec![0.0; parameters],
             current_q: vec![0.0; rows * actions],
             next_q: vec![0.0; rows * actions],
-            target_q: vec![0.0; rows * actions],
+            // The second lane takes up to half the target's rows, which are up to 2 × batch.
+            target_q: vec![0.0; batch_size * actions],
             actions: Vec::with_capacity(rows),
             slopes: Vec::with_capacity(rows),
         };
@@ -768,11 +769,11 @@ pub(crate) struct FusedTrainer {
     adam_epsilon: f32,
     /// Scaled s, then scaled s', `2 × batch` rows.
     input: Arc<Vec<f32>>,
-    /// The rows of scaled s' that the target network evaluates.
+    /// The rows of scaled s and s' that the target network evaluates, those of s first.
     target_input: Arc<Vec<f32>>,
     /// The online network's Q of s, then of s'.
     online_q: Vec<f32>,
-    /// The target network's Q of s'.
+    /// The target network's Q of `target_input`'s rows.
     target_q: Vec<f32>,
     /// The calling thread's buffers; its gradient is the one Adam steps down.
     lane: Lane,
@@ -833,9 +834,9 @@ impl FusedTrainer {
         let helper = (threads == 2).then(|| Helper::start(graph.clone(), batch_size, online.len()));
         Self {
             input: Arc::new(vec![0.0; 2 * batch_size * graph.net.inputs]),
-            target_input: Arc::new(vec![0.0; batch_size * graph.net.inputs]),
+            target_input: Arc::new(vec![0.0; 2 * batch_size * graph.net.inputs]),
             online_q: vec![0.0; 2 * batch_size * graph.net.actions],
-            target_q: vec![0.0; batch_size * graph.net.actions],
+            target_q: vec![0.0; 2 * batch_size * graph.net.actions],
             lane: Lane::new(&graph, batch_size, online.len()),
             helper,
             first_lane_rows: None,
@@ -855,20 +856,29 @@ impl FusedTrainer {
 }
 
 impl Trainer for FusedTrainer {
-    fn evaluate(&mut self, batch: &SampledBatch, double: bool, target_rows: &[usize]) -> Evaluation<'_> {
+    fn evaluate(
+        &mut self,
+        batch: &SampledBatch,
+        double: bool,
+        target_rows: TargetRows<'_>,
+    ) -> Evaluation<'_> {
         let (n, m, inputs, actions) =
             (batch.len(), target_rows.len(), self.graph.net.inputs, self.graph.net.actions);
-        let (h, mh) = (self.first_lane(n), self.first_lane(m));
+        let h = self.first_lane(n);
+        // The target's rows (up to 2n) are halved only when the minibatch is.
+        let mh = if h < n { self.first_lane(m) } else { m };
         let Self { graph, online, target, input, target_input, online_q, target_q, lane, helper, .. } = self;
         {
             let input = exclusive(input);
             let (current, next) = input.split_at_mut(n * inputs);
             graph.net.scale(&batch.observations, current);
             graph.net.scale(&batch.next_observations, &mut next[..n * inputs]);
-            let target_input = &mut exclusive(target_input)[..m * inputs];
-            for (row, &i) in target_input.chunks_exact_mut(inputs).zip(target_rows) {
-                row.copy_from_slice(&next[i * inputs..(i + 1) * inputs]);
-            }
+            target_rows.gather(
+                current,
+                &next[..n * inputs],
+                inputs,
+                &mut exclusive(target_input)[..m * inputs],
+            );
         }
         let mut helper = helper.as_mut().filter(|_| h < n);
         if let Some(helper) = helper.as_deref_mut() {
@@ -901,7 +911,9 @@ impl Trainer for FusedTrainer {
         }
         self.first_lane_rows = Some(h);
         let rows = if double { 2 * n } else { n };
-        Evaluation { online: &self.online_q[..rows * actions], next_target: &self.target_q[..m * actions] }
+        let (current_target, next_target) =
+            self.target_q[..m * actions].split_at(target_rows.current.len() * actions);
+        Evaluation { online: &self.online_q[..rows * actions], current_target, next_target }
     }
 
     /// Every product of a row with the weights sums in the same order whatever rows share
@@ -998,10 +1010,13 @@ mod tests {
             batch.observations = (0..n * inputs).map(|k| value(k + 11)).collect();
             batch.next_observations = (0..n * inputs).map(value).collect();
             let all: Vec<usize> = (0..n).collect();
-            let every_row = trainer.evaluate(&batch, false, &all).next_target.to_vec();
+            fn of_next(rows: &[usize]) -> TargetRows<'_> {
+                TargetRows { current: &[], next: rows }
+            }
+            let every_row = trainer.evaluate(&batch, false, of_next(&all)).next_target.to_vec();
             for m in [1, 2, 3, 127, 128, 129, 130, 256, 257, 299] {
                 let rows: Vec<usize> = (0..m).map(|j| (j * n) / m + (n - 1) / m / 2).collect();
-                let some_rows = trainer.evaluate(&batch, false, &rows).next_target.to_vec();
+                let some_rows = trainer.evaluate(&batch, false, of_next(&rows)).next_target.to_vec();
                 for (j, &row) in rows.iter().enumerate() {
                     let (alone, among_all) =
                         (&some_rows[j * actions..][..actions], &every_row[row * actions..][..actions]);
@@ -1018,8 +1033,8 @@ mod tests {
 
     /// On two threads a row's Q-values are the one thread's to the bit (rows are
     /// independent), whatever rows each thread takes: the online network's of s and s' and
-    /// the target network's of the rows asked for, for both networks' shapes and row
-    /// counts around the halving (63 stays on one thread, 64 and 129 halve).
+    /// the target network's of the rows of s and s' asked for, for both networks' shapes
+    /// and row counts around the halving (63 stays on one thread, 64 and 129 halve).
     #[test]
     fn two_threads_give_every_row_the_q_values_of_one() {
         for (inputs, hidden, actions) in [(9, vec![128, 128], 8), (2, vec![256], 3)] {
@@ -1033,11 +1048,13 @@ mod tests {
                 batch.indices = (0..n).collect();
                 batch.observations = (0..n * inputs).map(|k| value(k + 5)).collect();
                 batch.next_observations = (0..n * inputs).map(value).collect();
-                let target_rows: Vec<usize> = (0..n).filter(|i| i % 3 != 1).collect();
+                let next_rows: Vec<usize> = (0..n).filter(|i| i % 3 != 1).collect();
+                let current_rows: Vec<usize> = (0..n).filter(|i| i % 2 == 0).collect();
+                let target_rows = TargetRows { current: &current_rows, next: &next_rows };
                 let [one, two] = trainers.each_mut().map(|trainer| {
-                    let q = trainer.evaluate(&batch, true, &target_rows);
+                    let q = trainer.evaluate(&batch, true, target_rows);
                     let bits = |q: &[f32]| q.iter().map(|v| v.to_bits()).collect::<Vec<_>>();
-                    (bits(q.online), bits(q.next_target))
+                    (bits(q.online), bits(q.current_target), bits(q.next_target))
                 });
                 assert_eq!(one, two, "{inputs} inputs, {n} rows");
                 for trainer in &mut trainers {

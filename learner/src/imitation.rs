@@ -26,7 +26,7 @@ use rand::seq::SliceRandom;
 use crate::learner::{Learner, LearnerConfig, NumericalError, start_trainer};
 use crate::network::{QNetwork, initial_parameters};
 use crate::replay::SampledBatch;
-use crate::trainer::Trainer;
+use crate::trainer::{TargetRows, Trainer};
 
 /// What the network's outputs are fitted to.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -154,7 +154,7 @@ impl Imitation {
             }
             // The trainers scale s' beside s; imitation reads no s'.
             b.next_observations.clone_from(&b.observations);
-            let q = self.trainer.evaluate(b, false, &[]).online;
+            let q = self.trainer.evaluate(b, false, TargetRows::NONE).online;
             let mut batch_loss = 0.0;
             for (k, &i) in chunk.iter().enumerate() {
                 // The demonstration's rows are alike; its first one's outputs are its scores.
@@ -261,6 +261,7 @@ mod tests {
             backend,
             adam_epsilon: 1e-8,
             learning_starts: 0,
+            advantage_learning: 0.0,
             update_threads: 1,
         }
         .with_algorithm(Algorithm::Ddqn)

@@ -11,9 +11,9 @@ use crate::fused::FusedTrainer;
 use crate::loss::Loss;
 use crate::network::{Network, QNetwork, initial_parameters};
 use crate::replay::{Replay, ReplayKind, SampledBatch};
-use crate::target::TargetRule;
-use crate::target_cache::TargetCache;
-use crate::trainer::{BurnTrainer, Trainer};
+use crate::target::{TargetRule, advantage_correction};
+use crate::target_cache::TargetSide;
+use crate::trainer::{BurnTrainer, TargetRows, Trainer};
 
 /// What computes the networks' forward and backward passes and Adam's step.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -77,6 +77,12 @@ pub struct LearnerConfig {
     /// (SPEC: updates start once the memory holds a batch).
     #[serde(default)]
     pub learning_starts: usize,
+    /// Advantage learning's α (Bellemare et al., 2016), which widens the gaps between
+    /// actions: the target less α times how far the taken action's target-network value
+    /// falls below the best action's in s. 0 is the plain target, which configs written
+    /// before the key get.
+    #[serde(default)]
+    pub advantage_learning: f64,
     /// Threads of each gradient step, 1 or 2 (the fused backend's; burn's run on 1): two
     /// take the minibatch in halves and add their gradients, so a run's last bits depend
     /// on the count (see `learner/src/fused.rs`).
@@ -106,11 +112,17 @@ impl LearnerConfig {
         Self { target, network, replay, ..self }
     }
 
-    /// The algorithm's name, or its axes' (`q-learning+dueling+prioritized`).
+    /// The algorithm's name, or its axes' (`q-learning+dueling+prioritized`), with
+    /// advantage learning's α when it is on (`ddqn+advantage-learning-0.9`).
     pub fn algorithm_name(&self) -> String {
-        match self.algorithm() {
+        let axes = match self.algorithm() {
             Some(algorithm) => algorithm.name().to_owned(),
             None => format!("{}+{}+{}", self.target.name(), self.network.name(), self.replay.name()),
+        };
+        if self.advantage_learning > 0.0 {
+            format!("{axes}+advantage-learning-{}", self.advantage_learning)
+        } else {
+            axes
         }
     }
 }
@@ -193,13 +205,11 @@ pub struct Learner {
     slopes: Vec<f32>,
     /// γ^k for every step count k a transition may span.
     discounts: Vec<f32>,
-    /// The target network's Q-values of stored transitions, where the trainer's rows are
-    /// independent ([`Trainer::rows_independent`]).
-    target_cache: Option<TargetCache>,
-    /// The minibatch's rows whose target Q-values the trainer computes.
-    target_rows: Vec<usize>,
-    /// The target network's Q of every row's s'.
-    next_target: Vec<f32>,
+    /// The target network's Q of the minibatch's s', kept by slot where the trainer's
+    /// rows are independent ([`Trainer::rows_independent`]).
+    next_target: TargetSide,
+    /// Its Q of the minibatch's s, likewise, for advantage learning's correction.
+    current_target: Option<TargetSide>,
     rng: EnvRng,
     updates: u64,
     env_steps: u64,
@@ -232,12 +242,12 @@ impl Learner {
     ) -> Self {
         // Kept values are a pure function of the target network and the stored rows, so
         // a learner restored with none kept makes the same updates to the bit.
-        let target_cache =
-            trainer.rows_independent().then(|| TargetCache::new(config.memory_size, layout.actions));
+        let side = || {
+            TargetSide::new(trainer.rows_independent(), config.memory_size, config.batch_size, layout.actions)
+        };
         Self {
-            target_cache,
-            target_rows: Vec::with_capacity(config.batch_size),
-            next_target: vec![0.0; config.batch_size * layout.actions],
+            next_target: side(),
+            current_target: (config.advantage_learning > 0.0).then(side),
             errors: vec![0.0; config.batch_size],
             slopes: vec![0.0; config.batch_size],
             discounts: (0..=u8::MAX).map(|k| config.gamma.powi(i32::from(k)) as f32).collect(),
@@ -351,10 +361,11 @@ impl Learner {
 
     /// Stores an actor's transitions.
     pub fn observe(&mut self, batch: &TransitionBatch) {
-        let cache = &mut self.target_cache;
+        let (next, current) = (&mut self.next_target, &mut self.current_target);
         self.replay.insert_noting(batch, |slot| {
-            if let Some(cache) = cache {
-                cache.overwritten(slot);
+            next.overwritten(slot);
+            if let Some(current) = current.as_mut() {
+                current.overwritten(slot);
             }
         });
         self.env_steps += batch.len() as u64;
@@ -381,19 +392,21 @@ impl Learner {
     pub fn update(&mut self) -> Result<UpdateStats, NumericalError> {
         let (n, actions) = (self.config.batch_size, self.layout.actions);
         let rule = self.config.target;
+        let alpha = self.config.advantage_learning as f32;
         self.replay.sample(n, &mut self.rng, &mut self.batch);
         let b = &self.batch;
-        match &self.target_cache {
-            Some(cache) => cache.missing(&b.indices, &mut self.target_rows),
-            None => {
-                self.target_rows.clear();
-                self.target_rows.extend(0..n);
-            }
+        self.next_target.choose_rows(&b.indices);
+        if let Some(current) = &mut self.current_target {
+            current.choose_rows(&b.indices);
         }
-        let q = self.trainer.evaluate(b, rule.uses_online_next(), &self.target_rows);
-        match &mut self.target_cache {
-            Some(cache) => cache.fill(&b.indices, &self.target_rows, q.next_target, &mut self.next_target),
-            None => self.next_target.copy_from_slice(q.next_target),
+        let target_rows = TargetRows {
+            current: self.current_target.as_ref().map_or(&[], |current| &current.rows),
+            next: &self.next_target.rows,
+        };
+        let q = self.trainer.evaluate(b, rule.uses_online_next(), target_rows);
+        self.next_target.fill(&b.indices, q.next_target);
+        if let Some(current) = &mut self.current_target {
+            current.fill(&b.indices, q.current_target);
         }
         fn row(values: &[f32], width: usize, i: usize) -> &[f32] {
             &values[i * width..(i + 1) * width]
@@ -402,10 +415,14 @@ impl Learner {
         for i in 0..n {
             // Q-learning's evaluation has no Q_online(s') rows, and its rule reads none.
             let next_online = if rule.uses_online_next() { row(q.online, actions, n + i) } else { &[] };
-            let next_value = rule.next_state_value(row(&self.next_target, actions, i), next_online);
+            let next_value = rule.next_state_value(row(&self.next_target.values, actions, i), next_online);
             // R + γ^k · bootstrap · V(s'): k is 1 for a 1-step transition, n for an n-step one.
-            let target = b.rewards[i] + self.discounts[usize::from(b.steps[i])] * b.bootstrap[i] * next_value;
+            let mut target =
+                b.rewards[i] + self.discounts[usize::from(b.steps[i])] * b.bootstrap[i] * next_value;
             let taken = usize::try_from(b.actions[i]).expect("actions are indices");
+            if let Some(current) = &self.current_target {
+                target -= advantage_correction(alpha, row(&current.values, actions, i), taken);
+            }
             let q_online = row(q.online, actions, i)[taken];
             q_taken += q_online;
             let td = q_online - target;
@@ -425,8 +442,9 @@ impl Learner {
         self.updates += 1;
         if self.updates.is_multiple_of(self.config.target_update) {
             self.trainer.copy_target();
-            if let Some(cache) = &mut self.target_cache {
-                cache.target_changed();
+            self.next_target.target_changed();
+            if let Some(current) = &mut self.current_target {
+                current.target_changed();
             }
         }
         Ok(UpdateStats { loss, q_taken: q_taken / n as f32 })
@@ -477,6 +495,7 @@ mod tests {
             backend: Backend::Fused,
             adam_epsilon: 1e-5,
             learning_starts: 0,
+            advantage_learning: 0.0,
             update_threads: 1,
         }
     }
@@ -520,26 +539,35 @@ mod tests {
         batch
     }
 
-    /// The target network's Q-values kept between updates ([`TargetCache`]) change no bit
+    /// The target network's Q-values kept between updates ([`TargetSide`]) change no bit
     /// of any update: a learner that has the trainer compute every row makes the same ones,
     /// through target copies (every 20 updates) and overwritten slots (16 new transitions
-    /// into a memory of 64 every 10 updates), for every algorithm, on a network of row
-    /// loops and on the temperature task's, whose products are gemm's (a lone row among
-    /// them included).
+    /// into a memory of 64 every 10 updates), for every algorithm with and without
+    /// advantage learning (which keeps the values of s too), on a network of row loops and
+    /// on the temperature task's, whose products are gemm's (a lone row among them included).
     #[test]
     fn kept_target_values_change_no_update() {
         let tempreg = NetworkLayout::scaled(&[(-1.0, 1.0); 9], vec![128, 128], 8, false);
-        for algorithm in [Algorithm::Dqn, Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per] {
+        let algorithms = [Algorithm::Dqn, Algorithm::Ddqn, Algorithm::Dueling, Algorithm::Per];
+        for (algorithm, advantage_learning) in algorithms.into_iter().flat_map(|a| [(a, 0.0), (a, 0.9)]) {
             for (layout, hidden) in [(layout(), vec![8]), (tempreg.clone(), vec![128, 128])] {
-                let config = LearnerConfig { hidden, batch_size: 16, target_update: 20, ..config(algorithm) };
+                let config = LearnerConfig {
+                    hidden,
+                    batch_size: 16,
+                    target_update: 20,
+                    advantage_learning,
+                    ..config(algorithm)
+                };
                 let mut learners = [true, false].map(|keep| {
                     let mut learner = Learner::new(config.clone(), &layout, 3);
                     if !keep {
-                        learner.target_cache = None;
+                        learner.next_target.keep_nothing();
+                        learner.current_target.iter_mut().for_each(TargetSide::keep_nothing);
                     }
                     learner
                 });
-                assert!(learners[0].target_cache.is_some(), "the fused trainer's rows are independent");
+                assert!(learners[0].next_target.keeps(), "the fused trainer's rows are independent");
+                assert_eq!(learners[0].current_target.is_some(), advantage_learning > 0.0);
                 let all = spread_transitions(layout.inputs, layout.actions, 16 * 21);
                 let (mut read_back, mut lone) = (0, 0);
                 for update in 0..80 {
@@ -562,8 +590,9 @@ mod tests {
                     }
                     let [kept, fresh] = learners.each_mut().map(|learner| learner.update().unwrap().loss);
                     assert_eq!(kept.to_bits(), fresh.to_bits(), "{algorithm:?} update {update}");
-                    read_back += config.batch_size - learners[0].target_rows.len();
-                    lone += usize::from(learners[0].target_rows.len() == 1);
+                    let computed = &learners[0].next_target.rows;
+                    read_back += config.batch_size - computed.len();
+                    lone += usize::from(computed.len() == 1);
                 }
                 let [kept, fresh] = learners.each_ref().map(online_parameters);
                 assert!(kept.iter().zip(&fresh).all(|(a, b)| a.to_bits() == b.to_bits()), "{algorithm:?}");
@@ -654,7 +683,52 @@ mod tests {
                 };
                 assert_same_updates(one_hot, &one_hot_countdown(keep_value), &countdown_transitions(256));
             }
+            // Advantage learning reads the target network's Q of s as well.
+            let advantage_learning = LearnerConfig { advantage_learning: 0.9, ..config(algorithm) };
+            assert_same_updates(advantage_learning.clone(), &layout(), &transitions());
+            assert_same_updates(
+                LearnerConfig {
+                    hidden: vec![128, 128],
+                    batch_size: 128,
+                    memory_size: 512,
+                    ..advantage_learning
+                },
+                &tempreg,
+                &spread_transitions(9, 8, 512),
+            );
         }
+    }
+
+    /// Advantage learning's fixed point on a one-state bandit whose three actions pay 1, 0
+    /// and 0.5 and end the episode: the best action keeps its value, 1, and the others
+    /// fall below it by their gaps over 1 − α, to (r − α) / (1 − α), on both trainers.
+    /// Without it, the values are the rewards.
+    #[test]
+    fn advantage_learning_widens_the_gaps_by_one_over_one_minus_alpha() {
+        let observation = [0.3, -0.3];
+        let rewards = [1.0, 0.0, 0.5];
+        let mut batch = TransitionBatch::new(0, 2);
+        for k in 0..48 {
+            batch.push(&observation, (k % 3) as u8, rewards[k % 3], &observation, true, 1);
+        }
+        for backend in BACKENDS {
+            for alpha in [0.0, 0.5] {
+                let config = LearnerConfig { advantage_learning: alpha, ..on(backend, Algorithm::Dqn) };
+                let mut learner = Learner::new(config, &layout(), 4);
+                learner.observe(&batch);
+                for _ in 0..3000 {
+                    learner.update().unwrap();
+                }
+                let q = learner.model().q_values(&observation);
+                for (action, (&q, &reward)) in q.iter().zip(&rewards).enumerate() {
+                    let fixed_point = (reward - alpha as f32) / (1.0 - alpha as f32);
+                    assert!((q - fixed_point).abs() < 0.05, "{backend:?} α {alpha} action {action}: {q}");
+                }
+            }
+        }
+        let named = LearnerConfig { advantage_learning: 0.5, ..config(Algorithm::Ddqn) };
+        assert_eq!(named.algorithm_name(), "ddqn+advantage-learning-0.5");
+        assert_eq!(config(Algorithm::Ddqn).algorithm_name(), "ddqn");
     }
 
     /// The temperature task's layout with its countdown one-hot over 1..=24 (and its

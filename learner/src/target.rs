@@ -1,5 +1,6 @@
 //! Target rules: how the value `V(s')` of the next state in the regression target
-//! `R + γ^k · bootstrap · V(s')` is formed, which is all that separates DQN from DDQN.
+//! `R + γ^k · bootstrap · V(s')` is formed, which is all that separates DQN from DDQN;
+//! and advantage learning's correction, which either rule's target may take.
 
 use serde::{Deserialize, Serialize};
 
@@ -44,6 +45,17 @@ impl TargetRule {
     }
 }
 
+/// Advantage learning's correction (Bellemare et al., 2016, "Increasing the action gap"),
+/// subtracted from the target of `Q(s, taken)`: `α · (max_b Q_target(s, b) − Q_target(s,
+/// taken))`, all by the target network as in the paper's DQN. At the fixed point the best
+/// action keeps its value and every other falls below it by its gap over 1 − α, so a
+/// regression whose errors are larger than the gaps still ranks the actions (the planner's
+/// gaps are a median 0.39 against states whose values spread with sd 22.5:
+/// `actor/examples/action_gaps.rs`).
+pub(crate) fn advantage_correction(alpha: f32, current_q_target: &[f32], taken: usize) -> f32 {
+    alpha * (current_q_target[kernels::argmax(current_q_target)] - current_q_target[taken])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -59,5 +71,15 @@ mod tests {
         assert_eq!(TargetRule::Double.next_state_value(&next_q_target, &next_q_online), 2.0);
         // Ties go to the first action.
         assert_eq!(TargetRule::Double.next_state_value(&next_q_target, &[3.0, 3.0, 1.0]), 1.0);
+    }
+
+    #[test]
+    fn advantage_corrections_on_hand_made_q() {
+        let q = [1.0, 5.0, 2.0];
+        // The best action is not corrected; the others by α times their gap to it.
+        assert_eq!(advantage_correction(0.5, &q, 1), 0.0);
+        assert_eq!(advantage_correction(0.5, &q, 0), 2.0);
+        assert_eq!(advantage_correction(0.9, &q, 2), 0.9 * 3.0);
+        assert_eq!(advantage_correction(0.0, &q, 0), 0.0);
     }
 }

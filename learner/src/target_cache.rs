@@ -1,5 +1,5 @@
-//! The target network's Q-values of the stored transitions' s', each computed once per
-//! target network. That network changes only at its hard copies (every 1,000 to 14,400
+//! The target network's Q-values of the stored transitions' s' (and, for advantage
+//! learning, of their s), each computed once per target network. That network changes only at its hard copies (every 1,000 to 14,400
 //! updates in the dissertation's presets) while a transition is sampled several times in
 //! between (a memory of 57,600 sampled 256 at a time for 14,400 updates: about 64 times),
 //! so most rows of a minibatch's target pass, a third of its forward arithmetic, are a
@@ -59,6 +59,75 @@ impl TargetCache {
             }
         }
         assert!(computed_rows.next().is_none(), "a missing row past the minibatch");
+    }
+}
+
+/// The target network's Q-values of one side of each minibatch (its s' for every target,
+/// its s for advantage learning's correction), kept by slot where the trainer allows:
+/// which rows the trainer must compute, then the whole side's values.
+#[derive(Clone, Debug)]
+pub(crate) struct TargetSide {
+    cache: Option<TargetCache>,
+    /// The rows of the minibatch the trainer computes.
+    pub(crate) rows: Vec<usize>,
+    /// `batch × actions`, every row's values once [`TargetSide::fill`] has run.
+    pub(crate) values: Vec<f32>,
+}
+
+impl TargetSide {
+    /// A side of minibatches of `batch` rows from a memory of `slots`, kept by slot if `keep`.
+    pub(crate) fn new(keep: bool, slots: usize, batch: usize, actions: usize) -> Self {
+        Self {
+            cache: keep.then(|| TargetCache::new(slots, actions)),
+            rows: Vec::with_capacity(batch),
+            values: vec![0.0; batch * actions],
+        }
+    }
+
+    /// Sets [`TargetSide::rows`] to the rows of a minibatch of `slots` the trainer must
+    /// compute: those not kept, or all of them.
+    pub(crate) fn choose_rows(&mut self, slots: &[usize]) {
+        match &self.cache {
+            Some(cache) => cache.missing(slots, &mut self.rows),
+            None => {
+                self.rows.clear();
+                self.rows.extend(0..slots.len());
+            }
+        }
+    }
+
+    /// [`TargetSide::values`] from the trainer's `computed` rows and what is kept.
+    pub(crate) fn fill(&mut self, slots: &[usize], computed: &[f32]) {
+        match &mut self.cache {
+            Some(cache) => cache.fill(slots, &self.rows, computed, &mut self.values),
+            None => self.values.copy_from_slice(computed),
+        }
+    }
+
+    /// A new transition went into `slot`.
+    pub(crate) fn overwritten(&mut self, slot: usize) {
+        if let Some(cache) = &mut self.cache {
+            cache.overwritten(slot);
+        }
+    }
+
+    /// The target network was replaced.
+    pub(crate) fn target_changed(&mut self) {
+        if let Some(cache) = &mut self.cache {
+            cache.target_changed();
+        }
+    }
+
+    /// Whether values are kept between minibatches.
+    #[cfg(test)]
+    pub(crate) fn keeps(&self) -> bool {
+        self.cache.is_some()
+    }
+
+    /// Keeps nothing from now on (the tests' reference).
+    #[cfg(test)]
+    pub(crate) fn keep_nothing(&mut self) {
+        self.cache = None;
     }
 }
 

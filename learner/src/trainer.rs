@@ -16,15 +16,47 @@ use crate::replay::SampledBatch;
 pub(crate) struct Evaluation<'a> {
     /// The online network's Q of s, followed (when asked for) by its Q of s'.
     pub(crate) online: &'a [f32],
-    /// The target network's Q of s' for the rows asked for, in their order.
+    /// The target network's Q of s for [`TargetRows::current`], in their order.
+    pub(crate) current_target: &'a [f32],
+    /// The target network's Q of s' for [`TargetRows::next`], in their order.
     pub(crate) next_target: &'a [f32],
+}
+
+/// The minibatch rows whose target-network Q-values an evaluation computes.
+#[derive(Clone, Copy)]
+pub(crate) struct TargetRows<'a> {
+    /// Rows whose Q of s is asked for (advantage learning's correction; none otherwise).
+    pub(crate) current: &'a [usize],
+    /// Rows whose Q of s' is asked for.
+    pub(crate) next: &'a [usize],
+}
+
+impl TargetRows<'_> {
+    /// No rows: an evaluation of the online network alone.
+    pub(crate) const NONE: TargetRows<'static> = TargetRows { current: &[], next: &[] };
+
+    /// The rows asked for of the minibatch's `current` and `next` observations, those of
+    /// s then those of s', into `out` (`inputs` values a row).
+    pub(crate) fn gather(&self, current: &[f32], next: &[f32], inputs: usize, out: &mut [f32]) {
+        let sources = self.current.iter().map(|&i| (current, i));
+        let sources = sources.chain(self.next.iter().map(|&i| (next, i)));
+        for (row, (source, i)) in out.chunks_exact_mut(inputs).zip(sources) {
+            row.copy_from_slice(&source[i * inputs..(i + 1) * inputs]);
+        }
+    }
+
+    /// How many rows are asked for.
+    pub(crate) fn len(&self) -> usize {
+        self.current.len() + self.next.len()
+    }
 }
 
 /// The networks and their optimiser.
 pub(crate) trait Trainer: Send {
     /// Q-values for the batch; `double` adds the online network's Q of s' (DDQN's picker);
-    /// the target network's Q of s' only for `target_rows`.
-    fn evaluate(&mut self, batch: &SampledBatch, double: bool, target_rows: &[usize]) -> Evaluation<'_>;
+    /// the target network's only for `target_rows`.
+    fn evaluate(&mut self, batch: &SampledBatch, double: bool, target_rows: TargetRows<'_>)
+    -> Evaluation<'_>;
     /// Whether a row's Q-values come out the same to the bit whatever rows are evaluated
     /// with it, so the target network's may be kept and read back ([`crate::target_cache`]).
     fn rows_independent(&self) -> bool;
@@ -66,7 +98,8 @@ pub(crate) struct BurnTrainer {
     /// The online Q of the last evaluation, with its autodiff graph.
     pending: Option<Tensor<2>>,
     online_q: Vec<f32>,
-    next_target_q: Vec<f32>,
+    /// The target network's Q of the rows asked for, those of s first.
+    target_q: Vec<f32>,
 }
 
 impl BurnTrainer {
@@ -106,7 +139,7 @@ impl BurnTrainer {
             optimizer,
             pending: None,
             online_q: Vec::new(),
-            next_target_q: Vec::new(),
+            target_q: Vec::new(),
         }
     }
 
@@ -116,8 +149,13 @@ impl BurnTrainer {
 }
 
 impl Trainer for BurnTrainer {
-    fn evaluate(&mut self, batch: &SampledBatch, double: bool, target_rows: &[usize]) -> Evaluation<'_> {
-        let inputs = self.online().layout().inputs;
+    fn evaluate(
+        &mut self,
+        batch: &SampledBatch,
+        double: bool,
+        target_rows: TargetRows<'_>,
+    ) -> Evaluation<'_> {
+        let (inputs, actions) = (self.online().layout().inputs, self.online().layout().actions);
         let inner = self.device.clone().inner();
         let matrix = |v: &[f32], device: &Device| {
             Tensor::<2>::from_data(TensorData::new(v.to_vec(), [v.len() / inputs, inputs]), device)
@@ -130,18 +168,16 @@ impl Trainer for BurnTrainer {
         };
         let q = self.online().forward(rows);
         self.online_q = q.clone().inner().into_data().iter::<f32>().collect();
-        let target_input: Vec<f32> = target_rows
-            .iter()
-            .flat_map(|&row| &batch.next_observations[row * inputs..(row + 1) * inputs])
-            .copied()
-            .collect();
-        self.next_target_q = if target_input.is_empty() {
+        let mut target_input = vec![0.0; target_rows.len() * inputs];
+        target_rows.gather(&batch.observations, &batch.next_observations, inputs, &mut target_input);
+        self.target_q = if target_input.is_empty() {
             Vec::new()
         } else {
             self.target.forward(matrix(&target_input, &inner)).into_data().iter::<f32>().collect()
         };
         self.pending = Some(q);
-        Evaluation { online: &self.online_q, next_target: &self.next_target_q }
+        let (current_target, next_target) = self.target_q.split_at(target_rows.current.len() * actions);
+        Evaluation { online: &self.online_q, current_target, next_target }
     }
 
     fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64) {

@@ -261,6 +261,7 @@ impl TrainConfig {
                 backend: Backend::Fused,
                 adam_epsilon: 1e-5,
                 learning_starts: 0,
+                advantage_learning: 0.0,
                 update_threads: 1,
             },
         }
@@ -404,7 +405,7 @@ impl TrainConfig {
         }
         let l = &self.learner;
         let bounded = |value: u64, max: u64| (1..=max).contains(&value);
-        let checks: [(bool, &str, &str); 28] = [
+        let checks: [(bool, &str, &str); 29] = [
             (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
             (u64::from(self.actors) <= MAX_ACTORS, "actors", "in 0..=1024"),
             (u64::from(self.remote_actors) <= MAX_ACTORS, "remote_actors", "in 0..=1024"),
@@ -431,6 +432,7 @@ impl TrainConfig {
             (self.eps_decay_steps <= MAX_STEPS, "eps_decay_steps", "at most 2^53"),
             (l.adam_epsilon > 0.0 && l.adam_epsilon <= 1.0, "adam_epsilon", "in (0, 1]"),
             (l.learning_starts <= l.memory_size, "learning_starts", "at most memory_size"),
+            ((0.0..1.0).contains(&l.advantage_learning), "advantage_learning", "in [0, 1)"),
             ((1..=2).contains(&l.update_threads), "update_threads", "1 or 2"),
             (l.update_threads == 1 || l.backend == Backend::Fused, "update_threads", "1 with a burn backend"),
         ];
@@ -745,6 +747,8 @@ pub(crate) mod tests {
         assert!(shows_1.env_spec_on(EnvId::TempRegV41, "steep").unwrap_err().0.contains("steep"));
         for (config, message) in [
             ("adam_epsilon = 0.0", "adam_epsilon must be in (0, 1]"),
+            ("advantage_learning = 1.0", "advantage_learning must be in [0, 1); the config has 1.0"),
+            ("advantage_learning = -0.1", "advantage_learning must be in [0, 1)"),
             ("learning_starts = 60000\nmemory_size = 57600", "learning_starts must be at most memory_size"),
             ("update_threads = 3", "update_threads must be 1 or 2; the config has 3"),
             ("update_threads = 2\nbackend = \"flex\"", "update_threads must be 1 with a burn backend"),
@@ -779,7 +783,7 @@ pub(crate) mod tests {
             assert!(table.remove(key).is_some(), "{key}");
         }
         let learner = table.get_mut("learner").and_then(toml::Value::as_table_mut).unwrap();
-        for key in ["adam_epsilon", "learning_starts", "update_threads"] {
+        for key in ["adam_epsilon", "learning_starts", "advantage_learning", "update_threads"] {
             assert!(learner.remove(key).is_some(), "{key}");
         }
         let old: TrainConfig = toml::from_str(&toml::to_string(&table).unwrap()).unwrap();
