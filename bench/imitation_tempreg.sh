@@ -2,7 +2,8 @@
 # Can the agents' network hold the planner's policy? (docs/results/README.md, "Can the
 # network hold the planner's policy"). Teaches each configuration's network the planner
 # (`launcher imitate`: behaviour cloning, or DAgger rounds; its actions, or with `--fit
-# values` its action values, with `--fit advantages` those less their mean), then tests
+# values` its action values, with `--fit advantages` those less their mean; under a config
+# with advantage learning's α, its fixed point of them), then tests
 # the network on every scenario of its env, 1000 episodes each, as the experiments test
 # their agents:
 #
@@ -26,6 +27,7 @@ trap 'rm -rf "$configs"' EXIT
 printf 'learner.hidden = [256, 256]\n' > "$configs/wide.toml"
 printf 'observation_scaling = "raw-countdown"\n' > "$configs/raw-countdown.toml"
 printf 'learner.learning_rate = 2.5e-3\n' > "$configs/lr-2.5e-3.toml"
+printf 'learner.advantage_learning = 0.9\n' > "$configs/al-0.9.toml"
 # NAME ROUNDS EPOCHS FLAGS...
 configurations=(
   "v41-bc 1 20 --env tempreg-v4.1"
@@ -44,6 +46,7 @@ configurations=(
   "v41-advantages-dagger-seed1 6 10 --env tempreg-v4.1 --fit advantages --seed 1"
   "v40-advantages-dagger 6 10 --env tempreg-v4.0 --fit advantages"
   "v41-lr-values-dagger 6 10 --env tempreg-v4.1 --config $configs/lr-2.5e-3.toml --fit values"
+  "v41-al0.9-values-dagger 6 10 --env tempreg-v4.1 --config $configs/al-0.9.toml --fit values"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
   "v40-values-dagger 6 10 --env tempreg-v4.0 --fit values"

@@ -12,7 +12,10 @@
 //! values holds what the classifier holds, when the values' targets are given rather
 //! than bootstrapped. By the teacher's advantages: the same regression on the values less
 //! their mean in each state, which leaves the network only the differences between
-//! actions to fit.
+//! actions to fit. Under a config with advantage learning's α, both regressions take the
+//! values advantage learning converges to instead: the best action's value kept, every
+//! other below it by its gap over 1 − α (`target.rs`), which asks whether a network fitted
+//! to that fixed point holds what one fitted to the values does.
 //!
 //! Design decision: the step goes through the learner's own [`Trainer`], whose
 //! `descend` takes the slope of one output per row; a demonstration therefore enters the
@@ -78,6 +81,10 @@ pub struct Imitation {
     trainer: Box<dyn Trainer>,
     fit: Fit,
     loss: crate::Loss,
+    /// Advantage learning's α, whose fixed point the value fits take.
+    advantage_learning: f32,
+    /// One demonstration's values as the fit takes them.
+    targets: Vec<f32>,
     learning_rate: f64,
     batch_size: usize,
     rng: EnvRng,
@@ -92,8 +99,8 @@ impl Imitation {
     /// A network shaped like `layout` with `config`'s hidden layers and shape, fitted by
     /// `fit` with its backend, Adam (learning rate and ε) and batch size,
     /// `config.batch_size` demonstrations per step; its weights and the shuffles are drawn
-    /// from `seed`. The config's loss serves the value fits; its other Q-learning keys
-    /// (target rule, replay, γ) play no part.
+    /// from `seed`. The config's loss and advantage learning's α serve the value fits; its
+    /// other Q-learning keys (target rule, replay, γ) play no part.
     pub fn new(config: &LearnerConfig, layout: &NetworkLayout, fit: Fit, seed: u64) -> Self {
         let layout = Learner::network_layout(config, layout);
         let mut rng = rng_from_seed(seed);
@@ -103,6 +110,8 @@ impl Imitation {
             trainer: start_trainer(config, &layout, parameters, rows),
             fit,
             loss: config.loss,
+            advantage_learning: config.advantage_learning as f32,
+            targets: vec![0.0; layout.actions],
             learning_rate: config.learning_rate,
             batch_size: config.batch_size,
             rng,
@@ -162,15 +171,16 @@ impl Imitation {
                 let taught = actions[i];
                 agreed += usize::from(kernels::argmax(scores) == taught);
                 let slopes = &mut self.slopes[k * width..(k + 1) * width];
+                if self.fit.needs_values() {
+                    widen_gaps(&values[i * width..][..width], self.advantage_learning, &mut self.targets);
+                }
+                let targets = &self.targets;
                 batch_loss += match self.fit {
                     Fit::Actions => cross_entropy(scores, taught, chunk.len(), slopes),
-                    Fit::Values => {
-                        regression(self.loss, scores, &values[i * width..][..width], 0.0, chunk.len(), slopes)
-                    }
+                    Fit::Values => regression(self.loss, scores, targets, 0.0, chunk.len(), slopes),
                     Fit::Advantages => {
-                        let values = &values[i * width..][..width];
-                        let mean = values.iter().sum::<f32>() / width as f32;
-                        regression(self.loss, scores, values, mean, chunk.len(), slopes)
+                        let mean = targets.iter().sum::<f32>() / width as f32;
+                        regression(self.loss, scores, targets, mean, chunk.len(), slopes)
                     }
                 };
             }
@@ -216,6 +226,20 @@ fn cross_entropy(scores: &[f32], taught: usize, batch: usize, slopes: &mut [f32]
         *slope = ((scores[a] - most).exp() / total - taught_here) / batch as f32;
     }
     f64::from(total.ln() + most - scores[taught])
+}
+
+/// Advantage learning's fixed point for action values `values`, into `out`: the best
+/// kept, every other below it by its gap over 1 − `alpha` (the values when `alpha` is 0).
+fn widen_gaps(values: &[f32], alpha: f32, out: &mut [f32]) {
+    if alpha == 0.0 {
+        // Exactly the values: `best − (best − v)` may round.
+        out.copy_from_slice(values);
+        return;
+    }
+    let best = values[kernels::argmax(values)];
+    for (out, &value) in out.iter_mut().zip(values) {
+        *out = best - (best - value) / (1.0 - alpha);
+    }
 }
 
 /// `loss` of the outputs `scores` against `values` less `centre`, the mean over actions;
@@ -329,8 +353,8 @@ mod tests {
     }
 
     /// The value fits on both trainers: regressed on values whose best action is the
-    /// teacher's, or on their advantages, the outputs come near them and the greedy
-    /// actions agree.
+    /// teacher's, on their advantages, or on advantage learning's fixed point of them, the
+    /// outputs come near them and the greedy actions agree.
     #[test]
     fn the_value_fits_learn_representable_values_on_either_backend() {
         let layout = NetworkLayout::scaled(&[(-1.0, 1.0)], vec![32], 3, false);
@@ -340,10 +364,12 @@ mod tests {
         let values: Vec<f32> =
             observations.iter().flat_map(|&x| centres.map(|c| 1.0 - 4.0 * (x - c).abs())).collect();
         let actions: Vec<usize> = values.chunks_exact(3).map(kernels::argmax).collect();
-        for (backend, fit) in
-            [Backend::Fused, Backend::Flex].into_iter().flat_map(|b| [(b, Fit::Values), (b, Fit::Advantages)])
+        let fits = [(Fit::Values, 0.0), (Fit::Advantages, 0.0), (Fit::Values, 0.5)];
+        for (backend, (fit, alpha)) in
+            [Backend::Fused, Backend::Flex].into_iter().flat_map(|b| fits.map(|fit| (b, fit)))
         {
-            let mut imitation = Imitation::new(&config(backend), &layout, fit, 3);
+            let config = LearnerConfig { advantage_learning: alpha, ..config(backend) };
+            let mut imitation = Imitation::new(&config, &layout, fit, 3);
             let first = imitation.epoch(&observations, &actions, &values).unwrap();
             let mut last = first;
             for _ in 0..60 {
@@ -357,18 +383,44 @@ mod tests {
             );
             assert!(last.agreement > 0.9, "{backend:?} {fit:?}: agreement {}", last.agreement);
             // The advantage fit's outputs average to 0 over the actions; the value fit's
-            // to the values' mean, which is well below 0 here.
+            // to the values' mean, which is well below 0 here, and with α 0.5 to the mean
+            // of the values whose gaps to the best are doubled, lower still.
             let model = imitation.model();
-            let mean_gap = observations
-                .iter()
-                .zip(values.chunks_exact(3))
-                .map(|(&x, v)| {
-                    let centre = if fit == Fit::Advantages { 0.0 } else { v.iter().sum::<f32>() / 3.0 };
-                    (model.q_values(&[x]).iter().sum::<f32>() / 3.0 - centre).abs()
-                })
-                .sum::<f32>()
-                / observations.len() as f32;
-            assert!(mean_gap < 0.1, "{backend:?} {fit:?}: the outputs' mean is {mean_gap} off");
+            let mut widened = [0.0; 3];
+            let [mean_gap, from_values] = [alpha as f32, 0.0].map(|alpha| {
+                let off: f32 = observations
+                    .iter()
+                    .zip(values.chunks_exact(3))
+                    .map(|(&x, v)| {
+                        widen_gaps(v, alpha, &mut widened);
+                        let mean = widened.iter().sum::<f32>() / 3.0;
+                        let centre = if fit == Fit::Advantages { 0.0 } else { mean };
+                        (model.q_values(&[x]).iter().sum::<f32>() / 3.0 - centre).abs()
+                    })
+                    .sum();
+                off / observations.len() as f32
+            });
+            // The widened values span about twice the range; 60 passes fit them less closely.
+            let tolerance = if alpha > 0.0 { 0.25 } else { 0.1 };
+            assert!(
+                mean_gap < tolerance,
+                "{backend:?} {fit:?} α {alpha}: the outputs' mean is {mean_gap} off"
+            );
+            if alpha > 0.0 {
+                assert!(
+                    from_values > 1.0,
+                    "{backend:?}: {from_values} off the values' mean, not far from it"
+                );
+            }
         }
+    }
+
+    #[test]
+    fn widened_gaps_keep_the_best_and_divide_by_one_minus_alpha() {
+        let mut out = [0.0; 3];
+        widen_gaps(&[1.0, 3.0, 2.5], 0.5, &mut out);
+        assert_eq!(out, [-1.0, 3.0, 2.0]);
+        widen_gaps(&[0.1, 0.7, 0.3], 0.0, &mut out);
+        assert_eq!(out, [0.1, 0.7, 0.3], "α 0 leaves the values exactly");
     }
 }

@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 33] = [
+pub const CAUSES: [Cause; 35] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -308,6 +308,8 @@ pub const CAUSES: [Cause; 33] = [
     ),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n3", "3-step returns"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n8", "8-step returns"),
+    final_tests("v4.1", &[""], "advantage-tempreg-final", "v4.1-al0.5", "advantage learning, α 0.5"),
+    final_tests("v4.1", &[""], "advantage-tempreg-final", "v4.1-al0.9", "advantage learning, α 0.9"),
     final_tests(
         "v4.1",
         &["-raw"],
