@@ -28,6 +28,7 @@ printf 'learner.hidden = [256, 256]\n' > "$configs/wide.toml"
 printf 'observation_scaling = "raw-countdown"\n' > "$configs/raw-countdown.toml"
 printf 'learner.learning_rate = 2.5e-3\n' > "$configs/lr-2.5e-3.toml"
 printf 'learner.advantage_learning = 0.9\n' > "$configs/al-0.9.toml"
+printf 'learner.network = "dueling"\n' > "$configs/dueling.toml"
 # NAME ROUNDS EPOCHS FLAGS...
 configurations=(
   "v41-bc 1 20 --env tempreg-v4.1"
@@ -47,6 +48,8 @@ configurations=(
   "v40-advantages-dagger 6 10 --env tempreg-v4.0 --fit advantages"
   "v41-lr-values-dagger 6 10 --env tempreg-v4.1 --config $configs/lr-2.5e-3.toml --fit values"
   "v41-al0.9-values-dagger 6 10 --env tempreg-v4.1 --config $configs/al-0.9.toml --fit values"
+  "v41-dueling-values-dagger 6 10 --env tempreg-v4.1 --config $configs/dueling.toml --fit values"
+  "v41-dueling-values-dagger-seed1 6 10 --env tempreg-v4.1 --config $configs/dueling.toml --fit values --seed 1"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
   "v40-values-dagger 6 10 --env tempreg-v4.0 --fit values"

@@ -1,7 +1,8 @@
 //! Gradient steps per second: one DDQN update (sample, two forwards, loss, backward,
 //! Adam) for the dissertation's two networks, on each backend, on one learner thread;
-//! the fused update on two threads (`update_threads = 2`) and on 3-step transitions,
-//! which must cost what 1-step ones do; and the
+//! the fused update on two threads (`update_threads = 2`), on 3-step transitions, which
+//! must cost what 1-step ones do, and with advantage learning (its target network's Q of
+//! s kept by slot as that of s' is); and the
 //! rate gemm reaches on the temperature network's widest product, the peak the updates'
 //! arithmetic is set against. Criterion's throughput of an update is its floating-point
 //! operations per second ([`update_flops`]; "elem/s" reads as FLOP/s).
@@ -20,9 +21,9 @@ fn learner(
     batch_size: usize,
     backend: Backend,
     steps: u8,
-    update_threads: usize,
+    variant: fn(&mut LearnerConfig),
 ) -> Learner {
-    let config = LearnerConfig {
+    let mut config = LearnerConfig {
         target: TargetRule::Double,
         network: Network::Plain,
         replay: ReplayKind::Uniform,
@@ -39,8 +40,9 @@ fn learner(
         adam_epsilon: 1e-5,
         learning_starts: 0,
         advantage_learning: 0.0,
-        update_threads,
+        update_threads: 1,
     };
+    variant(&mut config);
     let layout = NetworkLayout::scaled(&vec![(-1.0, 1.0); inputs], hidden, actions, false);
     let mut learner = Learner::new(config, &layout, 1);
     let mut rng = rng_from_seed(derive_seed(1, 2));
@@ -75,15 +77,20 @@ fn updates(c: &mut Criterion) {
         ] {
             let widths = [&[inputs][..], &hidden, &[actions]].concat();
             group.throughput(Throughput::Elements(update_flops(&widths, batch)));
-            let mut learner = learner(inputs, hidden.clone(), actions, batch, backend, 1, 1);
+            let mut learner = learner(inputs, hidden.clone(), actions, batch, backend, 1, |_| {});
             group.bench_function(format!("{backend:?}/{name}"), |b| b.iter(|| learner.update().unwrap()));
             if backend == Backend::Fused {
-                let mut two_threads = self::learner(inputs, hidden.clone(), actions, batch, backend, 1, 2);
+                let two = |config: &mut LearnerConfig| config.update_threads = 2;
+                let mut two_threads = self::learner(inputs, hidden.clone(), actions, batch, backend, 1, two);
                 let id = format!("{backend:?}/{name}/2-threads");
                 group.bench_function(id, |b| b.iter(|| two_threads.update().unwrap()));
-                let mut n_step = self::learner(inputs, hidden, actions, batch, backend, 3, 1);
+                let mut n_step = self::learner(inputs, hidden.clone(), actions, batch, backend, 3, |_| {});
                 let id = format!("{backend:?}/{name}/3-step");
                 group.bench_function(id, |b| b.iter(|| n_step.update().unwrap()));
+                let widen = |config: &mut LearnerConfig| config.advantage_learning = 0.9;
+                let mut advantage = self::learner(inputs, hidden, actions, batch, backend, 1, widen);
+                let id = format!("{backend:?}/{name}/advantage-learning");
+                group.bench_function(id, |b| b.iter(|| advantage.update().unwrap()));
             }
         }
     }
