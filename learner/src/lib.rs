@@ -18,7 +18,9 @@
 //! and the [`ReplayKind`] (uniform, or prioritised, which adds importance weights to the
 //! loss and feeds TD errors back as priorities). [`Algorithm`] names the dissertation's
 //! four combinations. The two lines that differ between DQN and DDQN stand side by side
-//! in [`TargetRule::next_state_value`], which [`Learner::update`] calls.
+//! in [`TargetRule::next_state_value`], which [`Learner::update`] calls; advantage
+//! learning's correction (`target.rs`, beyond the dissertation) is one more term of the
+//! target, on either rule, and reads the target network's Q of s as well as of s'.
 //!
 //! Beside it, [`Imitation`] fits the same networks, on the same trainers, to a teacher's
 //! actions by supervised learning (`imitation.rs`): a diagnostic of what a network can
