@@ -3,7 +3,8 @@
 # network hold the planner's policy"). Teaches each configuration's network the planner
 # (`launcher imitate`: behaviour cloning, or DAgger rounds; its actions, or with `--fit
 # values` its action values, with `--fit advantages` those less their mean; under a config
-# with advantage learning's α, its fixed point of them), then tests
+# with advantage learning's α, its fixed point of them; with `--fit one-value` one drawn
+# action's value per demonstration), then tests
 # the network on every scenario of its env, 1000 episodes each, as the experiments test
 # their agents:
 #
@@ -50,6 +51,7 @@ configurations=(
   "v41-al0.9-values-dagger 6 10 --env tempreg-v4.1 --config $configs/al-0.9.toml --fit values"
   "v41-dueling-values-dagger 6 10 --env tempreg-v4.1 --config $configs/dueling.toml --fit values"
   "v41-dueling-values-dagger-seed1 6 10 --env tempreg-v4.1 --config $configs/dueling.toml --fit values --seed 1"
+  "v41-dueling-one-value-dagger 6 10 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
   "v40-values-dagger 6 10 --env tempreg-v4.0 --fit values"

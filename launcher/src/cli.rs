@@ -702,8 +702,10 @@ pub struct ImitateArgs {
     pub teacher: FixedPolicy,
     /// What the network's outputs are fitted to: the teacher's actions (cross-entropy,
     /// the outputs as logits), its value of every action (the config's loss, as
-    /// Q-learning fits values) or those values less their mean in the state (advantages);
-    /// the last two need a teacher that chooses by values: the planner. With the config's
+    /// Q-learning fits values), those values less their mean in the state (advantages), or
+    /// one action's value per demonstration, drawn uniformly (one-value, as Q-learning
+    /// fits the action taken); all but the first need a teacher that chooses by values:
+    /// the planner. With the config's
     /// `learner.advantage_learning` α they fit advantage learning's fixed point of the
     /// values: every gap to the best over 1 − α.
     #[arg(long, default_value = "actions", value_parser = named_parser(Fit::ALL, Fit::name))]

@@ -3,7 +3,7 @@
 //! fitted to hold, apart from what Q-learning finds (docs/results/README.md, "Can the
 //! network hold the planner's policy").
 //!
-//! Three fits ([`Fit`]). By the teacher's actions: the network's outputs are read as the
+//! Four fits ([`Fit`]). By the teacher's actions: the network's outputs are read as the
 //! logits of a softmax over actions and fitted by cross-entropy to the teacher's action,
 //! so its greedy action is the classifier's choice, and the outputs are scores, not
 //! Q-values of any return. By the teacher's values: every output is regressed, with the
@@ -12,7 +12,8 @@
 //! values holds what the classifier holds, when the values' targets are given rather
 //! than bootstrapped. By the teacher's advantages: the same regression on the values less
 //! their mean in each state, which leaves the network only the differences between
-//! actions to fit. Under a config with advantage learning's α, both regressions take the
+//! actions to fit. By one value: the value regression on one action per demonstration,
+//! drawn uniformly, as Q-learning regresses only the action a transition took. Under a config with advantage learning's α, both regressions take the
 //! values advantage learning converges to instead: the best action's value kept, every
 //! other below it by its gap over 1 − α (`target.rs`), which asks whether a network fitted
 //! to that fixed point holds what one fitted to the values does.
@@ -24,6 +25,7 @@
 
 use envs::{EnvRng, rng_from_seed};
 use protocol::{NetworkLayout, WeightSnapshot};
+use rand::RngExt;
 use rand::seq::SliceRandom;
 
 use crate::learner::{Learner, LearnerConfig, NumericalError, start_trainer};
@@ -42,11 +44,15 @@ pub enum Fit {
     /// that state (Duelling's centring), by the config's loss: the value fit without the
     /// spread of values across states, which a greedy choice does not read.
     Advantages,
+    /// The teacher's value of one action per demonstration, drawn uniformly at each
+    /// pass, by the config's loss: the value fit with Q-learning's supervision of one
+    /// output per sample, its target still given.
+    OneValue,
 }
 
 impl Fit {
     /// Every fit, in the order users see them.
-    pub const ALL: [Self; 3] = [Self::Actions, Self::Values, Self::Advantages];
+    pub const ALL: [Self; 4] = [Self::Actions, Self::Values, Self::Advantages, Self::OneValue];
 
     /// Its name, as users write it.
     pub fn name(self) -> &'static str {
@@ -54,6 +60,7 @@ impl Fit {
             Self::Actions => "actions",
             Self::Values => "values",
             Self::Advantages => "advantages",
+            Self::OneValue => "one-value",
         }
     }
 
@@ -67,8 +74,8 @@ impl Fit {
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct EpochStats {
     /// The fit's loss, each demonstration's as its step found it: the mean cross-entropy
-    /// of the teacher's actions, or the mean over actions of the loss on their values (or
-    /// advantages).
+    /// of the teacher's actions, the mean over actions of the loss on their values (or
+    /// advantages), or the loss on the one value drawn.
     pub loss: f64,
     /// Share of the demonstrations whose greedy action, as its step found the network,
     /// was the teacher's.
@@ -182,6 +189,10 @@ impl Imitation {
                         let mean = targets.iter().sum::<f32>() / width as f32;
                         regression(self.loss, scores, targets, mean, chunk.len(), slopes)
                     }
+                    Fit::OneValue => {
+                        let action = self.rng.random_range(0..width);
+                        regression_of_one(self.loss, scores, targets, action, chunk.len(), slopes)
+                    }
                 };
             }
             if !batch_loss.is_finite() {
@@ -226,6 +237,22 @@ fn cross_entropy(scores: &[f32], taught: usize, batch: usize, slopes: &mut [f32]
         *slope = ((scores[a] - most).exp() / total - taught_here) / batch as f32;
     }
     f64::from(total.ln() + most - scores[taught])
+}
+
+/// `loss` of output `action` of `scores` against its value in `values`; writes its slope,
+/// for a batch of `batch` demonstrations, to `slopes` (zero for every other output).
+fn regression_of_one(
+    loss: crate::Loss,
+    scores: &[f32],
+    values: &[f32],
+    action: usize,
+    batch: usize,
+    slopes: &mut [f32],
+) -> f64 {
+    slopes.fill(0.0);
+    let (value, d) = loss.value_and_slope(scores[action] - values[action]);
+    slopes[action] = d / batch as f32;
+    f64::from(value)
 }
 
 /// Advantage learning's fixed point for action values `values`, into `out`: the best
@@ -364,7 +391,7 @@ mod tests {
         let values: Vec<f32> =
             observations.iter().flat_map(|&x| centres.map(|c| 1.0 - 4.0 * (x - c).abs())).collect();
         let actions: Vec<usize> = values.chunks_exact(3).map(kernels::argmax).collect();
-        let fits = [(Fit::Values, 0.0), (Fit::Advantages, 0.0), (Fit::Values, 0.5)];
+        let fits = [(Fit::Values, 0.0), (Fit::Advantages, 0.0), (Fit::Values, 0.5), (Fit::OneValue, 0.0)];
         for (backend, (fit, alpha)) in
             [Backend::Fused, Backend::Flex].into_iter().flat_map(|b| fits.map(|fit| (b, fit)))
         {
@@ -413,6 +440,16 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The one-value fit's slope reaches its drawn output only, at the full batch's share.
+    #[test]
+    fn one_value_regression_steps_on_one_output() {
+        let mut slopes = [9.0; 3];
+        let loss = regression_of_one(crate::Loss::Mse, &[1.0, 2.0, 4.0], &[0.0, 0.0, 1.0], 2, 4, &mut slopes);
+        // MSE of the error 3 is 9 with slope 2 · 3; a batch of 4 takes a quarter.
+        assert_eq!(loss, 9.0);
+        assert_eq!(slopes, [0.0, 0.0, 1.5]);
     }
 
     #[test]

@@ -156,6 +156,7 @@ mod tests {
             ),
             (orders(FixedPolicy::Thermostat, Fit::Values, 1), "--fit values: thermostat follows a rule"),
             (orders(FixedPolicy::Random, Fit::Advantages, 1), "--fit advantages: random follows a rule"),
+            (orders(FixedPolicy::Thermostat, Fit::OneValue, 1), "--fit one-value: thermostat follows a rule"),
             (orders(FixedPolicy::Planner, Fit::Values, 0), "--rounds must be at least 1"),
         ] {
             let run = dir.path().join("run");
