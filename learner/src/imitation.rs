@@ -13,10 +13,12 @@
 //! than bootstrapped. By the teacher's advantages: the same regression on the values less
 //! their mean in each state, which leaves the network only the differences between
 //! actions to fit. By one value: the value regression on one action per demonstration,
-//! drawn uniformly, as Q-learning regresses only the action a transition took. Under a config with advantage learning's α, both regressions take the
-//! values advantage learning converges to instead: the best action's value kept, every
-//! other below it by its gap over 1 − α (`target.rs`), which asks whether a network fitted
-//! to that fixed point holds what one fitted to the values does.
+//! drawn uniformly, as Q-learning regresses only the action a transition took.
+//!
+//! Under a config with advantage learning's α, the value regressions take the values
+//! advantage learning converges to instead: the best action's value kept, every other
+//! below it by its gap over 1 − α (`target.rs`), which asks whether a network fitted to
+//! that fixed point holds what one fitted to the values does.
 //!
 //! Design decision: the step goes through the learner's own [`Trainer`], whose
 //! `descend` takes the slope of one output per row; a demonstration therefore enters the
