@@ -1,9 +1,10 @@
 //! The target network's Q-values of the stored transitions' s' (and, for advantage
-//! learning, of their s), each computed once per target network. That network changes only at its hard copies (every 1,000 to 14,400
-//! updates in the dissertation's presets) while a transition is sampled several times in
-//! between (a memory of 57,600 sampled 256 at a time for 14,400 updates: about 64 times),
-//! so most rows of a minibatch's target pass, a third of its forward arithmetic, are a
-//! lookup (docs/perf/README.md, "The target pass kept").
+//! learning, of their s), each computed once per target network. That network changes
+//! only at its hard copies (every 1,000 to 14,400 updates in the dissertation's presets)
+//! while a transition is sampled several times in between (a memory of 57,600 sampled 256
+//! at a time for 14,400 updates: about 64 times), so most rows of a minibatch's target
+//! pass, a third of its forward arithmetic, are a lookup (docs/perf/README.md, "The
+//! target pass kept").
 
 /// Q-values of the target network by replay slot, each kept while the network it was
 /// computed with is the current one and no new transition has taken its slot.
