@@ -4,7 +4,8 @@
 # (`launcher imitate`: behaviour cloning, or DAgger rounds; its actions, or with `--fit
 # values` its action values, with `--fit advantages` those less their mean; under a config
 # with advantage learning's α, its fixed point of them; with `--fit one-value` one drawn
-# action's value per demonstration), then tests
+# action's value per demonstration; with `--window N`, only the latest N demonstrations
+# held, as Q-learning's replay memory), then tests
 # the network on every scenario of its env, 1000 episodes each, as the experiments test
 # their agents:
 #
@@ -30,7 +31,10 @@ printf 'observation_scaling = "raw-countdown"\n' > "$configs/raw-countdown.toml"
 printf 'learner.learning_rate = 2.5e-3\n' > "$configs/lr-2.5e-3.toml"
 printf 'learner.advantage_learning = 0.9\n' > "$configs/al-0.9.toml"
 printf 'learner.network = "dueling"\n' > "$configs/dueling.toml"
-# NAME ROUNDS EPOCHS FLAGS...
+# NAME ROUNDS EPOCHS FLAGS... (500 episodes a round unless FLAGS say). The -window runs
+# take Q-learning's data and steps at the final preset: 1500 episodes, the latest 57,600
+# transitions held, a step of 256 per transition (64 passes over the window per 50
+# episodes of 288 steps).
 configurations=(
   "v41-bc 1 20 --env tempreg-v4.1"
   "v41-dagger 6 10 --env tempreg-v4.1"
@@ -52,6 +56,11 @@ configurations=(
   "v41-dueling-values-dagger 6 10 --env tempreg-v4.1 --config $configs/dueling.toml --fit values"
   "v41-dueling-values-dagger-seed1 6 10 --env tempreg-v4.1 --config $configs/dueling.toml --fit values --seed 1"
   "v41-dueling-one-value-dagger 6 10 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value"
+  "v41-dueling-one-value-dagger-80 6 80 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value"
+  "v41-dueling-one-value-window 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value --episodes 50 --window 57600"
+  "v41-dueling-one-value-window-seed1 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value --episodes 50 --window 57600 --seed 1"
+  "v41-dueling-values-window 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit values --episodes 50 --window 57600"
+  "v41-one-value-window 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
   "v40-values-dagger 6 10 --env tempreg-v4.0 --fit values"
@@ -63,8 +72,10 @@ for configuration in "${configurations[@]}"; do
   dir=$runs/$name
   if [ "$(tail -n +2 "$dir/imitation.csv" 2>/dev/null | wc -l)" -ne $((rounds * epochs)) ]; then
     rm -rf "$dir"
+    episodes=(--episodes 500)
+    if [[ " $flags " == *" --episodes "* ]]; then episodes=(); fi
     # shellcheck disable=SC2086 # the flags are words
-    "$launcher" imitate $flags --episodes 500 --rounds "$rounds" --epochs "$epochs" --run-dir "$dir"
+    "$launcher" imitate $flags "${episodes[@]}" --rounds "$rounds" --epochs "$epochs" --run-dir "$dir"
   fi
   mkdir -p "$out/$name"
   cp "$dir/config.toml" "$dir/imitation.csv" "$out/$name/"

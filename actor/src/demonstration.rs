@@ -38,6 +38,19 @@ impl Demonstrations {
         self.actions.extend(other.actions);
         self.values.extend(other.values);
     }
+
+    /// Drops the oldest until at most `n` are held, as a replay memory of `n` keeps only
+    /// the latest transitions.
+    pub fn keep_latest(&mut self, n: usize) {
+        let dropped = self.len().saturating_sub(n);
+        if dropped == 0 {
+            return;
+        }
+        let (inputs, values) = (self.observations.len() / self.len(), self.values.len() / self.len());
+        self.observations.drain(..dropped * inputs);
+        self.values.drain(..dropped * values);
+        self.actions.drain(..dropped);
+    }
 }
 
 /// Runs `episodes` episodes of `spec` as [`crate::evaluate`] does, acted by
@@ -137,6 +150,29 @@ mod tests {
             .collect();
         assert_eq!(relabelled, labelled.actions);
         assert_eq!(demonstrate(&spec, teacher, Some(pupil), 6, 2, 3), (pupil_acted, labelled));
+    }
+
+    /// Keeping the latest n keeps the last n observations with their actions and values,
+    /// and keeping more than are held keeps them all.
+    #[test]
+    fn keeping_the_latest_drops_the_oldest_whole() {
+        let held = Demonstrations {
+            observations: vec![0.0, 0.5, 1.0, 1.5, 2.0, 2.5],
+            actions: vec![0, 1, 2],
+            values: vec![0.0, -1.0, 1.0, -2.0, 2.0, -3.0],
+        };
+        let mut kept = held.clone();
+        kept.keep_latest(3);
+        assert_eq!(kept, held);
+        kept.keep_latest(2);
+        let latest = Demonstrations {
+            observations: vec![1.0, 1.5, 2.0, 2.5],
+            actions: vec![1, 2],
+            values: vec![1.0, -2.0, 2.0, -3.0],
+        };
+        assert_eq!(kept, latest);
+        kept.keep_latest(0);
+        assert!(kept.is_empty() && kept.observations.is_empty() && kept.values.is_empty());
     }
 
     /// A teacher that chooses by values hands over all of them, and its action is the

@@ -730,9 +730,13 @@ pub struct ImitateArgs {
     /// acted by the network so far and labelled by the teacher.
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=100))]
     pub rounds: u32,
-    /// Passes over all demonstrations so far after each round's episodes.
+    /// Passes over the demonstrations held after each round's episodes.
     #[arg(long, default_value_t = 20, value_parser = clap::value_parser!(u32).range(1..=10_000))]
     pub epochs: u32,
+    /// Demonstrations held: the latest N, as a replay memory of N holds the latest
+    /// transitions [default: all rounds', DAgger's aggregate].
+    #[arg(long, value_name = "N", value_parser = clap::value_parser!(u64).range(1..=1_000_000_000))]
+    pub window: Option<u64>,
     /// Threads the episodes run on; the result does not depend on it [default: all cores].
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1024))]
     pub threads: Option<u64>,

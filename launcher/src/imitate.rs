@@ -39,6 +39,7 @@ pub fn run(args: &ImitateArgs) -> anyhow::Result<PathBuf> {
         episodes: args.episodes,
         rounds: args.rounds,
         epochs: args.epochs,
+        window: args.window.map(|n| n as usize),
         threads: args.threads.map_or_else(default_threads, |t| t as usize),
     };
     imitate(&dir, &orders, &mut |row| {

@@ -23,7 +23,9 @@
 //! Design decision: the step goes through the learner's own [`Trainer`], whose
 //! `descend` takes the slope of one output per row; a demonstration therefore enters the
 //! batch as one row per action, each carrying that output's slope. The cross-entropy's
-//! slopes reach every output, and the fused and burn trainers serve unchanged.
+//! slopes reach every output, and the fused and burn trainers serve unchanged. The
+//! one-value fit has one slope per demonstration, so it enters as one row, as a
+//! transition does in Q-learning, at an eighth of the other fits' cost on eight actions.
 
 use envs::{EnvRng, rng_from_seed};
 use protocol::{NetworkLayout, WeightSnapshot};
@@ -114,7 +116,7 @@ impl Imitation {
         let layout = Learner::network_layout(config, layout);
         let mut rng = rng_from_seed(seed);
         let parameters = initial_parameters(&layout, &mut rng);
-        let rows = config.batch_size * layout.actions;
+        let rows = config.batch_size * Self::rows_per_demonstration(fit, layout.actions);
         Self {
             trainer: start_trainer(config, &layout, parameters, rows),
             fit,
@@ -130,6 +132,11 @@ impl Imitation {
             updates: 0,
             layout,
         }
+    }
+
+    /// The batch's rows that one demonstration takes: one per output whose slope it sets.
+    fn rows_per_demonstration(fit: Fit, actions: usize) -> usize {
+        if fit == Fit::OneValue { 1 } else { actions }
     }
 
     /// One pass over the demonstrations in a fresh random order, a step per batch (the
@@ -158,15 +165,16 @@ impl Imitation {
         let mut order: Vec<usize> = (0..count).collect();
         order.shuffle(&mut self.rng);
         let (mut loss, mut agreed) = (0.0, 0usize);
+        let per = Self::rows_per_demonstration(self.fit, width);
         for chunk in order.chunks(self.batch_size) {
-            let rows = chunk.len() * width;
+            let rows = chunk.len() * per;
             let b = &mut self.batch;
             b.indices.clear();
             b.indices.extend(0..rows);
             b.observations.clear();
             for &i in chunk {
                 let observation = &observations[i * inputs..(i + 1) * inputs];
-                for _ in 0..width {
+                for _ in 0..per {
                     b.observations.extend_from_slice(observation);
                 }
             }
@@ -176,10 +184,10 @@ impl Imitation {
             let mut batch_loss = 0.0;
             for (k, &i) in chunk.iter().enumerate() {
                 // The demonstration's rows are alike; its first one's outputs are its scores.
-                let scores = &q[k * width * width..][..width];
+                let scores = &q[k * per * width..][..width];
                 let taught = actions[i];
                 agreed += usize::from(kernels::argmax(scores) == taught);
-                let slopes = &mut self.slopes[k * width..(k + 1) * width];
+                let slopes = &mut self.slopes[k * per..(k + 1) * per];
                 if self.fit.needs_values() {
                     widen_gaps(&values[i * width..][..width], self.advantage_learning, &mut self.targets);
                 }
@@ -193,7 +201,11 @@ impl Imitation {
                     }
                     Fit::OneValue => {
                         let action = self.rng.random_range(0..width);
-                        regression_of_one(self.loss, scores, targets, action, chunk.len(), slopes)
+                        self.actions[k] = action as i64;
+                        let (loss, slope) =
+                            regression_of_one(self.loss, scores, targets, action, chunk.len());
+                        slopes[0] = slope;
+                        loss
                     }
                 };
             }
@@ -241,20 +253,17 @@ fn cross_entropy(scores: &[f32], taught: usize, batch: usize, slopes: &mut [f32]
     f64::from(total.ln() + most - scores[taught])
 }
 
-/// `loss` of output `action` of `scores` against its value in `values`; writes its slope,
-/// for a batch of `batch` demonstrations, to `slopes` (zero for every other output).
+/// `loss` of output `action` of `scores` against its value in `values`, and its slope
+/// for a batch of `batch` demonstrations (every other output's is zero).
 fn regression_of_one(
     loss: crate::Loss,
     scores: &[f32],
     values: &[f32],
     action: usize,
     batch: usize,
-    slopes: &mut [f32],
-) -> f64 {
-    slopes.fill(0.0);
+) -> (f64, f32) {
     let (value, d) = loss.value_and_slope(scores[action] - values[action]);
-    slopes[action] = d / batch as f32;
-    f64::from(value)
+    (f64::from(value), d / batch as f32)
 }
 
 /// Advantage learning's fixed point for action values `values`, into `out`: the best
@@ -444,14 +453,12 @@ mod tests {
         }
     }
 
-    /// The one-value fit's slope reaches its drawn output only, at the full batch's share.
+    /// The one-value fit's loss and slope are its drawn output's, the slope at the batch's share.
     #[test]
     fn one_value_regression_steps_on_one_output() {
-        let mut slopes = [9.0; 3];
-        let loss = regression_of_one(crate::Loss::Mse, &[1.0, 2.0, 4.0], &[0.0, 0.0, 1.0], 2, 4, &mut slopes);
+        let step = regression_of_one(crate::Loss::Mse, &[1.0, 2.0, 4.0], &[0.0, 0.0, 1.0], 2, 4);
         // MSE of the error 3 is 9 with slope 2 · 3; a batch of 4 takes a quarter.
-        assert_eq!(loss, 9.0);
-        assert_eq!(slopes, [0.0, 0.0, 1.5]);
+        assert_eq!(step, (9.0, 1.5));
     }
 
     #[test]

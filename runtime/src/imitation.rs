@@ -26,8 +26,11 @@ pub struct ImitationOrders {
     pub episodes: u64,
     /// Rounds: the first acted by the teacher, each later one by the network so far.
     pub rounds: u32,
-    /// Passes over all demonstrations so far after each round's episodes.
+    /// Passes over the demonstrations held after each round's episodes.
     pub epochs: u32,
+    /// Demonstrations held: the latest this many, as a replay memory of that size holds
+    /// the latest transitions; `None` holds them all (DAgger's aggregate).
+    pub window: Option<usize>,
     /// Threads the episodes run on.
     pub threads: usize,
 }
@@ -43,7 +46,7 @@ pub struct ImitationRow {
     pub acted_return: Option<f64>,
     /// Their control score (temperature only).
     pub acted_control: Option<f64>,
-    /// Demonstrations held after the round's episodes.
+    /// Demonstrations held after the round's episodes (at most the window).
     pub demonstrations: usize,
     /// From 1 within the round.
     pub epoch: u32,
@@ -88,6 +91,9 @@ pub fn imitate(
             return Err(UsageError(format!("{flag} must be at least 1")).into());
         }
     }
+    if orders.window == Some(0) {
+        return Err(UsageError("--window must be at least 1".to_owned()).into());
+    }
     let run = RunDir::create(dir, config)?;
     let mut log = run.new_log(RunDir::IMITATION)?;
     let layout = config.network_layout(&spec);
@@ -104,6 +110,9 @@ pub fn imitate(
             demonstrate(&spec, make_teacher, Some(&|| pupil.clone()), orders.episodes, seed, orders.threads)
         };
         demonstrations.extend(taught);
+        if let Some(window) = orders.window {
+            demonstrations.keep_latest(window);
+        }
         let control = match acted.metrics.report() {
             MetricsReport::TempReg(report) => report.control_score,
             MetricsReport::MountainCar(_) => None,
@@ -141,7 +150,7 @@ mod tests {
 
     fn orders(teacher: FixedPolicy, fit: Fit, rounds: u32) -> ImitationOrders {
         let config = TrainConfig::preset(Preset::TempregFinal, EnvId::TempRegV41);
-        ImitationOrders { config, teacher, fit, episodes: 1, rounds, epochs: 1, threads: 1 }
+        ImitationOrders { config, teacher, fit, episodes: 1, rounds, epochs: 1, window: None, threads: 1 }
     }
 
     /// A teacher that cannot act on the env, a value fit of a teacher without values and
@@ -158,6 +167,10 @@ mod tests {
             (orders(FixedPolicy::Random, Fit::Advantages, 1), "--fit advantages: random follows a rule"),
             (orders(FixedPolicy::Thermostat, Fit::OneValue, 1), "--fit one-value: thermostat follows a rule"),
             (orders(FixedPolicy::Planner, Fit::Values, 0), "--rounds must be at least 1"),
+            (
+                ImitationOrders { window: Some(0), ..orders(FixedPolicy::Planner, Fit::Values, 1) },
+                "--window must be at least 1",
+            ),
         ] {
             let run = dir.path().join("run");
             let err = imitate(&run, &orders, &mut |_| panic!("no epoch runs")).unwrap_err();
