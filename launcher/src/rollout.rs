@@ -1,6 +1,7 @@
 //! `launcher rollout`: one episode from an explicit start, one JSON line per step, so the
 //! dynamics can be checked against any other implementation; or the greedy episodes of a
-//! trained model, for the report's sample-episode figures.
+//! trained model, with its Q-values of each observation, for the report's sample-episode
+//! figures and for reading what a network learned of the returns.
 
 use std::io::{BufWriter, ErrorKind, Write};
 
@@ -19,6 +20,10 @@ struct Line<'a> {
     episode: Option<u64>,
     t: usize,
     obs: &'a [f64],
+    /// Only in greedy rollouts of a model: its Q-value of every action on `obs`, as the
+    /// network read the observation.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    q: Option<&'a [f32]>,
     action: usize,
     reward: f64,
     next_obs: &'a [f64],
@@ -95,8 +100,12 @@ pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
                 env.reseed(args.seed.wrapping_add(episode));
                 env.reset();
             }
-            write_episode(out, &mut env, Some(episode), |_, observation| Some(q.act(observation)))
-                .context("writing the rollout")?;
+            write_episode(out, &mut env, Some(episode), |_, observation, values| {
+                values.resize(q.actions(), 0.0);
+                q.q_values(observation, values);
+                Some(q.act(observation))
+            })
+            .context("writing the rollout")?;
         }
         return Ok(());
     }
@@ -109,7 +118,7 @@ pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         ))
         .into());
     }
-    let taken = write_episode(out, &mut env, None, |t, _| args.actions.get(t).copied())
+    let taken = write_episode(out, &mut env, None, |t, _, _| args.actions.get(t).copied())
         .and_then(|taken| out.flush().map(|()| taken))
         .context("writing the rollout")?;
     if taken < args.actions.len() {
@@ -123,26 +132,29 @@ pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
 }
 
 /// Steps `env` with the actions `choose` gives for (step, observation) until it gives
-/// none or the episode ends, one line per step; returns the steps taken.
+/// none or the episode ends, one line per step, with the Q-values `choose` writes to its
+/// third argument if it writes any; returns the steps taken.
 fn write_episode(
     out: &mut dyn Write,
     env: &mut AnyEnv,
     episode: Option<u64>,
-    mut choose: impl FnMut(usize, &[f32]) -> Option<usize>,
+    mut choose: impl FnMut(usize, &[f32], &mut Vec<f32>) -> Option<usize>,
 ) -> std::io::Result<usize> {
+    let mut q = Vec::new();
     let mut observation = vec![0.0f32; env.observation_len()];
     let mut obs = vec![0.0; env.observation_len()];
     let mut next_obs = obs.clone();
     env.observe_exact(&mut obs);
     for t in 0.. {
         env.observe(&mut observation);
-        let Some(action) = choose(t, &observation) else { return Ok(t) };
+        let Some(action) = choose(t, &observation, &mut q) else { return Ok(t) };
         let step = env.step(action);
         env.observe_exact(&mut next_obs);
         let line = Line {
             episode,
             t,
             obs: &obs,
+            q: (!q.is_empty()).then_some(&q[..]),
             action,
             reward: step.reward,
             next_obs: &next_obs,

@@ -85,6 +85,7 @@ fn tempreg_rollout_comes_from_the_seed() {
     let after = numbers(&first[1]["next_obs"]);
     assert_eq!(after[5], 22.0, "countdown");
     assert_eq!(after[6..], [1.0, 0.0, 1.0], "flags are the bits of action 5");
+    assert!(first[0].get("q").is_none(), "actions given, no network's values");
     let other =
         stdout_lines(&launcher(&["rollout", "--env", "tempreg-v4.1", "--seed", "4", "--actions", "0"]));
     assert_ne!(other[0]["obs"], first[0]["obs"]);
@@ -197,13 +198,20 @@ fn the_main_job_trains_and_writes_a_complete_run_directory() {
     );
     assert!(r["control_score"].as_f64().is_some() && r["episodes"] == 5);
 
-    // Its greedy episodes, step by step: a day of 288 steps each, ending truncated.
+    // Its greedy episodes, step by step: a day of 288 steps each, ending truncated, each
+    // step with the network's Q-values, the action taken the first of the best.
     let output =
         launcher(&["rollout", "--env", "tempreg-v4.1", "--model", run_arg, "--episodes", "2", "--seed", "4"]);
     let steps = stdout_lines(&output);
     assert_eq!(steps.len(), 2 * 288);
     assert_eq!((steps[0]["episode"].as_u64(), steps[288]["episode"].as_u64()), (Some(0), Some(1)));
     assert!(steps[287]["truncated"] == true && steps[575]["t"] == 287);
+    for step in &steps {
+        let q = numbers(&step["q"]);
+        assert_eq!(q.len(), 8, "{step}");
+        let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(q.iter().position(|&v| v == best), step["action"].as_u64().map(|a| a as usize), "{step}");
+    }
 
     // A second run into the same directory is refused before it starts, and so is
     // resuming a finished run.
