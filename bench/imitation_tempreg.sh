@@ -5,7 +5,8 @@
 # values` its action values, with `--fit advantages` those less their mean; under a config
 # with advantage learning's α, its fixed point of them; with `--fit one-value` one drawn
 # action's value per demonstration; with `--window N`, only the latest N demonstrations
-# held, as Q-learning's replay memory), then tests
+# held, as Q-learning's replay memory; with `--first-acted-by random`, the first round's
+# episodes random, as Q-learning's first ones explore), then tests
 # the network on every scenario of its env, 1000 episodes each, as the experiments test
 # their agents:
 #
@@ -61,6 +62,7 @@ configurations=(
   "v41-dueling-one-value-window-seed1 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value --episodes 50 --window 57600 --seed 1"
   "v41-dueling-values-window 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit values --episodes 50 --window 57600"
   "v41-one-value-window 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600"
+  "v41-dueling-one-value-window-random 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value --episodes 50 --window 57600 --first-acted-by random"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
   "v40-values-dagger 6 10 --env tempreg-v4.0 --fit values"

@@ -700,6 +700,10 @@ pub struct ImitateArgs {
     /// The fixed policy imitated (see `eval --policy`).
     #[arg(long, default_value = "planner", value_parser = named_parser(FixedPolicy::ALL, FixedPolicy::name))]
     pub teacher: FixedPolicy,
+    /// The fixed policy that acts in the first round's episodes, the teacher labelling
+    /// them (`random`: as Q-learning's first episodes explore) [default: the teacher].
+    #[arg(long, value_name = "POLICY", value_parser = named_parser(FixedPolicy::ALL, FixedPolicy::name))]
+    pub first_acted_by: Option<FixedPolicy>,
     /// What the network's outputs are fitted to: the teacher's actions (cross-entropy,
     /// the outputs as logits), its value of every action (the config's loss, as
     /// Q-learning fits values), those values less their mean in the state (advantages), or

@@ -35,6 +35,7 @@ pub fn run(args: &ImitateArgs) -> anyhow::Result<PathBuf> {
     let orders = ImitationOrders {
         config,
         teacher: args.teacher,
+        first_actor: args.first_acted_by,
         fit: args.fit,
         episodes: args.episodes,
         rounds: args.rounds,

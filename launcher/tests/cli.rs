@@ -367,7 +367,8 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
 
 /// `imitate` logs every epoch of every round, the first acted by the teacher and the
 /// second by the network, and leaves a run directory `eval --model` reads; the value
-/// fit lowers its loss; a window holds the latest demonstrations only; a teacher that cannot act on the env is refused before any
+/// fit lowers its loss; a window holds the latest demonstrations only, and the first
+/// round may be acted by another policy; a teacher that cannot act on the env is refused before any
 /// directory is made.
 #[test]
 fn imitate_writes_a_network_that_eval_reads() {
@@ -414,15 +415,19 @@ fn imitate_writes_a_network_that_eval_reads() {
     assert_eq!(rows.iter().map(|r| r[1]).collect::<Vec<_>>(), ["planner"; 3], "{log}");
     assert!(loss(&rows[2]) < loss(&rows[0]), "{log}");
 
-    // A window holds only the latest demonstrations: one episode's of each round.
+    // A window holds only the latest demonstrations: one episode's of each round; the
+    // first round is acted by the policy named.
     let windowed = dir.path().join("windowed");
     let args = ["imitate", "--fit", "one-value", "--episodes", "1", "--rounds", "2", "--epochs", "1"];
-    let more = ["--window", "288", "--threads", "1", "--run-dir", windowed.to_str().unwrap()];
-    let output = launcher(&[&args[..], &more[..]].concat());
+    let more = ["--window", "288", "--first-acted-by", "random", "--threads", "1", "--run-dir"];
+    let output = launcher(&[&args[..], &more[..], &[windowed.to_str().unwrap()][..]].concat());
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
     let log = std::fs::read_to_string(windowed.join("imitation.csv")).unwrap();
-    let held: Vec<&str> = log.lines().skip(1).map(|line| line.split(',').nth(4).unwrap()).collect();
-    assert_eq!(held, ["288", "288"], "{log}");
+    let rows: Vec<Vec<&str>> = log.lines().skip(1).map(|line| line.split(',').collect()).collect();
+    assert_eq!(
+        rows.iter().map(|r| (r[1], r[4])).collect::<Vec<_>>(),
+        [("random", "288"), ("network", "288")]
+    );
 
     let refused = dir.path().join("refused");
     let output = launcher(&["imitate", "--teacher", "energy-pump", "--run-dir", refused.to_str().unwrap()]);

@@ -20,11 +20,14 @@ pub struct ImitationOrders {
     pub config: TrainConfig,
     /// The policy imitated.
     pub teacher: FixedPolicy,
+    /// The policy that acts in the first round's episodes, the teacher labelling them;
+    /// `None`: the teacher itself (behaviour cloning's data).
+    pub first_actor: Option<FixedPolicy>,
     /// Fitted to its actions or to its values of them.
     pub fit: Fit,
     /// Episodes of demonstrations each round adds.
     pub episodes: u64,
-    /// Rounds: the first acted by the teacher, each later one by the network so far.
+    /// Rounds: the first acted by the first actor, each later one by the network so far.
     pub rounds: u32,
     /// Passes over the demonstrations held after each round's episodes.
     pub epochs: u32,
@@ -40,7 +43,7 @@ pub struct ImitationOrders {
 pub struct ImitationRow {
     /// From 1.
     pub round: u32,
-    /// Who acted in the round's episodes: the teacher's name, or `network`.
+    /// Who acted in the round's episodes: the first actor's name, or `network`.
     pub acted_by: String,
     /// The mean return of the round's episodes under the env's own reward.
     pub acted_return: Option<f64>,
@@ -76,6 +79,8 @@ pub fn imitate(
     let config = &orders.config;
     let spec = config.validate_to_start()?;
     let teacher = orders.teacher.on(&spec, GAMMA).map_err(|e| UsageError(format!("--teacher: {e}")))?;
+    let first_actor = orders.first_actor.unwrap_or(orders.teacher);
+    let first = first_actor.on(&spec, GAMMA).map_err(|e| UsageError(format!("--first-acted-by: {e}")))?;
     if orders.fit.needs_values() && !orders.teacher.values_its_actions() {
         let (fit, teacher) = (orders.fit.name(), orders.teacher.name());
         return Err(
@@ -102,9 +107,11 @@ pub fn imitate(
     for round in 1..=orders.rounds {
         let seed = derive_seed(config.seed, u64::from(round));
         let make_teacher = || teacher.clone();
-        let (acted, taught) = if round == 1 {
+        let (acted, taught) = if round == 1 && orders.first_actor.is_none() {
             let no_pupil: Option<&(dyn Fn() -> QFunction + Sync)> = None;
             demonstrate(&spec, make_teacher, no_pupil, orders.episodes, seed, orders.threads)
+        } else if round == 1 {
+            demonstrate(&spec, make_teacher, Some(&|| first.clone()), orders.episodes, seed, orders.threads)
         } else {
             let pupil = QFunction::new(&imitation.snapshot()).map_err(anyhow::Error::msg)?;
             demonstrate(&spec, make_teacher, Some(&|| pupil.clone()), orders.episodes, seed, orders.threads)
@@ -125,7 +132,7 @@ pub fn imitate(
             )?;
             let row = ImitationRow {
                 round,
-                acted_by: if round == 1 { orders.teacher.name().to_owned() } else { "network".to_owned() },
+                acted_by: if round == 1 { first_actor.name().to_owned() } else { "network".to_owned() },
                 acted_return: acted.training_reward.mean(),
                 acted_control: control,
                 demonstrations: demonstrations.len(),
@@ -150,7 +157,18 @@ mod tests {
 
     fn orders(teacher: FixedPolicy, fit: Fit, rounds: u32) -> ImitationOrders {
         let config = TrainConfig::preset(Preset::TempregFinal, EnvId::TempRegV41);
-        ImitationOrders { config, teacher, fit, episodes: 1, rounds, epochs: 1, window: None, threads: 1 }
+        let (first_actor, window) = (None, None);
+        ImitationOrders {
+            config,
+            teacher,
+            first_actor,
+            fit,
+            episodes: 1,
+            rounds,
+            epochs: 1,
+            window,
+            threads: 1,
+        }
     }
 
     /// A teacher that cannot act on the env, a value fit of a teacher without values and
@@ -170,6 +188,13 @@ mod tests {
             (
                 ImitationOrders { window: Some(0), ..orders(FixedPolicy::Planner, Fit::Values, 1) },
                 "--window must be at least 1",
+            ),
+            (
+                ImitationOrders {
+                    first_actor: Some(FixedPolicy::EnergyPump),
+                    ..orders(FixedPolicy::Planner, Fit::Values, 1)
+                },
+                "--first-acted-by: policy energy-pump is a MountainCar policy",
             ),
         ] {
             let run = dir.path().join("run");
