@@ -63,6 +63,8 @@ configurations=(
   "v41-dueling-values-window 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit values --episodes 50 --window 57600"
   "v41-one-value-window 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600"
   "v41-dueling-one-value-window-random 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value --episodes 50 --window 57600 --first-acted-by random"
+  "v41-dueling-one-value-window-random-seed1 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value --episodes 50 --window 57600 --first-acted-by random --seed 1"
+  "v41-one-value-window-seed1 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600 --seed 1"
   "v40-dagger 6 10 --env tempreg-v4.0"
   "v40-raw-dagger 6 10 --env tempreg-v4.0 --preset tempreg-final-raw"
   "v40-values-dagger 6 10 --env tempreg-v4.0 --fit values"

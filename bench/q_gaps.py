@@ -3,8 +3,6 @@
 planner's values on the planner's states (`cargo run --release -p actor --example
 action_gaps`): docs/results/README.md, "Can the network hold the planner's policy".
 
-    python3 bench/q_gaps.py [--episodes N] [--launcher PATH] RUN_DIR...
-
 For each temperature run (a trained or imitated one), `launcher rollout --model RUN_DIR`
 plays N greedy standard-scenario episodes (seeds 0..N-1) and prints the network's Q-values
 of every step. One CSV row per run on stdout: the median gap between the best and the
@@ -13,7 +11,10 @@ the others, the share of those others under 0.1 and 0.5, the mean and standard
 deviation of the best Q-value across the steps, and how far the network's value of the
 action it took is off the discounted return (γ 0.99) that followed, over the steps at
 least 200 before the episode's end (so that the return's cut-off weighs under γ^200,
-0.13, of the value beyond it): the mean and the root mean square of Q − return.
+0.13, of the value beyond it): the mean and the root mean square of Q − return; and
+beside them the control score of `launcher eval --model RUN_DIR --episodes M`.
+
+    python3 bench/q_gaps.py [--episodes N] [--control-episodes M] [--launcher PATH] RUN_DIR...
 """
 
 import argparse
@@ -26,6 +27,13 @@ import sys
 COUNTDOWN = 5  # the observation's countdown entry (envs/src/tempreg.rs, OBS_COUNTDOWN)
 GAMMA = 0.99  # SPEC's discount (runtime/src/config.rs, GAMMA)
 AHEAD = 200  # steps of return each compared value has after it
+
+
+def control_of(launcher, run, episodes):
+    command = [launcher, "eval", "--model", run, "--episodes", str(episodes), "--json"]
+    return json.loads(subprocess.run(command, check=True, capture_output=True, text=True).stdout)[
+        "control_score"
+    ]
 
 
 def gaps_of(launcher, run, episodes):
@@ -74,9 +82,14 @@ def main():
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("runs", nargs="+", metavar="RUN_DIR")
     parser.add_argument("--episodes", type=int, default=50)
+    parser.add_argument("--control-episodes", type=int, default=200)
     parser.add_argument("--launcher", default="target/release/launcher")
     args = parser.parse_args()
-    rows = [gaps_of(args.launcher, run, args.episodes) for run in args.runs]
+    rows = [
+        gaps_of(args.launcher, run, args.episodes)
+        | {"control_score": control_of(args.launcher, run, args.control_episodes)}
+        for run in args.runs
+    ]
     out = csv.DictWriter(sys.stdout, fieldnames=list(rows[0]), lineterminator="\n")
     out.writeheader()
     for row in rows:
