@@ -25,7 +25,7 @@
 //! batch as one row per action, each carrying that output's slope. The cross-entropy's
 //! slopes reach every output, and the fused and burn trainers serve unchanged. The
 //! one-value fit has one slope per demonstration, so it enters as one row, as a
-//! transition does in Q-learning, at an eighth of the other fits' cost on eight actions.
+//! transition does in Q-learning: an eighth of the other fits' rows on eight actions.
 
 use envs::{EnvRng, rng_from_seed};
 use protocol::{NetworkLayout, WeightSnapshot};
