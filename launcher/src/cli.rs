@@ -30,8 +30,8 @@ pub enum Command {
     /// Evaluate a fixed policy and print the dissertation's metrics.
     Eval(EvalArgs),
     /// Teach a network a fixed policy by supervised learning (the first round's episodes
-    /// acted by the policy, each later round's by the network, labelled by the policy),
-    /// saved as a run directory that `eval --model` reads.
+    /// acted by the policy or --first-acted-by's, each later round's by the network, all
+    /// labelled by the policy), saved as a run directory that `eval --model` reads.
     Imitate(ImitateArgs),
     /// Run an experiment file: a grid of configurations × seeds, their curves across
     /// seeds, and greedy tests of the representative agents (resumable).

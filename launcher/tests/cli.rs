@@ -368,8 +368,8 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
 /// `imitate` logs every epoch of every round, the first acted by the teacher and the
 /// second by the network, and leaves a run directory `eval --model` reads; the value
 /// fit lowers its loss; a window holds the latest demonstrations only, and the first
-/// round may be acted by another policy; a teacher that cannot act on the env is refused before any
-/// directory is made.
+/// round may be acted by another policy; a teacher that cannot act on the env is
+/// refused before any directory is made.
 #[test]
 fn imitate_writes_a_network_that_eval_reads() {
     let dir = tempfile::tempdir().unwrap();
