@@ -60,7 +60,6 @@ configurations=(
   "v41-dueling-one-value-dagger-80 6 80 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value"
   "v41-dueling-one-value-window 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value --episodes 50 --window 57600"
   "v41-dueling-one-value-window-seed1 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value --episodes 50 --window 57600 --seed 1"
-  "v41-dueling-values-window 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit values --episodes 50 --window 57600"
   "v41-one-value-window 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600"
   "v41-dueling-one-value-window-random 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value --episodes 50 --window 57600 --first-acted-by random"
   "v41-dueling-one-value-window-random-seed1 30 64 --env tempreg-v4.1 --config $configs/dueling.toml --fit one-value --episodes 50 --window 57600 --first-acted-by random --seed 1"
