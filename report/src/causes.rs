@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 36] = [
+pub const CAUSES: [Cause; 37] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -311,6 +311,13 @@ pub const CAUSES: [Cause; 36] = [
     final_tests("v4.1", &[""], "advantage-tempreg-final", "v4.1-al0.5", "advantage learning, α 0.5"),
     final_tests("v4.1", &[""], "advantage-tempreg-final", "v4.1-al0.9", "advantage learning, α 0.9"),
     final_tests("v4.1", &[""], "dueling-tempreg-final", "v4.1-dueling", "Duelling DDQN"),
+    final_tests(
+        "v4.1",
+        &[""],
+        "dueling-target-copy-tempreg-final",
+        "v4.1-dueling-copy-28800",
+        "Duelling DDQN, a target copy every 28,800 steps",
+    ),
     final_tests(
         "v4.1",
         &["-raw"],
