@@ -5,7 +5,6 @@
 
 use std::io::{BufWriter, ErrorKind, Write};
 
-use actor::Policy;
 use anyhow::Context;
 use envs::{AnyEnv, Env};
 use serde::Serialize;
@@ -103,7 +102,8 @@ pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             write_episode(out, &mut env, Some(episode), |_, observation, values| {
                 values.resize(q.actions(), 0.0);
                 q.q_values(observation, values);
-                Some(q.act(observation))
+                // The greedy action, as `QFunction::greedy` takes it, off the values printed.
+                Some(kernels::argmax(values))
             })
             .context("writing the rollout")?;
         }
