@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 37] = [
+pub const CAUSES: [Cause; 38] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -317,6 +317,13 @@ pub const CAUSES: [Cause; 37] = [
         "dueling-target-copy-tempreg-final",
         "v4.1-dueling-copy-28800",
         "Duelling DDQN, a target copy every 28,800 steps",
+    ),
+    final_tests(
+        "v4.1",
+        &[""],
+        "dueling-target-copy-57600-tempreg-final",
+        "v4.1-dueling-copy-57600",
+        "Duelling DDQN, a target copy every 57,600 steps",
     ),
     final_tests(
         "v4.1",
