@@ -79,8 +79,12 @@ pub fn imitate(
     let config = &orders.config;
     let spec = config.validate_to_start()?;
     let teacher = orders.teacher.on(&spec, GAMMA).map_err(|e| UsageError(format!("--teacher: {e}")))?;
-    let first_actor = orders.first_actor.unwrap_or(orders.teacher);
-    let first = first_actor.on(&spec, GAMMA).map_err(|e| UsageError(format!("--first-acted-by: {e}")))?;
+    let first_actor = orders
+        .first_actor
+        .map(|policy| policy.on(&spec, GAMMA))
+        .transpose()
+        .map_err(|e| UsageError(format!("--first-acted-by: {e}")))?;
+    let first_acted_by = orders.first_actor.unwrap_or(orders.teacher).name();
     if orders.fit.needs_values() && !orders.teacher.values_its_actions() {
         let (fit, teacher) = (orders.fit.name(), orders.teacher.name());
         return Err(
@@ -107,14 +111,30 @@ pub fn imitate(
     for round in 1..=orders.rounds {
         let seed = derive_seed(config.seed, u64::from(round));
         let make_teacher = || teacher.clone();
-        let (acted, taught) = if round == 1 && orders.first_actor.is_none() {
-            let no_pupil: Option<&(dyn Fn() -> QFunction + Sync)> = None;
-            demonstrate(&spec, make_teacher, no_pupil, orders.episodes, seed, orders.threads)
-        } else if round == 1 {
-            demonstrate(&spec, make_teacher, Some(&|| first.clone()), orders.episodes, seed, orders.threads)
-        } else {
-            let pupil = QFunction::new(&imitation.snapshot()).map_err(anyhow::Error::msg)?;
-            demonstrate(&spec, make_teacher, Some(&|| pupil.clone()), orders.episodes, seed, orders.threads)
+        let (acted, taught) = match (round, &first_actor) {
+            (1, None) => {
+                let no_pupil: Option<&(dyn Fn() -> QFunction + Sync)> = None;
+                demonstrate(&spec, make_teacher, no_pupil, orders.episodes, seed, orders.threads)
+            }
+            (1, Some(first)) => demonstrate(
+                &spec,
+                make_teacher,
+                Some(&|| first.clone()),
+                orders.episodes,
+                seed,
+                orders.threads,
+            ),
+            _ => {
+                let pupil = QFunction::new(&imitation.snapshot()).map_err(anyhow::Error::msg)?;
+                demonstrate(
+                    &spec,
+                    make_teacher,
+                    Some(&|| pupil.clone()),
+                    orders.episodes,
+                    seed,
+                    orders.threads,
+                )
+            }
         };
         demonstrations.extend(taught);
         if let Some(window) = orders.window {
@@ -132,7 +152,7 @@ pub fn imitate(
             )?;
             let row = ImitationRow {
                 round,
-                acted_by: if round == 1 { first_actor.name().to_owned() } else { "network".to_owned() },
+                acted_by: if round == 1 { first_acted_by.to_owned() } else { "network".to_owned() },
                 acted_return: acted.training_reward.mean(),
                 acted_control: control,
                 demonstrations: demonstrations.len(),
