@@ -267,9 +267,15 @@ pub struct RunArgs {
     /// Replay memory capacity.
     #[arg(long)]
     pub memory_size: Option<usize>,
-    /// Gradient steps between hard target-network copies.
+    /// Gradient steps between target-network updates (hard copies unless --target-tau
+    /// is below 1).
     #[arg(long)]
     pub target_update: Option<u64>,
+    /// How far each target update moves the target network towards the online one, in
+    /// (0, 1]: below 1 is Polyak averaging, target ← τ·online + (1 − τ)·target [default:
+    /// 1, a hard copy].
+    #[arg(long)]
+    pub target_tau: Option<f64>,
     /// Exploration rate at the start [preset: 1].
     #[arg(long, allow_hyphen_values = true)]
     pub eps_start: Option<f64>,
@@ -358,7 +364,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` takes from the run instead.
-const TRAINING_FLAGS: [&str; 41] = [
+const TRAINING_FLAGS: [&str; 42] = [
     "actors",
     "remote_actors",
     "env",
@@ -378,6 +384,7 @@ const TRAINING_FLAGS: [&str; 41] = [
     "batch_size",
     "memory_size",
     "target_update",
+    "target_tau",
     "eps_start",
     "eps_min",
     "eps_decay_steps",
@@ -409,7 +416,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 40] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 41] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -446,6 +453,7 @@ impl RunArgs {
             ("batch_size", "learner.batch_size", value(&self.batch_size)),
             ("memory_size", "learner.memory_size", value(&self.memory_size)),
             ("target_update", "learner.target_update", value(&self.target_update)),
+            ("target_tau", "learner.target_tau", value(&self.target_tau)),
             ("per_tau", "learner.per_tau", value(&self.per_tau)),
             ("per_beta", "learner.per_beta", value(&self.per_beta)),
             ("hidden", "learner.hidden", value(&self.hidden)),
@@ -794,8 +802,8 @@ mod tests {
         --eps-min 0.1 --eps-decay-steps 10 --replay-ratio 0.5 --n-step 3 --sync-every 2 \
         --validation-interval 3 --validation-episodes 4 --algo per --target q-learning \
         --network dueling --replay prioritized --loss huber --lr 0.01 --gamma 0.9 \
-        --batch-size 8 --memory-size 80 --target-update 9 --per-tau 0.6 --per-beta 0.4 \
-        --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
+        --batch-size 8 --memory-size 80 --target-update 9 --target-tau 0.25 --per-tau 0.6 \
+        --per-beta 0.4 --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
         --bonus-step taken-at-1 --mcv2-records episode --mcv2-record-start start \
         --adam-epsilon 1e-8 --learning-starts 50 --advantage-learning 0.5 --update-threads 1";
 
@@ -828,6 +836,7 @@ mod tests {
             assert_eq!(refused, flag != "episodes", "--resume and --{flag} (it sets {key})");
         }
         assert_eq!((config.learner.per_tau, config.eps_start, config.learner.hidden), (0.6, 0.9, vec![8, 4]));
+        assert_eq!((config.learner.target_update, config.learner.target_tau), (9, 0.25));
         assert_eq!(
             (
                 config.observation_scaling,

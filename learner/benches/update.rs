@@ -33,6 +33,7 @@ fn learner(
         batch_size,
         memory_size: 20_000,
         target_update: 1000,
+        target_tau: 1.0,
         per_tau: 0.7,
         per_beta: 0.5,
         hidden: hidden.clone(),

@@ -23,7 +23,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::replay::SampledBatch;
 use crate::rows;
-use crate::trainer::{Evaluation, TargetRows, Trainer};
+use crate::trainer::{Evaluation, TargetRows, Trainer, polyak_step};
 
 /// A layer with at most this many inputs (observation values) is computed row by row:
 /// gemm's packing and microkernels waste most of their work on a dimension of 2 or 3.
@@ -950,8 +950,8 @@ impl Trainer for FusedTrainer {
         });
     }
 
-    fn copy_target(&mut self) {
-        exclusive(&mut self.target).copy_from_slice(&self.online);
+    fn move_target(&mut self, tau: f32) {
+        polyak_step(exclusive(&mut self.target), &self.online, tau);
     }
 
     fn write_online_parameters(&self, out: &mut Vec<f32>) {

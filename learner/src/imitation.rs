@@ -317,6 +317,7 @@ mod tests {
             batch_size: 16,
             memory_size: 1,
             target_update: 1,
+            target_tau: 1.0,
             per_tau: 0.6,
             per_beta: 0.4,
             hidden: vec![32],

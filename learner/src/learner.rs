@@ -60,8 +60,15 @@ pub struct LearnerConfig {
     pub batch_size: usize,
     /// Replay capacity in transitions.
     pub memory_size: usize,
-    /// Gradient steps between hard copies of the online network into the target network.
+    /// Gradient steps between target updates: hard copies of the online network into the
+    /// target network, or Polyak steps towards it when `target_tau` is below 1.
     pub target_update: u64,
+    /// How far each target update moves the target network towards the online one:
+    /// target ← τ·online + (1 − τ)·target. 1 is the hard copy, which the presets and configs
+    /// written before the key get; below 1 is Polyak averaging (Stable-Baselines3's DQN
+    /// `tau`, with its `target_update_interval` as `target_update`).
+    #[serde(default = "hard_copy")]
+    pub target_tau: f64,
     /// PER's sampling exponent τ.
     pub per_tau: f64,
     /// PER's importance-sampling exponent β at the start; it anneals to 1 over the run.
@@ -88,6 +95,11 @@ pub struct LearnerConfig {
     /// on the count (see `learner/src/fused.rs`).
     #[serde(default = "one_thread")]
     pub update_threads: usize,
+}
+
+/// The target update's τ that configs written before the key get: a hard copy.
+fn hard_copy() -> f64 {
+    1.0
 }
 
 /// The update's thread count that configs written before the key get.
@@ -385,7 +397,7 @@ impl Learner {
         }
     }
 
-    /// One gradient step on a sampled minibatch, then the hard target copy when due.
+    /// One gradient step on a sampled minibatch, then the target update when due.
     ///
     /// # Errors
     /// If the loss is not finite; the networks are left as they were before the step.
@@ -441,7 +453,7 @@ impl Learner {
         self.trainer.descend(&self.batch.actions, &self.slopes, self.config.learning_rate);
         self.updates += 1;
         if self.updates.is_multiple_of(self.config.target_update) {
-            self.trainer.copy_target();
+            self.trainer.move_target(self.config.target_tau as f32);
             self.next_target.target_changed();
             if let Some(current) = &mut self.current_target {
                 current.target_changed();
@@ -489,6 +501,7 @@ mod tests {
             batch_size: 4,
             memory_size: 64,
             target_update: 3,
+            target_tau: 1.0,
             per_tau: 0.7,
             per_beta: 0.5,
             hidden: vec![8],
@@ -872,6 +885,43 @@ mod tests {
         }
     }
 
+    /// With τ below 1 each target update moves the target network τ of the way to the
+    /// online one, on both trainers; the target values kept between updates follow it (a
+    /// learner that keeps none makes the same updates).
+    #[test]
+    fn a_target_tau_below_one_moves_the_target_part_of_the_way() {
+        let tau = 0.25_f32;
+        for backend in BACKENDS {
+            let config = LearnerConfig {
+                target_update: 2,
+                target_tau: f64::from(tau),
+                ..on(backend, Algorithm::Ddqn)
+            };
+            let mut learners = [true, false].map(|keep| {
+                let mut learner = Learner::new(config.clone(), &layout(), 1);
+                if !keep {
+                    learner.next_target.keep_nothing();
+                }
+                learner.observe(&transitions());
+                learner
+            });
+            let mut expected = target_parameters(&learners[0]);
+            for update in 1..=6 {
+                for learner in &mut learners {
+                    learner.update().unwrap();
+                }
+                let online = online_parameters(&learners[0]);
+                if update % 2 == 0 {
+                    for (t, o) in expected.iter_mut().zip(&online) {
+                        *t = tau * o + (1.0 - tau) * *t;
+                    }
+                    assert_ne!(target_parameters(&learners[0]), online, "{backend:?} copied");
+                }
+                assert_eq!(target_parameters(&learners[0]), expected, "{backend:?} update {update}");
+                assert_eq!(online_parameters(&learners[1]), online, "{backend:?} update {update}");
+            }
+        }
+    }
     #[test]
     fn a_seed_fixes_the_updates() {
         let run = |seed| {

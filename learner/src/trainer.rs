@@ -1,7 +1,7 @@
 //! What a gradient step needs from the networks, whoever computes them: Q-values of a
 //! sampled batch, then one Adam step down given slopes. [`BurnTrainer`] does it with burn's
 //! autodiff on Flex or NdArray; [`crate::fused::FusedTrainer`] by hand. The algorithm
-//! itself (targets, loss, priorities, target copies) is [`crate::Learner::update`]'s,
+//! itself (targets, loss, priorities, target updates) is [`crate::Learner::update`]'s,
 //! shared by both.
 
 use burn::module::Module;
@@ -51,6 +51,18 @@ impl TargetRows<'_> {
     }
 }
 
+/// Moves `target` `tau` of the way to `online`: target ← τ·online + (1 − τ)·target, a
+/// copy when τ is 1.
+pub(crate) fn polyak_step(target: &mut [f32], online: &[f32], tau: f32) {
+    if tau == 1.0 {
+        target.copy_from_slice(online);
+    } else {
+        for (t, &o) in target.iter_mut().zip(online) {
+            *t = tau * o + (1.0 - tau) * *t;
+        }
+    }
+}
+
 /// The networks and their optimiser.
 pub(crate) trait Trainer: Send {
     /// Q-values for the batch; `double` adds the online network's Q of s' (DDQN's picker);
@@ -63,8 +75,9 @@ pub(crate) trait Trainer: Send {
     /// One Adam step on the loss whose derivative with respect to `Q(s_i, actions[i])` of
     /// the last [`Trainer::evaluate`] is `slopes[i]`.
     fn descend(&mut self, actions: &[i64], slopes: &[f32], learning_rate: f64);
-    /// The hard copy of the online network into the target network.
-    fn copy_target(&mut self);
+    /// Moves the target network `tau` of the way to the online network, parameter by
+    /// parameter; 1 is the hard copy.
+    fn move_target(&mut self, tau: f32);
     /// Flat parameters in the order of [`NetworkLayout`], into `out` (whose allocation
     /// the fused trainer reuses: weights go out every update).
     fn write_online_parameters(&self, out: &mut Vec<f32>);
@@ -198,8 +211,16 @@ impl Trainer for BurnTrainer {
         false
     }
 
-    fn copy_target(&mut self) {
-        self.target = self.online().valid();
+    fn move_target(&mut self, tau: f32) {
+        // The hard copy stays a module copy: no round trip through flat parameters.
+        if tau == 1.0 {
+            self.target = self.online().valid();
+        } else {
+            let mut parameters = self.target.parameters();
+            polyak_step(&mut parameters, &self.online().parameters(), tau);
+            let layout = self.target.layout().clone();
+            self.target = QNetwork::from_parameters(&layout, &parameters, &self.device.clone().inner());
+        }
     }
 
     fn write_online_parameters(&self, out: &mut Vec<f32>) {

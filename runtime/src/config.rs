@@ -255,6 +255,7 @@ impl TrainConfig {
                 batch_size: batch,
                 memory_size: memory,
                 target_update: target,
+                target_tau: 1.0,
                 per_tau: 0.7,
                 per_beta: 0.5,
                 hidden: if mountaincar { vec![256] } else { vec![128, 128] },
@@ -405,7 +406,7 @@ impl TrainConfig {
         }
         let l = &self.learner;
         let bounded = |value: u64, max: u64| (1..=max).contains(&value);
-        let checks: [(bool, &str, &str); 29] = [
+        let checks: [(bool, &str, &str); 30] = [
             (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
             (u64::from(self.actors) <= MAX_ACTORS, "actors", "in 0..=1024"),
             (u64::from(self.remote_actors) <= MAX_ACTORS, "remote_actors", "in 0..=1024"),
@@ -424,6 +425,7 @@ impl TrainConfig {
             (bounded(l.memory_size as u64, MAX_MEMORY), "memory_size", "in 1..=1073741824"),
             (l.batch_size <= l.memory_size, "batch_size", "at most memory_size"),
             (l.target_update >= 1, "target_update", "at least 1"),
+            (l.target_tau > 0.0 && l.target_tau <= 1.0, "target_tau", "in (0, 1]"),
             ((0.0..=MAX_PER_TAU).contains(&l.per_tau), "per_tau", "in [0, 10]"),
             ((0.0..=1.0).contains(&l.per_beta), "per_beta", "in [0, 1]"),
             (!l.hidden.is_empty(), "hidden", "at least one layer"),
@@ -747,6 +749,8 @@ pub(crate) mod tests {
         assert!(shows_1.env_spec_on(EnvId::TempRegV41, "steep").unwrap_err().0.contains("steep"));
         for (config, message) in [
             ("adam_epsilon = 0.0", "adam_epsilon must be in (0, 1]"),
+            ("target_tau = 0.0", "target_tau must be in (0, 1]; the config has 0.0"),
+            ("target_tau = 1.5", "target_tau must be in (0, 1]"),
             ("advantage_learning = 1.0", "advantage_learning must be in [0, 1); the config has 1.0"),
             ("advantage_learning = -0.1", "advantage_learning must be in [0, 1)"),
             ("learning_starts = 60000\nmemory_size = 57600", "learning_starts must be at most memory_size"),
@@ -783,7 +787,7 @@ pub(crate) mod tests {
             assert!(table.remove(key).is_some(), "{key}");
         }
         let learner = table.get_mut("learner").and_then(toml::Value::as_table_mut).unwrap();
-        for key in ["adam_epsilon", "learning_starts", "advantage_learning", "update_threads"] {
+        for key in ["target_tau", "adam_epsilon", "learning_starts", "advantage_learning", "update_threads"] {
             assert!(learner.remove(key).is_some(), "{key}");
         }
         let old: TrainConfig = toml::from_str(&toml::to_string(&table).unwrap()).unwrap();
