@@ -922,6 +922,7 @@ mod tests {
             }
         }
     }
+
     #[test]
     fn a_seed_fixes_the_updates() {
         let run = |seed| {

@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 38] = [
+pub const CAUSES: [Cause; 41] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -324,6 +324,27 @@ pub const CAUSES: [Cause; 38] = [
         "dueling-target-copy-57600-tempreg-final",
         "v4.1-dueling-copy-57600",
         "Duelling DDQN, a target copy every 57,600 steps",
+    ),
+    final_tests(
+        "v4.1",
+        &[""],
+        "dueling-target-copy-43200-tempreg-final",
+        "v4.1-dueling-copy-43200",
+        "Duelling DDQN, a target copy every 43,200 steps",
+    ),
+    final_tests(
+        "v4.1",
+        &[""],
+        "dueling-copy-57600-nstep-tempreg-final",
+        "v4.1-dueling-copy-57600-n3",
+        "Duelling DDQN, a target copy every 57,600 steps, 3-step returns",
+    ),
+    final_tests(
+        "v4.1",
+        &[""],
+        "dueling-polyak-tempreg-final",
+        "v4.1-dueling-polyak-0.0035",
+        "Duelling DDQN, Polyak-averaged targets (τ 0.0035 every 100 steps)",
     ),
     final_tests(
         "v4.1",
