@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """The band against preheating, agent by agent: docs/results/README.md, "Band and
-preheating trade off along one line".
+preheating trade off, and the target network's rules add nothing to the two".
 
 For each experiment directory, every configuration's final agents on the V4.1 standard
 scenario (`generalization-seeds.csv`: the mean over its seeds of each seed's final agent,
