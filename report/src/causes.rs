@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 41] = [
+pub const CAUSES: [Cause; 42] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -308,6 +308,13 @@ pub const CAUSES: [Cause; 41] = [
     ),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n3", "3-step returns"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n8", "8-step returns"),
+    final_tests(
+        "v4.1",
+        &[""],
+        "nstep-lr-tempreg-final",
+        "v4.1-n3-lr-2.5e-3",
+        "3-step returns and Adam's learning rate 2.5e-3",
+    ),
     final_tests("v4.1", &[""], "advantage-tempreg-final", "v4.1-al0.5", "advantage learning, α 0.5"),
     final_tests("v4.1", &[""], "advantage-tempreg-final", "v4.1-al0.9", "advantage learning, α 0.9"),
     final_tests("v4.1", &[""], "dueling-tempreg-final", "v4.1-dueling", "Duelling DDQN"),
