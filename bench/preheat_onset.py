@@ -47,7 +47,8 @@ def main():
     print("configuration,seeds,onset_episodes,copies_before,median_episode,median_copies,"
           "median_steps_back,last_preheat")
     for directory in args.configurations:
-        runs = sorted(p for p in directory.glob("seed-*") if (p / "summary.json").is_file())
+        finished = (p for p in directory.glob("seed-*") if (p / "summary.json").is_file())
+        runs = sorted(finished, key=lambda p: int(p.name.removeprefix("seed-")))
         if not runs:
             sys.exit(f"{directory}: no finished seed-N runs (each has its summary.json)")
         found = [onset(run, args.threshold) for run in runs]
