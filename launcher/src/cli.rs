@@ -642,17 +642,22 @@ pub struct RolloutArgs {
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
     /// Actions to take, comma separated (e.g. 2,0,1).
-    #[arg(long, required_unless_present = "model", conflicts_with = "model", value_delimiter = ',', num_args = 1..)]
+    #[arg(long, required_unless_present_any = ["model", "policy"], conflicts_with_all = ["model", "policy"], value_delimiter = ',', num_args = 1..)]
     pub actions: Vec<usize>,
     /// Act greedily with a trained model (a run directory) until the episode ends,
     /// instead of taking --actions; each line then says its episode.
-    #[arg(long)]
+    #[arg(long, group = "player")]
     pub model: Option<PathBuf>,
+    /// Act with a fixed policy (see `eval --policy`) until the episode ends, instead of
+    /// taking --actions; each line then says its episode, and the planner's its value of
+    /// every action.
+    #[arg(long, group = "player", value_parser = named_parser(FixedPolicy::ALL, FixedPolicy::name))]
+    pub policy: Option<FixedPolicy>,
     /// Which network of the --model run [default: final].
     #[arg(long, value_enum, requires = "model", conflicts_with = "actions")]
     pub which: Option<Which>,
-    /// Episodes to play with --model, episode k seeded by --seed + k.
-    #[arg(long, default_value_t = 1, requires = "model", conflicts_with = "actions", value_parser = clap::value_parser!(u64).range(1..=1000))]
+    /// Episodes to play with --model or --policy, episode k seeded by --seed + k.
+    #[arg(long, default_value_t = 1, requires = "player", conflicts_with = "actions", value_parser = clap::value_parser!(u64).range(1..=1000))]
     pub episodes: u64,
 }
 

@@ -1,10 +1,12 @@
 //! `launcher rollout`: one episode from an explicit start, one JSON line per step, so the
 //! dynamics can be checked against any other implementation; or the greedy episodes of a
-//! trained model, with its Q-values of each observation, for the report's sample-episode
-//! figures and for reading what a network learned of the returns.
+//! trained model, with its Q-values of each observation, or a fixed policy's episodes, for
+//! the report's sample-episode figures and for reading, step by step, what a network
+//! learned and what the reference controllers do.
 
 use std::io::{BufWriter, ErrorKind, Write};
 
+use actor::Policy;
 use anyhow::Context;
 use envs::{AnyEnv, Env};
 use serde::Serialize;
@@ -14,20 +16,45 @@ use runtime::{RunDir, UsageError, env_spec};
 
 #[derive(Serialize)]
 struct Line<'a> {
-    /// Only in greedy rollouts of a model, which may hold several episodes.
+    /// Only in rollouts of a model or a policy, which may hold several episodes.
     #[serde(skip_serializing_if = "Option::is_none")]
     episode: Option<u64>,
     t: usize,
     obs: &'a [f64],
-    /// Only in greedy rollouts of a model: its Q-value of every action on `obs`, as the
-    /// network read the observation.
+    /// Only where the actor chooses by values: a model's Q-value of every action on `obs`
+    /// as the network read the observation, the planner's discounted reward of each.
     #[serde(skip_serializing_if = "Option::is_none")]
-    q: Option<&'a [f32]>,
+    q: Option<Values<'a>>,
     action: usize,
     reward: f64,
     next_obs: &'a [f64],
     terminated: bool,
     truncated: bool,
+}
+
+/// The values an actor chose an action by, in the precision it holds them.
+#[derive(Serialize)]
+#[serde(untagged)]
+enum Values<'a> {
+    Network(&'a [f32]),
+    Planner(&'a [f64]),
+}
+
+/// What the chooser of [`write_episode`] fills in besides the action.
+#[derive(Default)]
+struct Chosen {
+    network: Vec<f32>,
+    planner: Vec<f64>,
+}
+
+impl Chosen {
+    fn values(&self) -> Option<Values<'_>> {
+        match (self.network.is_empty(), self.planner.is_empty()) {
+            (false, _) => Some(Values::Network(&self.network)),
+            (true, false) => Some(Values::Planner(&self.planner)),
+            (true, true) => None,
+        }
+    }
 }
 
 /// Runs the rollout onto stdout; a reader that went away early is no error.
@@ -93,21 +120,25 @@ pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
             &config.network_layout(&spec),
         )
         .map_err(|e| UsageError(format!("--model {}: {e:#}", dir.display())))?;
-        let started = args.start.is_some();
-        for episode in 0..args.episodes {
-            if episode > 0 || !started {
-                env.reseed(args.seed.wrapping_add(episode));
-                env.reset();
+        return write_episodes(args, out, &mut env, |_, _, observation, chosen| {
+            let values = &mut chosen.network;
+            values.resize(q.actions(), 0.0);
+            q.q_values(observation, values);
+            // The greedy action, as `QFunction::greedy` takes it, off the values printed.
+            Some(kernels::argmax(values))
+        });
+    }
+    if let Some(kind) = args.policy {
+        let mut policy = kind.on(&spec, runtime::GAMMA).map_err(|e| UsageError(format!("--{e}")))?;
+        return write_episodes(args, out, &mut env, |episode, t, observation, chosen| {
+            if t == 0 {
+                policy.begin_episode(args.seed.wrapping_add(episode));
             }
-            write_episode(out, &mut env, Some(episode), |_, observation, values| {
-                values.resize(q.actions(), 0.0);
-                q.q_values(observation, values);
-                // The greedy action, as `QFunction::greedy` takes it, off the values printed.
-                Some(kernels::argmax(values))
-            })
-            .context("writing the rollout")?;
-        }
-        return Ok(());
+            let action = policy.act(observation);
+            chosen.planner.clear();
+            chosen.planner.extend(policy.action_values().into_iter().flatten());
+            Some(action)
+        });
     }
     let actions = env.action_count();
     if let Some((index, &bad)) = args.actions.iter().enumerate().find(|&(_, &a)| a >= actions) {
@@ -131,30 +162,53 @@ pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
     Ok(())
 }
 
+/// The `--episodes` episodes of an actor that plays until each ends, episode k seeded by
+/// `--seed` + k (the first from `--start` where one is given), with the actions `choose`
+/// gives for (episode, step, observation).
+fn write_episodes(
+    args: &RolloutArgs,
+    out: &mut dyn Write,
+    env: &mut AnyEnv,
+    mut choose: impl FnMut(u64, usize, &[f32], &mut Chosen) -> Option<usize>,
+) -> anyhow::Result<()> {
+    let started = args.start.is_some();
+    for episode in 0..args.episodes {
+        if episode > 0 || !started {
+            env.reseed(args.seed.wrapping_add(episode));
+            env.reset();
+        }
+        write_episode(out, env, Some(episode), |t, observation, chosen| {
+            choose(episode, t, observation, chosen)
+        })
+        .context("writing the rollout")?;
+    }
+    Ok(())
+}
+
 /// Steps `env` with the actions `choose` gives for (step, observation) until it gives
-/// none or the episode ends, one line per step, with the Q-values `choose` writes to its
+/// none or the episode ends, one line per step, with the values `choose` writes to its
 /// third argument if it writes any; returns the steps taken.
 fn write_episode(
     out: &mut dyn Write,
     env: &mut AnyEnv,
     episode: Option<u64>,
-    mut choose: impl FnMut(usize, &[f32], &mut Vec<f32>) -> Option<usize>,
+    mut choose: impl FnMut(usize, &[f32], &mut Chosen) -> Option<usize>,
 ) -> std::io::Result<usize> {
-    let mut q = Vec::new();
+    let mut chosen = Chosen::default();
     let mut observation = vec![0.0f32; env.observation_len()];
     let mut obs = vec![0.0; env.observation_len()];
     let mut next_obs = obs.clone();
     env.observe_exact(&mut obs);
     for t in 0.. {
         env.observe(&mut observation);
-        let Some(action) = choose(t, &observation, &mut q) else { return Ok(t) };
+        let Some(action) = choose(t, &observation, &mut chosen) else { return Ok(t) };
         let step = env.step(action);
         env.observe_exact(&mut next_obs);
         let line = Line {
             episode,
             t,
             obs: &obs,
-            q: (!q.is_empty()).then_some(&q[..]),
+            q: chosen.values(),
             action,
             reward: step.reward,
             next_obs: &next_obs,

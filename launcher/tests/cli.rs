@@ -91,6 +91,32 @@ fn tempreg_rollout_comes_from_the_seed() {
     assert_ne!(other[0]["obs"], first[0]["obs"]);
 }
 
+/// A fixed policy's episodes, step by step: the planner's lines carry its value of every
+/// action, the action the first of the best; a rule-following policy's carry none; the
+/// same seed gives the same lines, episode k the env `--seed` + k draws.
+#[test]
+fn tempreg_rollout_of_a_fixed_policy() {
+    let args = ["rollout", "--env", "tempreg-v4.1", "--policy", "planner", "--episodes", "2", "--seed", "5"];
+    let steps = stdout_lines(&launcher(&args));
+    assert_eq!(steps, stdout_lines(&launcher(&args)), "same seed, same rollout");
+    assert_eq!(steps.len(), 2 * 288);
+    assert_eq!((steps[0]["episode"].as_u64(), steps[288]["episode"].as_u64()), (Some(0), Some(1)));
+    let (mut env, mut obs) = (EnvSpec::standard(EnvId::TempRegV41).build(0), [0.0; 9]);
+    env.reseed(6);
+    env.reset();
+    env.observe_exact(&mut obs);
+    assert_eq!(numbers(&steps[288]["obs"]), obs, "episode 1 is seed 6's");
+    for step in &steps {
+        let q = numbers(&step["q"]);
+        assert_eq!(q.len(), 8, "{step}");
+        let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        assert_eq!(q.iter().position(|&v| v == best), step["action"].as_u64().map(|a| a as usize), "{step}");
+    }
+    let thermostat = stdout_lines(&launcher(&["rollout", "--env", "tempreg-v4.0", "--policy", "thermostat"]));
+    assert_eq!(thermostat.len(), 288);
+    assert!(thermostat.iter().all(|step| step.get("q").is_none()), "a rule has no values");
+}
+
 #[test]
 fn eval_json_has_the_mountaincar_keys() {
     let args = ["eval", "--env", "mountaincar-v1", "--policy", "energy-pump", "--episodes", "200", "--json"];
@@ -340,6 +366,10 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
             "--start applies to mountaincar",
         ),
         (&["rollout", "--env", "tempreg-v4.2"], "--actions"),
+        (&["rollout", "--env", "mountaincar-v1", "--policy", "planner"], "planner is a temperature policy"),
+        (&["rollout", "--env", "tempreg-v4.1", "--policy", "planner", "--actions", "1"], "--actions"),
+        (&["rollout", "--env", "tempreg-v4.1", "--policy", "planner", "--model", "r"], "--model"),
+        (&["rollout", "--env", "tempreg-v4.1", "--episodes", "2", "--actions", "1"], "--episodes"),
         (&["eval", "--env", "tempreg-v4.1", "--policy", "energy-pump"], "MountainCar policy"),
         (&["eval", "--env", "mountaincar-v2", "--policy", "planner"], "planner is a temperature policy"),
         (&["eval", "--env", "tempreg-v4.1", "--policy", "greedy"], "greedy"),
