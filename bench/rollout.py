@@ -23,6 +23,17 @@ def greedy_steps(launcher, run, scenario, episodes):
     return [json.loads(line) for line in out.splitlines()]
 
 
+def policy_steps(launcher, policy, env, scenario, episodes):
+    """Every step of `episodes` episodes of the fixed `policy` (`eval --policy`'s names) on
+    `env`'s `scenario`, in order, seeded as `greedy_steps`' are."""
+    out = subprocess.run(
+        [launcher, "rollout", "--env", env, "--scenario", scenario, "--policy", policy,
+         "--episodes", str(episodes)],
+        check=True, capture_output=True, text=True,
+    ).stdout
+    return [json.loads(line) for line in out.splitlines()]
+
+
 def components(action):
     """(heater, cooler, window) of a temperature action, each 0 or 1 (SPEC.md: action
     index = heater * 4 + cooler * 2 + window)."""

@@ -122,7 +122,7 @@ fn flags(subcommand: Option<&str>) -> Vec<String> {
     command
         .get_arguments()
         .filter_map(|arg| arg.get_long().map(str::to_owned))
-        .filter(|long| !["run-dir", "config", "resume", "help", "version"].contains(&long.as_str()))
+        .filter(|long| !["run-dir", "config", "resume", "extend", "help", "version"].contains(&long.as_str()))
         .collect()
 }
 

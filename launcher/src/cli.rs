@@ -192,8 +192,13 @@ pub struct RunArgs {
     pub single_process: bool,
     /// Go on with the run in this directory from its newest checkpoint, with its
     /// config.toml (so no training flag but --episodes, a new budget, may be given).
-    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = TRAINING_FLAGS)]
+    #[arg(long, value_name = "RUN_DIR", conflicts_with_all = TRAINING_FLAGS, conflicts_with = "run_dir")]
     pub resume: Option<PathBuf>,
+    /// Train the finished run in this directory on to --episodes, from its last
+    /// checkpoint and with its config, in a new run directory (--run-dir, default
+    /// RUN_DIR-to-EPISODES) that starts as its copy; the finished run stays as it was.
+    #[arg(long, value_name = "RUN_DIR", requires = "episodes", conflicts_with_all = TRAINING_FLAGS, conflicts_with = "resume")]
+    pub extend: Option<PathBuf>,
     /// Actor components on this host, each stepping --envs-per-actor env copies; 0 with
     /// --listen for a learner that takes remote actors only [preset: 1].
     #[arg(long, value_parser = clap::value_parser!(u32).range(0..=1024))]
@@ -363,8 +368,8 @@ pub struct RunArgs {
     pub quiet: bool,
 }
 
-/// The flags that make a config, which `--resume` takes from the run instead.
-const TRAINING_FLAGS: [&str; 42] = [
+/// The flags that make a config, which `--resume` and `--extend` take from the run instead.
+const TRAINING_FLAGS: [&str; 41] = [
     "actors",
     "remote_actors",
     "env",
@@ -372,7 +377,6 @@ const TRAINING_FLAGS: [&str; 42] = [
     "preset",
     "config",
     "seed",
-    "run_dir",
     "algo",
     "target",
     "network",

@@ -1,6 +1,8 @@
 //! The main job: resolve the config from the flags, create (or reopen) the run
 //! directory, and train in one thread or under the supervisor of processes.
 
+use std::path::{Path, PathBuf};
+
 use envs::EnvSpec;
 use runtime::{RunDir, Start, TrainConfig, UsageError};
 
@@ -27,6 +29,9 @@ pub struct Prepared {
 pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
     if let Some(endpoint) = &args.listen {
         runtime::check_endpoint(endpoint, args.listen_beyond_loopback)?;
+    }
+    if let Some(from) = &args.extend {
+        return extend(args, from);
     }
     Ok(match &args.resume {
         Some(path) => {
@@ -56,6 +61,33 @@ pub fn prepare(args: &RunArgs) -> anyhow::Result<Prepared> {
     })
 }
 
+/// `--extend FROM`: the finished run's config with the new budget, checked, then its copy
+/// in a new directory to resume; nothing is written before every check passed.
+fn extend(args: &RunArgs, from: &Path) -> anyhow::Result<Prepared> {
+    let usage = |e: String| UsageError(format!("--extend {}: {e}", from.display()));
+    let episodes = args.episodes.expect("clap requires --episodes with --extend");
+    let mut config = RunDir::finished(from).map_err(|e| usage(format!("{e:#}")))?;
+    if episodes <= config.episodes {
+        return Err(usage(format!(
+            "--episodes {episodes} is not more than the {} the run trained; give a larger budget",
+            config.episodes
+        ))
+        .into());
+    }
+    config.episodes = episodes;
+    let spec = config.validate_to_start().map_err(|e| usage(e.to_string()))?;
+    runtime::check_listening(&config, args.listen.as_deref()).map_err(|e| usage(e.to_string()))?;
+    let into = args.run_dir.clone().unwrap_or_else(|| extended_dir(from, episodes));
+    let run = RunDir::extend(from, &into, &config)?;
+    Ok(Prepared { config, spec, run, start: Start::Resume })
+}
+
+/// Where `--extend FROM --episodes N` trains without `--run-dir`: FROM-to-N beside it.
+fn extended_dir(from: &Path, episodes: u64) -> PathBuf {
+    let name = from.file_name().map_or_else(|| "run".into(), |name| name.to_string_lossy().into_owned());
+    from.with_file_name(format!("{name}-to-{episodes}"))
+}
+
 /// Runs the main job: prepare it, train, report.
 ///
 /// # Errors
@@ -72,7 +104,11 @@ pub fn run(args: &RunArgs) -> anyhow::Result<()> {
             run.path().join(runtime::TICKET).display()
         ),
     };
-    let verb = if start == Start::Resume { "resuming" } else { "training" };
+    let verb = match (start, &args.extend) {
+        (Start::Resume, Some(_)) => "extending",
+        (Start::Resume, None) => "resuming",
+        (Start::Fresh, _) => "training",
+    };
     eprintln!(
         "{verb} {spec} with {} {mode} ({} episodes, seed {}), writing {}",
         config.learner.algorithm_name(),

@@ -247,6 +247,109 @@ fn the_main_job_trains_and_writes_a_complete_run_directory() {
     let output = launcher(&["--resume", run_arg]);
     assert_eq!(output.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&output.stderr).contains("the run finished"));
+    assert!(String::from_utf8_lossy(&output.stderr).contains("--extend"), "names the way on");
+}
+
+/// Every file of the run directory `run`, by name, with its bytes.
+fn files_of(run: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
+    walk(run)
+        .into_iter()
+        .map(|path| (path.strip_prefix(run).unwrap().display().to_string(), std::fs::read(&path).unwrap()))
+        .collect()
+}
+
+fn walk(dir: &Path) -> Vec<std::path::PathBuf> {
+    std::fs::read_dir(dir)
+        .unwrap()
+        .map(|entry| entry.unwrap().path())
+        .flat_map(|path| if path.is_dir() { walk(&path) } else { vec![path] })
+        .collect()
+}
+
+/// `--extend` trains a finished run on in a new directory that starts as its copy: the
+/// finished run's files stay byte for byte, the new run's validation log begins with its
+/// rows, and bad requests are refused before anything is written.
+#[test]
+fn extend_trains_a_finished_run_on_in_a_new_directory() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let run_arg = run.to_str().unwrap();
+    let train = [
+        "--single-process",
+        "--env",
+        "tempreg-v4.1",
+        "--episodes",
+        "2",
+        "--batch-size",
+        "32",
+        "--memory-size",
+        "2000",
+        "--validation-interval",
+        "1",
+        "--validation-episodes",
+        "2",
+        "--quiet",
+    ];
+    let mut args = train.to_vec();
+    args.extend(["--run-dir", run_arg]);
+    assert!(launcher(&args).status.success());
+    let finished = files_of(&run);
+
+    let output = launcher(&["--extend", run_arg, "--episodes", "4", "--single-process", "--quiet"]);
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert!(output.status.success(), "{stderr}");
+    assert!(stderr.contains("extending"), "{stderr}");
+    let longer = dir.path().join("run-to-4");
+    assert_eq!(String::from_utf8_lossy(&output.stdout).trim(), longer.to_str().unwrap());
+    assert_eq!(files_of(&run), finished, "the finished run is only read");
+    let summary: Value =
+        serde_json::from_slice(&std::fs::read(longer.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["episodes"], 4);
+    // The last checkpoint was saved before its validation, which the new run does again:
+    // the same figures, another wall time (the fifth column).
+    let measured = |text: &str| -> Vec<String> {
+        let without_time =
+            |line: &str| line.split(',').enumerate().filter(|&(i, _)| i != 4).map(|(_, f)| f).collect();
+        text.lines().map(without_time).collect()
+    };
+    let log = std::fs::read_to_string(longer.join("validation.csv")).unwrap();
+    let earlier = measured(std::str::from_utf8(&finished["validation.csv"]).unwrap());
+    assert_eq!(measured(&log)[..earlier.len()], earlier, "{log}");
+    assert_eq!(log.lines().count(), 5, "header and four validation points: {log}");
+    assert!(std::fs::read_to_string(longer.join("config.toml")).unwrap().contains("episodes = 4"));
+    let longer_files = files_of(&longer);
+    assert!(
+        longer_files.keys().any(|name| name.starts_with("tb/events.out.tfevents.")),
+        "{:?}",
+        longer_files.keys()
+    );
+    for file in ["model.bin", "best.bin", "checkpoint.bin", "scalars.csv"] {
+        assert!(longer_files.contains_key(file), "{file} missing");
+    }
+
+    // Refused, with nothing written: no larger budget, a directory that holds a run, a
+    // run that has not finished, a training flag, no budget at all.
+    let not_finished = dir.path().join("not-finished");
+    std::fs::create_dir(&not_finished).unwrap();
+    std::fs::write(not_finished.join("config.toml"), &finished["config.toml"]).unwrap();
+    let longer_arg = longer.to_str().unwrap();
+    let cases: &[(&[&str], &str)] = &[
+        (&["--extend", run_arg, "--episodes", "2"], "not more than the 2"),
+        (&["--extend", run_arg, "--episodes", "6", "--run-dir", longer_arg], "holds a run already"),
+        (&["--extend", not_finished.to_str().unwrap(), "--episodes", "6"], "--resume"),
+        (&["--extend", run_arg, "--episodes", "6", "--seed", "3"], "--seed"),
+        (&["--extend", run_arg, "--episodes", "6", "--resume", run_arg], "--resume"),
+        (&["--extend", run_arg], "--episodes"),
+    ];
+    for (args, expected) in cases {
+        let output = launcher(args);
+        let stderr = String::from_utf8_lossy(&output.stderr);
+        assert_eq!(output.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(stderr.contains(expected), "{args:?}: expected '{expected}' in {stderr}");
+    }
+    assert!(!dir.path().join("run-to-6").exists(), "a refusal made a directory");
+    assert_eq!(files_of(&longer), longer_files);
+    assert_eq!(files_of(&run), finished);
 }
 
 /// Every bad value of the main job fails before any work, with exit code 2, a message

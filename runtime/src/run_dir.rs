@@ -95,6 +95,73 @@ impl RunDir {
         Ok((run, config))
     }
 
+    /// The config of the finished run in `from`, to extend ([`RunDir::extend`]): one with
+    /// its final model, its summary and a checkpoint made with that config.
+    ///
+    /// # Errors
+    /// If it holds no run, one that has not finished (which `--resume` goes on with), or
+    /// none with a sound checkpoint of its config.
+    pub fn finished(from: &Path) -> anyhow::Result<TrainConfig> {
+        let run = Self::open(from);
+        let config = run.config()?;
+        if !(from.join(Self::MODEL).is_file() && from.join(Self::SUMMARY).is_file()) {
+            bail!(
+                "the run has not finished (no {} and {}); go on with it by `--resume {}`",
+                Self::MODEL,
+                Self::SUMMARY,
+                from.display()
+            );
+        }
+        let checkpoint = from.join(Self::CHECKPOINT);
+        if !checkpoint.is_file() {
+            bail!("the run has no {} to go on from", Self::CHECKPOINT);
+        }
+        check_made_with(&checkpoint, &read_sealed(&checkpoint, Sealed::Checkpoint)?, &config)?;
+        Ok(config)
+    }
+
+    /// A new run in `into`, locked, that goes on from the finished run in `from` with
+    /// `config` (its config with another episode budget): `from`'s checkpoint, validation
+    /// log, best model and scalar logs copied, so `--resume`'s code trains it on; `from`
+    /// is only read.
+    ///
+    /// # Errors
+    /// [`RunDir::create`]'s, and if a file cannot be copied.
+    pub fn extend(from: &Path, into: &Path, config: &TrainConfig) -> anyhow::Result<Self> {
+        let run = Self::create(into, config)?;
+        let copied = [Self::CHECKPOINT, Self::VALIDATION, Self::BEST, scalars::CSV]
+            .into_iter()
+            .map(PathBuf::from)
+            .chain(
+                scalars::event_file(from).and_then(|file| file.strip_prefix(from).ok().map(Path::to_owned)),
+            )
+            .filter(|name| from.join(name).is_file())
+            .try_for_each(|name| run.copy_in(&from.join(&name), &name));
+        copied.with_context(|| {
+            format!(
+                "copying the run in {} into {} (which is no whole run now: remove it before trying again)",
+                from.display(),
+                into.display()
+            )
+        })?;
+        Ok(run)
+    }
+
+    /// Copies the file `source` to `name` in the run (a file or one in a directory of
+    /// the run's, made private if missing), atomically.
+    fn copy_in(&self, source: &Path, name: &Path) -> anyhow::Result<()> {
+        let bytes = fs::read(source).with_context(|| format!("reading {}", source.display()))?;
+        let file_name = name.file_name().and_then(|n| n.to_str());
+        let file_name = file_name.with_context(|| format!("{} is no UTF-8 file name", name.display()))?;
+        let dir = self.path.join(name.parent().unwrap_or(Path::new("")));
+        fs::DirBuilder::new()
+            .recursive(true)
+            .mode(0o700)
+            .create(&dir)
+            .with_context(|| format!("creating {}", dir.display()))?;
+        Self::open(&dir).write(file_name, &bytes)
+    }
+
     /// Writes `config` as the run's effective config.
     ///
     /// # Errors
@@ -113,7 +180,13 @@ impl RunDir {
     fn resumable(&self) -> anyhow::Result<TrainConfig> {
         let config = self.config()?;
         if self.path.join(Self::SUMMARY).exists() && self.path.join(Self::MODEL).exists() {
-            bail!("the run finished (it has {} and {}); nothing to resume", Self::MODEL, Self::SUMMARY);
+            bail!(
+                "the run finished (it has {} and {}); nothing to resume: train it on in a new directory \
+                 with `launcher --extend {} --episodes N`",
+                Self::MODEL,
+                Self::SUMMARY,
+                self.path.display()
+            );
         }
         let checkpoint = self.path.join(Self::CHECKPOINT);
         if !checkpoint.exists() {

@@ -147,8 +147,8 @@ fn read_record(bytes: &[u8], at: usize) -> Result<(Event, usize), String> {
     Ok((event, end + 4))
 }
 
-/// The event file of the run in `run`, if it has one.
-fn event_file(run: &Path) -> Option<PathBuf> {
+/// The event file of the run in `run` (the newest, by name), if it has one.
+pub fn event_file(run: &Path) -> Option<PathBuf> {
     let entries = fs::read_dir(run.join(EVENTS_DIR)).ok()?;
     let mut files: Vec<PathBuf> = entries
         .filter_map(Result::ok)
