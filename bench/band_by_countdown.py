@@ -7,14 +7,16 @@ SPEC's reward), the standard scenario's steps of `--episodes` episodes (`launche
 the same episode seeds for every agent) by the countdown the step was taken at (24: the
 first step after a switch, 1: the switch step): the share whose new inside temperature is
 within 0.5 of the target in force (the control score's count, SPEC.md "Metrics"), and on the
-switch step the share within 0.5 and 1 of the new target (the preheating scores). Also
+switch step the share within 0.5 and 1 of the new target (the preheating scores), and the
+share that missed the band by at most another 0.5 (a near miss). Also
 split by the size of the coming jump, |next target - target|, at or above `--jump` or
 below it, since preheating a large jump cannot stay in the old band.
 
 One CSV row per agent, countdown and jump class onto stdout; with `--summary FILE`, one
 row per agent and one per configuration (the mean over its seeds' agents, a seed being a
-`seed-N` directory) of the control share, the share in the interval's thirds (countdown
-24-17, 16-9, 8-1) and the preheating scores:
+`seed-N` directory) of the control share, the share in four parts of the interval
+(countdown 24-21, 20-13, 12-5, 4-1), the near misses while holding (20-13) and the
+preheating scores:
 
     python3 bench/band_by_countdown.py --launcher target/release/launcher --episodes 100 \
         --summary SUMMARY.csv planner runs/experiments/NAME/LABEL/seed-* ... > COUNTDOWN.csv
@@ -37,7 +39,10 @@ BAND, BAND_1DEG = 0.5, 1.0
 # can preheat without leaving the old band; a larger one cannot.
 SMALL_JUMP = 2 * BAND
 INTERVAL = 24
-THIRDS = [(24, 17), (16, 9), (8, 1)]
+# The interval's parts, as the planner's profile draws them: back in the band a step or
+# two after a switch (24-21), holding it (20-13), leaving it toward the next target
+# (12-5), and the last steps before the switch (4-1).
+PARTS = [(24, 21), (20, 13), (12, 5), (4, 1)]
 
 
 def steps_of(launcher, agent, episodes):
@@ -50,8 +55,9 @@ def steps_of(launcher, agent, episodes):
 
 
 def tally(steps, jump):
-    """counts[(countdown, large_jump)] = [steps, in band, preheated 0.5, preheated 1°]."""
-    counts = defaultdict(lambda: [0, 0, 0, 0])
+    """counts[(countdown, large_jump)] = [steps, in band, preheated 0.5, preheated 1°,
+    missed the band by at most 0.5 more]."""
+    counts = defaultdict(lambda: [0, 0, 0, 0, 0])
     for step in steps:
         obs, after = step["obs"], step["next_obs"][INSIDE]
         countdown = int(obs[COUNTDOWN])
@@ -61,6 +67,7 @@ def tally(steps, jump):
         row = counts[(countdown, large)]
         row[0] += 1
         row[1] += abs(after - obs[TARGET]) <= BAND
+        row[4] += BAND < abs(after - obs[TARGET]) <= BAND_1DEG
         if countdown == 1:
             row[2] += abs(after - obs[NEXT_TARGET]) <= BAND
             row[3] += abs(after - obs[NEXT_TARGET]) <= BAND_1DEG
@@ -72,14 +79,18 @@ def share(part, whole):
 
 
 def summary(counts):
-    """The control share, its share in each third of the interval, and the preheating scores."""
+    """The control share, its share in each part of the interval, and the preheating scores."""
     def band_share(rows):
         return share(sum(r[1] for r in rows), sum(r[0] for r in rows))
-    switches = [row for (c, _), row in counts.items() if c == 1]
+    def part(high, low):
+        return [row for (c, _), row in counts.items() if low <= c <= high]
+    switches = part(1, 1)
     n = sum(r[0] for r in switches)
+    holding = part(*PARTS[1])
     return [
         band_share(list(counts.values())),
-        *(band_share([row for (c, _), row in counts.items() if low <= c <= high]) for high, low in THIRDS),
+        *(band_share(part(high, low)) for high, low in PARTS),
+        share(sum(r[4] for r in holding), sum(r[0] for r in holding)),
         share(sum(r[2] for r in switches), n),
         share(sum(r[3] for r in switches), n),
     ]
@@ -100,15 +111,15 @@ def main():
     parser.add_argument("agents", nargs="+", help="run directories, or planner")
     args = parser.parse_args()
     out = csv.writer(sys.stdout)
-    out.writerow(["agent", "countdown", "large_jump", "steps", "in_band", "preheated", "preheated_1deg"])
+    out.writerow(["agent", "countdown", "large_jump", "steps", "in_band", "near_miss", "preheated", "preheated_1deg"])
     summaries = {}
     for agent in args.agents:
         counts = tally(steps_of(args.launcher, agent, args.episodes), args.jump)
-        for (countdown, large), (n, band, heated, heated_1) in sorted(
+        for (countdown, large), (n, band, heated, heated_1, near) in sorted(
             counts.items(), key=lambda kv: (-kv[0][0], kv[0][1])
         ):
             switch = countdown == 1
-            out.writerow([agent, countdown, int(large), n, f"{share(band, n):.4f}",
+            out.writerow([agent, countdown, int(large), n, f"{share(band, n):.4f}", f"{share(near, n):.4f}",
                           f"{share(heated, n):.4f}" if switch else "",
                           f"{share(heated_1, n):.4f}" if switch else ""])
         summaries[agent] = summary(counts)
@@ -119,8 +130,9 @@ def main():
             groups[configuration(agent)].append(values)
         with open(args.summary, "w", newline="") as file:
             writer = csv.writer(file)
-            writer.writerow(["agent", "agents", "control", "countdown_24_17", "countdown_16_9",
-                             "countdown_8_1", "preheated", "preheated_1deg"])
+            parts = [f"countdown_{high}_{low}" for high, low in PARTS]
+            writer.writerow(["agent", "agents", "control", *parts, "holding_near_miss", "preheated",
+                             "preheated_1deg"])
             for agent, values in summaries.items():
                 writer.writerow([agent, 1, *(f"{v:.4f}" for v in values)])
             for name, rows in groups.items():
