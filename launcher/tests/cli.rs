@@ -328,7 +328,8 @@ fn extend_trains_a_finished_run_on_in_a_new_directory() {
     }
 
     // Refused, with nothing written: no larger budget, a directory that holds a run, a
-    // run that has not finished, a training flag, no budget at all.
+    // run that has not finished, a directory that holds none, a training flag, --resume
+    // beside it, no budget at all.
     let not_finished = dir.path().join("not-finished");
     std::fs::create_dir(&not_finished).unwrap();
     std::fs::write(not_finished.join("config.toml"), &finished["config.toml"]).unwrap();
@@ -337,6 +338,7 @@ fn extend_trains_a_finished_run_on_in_a_new_directory() {
         (&["--extend", run_arg, "--episodes", "2"], "not more than the 2"),
         (&["--extend", run_arg, "--episodes", "6", "--run-dir", longer_arg], "holds a run already"),
         (&["--extend", not_finished.to_str().unwrap(), "--episodes", "6"], "--resume"),
+        (&["--extend", dir.path().to_str().unwrap(), "--episodes", "6"], "it holds no run"),
         (&["--extend", run_arg, "--episodes", "6", "--seed", "3"], "--seed"),
         (&["--extend", run_arg, "--episodes", "6", "--resume", run_arg], "--resume"),
         (&["--extend", run_arg], "--episodes"),

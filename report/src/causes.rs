@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 42] = [
+pub const CAUSES: [Cause; 45] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -359,6 +359,15 @@ pub const CAUSES: [Cause; 42] = [
         "updates-tempreg-final-raw",
         "two-updates-per-step",
         "two updates per env step",
+    ),
+    final_tests("v4.1", &["-raw"], "raw-combinations-tempreg-final", "raw-dueling", "Duelling DDQN"),
+    final_tests("v4.1", &["-raw"], "raw-combinations-tempreg-final", "raw-n3", "3-step returns"),
+    final_tests(
+        "v4.1",
+        &["-raw"],
+        "raw-combinations-tempreg-final",
+        "raw-dueling-copy-57600",
+        "Duelling DDQN, a target copy every 57,600 steps",
     ),
     // The same agents over 10 seeds where the row has 5 (gap 2).
     final_tests("v4.1", &[""], "seeds-tempreg-final", "spec", "10 seeds"),

@@ -102,8 +102,10 @@ impl RunDir {
     /// If it holds no run, one that has not finished (which `--resume` goes on with), or
     /// none with a sound checkpoint of its config.
     pub fn finished(from: &Path) -> anyhow::Result<TrainConfig> {
-        let run = Self::open(from);
-        let config = run.config()?;
+        if !from.join(Self::CONFIG).is_file() {
+            bail!("it holds no run (no {})", Self::CONFIG);
+        }
+        let config = Self::open(from).config()?;
         if !(from.join(Self::MODEL).is_file() && from.join(Self::SUMMARY).is_file()) {
             bail!(
                 "the run has not finished (no {} and {}); go on with it by `--resume {}`",
