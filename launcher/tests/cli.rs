@@ -329,7 +329,8 @@ fn extend_trains_a_finished_run_on_in_a_new_directory() {
 
     // Refused, with nothing written: no larger budget, a directory that holds a run, a
     // run that has not finished, a directory that holds none, a training flag, --resume
-    // beside it, no budget at all.
+    // beside it, no budget at all; and --resume, which keeps its run's directory, with
+    // --run-dir.
     let not_finished = dir.path().join("not-finished");
     std::fs::create_dir(&not_finished).unwrap();
     std::fs::write(not_finished.join("config.toml"), &finished["config.toml"]).unwrap();
@@ -341,6 +342,7 @@ fn extend_trains_a_finished_run_on_in_a_new_directory() {
         (&["--extend", dir.path().to_str().unwrap(), "--episodes", "6"], "it holds no run"),
         (&["--extend", run_arg, "--episodes", "6", "--seed", "3"], "--seed"),
         (&["--extend", run_arg, "--episodes", "6", "--resume", run_arg], "--resume"),
+        (&["--resume", run_arg, "--run-dir", longer_arg], "--run-dir"),
         (&["--extend", run_arg], "--episodes"),
     ];
     for (args, expected) in cases {
