@@ -9,8 +9,8 @@ first step after a switch, 1: the switch step): the share whose new inside tempe
 within 0.5 of the target in force (the control score's count, SPEC.md "Metrics"), and on the
 switch step the share within 0.5 and 1 of the new target (the preheating scores), and the
 share that missed the band by at most another 0.5 (a near miss). Also
-split by the size of the coming jump, |next target - target|, at or above `--jump` or
-below it, since preheating a large jump cannot stay in the old band.
+split by the size of the coming jump, |next target - target|, above `--jump` or at most
+it, since preheating a larger jump cannot stay in the old band.
 
 One CSV row per agent, countdown and jump class onto stdout; with `--summary FILE`, one
 row per agent and one per configuration (the mean over its seeds' agents, a seed being a
@@ -63,7 +63,7 @@ def tally(steps, jump):
         countdown = int(obs[COUNTDOWN])
         if not 1 <= countdown <= INTERVAL:
             sys.exit(f"countdown {countdown} outside 1..{INTERVAL}: not the standard scenario")
-        large = abs(obs[NEXT_TARGET] - obs[TARGET]) >= jump
+        large = abs(obs[NEXT_TARGET] - obs[TARGET]) > jump
         row = counts[(countdown, large)]
         row[0] += 1
         row[1] += abs(after - obs[TARGET]) <= BAND

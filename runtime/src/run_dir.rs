@@ -86,9 +86,7 @@ impl RunDir {
     pub fn resume(path: &Path) -> anyhow::Result<(Self, TrainConfig)> {
         // Checked before the lock file is made: nothing is written into a directory that
         // holds no run.
-        if !path.join(Self::CONFIG).is_file() {
-            bail!("it holds no run (no {})", Self::CONFIG);
-        }
+        check_holds_a_run(path)?;
         let lock = lock(path).map_err(anyhow::Error::msg)?;
         let run = Self { path: path.to_owned(), _lock: Some(Arc::new(lock)) };
         let config = run.resumable()?;
@@ -102,11 +100,9 @@ impl RunDir {
     /// If it holds no run, one that has not finished (which `--resume` goes on with), or
     /// none with a sound checkpoint of its config.
     pub fn finished(from: &Path) -> anyhow::Result<TrainConfig> {
-        if !from.join(Self::CONFIG).is_file() {
-            bail!("it holds no run (no {})", Self::CONFIG);
-        }
-        let config = Self::open(from).config()?;
-        if !(from.join(Self::MODEL).is_file() && from.join(Self::SUMMARY).is_file()) {
+        check_holds_a_run(from)?;
+        let run = Self::open(from);
+        if !run.has_finished() {
             bail!(
                 "the run has not finished (no {} and {}); go on with it by `--resume {}`",
                 Self::MODEL,
@@ -114,12 +110,7 @@ impl RunDir {
                 from.display()
             );
         }
-        let checkpoint = from.join(Self::CHECKPOINT);
-        if !checkpoint.is_file() {
-            bail!("the run has no {} to go on from", Self::CHECKPOINT);
-        }
-        check_made_with(&checkpoint, &read_sealed(&checkpoint, Sealed::Checkpoint)?, &config)?;
-        Ok(config)
+        run.checkpointed_config()
     }
 
     /// A new run in `into`, locked, that goes on from the finished run in `from` with
@@ -180,8 +171,7 @@ impl RunDir {
     }
 
     fn resumable(&self) -> anyhow::Result<TrainConfig> {
-        let config = self.config()?;
-        if self.path.join(Self::SUMMARY).exists() && self.path.join(Self::MODEL).exists() {
+        if self.has_finished() {
             bail!(
                 "the run finished (it has {} and {}); nothing to resume: train it on in a new directory \
                  with `launcher --extend {} --episodes N`",
@@ -190,6 +180,17 @@ impl RunDir {
                 self.path.display()
             );
         }
+        self.checkpointed_config()
+    }
+
+    /// Whether the run finished: it has its final model and its summary.
+    fn has_finished(&self) -> bool {
+        self.path.join(Self::MODEL).exists() && self.path.join(Self::SUMMARY).exists()
+    }
+
+    /// The run's config, checked against its newest checkpoint, which must be there.
+    fn checkpointed_config(&self) -> anyhow::Result<TrainConfig> {
+        let config = self.config()?;
         let checkpoint = self.path.join(Self::CHECKPOINT);
         if !checkpoint.exists() {
             bail!("the run has no {} yet (one is written at each validation)", Self::CHECKPOINT);
@@ -364,6 +365,14 @@ fn config_differences(before: &TrainConfig, now: &TrainConfig) -> Vec<String> {
             (old != value).then(|| format!("{key}: {old} there, {value} now"))
         })
         .collect()
+}
+
+/// Fails unless `path` holds a run's config.
+fn check_holds_a_run(path: &Path) -> anyhow::Result<()> {
+    if !path.join(RunDir::CONFIG).is_file() {
+        bail!("it holds no run (no {})", RunDir::CONFIG);
+    }
+    Ok(())
 }
 
 /// Fails unless `path` holds nothing but a run's lock file.
