@@ -260,9 +260,16 @@ pub struct RunArgs {
     /// What computes the learner's networks: its own fused passes, or burn on Flex or NdArray.
     #[arg(long, value_parser = PossibleValuesParser::new(["fused", "flex", "ndarray"]))]
     pub backend: Option<String>,
-    /// Adam's learning rate.
+    /// Adam's learning rate (the first step's, with --lr-decay-updates).
     #[arg(long, allow_hyphen_values = true)]
     pub lr: Option<f64>,
+    /// Gradient steps over which the learning rate falls linearly from --lr to --lr-final,
+    /// constant afterwards [default: 0, no decay].
+    #[arg(long)]
+    pub lr_decay_updates: Option<u64>,
+    /// The learning rate the decay ends at (with --lr-decay-updates).
+    #[arg(long, allow_hyphen_values = true)]
+    pub lr_final: Option<f64>,
     /// Discount factor.
     #[arg(long, allow_hyphen_values = true)]
     pub gamma: Option<f64>,
@@ -369,7 +376,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` and `--extend` take from the run instead.
-const TRAINING_FLAGS: [&str; 41] = [
+const TRAINING_FLAGS: [&str; 43] = [
     "actors",
     "remote_actors",
     "env",
@@ -384,6 +391,8 @@ const TRAINING_FLAGS: [&str; 41] = [
     "loss",
     "backend",
     "lr",
+    "lr_decay_updates",
+    "lr_final",
     "gamma",
     "batch_size",
     "memory_size",
@@ -420,7 +429,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 41] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 43] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -453,6 +462,8 @@ impl RunArgs {
             ("replay", "learner.replay", value(&self.replay)),
             ("loss", "learner.loss", value(&self.loss)),
             ("lr", "learner.learning_rate", value(&self.lr)),
+            ("lr_decay_updates", "learner.learning_rate_decay_updates", value(&self.lr_decay_updates)),
+            ("lr_final", "learner.learning_rate_final", value(&self.lr_final)),
             ("gamma", "learner.gamma", value(&self.gamma)),
             ("batch_size", "learner.batch_size", value(&self.batch_size)),
             ("memory_size", "learner.memory_size", value(&self.memory_size)),
@@ -810,7 +821,8 @@ mod tests {
         --actors 2 --remote-actors 1 --envs-per-actor 2 --exploration apex --eps-start 0.9 \
         --eps-min 0.1 --eps-decay-steps 10 --replay-ratio 0.5 --n-step 3 --sync-every 2 \
         --validation-interval 3 --validation-episodes 4 --algo per --target q-learning \
-        --network dueling --replay prioritized --loss huber --lr 0.01 --gamma 0.9 \
+        --network dueling --replay prioritized --loss huber --lr 0.01 --lr-decay-updates 20 \
+        --lr-final 0.001 --gamma 0.9 \
         --batch-size 8 --memory-size 80 --target-update 9 --target-tau 0.25 --per-tau 0.6 \
         --per-beta 0.4 --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
         --bonus-step taken-at-1 --mcv2-records episode --mcv2-record-start start \
@@ -846,6 +858,10 @@ mod tests {
         }
         assert_eq!((config.learner.per_tau, config.eps_start, config.learner.hidden), (0.6, 0.9, vec![8, 4]));
         assert_eq!((config.learner.target_update, config.learner.target_tau), (9, 0.25));
+        assert_eq!(
+            (config.learner.learning_rate_decay_updates, config.learner.learning_rate_final),
+            (20, 0.001)
+        );
         assert_eq!(
             (
                 config.observation_scaling,

@@ -250,6 +250,56 @@ fn the_main_job_trains_and_writes_a_complete_run_directory() {
     assert!(String::from_utf8_lossy(&output.stderr).contains("--extend"), "names the way on");
 }
 
+/// A decaying step size goes from the flags into the run's config and the learner: the
+/// scalars log Adam's rate falling along the schedule (every 1,000 updates).
+#[test]
+fn a_decaying_learning_rate_is_logged_as_it_falls() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = dir.path().join("run");
+    let output = launcher(&[
+        "--single-process",
+        "--env",
+        "tempreg-v4.1",
+        "--episodes",
+        "8",
+        "--batch-size",
+        "32",
+        "--memory-size",
+        "4000",
+        "--validation-episodes",
+        "0",
+        "--lr",
+        "0.01",
+        "--lr-decay-updates",
+        "2000",
+        "--lr-final",
+        "0.002",
+        "--run-dir",
+        run.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
+    assert!(
+        config.contains("learning_rate_decay_updates = 2000")
+            && config.contains("learning_rate_final = 0.002"),
+        "{config}"
+    );
+    let scalars = std::fs::read_to_string(run.join("scalars.csv")).unwrap();
+    let rates: Vec<f64> = scalars
+        .lines()
+        .filter_map(|line| match line.split(',').collect::<Vec<_>>()[..] {
+            [_, _, "charts/learning_rate", value] => Some(value.parse().unwrap()),
+            _ => None,
+        })
+        .collect();
+    // 8 days of 288 steps make 2,304 transitions and, from the 32nd, 2,272 updates: the
+    // rate is logged after 1,000 (halfway down) and 2,000 (at the end of the decay).
+    assert!(rates.len() >= 2, "{scalars}");
+    assert!((rates[0] - 0.006).abs() < 1e-9, "{rates:?}");
+    assert!(rates[1..].iter().all(|&rate| rate == 0.002), "{rates:?}");
+}
+
 /// Every file of the run directory `run`, by name, with its bytes.
 fn files_of(run: &Path) -> std::collections::BTreeMap<String, Vec<u8>> {
     walk(run)

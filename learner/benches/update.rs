@@ -29,6 +29,8 @@ fn learner(
         replay: ReplayKind::Uniform,
         loss: Loss::Mse,
         learning_rate: 5e-4,
+        learning_rate_decay_updates: 0,
+        learning_rate_final: 0.0,
         gamma: 0.99,
         batch_size,
         memory_size: 20_000,

@@ -32,7 +32,7 @@ use protocol::{NetworkLayout, WeightSnapshot};
 use rand::RngExt;
 use rand::seq::SliceRandom;
 
-use crate::learner::{Learner, LearnerConfig, NumericalError, start_trainer};
+use crate::learner::{Learner, LearnerConfig, NumericalError, StepSize, start_trainer};
 use crate::network::{QNetwork, initial_parameters};
 use crate::replay::SampledBatch;
 use crate::trainer::{TargetRows, Trainer};
@@ -96,7 +96,7 @@ pub struct Imitation {
     advantage_learning: f32,
     /// One demonstration's values as the fit takes them.
     targets: Vec<f32>,
-    learning_rate: f64,
+    step_size: StepSize,
     batch_size: usize,
     rng: EnvRng,
     batch: SampledBatch,
@@ -123,7 +123,7 @@ impl Imitation {
             loss: config.loss,
             advantage_learning: config.advantage_learning as f32,
             targets: vec![0.0; layout.actions],
-            learning_rate: config.learning_rate,
+            step_size: config.step_size(),
             batch_size: config.batch_size,
             rng,
             batch: SampledBatch::default(),
@@ -213,7 +213,11 @@ impl Imitation {
                 return Err(NumericalError { loss: batch_loss as f32, update: self.updates });
             }
             loss += batch_loss;
-            self.trainer.descend(&self.actions[..rows], &self.slopes[..rows], self.learning_rate);
+            self.trainer.descend(
+                &self.actions[..rows],
+                &self.slopes[..rows],
+                self.step_size.after(self.updates),
+            );
             self.updates += 1;
         }
         Ok(EpochStats { loss: loss / count as f64, agreement: agreed as f64 / count as f64 })
@@ -313,6 +317,8 @@ mod tests {
             replay: ReplayKind::Uniform,
             loss: Loss::Mse,
             learning_rate: 1e-2,
+            learning_rate_decay_updates: 0,
+            learning_rate_final: 0.0,
             gamma: 0.99,
             batch_size: 16,
             memory_size: 1,
@@ -389,6 +395,28 @@ mod tests {
         let before = imitation.epoch(&observations, &actions, &[]).unwrap();
         let after = imitation.epoch(&observations, &actions, &[]).unwrap();
         assert!(after.loss < before.loss, "{} then {}", before.loss, after.loss);
+    }
+
+    /// The fit steps by the config's step size schedule: decayed to 0 after its first
+    /// step, the network stops moving, where the constant rate goes on.
+    #[test]
+    fn the_fit_takes_the_step_size_schedule() {
+        let layout = NetworkLayout::scaled(&[(-1.0, 1.0)], vec![32], 3, false);
+        let (observations, actions) = taught(16);
+        let stopped = LearnerConfig {
+            learning_rate_decay_updates: 1,
+            learning_rate_final: 0.0,
+            ..config(Backend::Fused)
+        };
+        for (config, moves) in [(stopped, false), (config(Backend::Fused), true)] {
+            let mut imitation = Imitation::new(&config, &layout, Fit::Actions, 9);
+            let initial = imitation.snapshot().parameters;
+            imitation.epoch(&observations, &actions, &[]).unwrap();
+            let first = imitation.snapshot().parameters;
+            imitation.epoch(&observations, &actions, &[]).unwrap();
+            assert_ne!(first, initial);
+            assert_eq!(imitation.snapshot().parameters != first, moves);
+        }
     }
 
     /// The value fits on both trainers: regressed on values whose best action is the

@@ -52,8 +52,16 @@ pub struct LearnerConfig {
     pub replay: ReplayKind,
     /// MSE or Huber.
     pub loss: Loss,
-    /// Adam's learning rate.
+    /// Adam's learning rate: the step size of every update, or of the first when it decays.
     pub learning_rate: f64,
+    /// Gradient steps over which the step size falls linearly from `learning_rate` to
+    /// `learning_rate_final`, constant afterwards. 0, which configs written before the key
+    /// get, keeps `learning_rate` throughout.
+    #[serde(default)]
+    pub learning_rate_decay_updates: u64,
+    /// The step size the decay ends at; only with `learning_rate_decay_updates`.
+    #[serde(default)]
+    pub learning_rate_final: f64,
     /// Discount factor γ.
     pub gamma: f64,
     /// Transitions per gradient step.
@@ -97,6 +105,29 @@ pub struct LearnerConfig {
     pub update_threads: usize,
 }
 
+/// Adam's step size by gradient step: linear from `start` to `end` over `decay_updates`
+/// steps, then `end`; `start` throughout when `decay_updates` is 0.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct StepSize {
+    /// The first step's size.
+    pub start: f64,
+    /// The size from step `decay_updates` on.
+    pub end: f64,
+    /// Length of the decay; 0 for none.
+    pub decay_updates: u64,
+}
+
+impl StepSize {
+    /// The size of the gradient step that follows `updates` steps.
+    pub fn after(self, updates: u64) -> f64 {
+        match self.decay_updates {
+            0 => self.start,
+            decay if updates >= decay => self.end,
+            decay => self.start + (self.end - self.start) * (updates as f64 / decay as f64),
+        }
+    }
+}
+
 /// The target update's τ that configs written before the key get: a hard copy.
 fn hard_copy() -> f64 {
     1.0
@@ -113,6 +144,15 @@ fn burn_adam_epsilon() -> f64 {
 }
 
 impl LearnerConfig {
+    /// Adam's step size over the run.
+    pub fn step_size(&self) -> StepSize {
+        StepSize {
+            start: self.learning_rate,
+            end: self.learning_rate_final,
+            decay_updates: self.learning_rate_decay_updates,
+        }
+    }
+
     /// The named algorithm these axes make, if they make one.
     pub fn algorithm(&self) -> Option<Algorithm> {
         Algorithm::of((self.target, self.network, self.replay))
@@ -450,7 +490,7 @@ impl Learner {
         if self.replay.prioritization().is_some() {
             self.replay.update_priorities(&self.batch.indices, &self.errors);
         }
-        self.trainer.descend(&self.batch.actions, &self.slopes, self.config.learning_rate);
+        self.trainer.descend(&self.batch.actions, &self.slopes, self.config.step_size().after(self.updates));
         self.updates += 1;
         if self.updates.is_multiple_of(self.config.target_update) {
             self.trainer.move_target(self.config.target_tau as f32);
@@ -497,6 +537,8 @@ mod tests {
             replay,
             loss: Loss::Mse,
             learning_rate: 1e-2,
+            learning_rate_decay_updates: 0,
+            learning_rate_final: 0.0,
             gamma: 0.9,
             batch_size: 4,
             memory_size: 64,
@@ -840,6 +882,52 @@ mod tests {
         };
         for backend in BACKENDS {
             assert_ne!(trained(1e-8, backend), trained(1e-5, backend), "{backend:?}");
+        }
+    }
+
+    #[test]
+    fn the_step_size_falls_linearly_then_stays() {
+        let decaying = StepSize { start: 1e-2, end: 2e-3, decay_updates: 4 };
+        let sizes: Vec<f64> = (0..7).map(|k| decaying.after(k)).collect();
+        for (size, expected) in sizes.iter().zip([1e-2, 8e-3, 6e-3, 4e-3, 2e-3, 2e-3, 2e-3]) {
+            assert!((size - expected).abs() < 1e-15, "{sizes:?}");
+        }
+        let constant = StepSize { decay_updates: 0, ..decaying };
+        assert!((0..7).all(|k| constant.after(k) == 1e-2));
+        let config = LearnerConfig {
+            learning_rate_final: 2e-3,
+            learning_rate_decay_updates: 4,
+            ..config(Algorithm::Ddqn)
+        };
+        assert_eq!(config.step_size(), decaying);
+    }
+
+    /// Each update takes the step size of its index on both trainers: a decaying learner
+    /// makes the updates of a constant one whose rate is set to the schedule's before
+    /// each, and not those of the first rate kept.
+    #[test]
+    fn the_step_size_decays_with_the_updates() {
+        for backend in BACKENDS {
+            let decaying = LearnerConfig {
+                learning_rate_final: 1e-3,
+                learning_rate_decay_updates: 3,
+                ..on(backend, Algorithm::Ddqn)
+            };
+            let schedule = decaying.step_size();
+            let mut learners = [decaying, on(backend, Algorithm::Ddqn), on(backend, Algorithm::Ddqn)]
+                .map(|config| Learner::new(config, &layout(), 4));
+            for learner in &mut learners {
+                learner.observe(&transitions());
+            }
+            for update in 0..5 {
+                learners[1].config.learning_rate = schedule.after(update);
+                for learner in &mut learners {
+                    learner.update().unwrap();
+                }
+            }
+            let [decayed, set, kept] = learners.map(|learner| online_parameters(&learner));
+            assert_eq!(decayed, set, "{backend:?}");
+            assert_ne!(decayed, kept, "{backend:?}");
         }
     }
 

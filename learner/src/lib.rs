@@ -51,7 +51,9 @@ mod trainer;
 
 pub use algorithm::Algorithm;
 pub use imitation::{EpochStats, Fit, Imitation};
-pub use learner::{Backend, Learner, LearnerConfig, LearnerState, NumericalError, StateError, UpdateStats};
+pub use learner::{
+    Backend, Learner, LearnerConfig, LearnerState, NumericalError, StateError, StepSize, UpdateStats,
+};
 pub use loss::Loss;
 pub use network::{Network, QNetwork, initial_parameters};
 pub use replay::{Prioritized, Replay, ReplayKind, SampledBatch, SumTree};

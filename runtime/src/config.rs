@@ -251,6 +251,8 @@ impl TrainConfig {
                 replay,
                 loss: Loss::Mse,
                 learning_rate: lr,
+                learning_rate_decay_updates: 0,
+                learning_rate_final: 0.0,
                 gamma: GAMMA,
                 batch_size: batch,
                 memory_size: memory,
@@ -406,7 +408,7 @@ impl TrainConfig {
         }
         let l = &self.learner;
         let bounded = |value: u64, max: u64| (1..=max).contains(&value);
-        let checks: [(bool, &str, &str); 30] = [
+        let checks: [(bool, &str, &str); 33] = [
             (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
             (u64::from(self.actors) <= MAX_ACTORS, "actors", "in 0..=1024"),
             (u64::from(self.remote_actors) <= MAX_ACTORS, "remote_actors", "in 0..=1024"),
@@ -420,6 +422,13 @@ impl TrainConfig {
             (self.validation_interval >= 1, "validation_interval", "at least 1"),
             (self.validation_episodes <= MAX_VALIDATION_EPISODES, "validation_episodes", "at most 1000000"),
             (l.learning_rate > 0.0 && l.learning_rate <= 1.0, "learning_rate", "in (0, 1]"),
+            ((0.0..=1.0).contains(&l.learning_rate_final), "learning_rate_final", "in [0, 1]"),
+            (
+                l.learning_rate_decay_updates > 0 || l.learning_rate_final == 0.0,
+                "learning_rate_final",
+                "0 without learning_rate_decay_updates",
+            ),
+            (l.learning_rate_decay_updates <= MAX_STEPS, "learning_rate_decay_updates", "at most 2^53"),
             ((0.0..=1.0).contains(&l.gamma), "gamma", "in [0, 1]"),
             (bounded(l.batch_size as u64, MAX_BATCH), "batch_size", "in 1..=65536"),
             (bounded(l.memory_size as u64, MAX_MEMORY), "memory_size", "in 1..=1073741824"),
@@ -749,6 +758,14 @@ pub(crate) mod tests {
         assert!(shows_1.env_spec_on(EnvId::TempRegV41, "steep").unwrap_err().0.contains("steep"));
         for (config, message) in [
             ("adam_epsilon = 0.0", "adam_epsilon must be in (0, 1]"),
+            (
+                "learning_rate_final = 1e-5",
+                "learning_rate_final must be 0 without learning_rate_decay_updates",
+            ),
+            (
+                "learning_rate_final = -1e-5\nlearning_rate_decay_updates = 10",
+                "learning_rate_final must be in [0, 1]",
+            ),
             ("target_tau = 0.0", "target_tau must be in (0, 1]; the config has 0.0"),
             ("target_tau = 1.5", "target_tau must be in (0, 1]"),
             ("advantage_learning = 1.0", "advantage_learning must be in [0, 1); the config has 1.0"),
@@ -787,7 +804,16 @@ pub(crate) mod tests {
             assert!(table.remove(key).is_some(), "{key}");
         }
         let learner = table.get_mut("learner").and_then(toml::Value::as_table_mut).unwrap();
-        for key in ["target_tau", "adam_epsilon", "learning_starts", "advantage_learning", "update_threads"] {
+        let added = [
+            "learning_rate_decay_updates",
+            "learning_rate_final",
+            "target_tau",
+            "adam_epsilon",
+            "learning_starts",
+            "advantage_learning",
+            "update_threads",
+        ];
+        for key in added {
             assert!(learner.remove(key).is_some(), "{key}");
         }
         let old: TrainConfig = toml::from_str(&toml::to_string(&table).unwrap()).unwrap();

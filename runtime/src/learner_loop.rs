@@ -612,6 +612,7 @@ impl LearnerLoop {
             ("charts/SPS".to_owned(), steps.saturating_sub(w.env_steps) as f64 / seconds),
             ("charts/updates_per_second".to_owned(), updates.saturating_sub(w.updates) as f64 / seconds),
             ("charts/epsilon".to_owned(), self.config.epsilon_at(steps)),
+            ("charts/learning_rate".to_owned(), self.config.learner.step_size().after(updates)),
         ];
         let actors =
             self.weights_lag.iter().zip(&self.waiting_seconds).enumerate().flat_map(|(slot, (lag, wait))| {
