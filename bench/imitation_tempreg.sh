@@ -47,6 +47,7 @@ configurations=(
   "v41-lr-dagger 6 10 --env tempreg-v4.1 --config $configs/lr-2.5e-3.toml"
   "v41-values-dagger 6 10 --env tempreg-v4.1 --fit values"
   "v41-values-dagger-seed1 6 10 --env tempreg-v4.1 --fit values --seed 1"
+  "v41-wide-values-dagger 6 10 --env tempreg-v4.1 --config $configs/wide.toml --fit values"
   "v41-raw-values-dagger 6 10 --env tempreg-v4.1 --preset tempreg-final-raw --fit values"
   "v41-values-dagger-12 12 5 --env tempreg-v4.1 --fit values"
   "v41-advantages-dagger 6 10 --env tempreg-v4.1 --fit advantages"

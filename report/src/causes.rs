@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 45] = [
+pub const CAUSES: [Cause; 46] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -368,6 +368,13 @@ pub const CAUSES: [Cause; 45] = [
         "raw-combinations-tempreg-final",
         "raw-dueling-copy-57600",
         "Duelling DDQN, a target copy every 57,600 steps",
+    ),
+    final_tests(
+        "v4.1",
+        &["-raw"],
+        "raw-copy-57600-nstep-tempreg-final",
+        "raw-dueling-copy-57600-n3",
+        "Duelling DDQN, a target copy every 57,600 steps, 3-step returns",
     ),
     // The same agents over 10 seeds where the row has 5 (gap 2).
     final_tests("v4.1", &[""], "seeds-tempreg-final", "spec", "10 seeds"),
