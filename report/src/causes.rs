@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 46] = [
+pub const CAUSES: [Cause; 49] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -305,6 +305,27 @@ pub const CAUSES: [Cause; 46] = [
         "learning-rate-tempreg-final",
         "v4.1-lr-2.5e-3",
         "Adam's learning rate 2.5e-3",
+    ),
+    final_tests(
+        "v4.1",
+        &[""],
+        "learning-rate-decay-tempreg-final",
+        "v4.1-lr-decay",
+        "Adam's learning rate decaying to 2.5e-5",
+    ),
+    final_tests(
+        "v4.1",
+        &[""],
+        "learning-rate-decay-tempreg-final",
+        "v4.1-lr-2.5e-3-decay",
+        "Adam's learning rate 2.5e-3 decaying to 2.5e-5",
+    ),
+    final_tests(
+        "v4.1",
+        &[""],
+        "learning-rate-decay-tempreg-final",
+        "v4.1-dueling-lr-decay",
+        "Duelling DDQN, Adam's learning rate decaying to 2.5e-5",
     ),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n3", "3-step returns"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n8", "8-step returns"),
