@@ -1038,15 +1038,20 @@ mod tests {
     }
 
     /// A restored learner makes the same updates the saved one goes on to make: the
-    /// networks, Adam's moments, the memory (with its priorities) and the generator all
-    /// came back.
+    /// networks, Adam's moments, the memory (with its priorities), the generator and the
+    /// step count a decaying step size reads all came back.
     #[test]
     fn a_restored_learner_continues_exactly() {
         for (algorithm, backend) in [Algorithm::Dqn, Algorithm::Dueling, Algorithm::Per]
             .into_iter()
             .flat_map(|a| BACKENDS.map(|b| (a, b)))
         {
-            let config = || on(backend, algorithm);
+            // Saved half-way through a decaying step size, which goes on from its count.
+            let config = || LearnerConfig {
+                learning_rate_final: 1e-3,
+                learning_rate_decay_updates: 6,
+                ..on(backend, algorithm)
+            };
             let mut original = Learner::new(config(), &layout(), 6);
             original.observe(&transitions());
             for _ in 0..4 {
