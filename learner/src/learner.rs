@@ -107,6 +107,8 @@ pub struct LearnerConfig {
 
 /// Adam's step size by gradient step: linear from `start` to `end` over `decay_updates`
 /// steps, then `end`; `start` throughout when `decay_updates` is 0.
+/// `actor::LinearSchedule` decays ε alike, but the learner does not link the actor crate,
+/// and there a decay of 0 steps means `end` from the start, here no decay.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct StepSize {
     /// The first step's size.
