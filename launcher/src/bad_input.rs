@@ -2,7 +2,8 @@
 //! config key in a `--config` file: each is refused with an error, or taken, and nothing
 //! panics, aborts, or leaves a run directory behind a refusal.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
+use std::sync::LazyLock;
 
 use clap::{CommandFactory, Parser};
 use proptest::prelude::*;
@@ -49,9 +50,16 @@ const FLAG_VALUES: &[&str] = &[
     "dueling",
     "../x",
     "/etc",
+    "best",
+    "final",
 ];
 
-/// TOML values for config keys, of every type and range.
+/// Run directories `--model` may be given, made by the test (a value `@NAME` stands for
+/// `DIR/NAME`): a trained run with `model.bin` and `best.bin`, the same with `model.bin`
+/// cut short, and an empty directory.
+const MODEL_DIRS: &[&str] = &["@trained", "@broken", "@empty"];
+
+/// TOML values for config keys, of every type and range, and a value of each variant key.
 const TOML_VALUES: &[&str] = &[
     "0",
     "1",
@@ -69,6 +77,11 @@ const TOML_VALUES: &[&str] = &[
     "\"é✓\"",
     "\"mountaincar-v2\"",
     "\"per\"",
+    "\"none\"",
+    "\"terminal\"",
+    "\"shows-1\"",
+    "\"training\"",
+    "\"first-step\"",
     "[]",
     "[0]",
     "[65536, 65536]",
@@ -77,40 +90,22 @@ const TOML_VALUES: &[&str] = &[
     "1979-05-27",
 ];
 
-/// Every key a config file may hold, as dotted TOML keys.
-const CONFIG_KEYS: &[&str] = &[
-    "env",
-    "scenario",
-    "preset",
-    "seed",
-    "episodes",
-    "actors",
-    "envs_per_actor",
-    "exploration",
-    "eps_start",
-    "eps_min",
-    "eps_decay_steps",
-    "n_step",
-    "replay_ratio",
-    "sync_every",
-    "validation_interval",
-    "validation_episodes",
-    "learner.algorithm",
-    "learner.target",
-    "learner.network",
-    "learner.replay",
-    "learner.loss",
-    "learner.learning_rate",
-    "learner.gamma",
-    "learner.batch_size",
-    "learner.memory_size",
-    "learner.target_update",
-    "learner.per_tau",
-    "learner.per_beta",
-    "learner.hidden",
-    "learner.backend",
-    "learner.unknown",
-];
+/// Every key a config file may hold, as dotted TOML keys: those of a saved config, read
+/// off one so that a key added later is fuzzed too, and the two it takes beside them
+/// (`learner.algorithm`, which names three axes at once) or refuses (an unknown one).
+static CONFIG_KEYS: LazyLock<Vec<String>> = LazyLock::new(|| {
+    let config = runtime::TrainConfig::preset(runtime::Preset::TempregFinal, envs::EnvId::TempRegV41);
+    let saved = toml::Table::try_from(config).expect("a config serialises");
+    let mut keys = Vec::new();
+    for (key, value) in saved {
+        match value {
+            toml::Value::Table(table) => keys.extend(table.keys().map(|inner| format!("{key}.{inner}"))),
+            _ => keys.push(key),
+        }
+    }
+    keys.extend(["learner.algorithm".to_owned(), "learner.unknown".to_owned()]);
+    keys
+});
 
 /// The long flags of a subcommand (or of the main job), but those a case sets itself.
 fn flags(subcommand: Option<&str>) -> Vec<String> {
@@ -126,9 +121,10 @@ fn flags(subcommand: Option<&str>) -> Vec<String> {
         .collect()
 }
 
-/// A case: the command (main job, eval, rollout), its flags (an index into its flag list
-/// and a value) and config lines (indices into the keys and the TOML values).
-type Case = (u8, Vec<(usize, String)>, Vec<(usize, usize)>);
+/// A case: the command (main job, eval, rollout), the model directory eval and rollout
+/// play (an index into `MODEL_DIRS`, or none), its flags (an index into its flag list and a
+/// value) and config lines (indices into the keys and the TOML values).
+type Case = (u8, Option<usize>, Vec<(usize, String)>, Vec<(usize, usize)>);
 
 fn case() -> impl Strategy<Value = Case> {
     let value = prop_oneof![
@@ -136,9 +132,11 @@ fn case() -> impl Strategy<Value = Case> {
         1 => any::<i64>().prop_map(|n| n.to_string()),
         1 => any::<f64>().prop_map(|x| x.to_string()),
         1 => "\\PC{0,6}",
+        1 => (0..MODEL_DIRS.len()).prop_map(|i| MODEL_DIRS[i].to_owned()),
     ];
     (
         0u8..3,
+        prop::option::weighted(0.3, 0..MODEL_DIRS.len()),
         prop::collection::vec((any::<usize>(), value), 0..6),
         prop::collection::vec((0..CONFIG_KEYS.len(), 0..TOML_VALUES.len()), 0..4),
     )
@@ -157,6 +155,7 @@ fn check(
     dir: &Path,
     number: u64,
     command: u8,
+    model: Option<usize>,
     values: &[(usize, String)],
     lines: &[(usize, usize)],
 ) -> Outcome {
@@ -164,21 +163,31 @@ fn check(
     let known = flags(subcommand);
     let mut argv = vec!["launcher".to_owned()];
     argv.extend(subcommand.map(str::to_owned));
-    for (flag, value) in values {
+    let model = model.filter(|_| subcommand.is_some()).map(|i| MODEL_DIRS[i].to_owned());
+    let values: Vec<(usize, String)> = model
+        .map(|dir| {
+            (known.iter().position(|flag| flag == "model").expect("eval and rollout take --model"), dir)
+        })
+        .into_iter()
+        .chain(values.iter().cloned())
+        .collect();
+    for (flag, value) in &values {
         argv.push(format!("--{}", known[flag % known.len()]));
-        argv.push(value.clone());
+        argv.push(match value.strip_prefix('@') {
+            Some(name) => dir.join(name).display().to_string(),
+            None => value.clone(),
+        });
     }
-    // What eval and rollout require, where the case does not give it itself.
-    let required: &[(&str, &str)] = match subcommand {
-        Some("eval") => &[("env", "mountaincar-v1"), ("policy", "random")],
-        Some("rollout") => &[("env", "tempreg-v4.1"), ("actions", "0,1")],
+    // What eval and rollout require, where the case gives neither it nor a flag that
+    // stands in for it (a model plays instead of a policy or of fixed actions).
+    let required: &[(&str, &str, &[&str])] = match subcommand {
+        Some("eval") => &[("env", "mountaincar-v1", &["model"]), ("policy", "random", &["model"])],
+        Some("rollout") => &[("env", "tempreg-v4.1", &[]), ("actions", "0,1", &["model", "policy"])],
         _ => &[],
     };
-    for (flag, value) in required {
-        let given = values.iter().any(|(index, _)| known[index % known.len()] == *flag);
-        let replaced =
-            *flag == "policy" && values.iter().any(|(index, _)| known[index % known.len()] == "model");
-        if !given && !replaced {
+    let gives = |flag: &str| values.iter().any(|(index, _)| known[index % known.len()] == flag);
+    for (flag, value, instead) in required {
+        if !gives(flag) && !instead.iter().any(|other| gives(other)) {
             argv.extend([format!("--{flag}"), (*value).to_owned()]);
         }
     }
@@ -232,17 +241,44 @@ fn check(
     }
 }
 
+/// Makes `MODEL_DIRS` in `dir`: a tempreg-v4.1 run of two episodes with a validation
+/// after each (so `best.bin` too), a copy whose `model.bin` is cut short, an empty one.
+fn make_model_dirs(dir: &Path) -> PathBuf {
+    let trained = dir.join("trained");
+    let argv = format!(
+        "launcher --env tempreg-v4.1 --episodes 2 --hidden 4 --batch-size 4 --validation-interval 1 \
+         --validation-episodes 1 --single-process --quiet --run-dir {}",
+        trained.display()
+    );
+    crate::train::run(&Cli::try_parse_from(argv.split_whitespace()).unwrap().run).unwrap();
+    let broken = dir.join("broken");
+    std::fs::create_dir(&broken).unwrap();
+    for file in ["config.toml", "best.bin"] {
+        std::fs::copy(trained.join(file), broken.join(file)).unwrap();
+    }
+    let model = std::fs::read(trained.join("model.bin")).unwrap();
+    std::fs::write(broken.join("model.bin"), &model[..model.len() / 2]).unwrap();
+    std::fs::create_dir(dir.join("empty")).unwrap();
+    trained
+}
+
 #[test]
 fn no_flag_or_config_value_panics_or_leaves_a_run_behind_a_refusal() {
     let dir = tempfile::tempdir().unwrap();
+    let trained = make_model_dirs(dir.path());
+    assert!(trained.join("best.bin").exists(), "the trained run has a best network");
     let number = std::cell::Cell::new(0);
     let outcomes = std::cell::RefCell::new(std::collections::BTreeMap::new());
+    let played = std::cell::RefCell::new(std::collections::BTreeMap::new());
     let config =
         proptest::test_runner::Config { cases: 10_000, failure_persistence: None, ..Default::default() };
-    proptest!(config, |((command, values, lines) in case())| {
+    proptest!(config, |((command, model, values, lines) in case())| {
         number.set(number.get() + 1);
-        let outcome = check(dir.path(), number.get(), command, &values, &lines);
+        let outcome = check(dir.path(), number.get(), command, model, &values, &lines);
         *outcomes.borrow_mut().entry((command, outcome)).or_insert(0) += 1;
+        if let Some(model) = model {
+            *played.borrow_mut().entry((command, model, outcome)).or_insert(0) += 1;
+        }
     });
     // The cases reach every command's own checks, and each is both refused and taken.
     let outcomes = outcomes.into_inner();
@@ -251,6 +287,20 @@ fn no_flag_or_config_value_panics_or_leaves_a_run_behind_a_refusal() {
         for outcome in [Outcome::Refused, Outcome::Taken] {
             let count = outcomes.get(&(command, outcome)).copied().unwrap_or(0);
             assert!(count >= 50, "command {command}: {count} cases {outcome:?} ({outcomes:?})");
+        }
+    }
+    // eval and rollout play the trained model under arbitrary other flags, and refuse
+    // the broken and the empty directory with a usage error (which `check` asserts).
+    let played = played.into_inner();
+    eprintln!("by --model directory: {played:?}");
+    for command in 1..3 {
+        for (model, outcome) in [(0, Outcome::Taken), (1, Outcome::Refused), (2, Outcome::Refused)] {
+            let count = played.get(&(command, model, outcome)).copied().unwrap_or(0);
+            assert!(
+                count >= 20,
+                "command {command}: {count} cases of {} {outcome:?} ({played:?})",
+                MODEL_DIRS[model]
+            );
         }
     }
 }
