@@ -141,6 +141,52 @@ fn joiners_reach_the_learner_through_a_relay() {
     assert_every_slot_fed(&summary, 2);
 }
 
+#[test]
+fn a_finished_remote_run_is_extended_by_a_listening_learner_and_a_new_joiner() {
+    let dir = tempfile::tempdir().unwrap();
+    let (summary, _) = train_with_a_joiner(dir.path(), "tcp", "0", "1", "50");
+    assert_eq!(summary["episodes"].as_u64(), Some(50));
+    let run = dir.path().join("run");
+    let extended = dir.path().join("extended");
+    let extend = |listen: Option<&str>| {
+        let mut args = vec!["--extend", run.to_str().unwrap(), "--episodes", "100"];
+        args.extend(["--run-dir", extended.to_str().unwrap(), "--quiet"]);
+        args.extend(listen.map(|endpoint| ["--listen", endpoint]).into_iter().flatten());
+        Running::start(&args)
+    };
+
+    // Its remote slot is only filled by a listening learner, which the refusal says.
+    let (status, log) = extend(None).finish(Duration::from_secs(30));
+    assert_eq!(status.code(), Some(2), "{log}");
+    assert!(log.contains("--extend") && log.contains("give --listen ENDPOINT"), "{log}");
+    assert!(!extended.exists(), "a refused extension leaves no directory");
+
+    // Listening, on another endpoint, with a ticket of its own that a new joiner takes.
+    let endpoint = free_endpoint("tcp");
+    let learner = extend(Some(&endpoint));
+    let ticket = wait_for_ticket(&extended);
+    let old = runtime::Ticket::read(&run.join("join.toml")).unwrap();
+    let new = runtime::Ticket::read(&ticket).unwrap();
+    assert_eq!(new.endpoint, endpoint);
+    assert!(new.run != old.run && new.password != old.password, "the extension shares the old run's secrets");
+    let joiner = Running::start(&["join", ticket.to_str().unwrap(), "--actors", "1"]);
+    let (status, log) = learner.finish(LIMIT);
+    assert!(status.success(), "{log}");
+    let (status, joined) = joiner.finish(Duration::from_secs(30));
+    assert!(status.success(), "{joined}");
+    let summary: Value =
+        serde_json::from_str(&std::fs::read_to_string(extended.join("summary.json")).unwrap()).unwrap();
+    assert_eq!(summary["episodes"].as_u64(), Some(100));
+    assert_every_slot_fed(&summary, 1);
+    // The validations go on from the finished run's, which is as it was.
+    let episodes = |dir: &Path| -> Vec<String> {
+        let log = std::fs::read_to_string(dir.join("validation.csv")).unwrap();
+        log.lines().skip(1).map(|line| line.split(',').next().unwrap().to_owned()).collect()
+    };
+    assert_eq!(episodes(&run), ["50"]);
+    assert_eq!(episodes(&extended), ["50", "100"]);
+}
+
 /// A learner listening over `protocol` with one local actor, and a joiner with its
 /// ticket as `forge` changes it, which must be refused while the run goes on; returns the
 /// learner's log and summary.
