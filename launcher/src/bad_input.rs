@@ -278,6 +278,12 @@ fn no_flag_or_config_value_panics_or_leaves_a_run_behind_a_refusal() {
         *outcomes.borrow_mut().entry((command, outcome)).or_insert(0) += 1;
         if let Some(model) = model {
             *played.borrow_mut().entry((command, model, outcome)).or_insert(0) += 1;
+            // The cut-short model.bin never loads: the broken run plays only its best.bin.
+            if model == 1 && outcome == Outcome::Taken && command > 0 {
+                let known = flags([None, Some("eval"), Some("rollout")][usize::from(command)]);
+                let which = values.iter().find(|(i, _)| known[i % known.len()] == "which");
+                assert!(matches!(which, Some((_, v)) if v == "best"), "the broken model played: {values:?}");
+            }
         }
     });
     // The cases reach every command's own checks, and each is both refused and taken.
