@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 49] = [
+pub const CAUSES: [Cause; 50] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -327,6 +327,7 @@ pub const CAUSES: [Cause; 49] = [
         "v4.1-dueling-lr-decay",
         "Duelling DDQN, Adam's learning rate decaying to 2.5e-5",
     ),
+    final_tests("v4.1", &[""], "batch-tempreg-final", "v4.1-batch-1024", "minibatches of 1024"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n3", "3-step returns"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n8", "8-step returns"),
     final_tests(
