@@ -54,6 +54,9 @@ const FLAG_VALUES: &[&str] = &[
     "final",
 ];
 
+/// The commands a case runs, by its number: the main job, `eval`, `rollout`.
+const COMMANDS: [Option<&str>; 3] = [None, Some("eval"), Some("rollout")];
+
 /// Run directories `--model` may be given, made by the test (a value `@NAME` stands for
 /// `DIR/NAME`): a trained run with `model.bin` and `best.bin`, the same with `model.bin`
 /// cut short, and an empty directory.
@@ -159,7 +162,7 @@ fn check(
     values: &[(usize, String)],
     lines: &[(usize, usize)],
 ) -> Outcome {
-    let subcommand = [None, Some("eval"), Some("rollout")][usize::from(command)];
+    let subcommand = COMMANDS[usize::from(command)];
     let known = flags(subcommand);
     let mut argv = vec!["launcher".to_owned()];
     argv.extend(subcommand.map(str::to_owned));
@@ -280,7 +283,7 @@ fn no_flag_or_config_value_panics_or_leaves_a_run_behind_a_refusal() {
             *played.borrow_mut().entry((command, model, outcome)).or_insert(0) += 1;
             // The cut-short model.bin never loads: the broken run plays only its best.bin.
             if model == 1 && outcome == Outcome::Taken && command > 0 {
-                let known = flags([None, Some("eval"), Some("rollout")][usize::from(command)]);
+                let known = flags(COMMANDS[usize::from(command)]);
                 let which = values.iter().find(|(i, _)| known[i % known.len()] == "which");
                 assert!(matches!(which, Some((_, v)) if v == "best"), "the broken model played: {values:?}");
             }
