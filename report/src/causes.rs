@@ -166,7 +166,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 51] = [
+pub const CAUSES: [Cause; 52] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -329,6 +329,13 @@ pub const CAUSES: [Cause; 51] = [
     ),
     final_tests("v4.1", &[""], "batch-tempreg-final", "v4.1-batch-1024", "minibatches of 1024"),
     final_tests("v4.1", &[""], "wide-tempreg-final", "v4.1-hidden-256-256", "hidden layers of 256 and 256"),
+    final_tests(
+        "v4.1",
+        &["-raw"],
+        "raw-wide-tempreg-final",
+        "raw-hidden-256-256",
+        "hidden layers of 256 and 256",
+    ),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n3", "3-step returns"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n8", "8-step returns"),
     final_tests(
