@@ -6,7 +6,7 @@ use envs::tempreg::{
     Components, OBS_COUNTDOWN, OBS_INSIDE, OBS_NEXT_OUTSIDE, OBS_NEXT_TARGET, OBS_OUTSIDE, OBS_TARGET,
     RewardInputs, TempRegParams, TempRegReward, next_inside,
 };
-use envs::{BonusStep, EnvSpec};
+use envs::{EnvSpec, Reading};
 
 use crate::policy::{Policy, cheapest_first};
 
@@ -28,7 +28,7 @@ const NO_BONUS_COUNTDOWN: u32 = 3;
 
 /// A receding-horizon planner for the temperature task: every few steps, and after each
 /// switch, it solves by dynamic programming over a grid of inside temperatures the reward
-/// the env pays (`reward`, with V4.1's +20 on `bonus`'s step) from then to a few steps past
+/// the env pays (`reward`, read as `reading` says) from then to a few steps past
 /// the next switch, discounted by the agents' γ; at each step it takes the action that is
 /// best by that plan's values from the state the observation shows. It
 /// predicts the inside temperature exactly (`envs::tempreg::next_inside`) and the outside
@@ -39,7 +39,7 @@ const NO_BONUS_COUNTDOWN: u32 = 3;
 #[derive(Clone, Debug)]
 pub struct Planner {
     reward: TempRegReward,
-    bonus: BonusStep,
+    reading: Reading,
     switch_interval: u32,
     episode_steps: u32,
     gamma: f64,
@@ -74,14 +74,14 @@ impl Planner {
     /// MountainCar spec.
     pub fn for_spec(spec: &EnvSpec, gamma: f64) -> Option<Self> {
         let (params, reward) = spec.tempreg()?;
-        Some(Self::new(&params, reward, spec.reading.bonus_step, gamma))
+        Some(Self::new(&params, reward, spec.reading, gamma))
     }
 
-    /// A planner for a scenario of `params` under `reward`, the +20 paid on `bonus`'s step.
-    pub fn new(params: &TempRegParams, reward: TempRegReward, bonus: BonusStep, gamma: f64) -> Self {
+    /// A planner for a scenario of `params` under `reward`, read as `reading` says.
+    pub fn new(params: &TempRegParams, reward: TempRegReward, reading: Reading, gamma: f64) -> Self {
         Self {
             reward,
-            bonus,
+            reading,
             switch_interval: params.switch_interval,
             episode_steps: params.episode_steps,
             gamma,
@@ -104,7 +104,7 @@ impl Planner {
             countdown: step.countdown,
             components,
         };
-        (self.reward.reward_paying_on(&inputs, self.bonus), after)
+        (self.reward.reward_as_read(&inputs, self.reading), after)
     }
 
     /// Plans from the state `observation` shows.

@@ -1,6 +1,8 @@
 //! Readings of the env rules the dissertation leaves open. Each default is SPEC's
 //! reading (`../shared/SPEC.md`); each other value is a variant to test whether a gap
-//! to the published numbers hinges on it (`docs/choices.md`, Variants).
+//! to the published numbers hinges on it (`docs/choices.md`, Variants). One is no reading
+//! but an ablation: V4.1 with one of its terms left out, to measure which term an agent's
+//! shortfall comes with.
 
 use serde::{Deserialize, Serialize};
 
@@ -9,6 +11,8 @@ use serde::{Deserialize, Serialize};
 pub struct Reading {
     /// When V4.1 pays its +20.
     pub bonus_step: BonusStep,
+    /// Which of V4.1's terms it pays.
+    pub v41_terms: V41Terms,
     /// How long MCV2's records last.
     pub mcv2_records: RecordScope,
     /// What MCV2's records start from.
@@ -47,6 +51,46 @@ impl BonusStep {
             Self::TakenAt1 => 1,
             Self::Shows1 => 2,
         }
+    }
+}
+
+/// Which of V4.1's two terms beyond V4.2's band penalty are paid: SPEC's V4.1 pays both.
+/// Leaving one out is an ablation, not a reading of the seed: V4.2 leaves out both, and our
+/// agents hold V4.2's band as the dissertation's do but not V4.1's (docs/results/README.md,
+/// gap 2), so each term alone says which of them the band is given up for.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum V41Terms {
+    /// SPEC: the energy term on every step and the +20 at the switch.
+    #[default]
+    All,
+    /// The +20 and the band penalty, no energy term.
+    WithoutEnergy,
+    /// The energy term and the band penalty, no +20.
+    WithoutBonus,
+}
+
+impl V41Terms {
+    /// Every choice.
+    pub const ALL: [Self; 3] = [Self::All, Self::WithoutEnergy, Self::WithoutBonus];
+
+    /// The name in configs and flags.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::All => "all",
+            Self::WithoutEnergy => "without-energy",
+            Self::WithoutBonus => "without-bonus",
+        }
+    }
+
+    /// Whether the energy term is paid.
+    pub fn energy(self) -> bool {
+        self != Self::WithoutEnergy
+    }
+
+    /// Whether the +20 is paid.
+    pub fn bonus(self) -> bool {
+        self != Self::WithoutBonus
     }
 }
 

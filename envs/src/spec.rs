@@ -186,11 +186,12 @@ impl EnvSpec {
     /// The spec with its open rules read as `reading` says.
     ///
     /// # Errors
-    /// If `reading` changes a rule this env does not have (V4.1's bonus, MCV2's records).
+    /// If `reading` changes a rule this env does not have (V4.1's terms, MCV2's records).
     pub fn with_reading(self, reading: Reading) -> Result<Self, SpecError> {
         let defaults = Reading::default();
         let variants = [
             (reading.bonus_step != defaults.bonus_step, "bonus_step", EnvId::TempRegV41),
+            (reading.v41_terms != defaults.v41_terms, "v41_terms", EnvId::TempRegV41),
             (reading.mcv2_records != defaults.mcv2_records, "mcv2_records", EnvId::MountainCarV2),
             (
                 reading.mcv2_record_start != defaults.mcv2_record_start,
@@ -363,6 +364,10 @@ mod tests {
             "{err}"
         );
         assert_eq!(EnvSpec::standard(EnvId::TempRegV41).with_reading(shows_1).unwrap().reading, shows_1);
+        let no_bonus = Reading { v41_terms: crate::V41Terms::WithoutBonus, ..Reading::default() };
+        let err = EnvSpec::standard(EnvId::TempRegV42).with_reading(no_bonus).unwrap_err().to_string();
+        assert!(err.contains("v41_terms") && err.contains("tempreg-v4.1"), "{err}");
+        assert_eq!(EnvSpec::standard(EnvId::TempRegV41).with_reading(no_bonus).unwrap().reading, no_bonus);
         let training = Reading { mcv2_records: crate::RecordScope::Training, ..Reading::default() };
         let err = EnvSpec::standard(EnvId::MountainCarV1).with_reading(training).unwrap_err().to_string();
         assert!(err.contains("mcv2_records") && err.contains("mountaincar-v2"), "{err}");

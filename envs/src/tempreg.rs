@@ -9,7 +9,7 @@ use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{Env, Step};
-use crate::reading::{BonusStep, Reading};
+use crate::reading::Reading;
 use crate::seeding::{EnvRng, rng_from_seed};
 
 /// Number of actions: every (heater, cooler, window) combination.
@@ -246,11 +246,12 @@ pub enum TempRegReward {
 impl TempRegReward {
     /// The reward of one step, under SPEC's reading.
     pub fn reward(self, s: &RewardInputs) -> f64 {
-        self.reward_paying_on(s, BonusStep::default())
+        self.reward_as_read(s, Reading::default())
     }
 
-    /// The reward of one step, V4.1's +20 paid on the step `bonus` names.
-    pub fn reward_paying_on(self, s: &RewardInputs, bonus: BonusStep) -> f64 {
+    /// The reward of one step, V4.1's terms and the step its +20 is paid on as `reading`
+    /// says.
+    pub fn reward_as_read(self, s: &RewardInputs, reading: Reading) -> f64 {
         let d = (s.inside_after - s.target).abs();
         let dn = (s.inside_after - s.next_target).abs();
         let hold = if d <= TARGET_BAND { 0.0 } else { -d };
@@ -281,9 +282,14 @@ impl TempRegReward {
                 r
             }
             Self::V41 => {
-                let energy = -0.5 * f64::from(heater) - 0.5 * f64::from(cooler) + 0.5 * f64::from(window);
-                let task = if s.countdown == bonus.countdown() && dn <= 1.0 { 20.0 } else { hold };
-                energy + task
+                let terms = reading.v41_terms;
+                let energy = if terms.energy() {
+                    -0.5 * f64::from(heater) - 0.5 * f64::from(cooler) + 0.5 * f64::from(window)
+                } else {
+                    0.0
+                };
+                let paid = terms.bonus() && s.countdown == reading.bonus_step.countdown() && dn <= 1.0;
+                energy + if paid { 20.0 } else { hold }
             }
             Self::V42 => hold,
         }
@@ -385,7 +391,7 @@ pub struct TempRegEpisode {
 pub struct TempReg {
     params: TempRegParams,
     reward: TempRegReward,
-    bonus_step: BonusStep,
+    reading: Reading,
     rng: EnvRng,
     climate: usize,
     noise: f64,
@@ -405,7 +411,7 @@ impl TempReg {
         Self::with_reading(params, reward, Reading::default(), seed)
     }
 
-    /// [`TempReg::new`] with V4.1's +20 paid as `reading` says.
+    /// [`TempReg::new`] with V4.1's terms and its +20's step as `reading` says.
     ///
     /// # Panics
     /// If the parameters are inconsistent (see [`TempRegParams::validate`]).
@@ -418,7 +424,7 @@ impl TempReg {
         let mut env = Self {
             params,
             reward,
-            bonus_step: reading.bonus_step,
+            reading,
             rng,
             climate: 0,
             noise: 0.0,
@@ -553,7 +559,7 @@ impl Env for TempReg {
             countdown: self.schedule.countdown,
             components,
         };
-        let reward = self.reward.reward_paying_on(&inputs, self.bonus_step);
+        let reward = self.reward.reward_as_read(&inputs, self.reading);
 
         let e = &mut self.episode;
         e.steps += 1;
@@ -587,6 +593,7 @@ impl Env for TempReg {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::reading::{BonusStep, V41Terms};
 
     fn inputs(inside_before: f64, inside_after: f64, countdown: u32, action: usize) -> RewardInputs {
         RewardInputs {
@@ -682,9 +689,36 @@ mod tests {
     #[test]
     fn v41_bonus_on_the_step_whose_observation_shows_1() {
         let r = TempRegReward::V41;
-        assert_eq!(r.reward_paying_on(&inputs(20.0, 16.0, 2, 0), BonusStep::Shows1), 20.0);
-        assert!(close(r.reward_paying_on(&inputs(20.0, 16.0, 1, 0), BonusStep::Shows1), -4.0));
-        assert_eq!(r.reward_paying_on(&inputs(20.0, 16.0, 1, 0), BonusStep::TakenAt1), 20.0);
+        let paying_on = |bonus_step| Reading { bonus_step, ..Reading::default() };
+        assert_eq!(r.reward_as_read(&inputs(20.0, 16.0, 2, 0), paying_on(BonusStep::Shows1)), 20.0);
+        assert!(close(r.reward_as_read(&inputs(20.0, 16.0, 1, 0), paying_on(BonusStep::Shows1)), -4.0));
+        assert_eq!(r.reward_as_read(&inputs(20.0, 16.0, 1, 0), paying_on(BonusStep::TakenAt1)), 20.0);
+    }
+
+    /// Each ablation leaves out its term and keeps the other: without the energy term the
+    /// components cost nothing, without the bonus countdown 1 pays the band penalty.
+    #[test]
+    fn v41_without_a_term_pays_the_other() {
+        let r = TempRegReward::V41;
+        let with = |v41_terms| Reading { v41_terms, ..Reading::default() };
+        let (no_energy, no_bonus) = (with(V41Terms::WithoutEnergy), with(V41Terms::WithoutBonus));
+        // Heater and window on, in the band: the energy term alone.
+        assert_eq!(r.reward_as_read(&inputs(20.0, 20.0, 5, 5), no_energy), 0.0);
+        assert!(close(r.reward_as_read(&inputs(20.0, 20.0, 5, 5), no_bonus), 0.0));
+        assert!(close(r.reward_as_read(&inputs(20.0, 20.0, 5, 6), no_bonus), -1.0));
+        // Countdown 1, within 1 of the next target (15), cooler on.
+        assert_eq!(r.reward_as_read(&inputs(20.0, 16.0, 1, 2), no_energy), 20.0);
+        assert!(close(r.reward_as_read(&inputs(20.0, 16.0, 1, 2), no_bonus), -4.5));
+        // Out of the band elsewhere: the band penalty under both.
+        assert!(close(r.reward_as_read(&inputs(20.0, 22.0, 5, 0), no_energy), -2.0));
+        assert!(close(r.reward_as_read(&inputs(20.0, 22.0, 5, 1), no_bonus), -1.5));
+        // The other rewards have no such terms and pay as SPEC reads them.
+        for reading in [no_energy, no_bonus] {
+            for reward in [TempRegReward::V40, TempRegReward::V42] {
+                let s = inputs(20.0, 16.0, 1, 5);
+                assert_eq!(reward.reward_as_read(&s, reading), reward.reward(&s));
+            }
+        }
     }
 
     /// In the env, each reading pays its +20 only where the observation says: before

@@ -52,6 +52,7 @@ const FLAG_VALUES: &[&str] = &[
     "/etc",
     "best",
     "final",
+    "without-bonus",
 ];
 
 /// The commands a case runs, by its number: the main job, `eval`, `rollout`.
@@ -83,6 +84,7 @@ const TOML_VALUES: &[&str] = &[
     "\"none\"",
     "\"terminal\"",
     "\"shows-1\"",
+    "\"without-bonus\"",
     "\"training\"",
     "\"first-step\"",
     "[]",

@@ -6,7 +6,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 use actor::{Exploration, FixedPolicy, TimeLimit};
-use envs::{BonusStep, EnvId, RecordScope, RecordStart};
+use envs::{BonusStep, EnvId, RecordScope, RecordStart, V41Terms};
 use learner::{Algorithm, Fit, Network, ReplayKind, TargetRule};
 use runtime::{ObservationScaling, Preset, UsageError};
 
@@ -341,6 +341,10 @@ pub struct RunArgs {
     /// step whose observation shows 1 [default: taken-at-1].
     #[arg(long, value_parser = named_parser(BonusStep::ALL, BonusStep::name))]
     pub bonus_step: Option<BonusStep>,
+    /// Ablation (tempreg-v4.1): pay all of V4.1's terms, or leave out its energy term or
+    /// its +20 [default: all].
+    #[arg(long, value_parser = named_parser(V41Terms::ALL, V41Terms::name))]
+    pub v41_terms: Option<V41Terms>,
     /// Variant (mountaincar-v2): MCV2's records kept per episode or over the whole
     /// training [default: episode].
     #[arg(long, value_parser = named_parser(RecordScope::ALL, RecordScope::name))]
@@ -376,7 +380,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` and `--extend` take from the run instead.
-const TRAINING_FLAGS: [&str; 43] = [
+const TRAINING_FLAGS: [&str; 44] = [
     "actors",
     "remote_actors",
     "env",
@@ -414,6 +418,7 @@ const TRAINING_FLAGS: [&str; 43] = [
     "observation_scaling",
     "time_limit",
     "bonus_step",
+    "v41_terms",
     "mcv2_records",
     "mcv2_record_start",
     "adam_epsilon",
@@ -429,7 +434,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 43] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 44] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -454,6 +459,7 @@ impl RunArgs {
             ("observation_scaling", "observation_scaling", value(&self.observation_scaling)),
             ("time_limit", "time_limit", value(&self.time_limit)),
             ("bonus_step", "bonus_step", value(&self.bonus_step)),
+            ("v41_terms", "v41_terms", value(&self.v41_terms)),
             ("mcv2_records", "mcv2_records", value(&self.mcv2_records)),
             ("mcv2_record_start", "mcv2_record_start", value(&self.mcv2_record_start)),
             ("algo", "learner.algorithm", value(&self.algo)),
@@ -708,6 +714,10 @@ pub struct EvalArgs {
     /// Which network of the --model run [default: final].
     #[arg(long, value_enum, requires = "model", conflicts_with = "policy")]
     pub which: Option<Which>,
+    /// Ablation (tempreg-v4.1, --policy only): pay all of V4.1's terms, or leave out its
+    /// energy term or its +20; a --model plays under its run's terms [default: all].
+    #[arg(long, value_parser = named_parser(V41Terms::ALL, V41Terms::name), conflicts_with = "model")]
+    pub v41_terms: Option<V41Terms>,
     /// Episodes to run, each with its own seed derived from --seed.
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     pub episodes: u64,
@@ -825,7 +835,7 @@ mod tests {
         --lr-final 0.001 --gamma 0.9 \
         --batch-size 8 --memory-size 80 --target-update 9 --target-tau 0.25 --per-tau 0.6 \
         --per-beta 0.4 --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
-        --bonus-step taken-at-1 --mcv2-records episode --mcv2-record-start start \
+        --bonus-step taken-at-1 --v41-terms all --mcv2-records episode --mcv2-record-start start \
         --adam-epsilon 1e-8 --learning-starts 50 --advantage-learning 0.5 --update-threads 1";
 
     fn keys(table: &toml::Table, prefix: &str, found: &mut Vec<String>) {

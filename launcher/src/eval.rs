@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use actor::{Evaluation, FixedPolicy, QFunction, evaluate};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
-use envs::{EnvSpec, MetricsReport, MountainCarReport, TempRegReport};
+use envs::{EnvSpec, MetricsReport, MountainCarReport, Reading, TempRegReport, V41Terms};
 use serde::Serialize;
 
 use crate::cli::{EvalArgs, Which};
@@ -16,6 +16,9 @@ use runtime::{RunDir, UsageError, env_spec};
 struct EvalJson<'a> {
     env: &'a str,
     scenario: &'a str,
+    /// V4.1's terms, where an ablation leaves one out.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    v41_terms: Option<&'static str>,
     policy: &'a str,
     #[serde(skip_serializing_if = "Option::is_none")]
     model: Option<String>,
@@ -82,6 +85,8 @@ pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
         }
         (None, Some(kind)) => {
             let spec = env_spec(args.env.expect("clap requires --env without --model"), &args.scenario)?;
+            let reading = Reading { v41_terms: args.v41_terms.unwrap_or_default(), ..Reading::default() };
+            let spec = spec.with_reading(reading).map_err(|e| UsageError(format!("--v41-terms: {e}")))?;
             kind.on(&spec, runtime::GAMMA).map_err(|e| UsageError(format!("--{e}")))?;
             (spec, Evaluated::Fixed(kind))
         }
@@ -108,6 +113,7 @@ fn json<'a>(spec: &'a EnvSpec, evaluated: &Evaluated, seed: u64, result: &Evalua
     EvalJson {
         env: spec.id.name(),
         scenario: spec.scenario.name(),
+        v41_terms: ablation(spec),
         policy: evaluated.name(),
         model: match evaluated {
             Evaluated::Model { dir, .. } => Some(dir.display().to_string()),
@@ -121,12 +127,18 @@ fn json<'a>(spec: &'a EnvSpec, evaluated: &Evaluated, seed: u64, result: &Evalua
     }
 }
 
+/// The name of V4.1's terms where `spec` leaves one out, none where it pays SPEC's.
+fn ablation(spec: &EnvSpec) -> Option<&'static str> {
+    (spec.reading.v41_terms != V41Terms::All).then(|| spec.reading.v41_terms.name())
+}
+
 fn print_table(spec: &EnvSpec, evaluated: &Evaluated, seed: u64, result: &Evaluation) {
     let source = match evaluated {
         Evaluated::Model { dir, .. } => format!("greedy model {}", dir.display()),
         Evaluated::Fixed(kind) => format!("policy {}", kind.name()),
     };
-    println!("{spec}, {source}, {} episodes, seed {seed}", result.episodes);
+    let terms = ablation(spec).map(|name| format!(" (V4.1's terms: {name})")).unwrap_or_default();
+    println!("{spec}{terms}, {source}, {} episodes, seed {seed}", result.episodes);
     let mut table = Table::new();
     table.load_style(UTF8_FULL_CONDENSED);
     match result.metrics.report() {

@@ -158,6 +158,37 @@ fn eval_json_has_the_temperature_keys_as_fractions() {
     assert!((r["heater"].as_f64().unwrap() - 0.5).abs() < 0.05);
 }
 
+/// A fixed policy is evaluated under V4.1 with one of its terms left out: the JSON names
+/// the ablation, a policy that does not follow the reward scores the same and earns less
+/// (without the +20) or the same less its energy term (without the energy term).
+#[test]
+fn eval_of_a_fixed_policy_under_v41_without_a_term() {
+    let eval = |terms: &[&str]| {
+        let args = ["eval", "--env", "tempreg-v4.1", "--policy", "preheat-thermostat", "--episodes", "20"];
+        stdout_lines(&launcher(&[&args[..], terms, &["--json"]].concat())).remove(0)
+    };
+    let all = eval(&[]);
+    assert!(all.get("v41_terms").is_none(), "{all}");
+    let (no_energy, no_bonus) =
+        (eval(&["--v41-terms", "without-energy"]), eval(&["--v41-terms", "without-bonus"]));
+    assert_eq!(
+        (&no_energy["v41_terms"], &no_bonus["v41_terms"]),
+        (&"without-energy".into(), &"without-bonus".into())
+    );
+    let score = |r: &serde_json::Value, key: &str| r[key].as_f64().unwrap();
+    for key in ["control_score", "preheat_score_1deg", "heater", "cooler", "window"] {
+        assert_eq!(score(&all, key), score(&no_energy, key), "{key}");
+        assert_eq!(score(&all, key), score(&no_bonus, key), "{key}");
+    }
+    // The energy term of a step is 0.5 for the window less 0.5 per heater and cooler, which
+    // is the energy per step; a standard episode has 288 steps.
+    let energy = 288.0 * (0.5 * score(&all, "window") - score(&all, "energy_per_step"));
+    let returns = |r: &serde_json::Value| score(r, "mean_training_reward");
+    assert!((returns(&all) - returns(&no_energy) - energy).abs() < 1e-6, "{all} {no_energy}");
+    // The preheating thermostat meets most switches within 1°: the +20 is a large part of its return.
+    assert!(returns(&no_bonus) < returns(&all) - 100.0, "{all} {no_bonus}");
+}
+
 #[test]
 fn eval_table_and_the_main_job() {
     let output = launcher(&[
@@ -533,6 +564,11 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
         (&["eval", "--env", "tempreg-v4.1", "--policy", "random", "--episodes", "0"], "--episodes"),
         (&["eval", "--model", "/nonexistent/run"], "/nonexistent/run"),
         (&["eval", "--env", "tempreg-v4.1"], "--policy"),
+        (
+            &["eval", "--env", "tempreg-v4.0", "--policy", "planner", "--v41-terms", "without-bonus"],
+            "v41_terms",
+        ),
+        (&["eval", "--model", "r", "--v41-terms", "without-bonus"], "--v41-terms"),
         (&["imitate", "--rounds", "0"], "--rounds"),
         (&["imitate", "--window", "0"], "--window"),
         (&["imitate", "--env", "mountaincar-v1", "--teacher", "planner"], "planner is a temperature policy"),

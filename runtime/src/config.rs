@@ -5,7 +5,7 @@
 use std::path::Path;
 
 use actor::{Exploration, LinearSchedule, TimeLimit};
-use envs::{BonusStep, Env, EnvId, EnvSpec, Family, Reading, RecordScope, RecordStart};
+use envs::{BonusStep, Env, EnvId, EnvSpec, Family, Reading, RecordScope, RecordStart, V41Terms};
 use learner::{Algorithm, Backend, LearnerConfig, Loss, Network, ReplayKind};
 use protocol::{NetworkLayout, OneHot};
 use serde::{Deserialize, Serialize};
@@ -122,6 +122,9 @@ pub struct TrainConfig {
     /// The step V4.1's +20 is paid on (a variant, tempreg-v4.1 only).
     #[serde(default)]
     pub bonus_step: BonusStep,
+    /// Which of V4.1's terms are paid (an ablation, tempreg-v4.1 only).
+    #[serde(default)]
+    pub v41_terms: V41Terms,
     /// How long MCV2's records last (a variant, mountaincar-v2 only).
     #[serde(default)]
     pub mcv2_records: RecordScope,
@@ -243,6 +246,7 @@ impl TrainConfig {
             },
             time_limit: TimeLimit::Bootstrap,
             bonus_step: BonusStep::TakenAt1,
+            v41_terms: V41Terms::All,
             mcv2_records: RecordScope::Episode,
             mcv2_record_start: RecordStart::Start,
             learner: LearnerConfig {
@@ -353,6 +357,7 @@ impl TrainConfig {
     pub fn reading(&self) -> Reading {
         Reading {
             bonus_step: self.bonus_step,
+            v41_terms: self.v41_terms,
             mcv2_records: self.mcv2_records,
             mcv2_record_start: self.mcv2_record_start,
         }
@@ -730,9 +735,13 @@ pub(crate) mod tests {
     /// its envs from; one for another env's rule is refused by name.
     #[test]
     fn env_readings_reach_the_spec_and_fit_their_env() {
-        let file = write("env = \"tempreg-v4.1\"\nbonus_step = \"shows-1\"\ntime_limit = \"terminal\"\n");
+        let file = write(
+            "env = \"tempreg-v4.1\"\nbonus_step = \"shows-1\"\ntime_limit = \"terminal\"\n\
+             v41_terms = \"without-energy\"\n",
+        );
         let (config, spec) = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap();
         assert_eq!((spec.reading.bonus_step, config.time_limit), (BonusStep::Shows1, TimeLimit::Terminal));
+        assert_eq!(spec.reading.v41_terms, V41Terms::WithoutEnergy);
         let file = write(
             "env = \"mountaincar-v2\"\nmcv2_records = \"training\"\nmcv2_record_start = \"first-step\"\n",
         );
@@ -744,6 +753,9 @@ pub(crate) mod tests {
         let file = write("env = \"tempreg-v4.0\"\nbonus_step = \"shows-1\"\n");
         let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
         assert!(err.contains("bonus_step") && err.contains("tempreg-v4.1"), "{err}");
+        let file = write("env = \"tempreg-v4.2\"\nv41_terms = \"without-bonus\"\n");
+        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
+        assert!(err.contains("v41_terms") && err.contains("tempreg-v4.1"), "{err}");
 
         // A model is tested under its run's reading on its own env, SPEC's on another.
         let shows_1 = TrainConfig {
@@ -791,6 +803,7 @@ pub(crate) mod tests {
         agree(&ObservationScaling::ALL, ObservationScaling::name);
         agree(&TimeLimit::ALL, TimeLimit::name);
         agree(&BonusStep::ALL, BonusStep::name);
+        agree(&V41Terms::ALL, V41Terms::name);
         agree(&RecordScope::ALL, RecordScope::name);
         agree(&RecordStart::ALL, RecordStart::name);
     }
@@ -800,7 +813,14 @@ pub(crate) mod tests {
     fn a_config_without_the_variant_keys_reads_as_spec() {
         let config = TrainConfig::preset(Preset::TempregFinal, EnvId::TempRegV41);
         let mut table = toml::Table::try_from(&config).unwrap();
-        for key in ["observation_scaling", "time_limit", "bonus_step", "mcv2_records", "mcv2_record_start"] {
+        for key in [
+            "observation_scaling",
+            "time_limit",
+            "bonus_step",
+            "v41_terms",
+            "mcv2_records",
+            "mcv2_record_start",
+        ] {
             assert!(table.remove(key).is_some(), "{key}");
         }
         let learner = table.get_mut("learner").and_then(toml::Value::as_table_mut).unwrap();
