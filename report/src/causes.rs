@@ -25,6 +25,17 @@ pub enum Explanation {
         /// What it changes, for the table ("a terminal time limit").
         change: &'static str,
     },
+    /// The same number read from a configuration of `experiment` trained on another reward
+    /// than the row's (`v41_terms` leaves out one of V4.1's terms): shown beside the row,
+    /// and not counted, since its agents were not paid what the row's were.
+    Ablation {
+        /// The experiment.
+        experiment: &'static str,
+        /// Its configuration.
+        label: &'static str,
+        /// What it leaves out, for the table ("V4.1 without its +20").
+        change: &'static str,
+    },
     /// The same number scored by the fixed policy `policy` of `experiment`'s references on
     /// the row's env and scenario (a test row's only): shown beside the row, and not counted,
     /// since a policy that is not trained is no reading of the agents.
@@ -146,6 +157,20 @@ const fn final_tests(
     }
 }
 
+/// The tests of `final-tempreg`'s final V4.1 agents (SPEC's reading) beside those of the
+/// configuration `label` of `terms-tempreg-final`, trained on V4.1 with one term left out
+/// (`change`).
+const fn v41_ablation(label: &'static str, change: &'static str) -> Cause {
+    Cause {
+        experiment: "final-tempreg",
+        label: Some("v4.1"),
+        place: Place::Tests,
+        metrics: &[],
+        suffixes: &[""],
+        explanation: Explanation::Ablation { experiment: "terms-tempreg-final", label, change },
+    }
+}
+
 /// The final agents' control scores, in the table of the reading `suffixes` names, beside
 /// the same agents' (trained again in `experiment`) counted against the target the next
 /// observation shows (docs/choices.md, the open point in a metric).
@@ -166,7 +191,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 52] = [
+pub const CAUSES: [Cause; 54] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -336,6 +361,8 @@ pub const CAUSES: [Cause; 52] = [
         "raw-hidden-256-256",
         "hidden layers of 256 and 256",
     ),
+    v41_ablation("v4.1-without-energy", "V4.1 without its energy term"),
+    v41_ablation("v4.1-without-bonus", "V4.1 without its +20"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n3", "3-step returns"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n8", "8-step returns"),
     final_tests(

@@ -390,11 +390,15 @@ fn explain(
     let mut beside = |verdict: Verdict,
                       ours: &Ours,
                       what: String,
-                      task: &dyn Fn(&'static str) -> Option<f64>| {
+                      task: &dyn Fn(&'static str) -> Option<f64>,
+                      counted: bool| {
         let figure =
             format!("{} {what}: {}", verdict.name(reading.better), shown(reading, ours.mean, ours.spread));
         if verdict == Verdict::Worse {
             return figure;
+        }
+        if !counted {
+            return format!("{figure} (an ablation, paid another reward: not counted)");
         }
         let traded = task_metrics(reading).iter().find_map(|&metric| {
             let (there, here) = (task(metric)?, own(metric)?.mean);
@@ -424,31 +428,17 @@ fn explain(
                     .find(|(r, ..)| read_beside(r, reading, metric))
                     .map(|(_, ours, _)| ours.mean)
             };
-            parts.push(beside(*verdict, ours, format!("with {}", other.name), &task));
+            parts.push(beside(*verdict, ours, format!("with {}", other.name), &task, true));
         }
     }
     let mut measured = false;
     for cause in CAUSES.iter().filter(|c| c.speaks_to(reading, suffix)) {
-        match cause.explanation {
+        let (experiment, label, metric, change, counted) = match cause.explanation {
             Explanation::Variant { experiment, label, metric, change } => {
-                let variant = Reading {
-                    experiment,
-                    label: label.unwrap_or(reading.label),
-                    metric: metric.unwrap_or(reading.metric),
-                    ..*reading
-                };
-                if let Some(ours) = ours(experiments, &variant, "", agent) {
-                    let what = format!("with {change} ({experiment}/{})", variant.label);
-                    let task = |metric: &'static str| {
-                        let reading = Reading { metric, ..variant };
-                        self::ours(experiments, &reading, "", agent).map(|ours| ours.mean)
-                    };
-                    let part = beside(verdict(&variant, &ours), &ours, what, &task);
-                    parts.push(match singles(&variant, "") {
-                        Some(singles) => format!("{part} ({singles})"),
-                        None => part,
-                    });
-                }
+                (experiment, label, metric, change, true)
+            }
+            Explanation::Ablation { experiment, label, change } => {
+                (experiment, Some(label), None, change, false)
             }
             Explanation::Reference { experiment, policy, what } => {
                 let At::Test(scenario) = reading.at else { continue };
@@ -458,12 +448,35 @@ fn explain(
                     let score = shown(reading, scored.mean, scored.spread);
                     parts.push(format!("{what} ({experiment} reference {policy}): {score}"));
                 }
+                continue;
             }
             Explanation::Measured(text) => {
                 measured = true;
                 parts.push(format!("measured: {text}"));
+                continue;
             }
-            Explanation::Open(text) => parts.push(format!("open: {text}")),
+            Explanation::Open(text) => {
+                parts.push(format!("open: {text}"));
+                continue;
+            }
+        };
+        let variant = Reading {
+            experiment,
+            label: label.unwrap_or(reading.label),
+            metric: metric.unwrap_or(reading.metric),
+            ..*reading
+        };
+        if let Some(ours) = ours(experiments, &variant, "", agent) {
+            let what = format!("with {change} ({experiment}/{})", variant.label);
+            let task = |metric: &'static str| {
+                let reading = Reading { metric, ..variant };
+                self::ours(experiments, &reading, "", agent).map(|ours| ours.mean)
+            };
+            let part = beside(verdict(&variant, &ours), &ours, what, &task, counted);
+            parts.push(match singles(&variant, "") {
+                Some(singles) => format!("{part} ({singles})"),
+                None => part,
+            });
         }
     }
     if measured {
@@ -897,6 +910,44 @@ mod tests {
         assert!(why.contains("reproduced with the countdown scaled over the seed's range"), "{why}");
         assert!(!why.contains("not counted"), "{why}");
         assert_eq!(standing, Standing::Elsewhere);
+    }
+
+    /// An ablation's agents were paid another reward than the row's: a figure of theirs that
+    /// reproduces the row is shown beside it and never settles it.
+    #[test]
+    fn an_ablation_reproducing_a_row_does_not_settle_it() {
+        let seed_test = |label: &str, energy: &str| {
+            row(&[
+                ("label", label),
+                ("agent", "final"),
+                ("scenario", "fast-small"),
+                ("seeds", "5"),
+                ("energy_per_step_mean", energy),
+                ("energy_per_step_std", "0.04"),
+                ("control_score_mean", "0.462"),
+                ("control_score_std", "0.05"),
+                ("preheat_score_mean", "0.627"),
+                ("preheat_score_std", "0.05"),
+            ])
+        };
+        let own = Experiment {
+            seed_tests: vec![seed_test("v4.1", "0.364")],
+            ..curves_only("final-tempreg", &[])
+        };
+        let ablation = Experiment {
+            seed_tests: vec![seed_test("v4.1-without-bonus", "0.205")],
+            ..curves_only("terms-tempreg-final", &[])
+        };
+        let energy = final_v41_test("fast-small", "energy_per_step");
+        let (why, standing) = explain(energy, "", Agent::Final, &[], &[own, ablation]);
+        assert!(
+            why.contains(
+                "reproduced with V4.1 without its +20 (terms-tempreg-final/v4.1-without-bonus): 0.205 ± 0.040 \
+                 (an ablation, paid another reward: not counted)"
+            ),
+            "{why}"
+        );
+        assert_eq!(standing, Standing::Open);
     }
 
     /// A temperature test row not reproduced shows what the planning reference scores on its
