@@ -741,6 +741,22 @@ mod tests {
     }
 
     /// The published test row of the final V4.1 agent on `scenario` for `metric`.
+    /// The fast-small test row of `label`'s final agents: five seeds, with these means.
+    fn fast_small_seed_test(label: &str, energy: &str, control: &str, preheat: &str) -> Row {
+        row(&[
+            ("label", label),
+            ("agent", "final"),
+            ("scenario", "fast-small"),
+            ("seeds", "5"),
+            ("energy_per_step_mean", energy),
+            ("energy_per_step_std", "0.04"),
+            ("control_score_mean", control),
+            ("control_score_std", "0.05"),
+            ("preheat_score_mean", preheat),
+            ("preheat_score_std", "0.05"),
+        ])
+    }
+
     fn final_v41_test(scenario: &str, metric: &str) -> &'static Reading {
         readings()
             .find(|r| {
@@ -879,26 +895,12 @@ mod tests {
     /// below the row's own agents' (or the published figure's, where that is lower).
     #[test]
     fn a_figure_reproduced_by_doing_less_of_the_task_does_not_settle_the_row() {
-        let seed_test = |label: &str, energy: &str, control: &str, preheat: &str| {
-            row(&[
-                ("label", label),
-                ("agent", "final"),
-                ("scenario", "fast-small"),
-                ("seeds", "5"),
-                ("energy_per_step_mean", energy),
-                ("energy_per_step_std", "0.04"),
-                ("control_score_mean", control),
-                ("control_score_std", "0.05"),
-                ("preheat_score_mean", preheat),
-                ("preheat_score_std", "0.05"),
-            ])
-        };
         let own = Experiment {
-            seed_tests: vec![seed_test("v4.1", "0.364", "0.462", "0.627")],
+            seed_tests: vec![fast_small_seed_test("v4.1", "0.364", "0.462", "0.627")],
             ..curves_only("final-tempreg", &[])
         };
         let variant = |control: &str| Experiment {
-            seed_tests: vec![seed_test("v4.1", "0.205", control, "0.65")],
+            seed_tests: vec![fast_small_seed_test("v4.1", "0.205", control, "0.65")],
             ..curves_only("countdown-range-tempreg-final", &[])
         };
         let energy = final_v41_test("fast-small", "energy_per_step");
@@ -916,24 +918,9 @@ mod tests {
     /// reproduces the row is shown beside it and never settles it.
     #[test]
     fn an_ablation_reproducing_a_row_does_not_settle_it() {
-        let seed_test = |label: &str, energy: &str| {
-            row(&[
-                ("label", label),
-                ("agent", "final"),
-                ("scenario", "fast-small"),
-                ("seeds", "5"),
-                ("energy_per_step_mean", energy),
-                ("energy_per_step_std", "0.04"),
-                ("control_score_mean", "0.462"),
-                ("control_score_std", "0.05"),
-                ("preheat_score_mean", "0.627"),
-                ("preheat_score_std", "0.05"),
-            ])
-        };
-        let own = Experiment {
-            seed_tests: vec![seed_test("v4.1", "0.364")],
-            ..curves_only("final-tempreg", &[])
-        };
+        let seed_test = |label, energy| fast_small_seed_test(label, energy, "0.462", "0.627");
+        let own =
+            Experiment { seed_tests: vec![seed_test("v4.1", "0.364")], ..curves_only("final-tempreg", &[]) };
         let ablation = Experiment {
             seed_tests: vec![seed_test("v4.1-without-bonus", "0.205")],
             ..curves_only("terms-tempreg-final", &[])
