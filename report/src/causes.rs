@@ -191,7 +191,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 54] = [
+pub const CAUSES: [Cause; 55] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -361,6 +361,7 @@ pub const CAUSES: [Cause; 54] = [
         "raw-hidden-256-256",
         "hidden layers of 256 and 256",
     ),
+    final_tests("v4.1", &[""], "exploration-tempreg-final", "v4.1-eps-0.05", "ε 0.05 after the decay"),
     v41_ablation("v4.1-without-energy", "V4.1 without its energy term"),
     v41_ablation("v4.1-without-bonus", "V4.1 without its +20"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n3", "3-step returns"),
