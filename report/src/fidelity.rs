@@ -740,7 +740,6 @@ mod tests {
         pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect()
     }
 
-    /// The published test row of the final V4.1 agent on `scenario` for `metric`.
     /// The fast-small test row of `label`'s final agents: five seeds, with these means.
     fn fast_small_seed_test(label: &str, energy: &str, control: &str, preheat: &str) -> Row {
         row(&[
@@ -757,6 +756,7 @@ mod tests {
         ])
     }
 
+    /// The published test row of the final V4.1 agent on `scenario` for `metric`.
     fn final_v41_test(scenario: &str, metric: &str) -> &'static Reading {
         readings()
             .find(|r| {
