@@ -2,9 +2,10 @@
 """Where in the switch interval the band is held and where it is lost: docs/results/README.md,
 gap 2, "Where the band is lost".
 
-For each agent (a run directory, played greedily, or `planner` for the reference planner of
-SPEC's reward), the standard scenario's steps of `--episodes` episodes (`launcher rollout`,
-the same episode seeds for every agent) by the countdown the step was taken at (24: the
+For each agent (a temperature run directory, played greedily in its own env, or `planner`
+for the reference planner of SPEC's V4.1 reward), the standard scenario's steps of
+`--episodes` episodes (`launcher rollout`, the same episode seeds for every agent) by the
+countdown the step was taken at (24: the
 first step after a switch, 1: the switch step): the share whose new inside temperature is
 within 0.5 of the target in force (the control score's count, SPEC.md "Metrics"), and on the
 switch step the share within 0.5 and 1 of the new target (the preheating scores), and the
@@ -49,8 +50,10 @@ def steps_of(launcher, agent, episodes):
     if agent == "planner":
         return policy_steps(launcher, "planner", "tempreg-v4.1", "standard", episodes)
     env = trained_env(agent)
-    if env != "tempreg-v4.1":
-        sys.exit(f"{agent} was trained on {env}; this reads V4.1's standard scenario")
+    # The temperature envs differ only in their rewards (SPEC.md): the same observations,
+    # dynamics and scenarios, and the counts read temperatures and targets alone.
+    if env not in ("tempreg-v4.0", "tempreg-v4.1", "tempreg-v4.2"):
+        sys.exit(f"{agent} was trained on {env}; this reads the temperature task's standard scenario")
     return greedy_steps(launcher, agent, "standard", episodes)
 
 

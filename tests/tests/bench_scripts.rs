@@ -147,3 +147,62 @@ fn the_validation_reach_counts_the_validations_that_score_the_published_pair() {
     let v40 = by_env("tempreg-v4.0");
     assert_eq!(["both_published", "both_within_margin"].map(|k| number(v40, k)), [0.0, 1.0], "{v40:?}");
 }
+
+/// `band_by_countdown.py` counts each step of the standard scenario once, by the countdown
+/// it was taken at, for the planner and for V4.1 and V4.2 runs alike (the same observations
+/// and dynamics), averages a configuration's `seed-N` agents in its summary, and refuses a
+/// MountainCar run by name.
+#[test]
+fn the_band_by_countdown_counts_every_step_once_and_averages_the_seeds() {
+    let Some(python) = python_with(&[]) else { return };
+    let dir = tempfile::tempdir().unwrap();
+    let (first, second, v42) =
+        (dir.path().join("v41/seed-1"), dir.path().join("v41/seed-2"), dir.path().join("v42"));
+    train("tempreg-v4.1", &first);
+    train("tempreg-v4.1", &second);
+    train("tempreg-v4.2", &v42);
+    let summary = dir.path().join("summary.csv");
+    let agents = [first.to_str().unwrap(), second.to_str().unwrap(), v42.to_str().unwrap()];
+    let mut args = vec!["--episodes", "1", "--summary", summary.to_str().unwrap(), "planner"];
+    args.extend(agents);
+    let counted = rows(&run_script(&python, "band_by_countdown.py", &args));
+    for agent in ["planner"].iter().chain(&agents) {
+        let of_agent: Vec<_> = counted.iter().filter(|r| r["agent"] == *agent).collect();
+        // One standard episode: 288 steps, 12 intervals of 24 steps each.
+        assert_eq!(of_agent.iter().map(|r| number(r, "steps")).sum::<f64>(), 288.0, "{agent}");
+        let countdowns: std::collections::BTreeSet<_> =
+            of_agent.iter().map(|r| r["countdown"].clone()).collect();
+        assert_eq!(countdowns.len(), 24, "{agent}: {countdowns:?}");
+        for r in &of_agent {
+            for key in ["in_band", "near_miss"] {
+                assert!((0.0..=1.0).contains(&number(r, key)), "{r:?}");
+            }
+            // Only a switch step scores the preheating.
+            assert_eq!(r["preheated"].is_empty(), r["countdown"] != "1", "{r:?}");
+        }
+    }
+    let text = std::fs::read_to_string(&summary).unwrap();
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let by_agent: std::collections::HashMap<String, Vec<String>> = lines
+        .map(|line| {
+            let cells: Vec<String> = line.split(',').map(str::to_owned).collect();
+            (cells[0].clone(), cells)
+        })
+        .collect();
+    let control = |agent: &str| -> f64 {
+        by_agent[agent][header.iter().position(|h| *h == "control").unwrap()].parse().unwrap()
+    };
+    let configuration = dir.path().join("v41");
+    assert_eq!(by_agent[configuration.to_str().unwrap()][1], "2", "{text}");
+    let mean = 0.5 * (control(agents[0]) + control(agents[1]));
+    assert!((control(configuration.to_str().unwrap()) - mean).abs() < 1e-3, "{text}");
+    assert_eq!(by_agent.len(), 5, "planner, three agents and one configuration: {text}");
+
+    let mountain_car = dir.path().join("mcv1");
+    train("mountaincar-v1", &mountain_car);
+    let output =
+        run_script(&python, "band_by_countdown.py", &["--episodes", "1", mountain_car.to_str().unwrap()]);
+    assert!(!output.status.success());
+    assert!(String::from_utf8_lossy(&output.stderr).contains("was trained on mountaincar-v1"), "{output:?}");
+}
