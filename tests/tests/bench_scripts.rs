@@ -37,7 +37,11 @@ fn run_script(python: &Path, name: &str, args: &[&str]) -> Output {
 /// The CSV rows of a script's stdout, each a map from the header's names.
 fn rows(output: &Output) -> Vec<std::collections::HashMap<String, String>> {
     assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
-    let text = String::from_utf8(output.stdout.clone()).unwrap();
+    csv_rows(&String::from_utf8(output.stdout.clone()).unwrap())
+}
+
+/// The rows of a CSV text, each a map from the header's names.
+fn csv_rows(text: &str) -> Vec<std::collections::HashMap<String, String>> {
     let mut lines = text.lines();
     let header: Vec<String> = lines.next().unwrap().split(',').map(str::to_owned).collect();
     lines.map(|line| header.iter().cloned().zip(line.split(',').map(str::to_owned)).collect()).collect()
@@ -170,9 +174,11 @@ fn the_band_by_countdown_counts_every_step_once_and_averages_the_seeds() {
         let of_agent: Vec<_> = counted.iter().filter(|r| r["agent"] == *agent).collect();
         // One standard episode: 288 steps, 12 intervals of 24 steps each.
         assert_eq!(of_agent.iter().map(|r| number(r, "steps")).sum::<f64>(), 288.0, "{agent}");
-        let countdowns: std::collections::BTreeSet<_> =
-            of_agent.iter().map(|r| r["countdown"].clone()).collect();
-        assert_eq!(countdowns.len(), 24, "{agent}: {countdowns:?}");
+        let mut by_countdown = std::collections::BTreeMap::new();
+        for r in &of_agent {
+            *by_countdown.entry(number(r, "countdown") as u32).or_insert(0.0) += number(r, "steps");
+        }
+        assert_eq!(by_countdown, (1..=24).map(|c| (c, 12.0)).collect(), "{agent}");
         for r in &of_agent {
             for key in ["in_band", "near_miss"] {
                 assert!((0.0..=1.0).contains(&number(r, key)), "{r:?}");
@@ -182,22 +188,16 @@ fn the_band_by_countdown_counts_every_step_once_and_averages_the_seeds() {
         }
     }
     let text = std::fs::read_to_string(&summary).unwrap();
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
-    let by_agent: std::collections::HashMap<String, Vec<String>> = lines
-        .map(|line| {
-            let cells: Vec<String> = line.split(',').map(str::to_owned).collect();
-            (cells[0].clone(), cells)
-        })
-        .collect();
-    let control = |agent: &str| -> f64 {
-        by_agent[agent][header.iter().position(|h| *h == "control").unwrap()].parse().unwrap()
+    let summarised = csv_rows(&text);
+    let of = |agent: &Path| {
+        let agent = agent.to_str().unwrap();
+        summarised.iter().find(|r| r["agent"] == agent).unwrap_or_else(|| panic!("{agent}: {text}"))
     };
-    let configuration = dir.path().join("v41");
-    assert_eq!(by_agent[configuration.to_str().unwrap()][1], "2", "{text}");
-    let mean = 0.5 * (control(agents[0]) + control(agents[1]));
-    assert!((control(configuration.to_str().unwrap()) - mean).abs() < 1e-3, "{text}");
-    assert_eq!(by_agent.len(), 5, "planner, three agents and one configuration: {text}");
+    let configuration = of(&dir.path().join("v41"));
+    assert_eq!(configuration["agents"], "2", "{text}");
+    let mean = 0.5 * (number(of(&first), "control") + number(of(&second), "control"));
+    assert!((number(configuration, "control") - mean).abs() < 1e-3, "{text}");
+    assert_eq!(summarised.len(), 5, "planner, three agents and one configuration: {text}");
 
     let mountain_car = dir.path().join("mcv1");
     train("mountaincar-v1", &mountain_car);
