@@ -191,7 +191,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 59] = [
+pub const CAUSES: [Cause; 60] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -372,6 +372,7 @@ pub const CAUSES: [Cause; 59] = [
     final_tests("v4.1", &[""], "replay-loss-tempreg-final", "v4.1-huber", "Huber's loss"),
     final_tests("v4.1", &[""], "horizon-tempreg-final", "v4.1-gamma-0.95", "γ 0.95 (SPEC: 0.99)"),
     final_tests("v4.1", &[""], "horizon-tempreg-final", "v4.1-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
+    final_tests("v4.0", &[""], "horizon-tempreg-final", "v4.0-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
     v41_ablation("v4.1-without-energy", "V4.1 without its energy term"),
     v41_ablation("v4.1-without-bonus", "V4.1 without its +20"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n3", "3-step returns"),
