@@ -5,11 +5,11 @@ gap 2, "Where the band is lost".
 For each agent (a temperature run directory, played greedily in its own env, or `planner`
 for the reference planner of SPEC's V4.1 reward), the standard scenario's steps of
 `--episodes` episodes (`launcher rollout`, the same episode seeds for every agent) by the
-countdown the step was taken at (24: the
-first step after a switch, 1: the switch step): the share whose new inside temperature is
-within 0.5 of the target in force (the control score's count, SPEC.md "Metrics"), and on the
-switch step the share within 0.5 and 1 of the new target (the preheating scores), and the
-share that missed the band by at most another 0.5 (a near miss). Also
+countdown the step was taken at (24: the first step after a switch, 1: the switch step):
+the share whose new inside temperature is within 0.5 of the target in force (the control
+score's count, SPEC.md "Metrics"), and on the switch step the share within 0.5 and 1 of
+the new target (the preheating scores), and the share that missed the band by at most
+another 0.5 (a near miss). Also
 split by the size of the coming jump, |next target - target|, above `--jump` or at most
 it, since preheating a larger jump cannot stay in the old band.
 
