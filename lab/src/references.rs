@@ -6,30 +6,39 @@
 //! Their files, in the experiment's directory:
 //!
 //! ```text
-//! references/POLICY/ENV/SCENARIO.json   `eval --json` of the policy on the scenario
-//! references/POLICY/ENV/SCENARIO.log    its stderr
-//! references.csv                        a row per policy, env and scenario
+//! references/NAME/ENV/SCENARIO.json   `eval --json` of the policy on the scenario
+//! references/NAME/ENV/SCENARIO.log    its stderr
+//! references.csv                      a row per reference, env and scenario
 //! ```
+//!
+//! NAME is the policy's, with `-gamma-G` where the reference plans at another discount
+//! than SPEC's and `-TERMS` where it is paid V4.1 without one of its terms.
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
 use actor::FixedPolicy;
 use anyhow::Context;
-use envs::{EnvId, EnvSpec};
+use envs::{EnvId, EnvSpec, Reading, V41Terms};
 use serde::{Deserialize, Serialize};
 
 use crate::pool::Job;
 use runtime::RunDir;
 
 /// A fixed policy tested on an env's scenarios, as an experiment file names it.
-#[derive(Clone, Debug, PartialEq, Eq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Reference {
     /// The policy, as `eval --policy` names it.
     pub policy: String,
     /// The env it acts in.
     pub env: String,
+    /// The discount the planner plans with (`eval --gamma`) [default: SPEC's].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gamma: Option<f64>,
+    /// V4.1's terms it is paid (`eval --v41-terms`) [default: all].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub v41_terms: Option<V41Terms>,
 }
 
 impl Reference {
@@ -39,21 +48,39 @@ impl Reference {
     /// An unknown policy or env, a policy that cannot act in the env, or a scenario the
     /// env does not have; each names the reference.
     pub fn resolve(&self, scenarios: &[String]) -> Result<(FixedPolicy, EnvId), String> {
-        let named = format!("reference {} on {}", self.policy, self.env);
+        let named = format!("reference {} on {}", self.name(), self.env);
         let policy = FixedPolicy::named(&self.policy).ok_or_else(|| {
             let known: Vec<&str> = FixedPolicy::ALL.iter().map(|p| p.name()).collect();
             format!("{named}: unknown policy '{}' (one of {})", self.policy, known.join(", "))
         })?;
         let env: EnvId = self.env.parse().map_err(|e| format!("{named}: {e}"))?;
         policy.check(env.family(), env).map_err(|e| format!("{named}: {e}"))?;
+        if let Some(gamma) = self.gamma {
+            if !policy.values_its_actions() {
+                return Err(format!("{named}: gamma applies to the planner; {} does not plan", self.policy));
+            }
+            if !(0.0..=1.0).contains(&gamma) {
+                return Err(format!("{named}: gamma must be in [0, 1]; the file has {gamma}"));
+            }
+        }
+        let reading = Reading { v41_terms: self.v41_terms.unwrap_or_default(), ..Reading::default() };
         for scenario in scenarios {
-            EnvSpec::new(env, scenario).map_err(|e| format!("{named}: {e}"))?;
+            EnvSpec::new(env, scenario)
+                .and_then(|spec| spec.with_reading(reading))
+                .map_err(|e| format!("{named}: {e}"))?;
         }
         Ok((policy, env))
     }
 
+    /// The policy's name, with the discount and the terms where they are not SPEC's.
+    pub fn name(&self) -> String {
+        let gamma = self.gamma.map(|g| format!("-gamma-{g}")).unwrap_or_default();
+        let terms = self.v41_terms.map(|t| format!("-{}", t.name())).unwrap_or_default();
+        format!("{}{gamma}{terms}", self.policy)
+    }
+
     fn dir(&self, experiment: &Path) -> PathBuf {
-        experiment.join("references").join(&self.policy).join(&self.env)
+        experiment.join("references").join(self.name()).join(&self.env)
     }
 
     /// The tests of it still to run on `scenarios`, `episodes` each (a test done is
@@ -68,7 +95,7 @@ impl Reference {
             .iter()
             .filter(|scenario| !dir.join(format!("{scenario}.json")).exists())
             .map(|scenario| {
-                let args: Vec<OsString> = [
+                let mut args: Vec<OsString> = [
                     "eval",
                     "--policy",
                     &self.policy,
@@ -84,8 +111,14 @@ impl Reference {
                 ]
                 .map(OsString::from)
                 .to_vec();
+                if let Some(gamma) = self.gamma {
+                    args.extend(["--gamma".into(), gamma.to_string().into()]);
+                }
+                if let Some(terms) = self.v41_terms {
+                    args.extend(["--v41-terms".into(), terms.name().into()]);
+                }
                 Job {
-                    what: format!("reference {} on {} {scenario}", self.policy, self.env),
+                    what: format!("reference {} on {} {scenario}", self.name(), self.env),
                     work: 0.0,
                     args,
                     log: dir.join(format!("{scenario}.log")),
@@ -96,9 +129,10 @@ impl Reference {
     }
 }
 
-/// `references.csv` of `references` on `scenarios`: the columns `policy`, `env`,
-/// `scenario`, then `keys` from each test's JSON (the tests that have not run are left
-/// out); no file for an experiment without references.
+/// `references.csv` of `references` on `scenarios`: the columns `policy` (the
+/// reference's [`Reference::name`]), `env`, `scenario`, then `keys` from each test's JSON
+/// (the tests that have not run are left out); no file for an experiment without
+/// references.
 ///
 /// # Errors
 /// If a test's JSON is malformed or the file cannot be written.
@@ -121,7 +155,7 @@ pub fn write_csv(
             let Ok(text) = std::fs::read_to_string(&path) else { continue };
             let test: serde_json::Value =
                 serde_json::from_str(&text).with_context(|| format!("parsing {}", path.display()))?;
-            let mut record = vec![reference.policy.clone(), reference.env.clone(), scenario.clone()];
+            let mut record = vec![reference.name(), reference.env.clone(), scenario.clone()];
             record.extend(cells_of(&test, keys));
             out.write_record(&record)?;
         }
@@ -146,7 +180,7 @@ mod tests {
     use super::*;
 
     fn reference(policy: &str, env: &str) -> Reference {
-        Reference { policy: policy.into(), env: env.into() }
+        Reference { policy: policy.into(), env: env.into(), gamma: None, v41_terms: None }
     }
 
     #[test]
@@ -160,6 +194,54 @@ mod tests {
         assert!(refusal("thermostat", "tempreg-v5").contains("reference thermostat on tempreg-v5"));
         assert!(refusal("energy-pump", "tempreg-v4.1").contains("is a MountainCar policy"));
         assert!(refusal("random", "mountaincar-v1").contains("unknown scenario 'switch-12'"));
+        let planner =
+            |gamma, v41_terms| Reference { gamma, v41_terms, ..reference("planner", "tempreg-v4.1") };
+        assert!(planner(Some(0.9), Some(V41Terms::WithoutBonus)).resolve(&scenarios).is_ok());
+        let refused = |r: Reference| r.resolve(&scenarios).unwrap_err();
+        assert!(
+            refused(Reference { gamma: Some(0.9), ..reference("thermostat", "tempreg-v4.1") })
+                .contains("reference thermostat-gamma-0.9 on tempreg-v4.1: gamma applies to the planner")
+        );
+        assert!(refused(planner(Some(1.5), None)).contains("gamma must be in [0, 1]; the file has 1.5"));
+        assert!(
+            refused(Reference {
+                v41_terms: Some(V41Terms::WithoutBonus),
+                ..reference("planner", "tempreg-v4.0")
+            })
+            .contains("v41_terms")
+        );
+    }
+
+    /// A planner at another discount and under V4.1 without a term is its own reference:
+    /// its own directory and CSV name, and `eval` is told both.
+    #[test]
+    fn a_reference_at_another_discount_and_terms_is_told_to_eval_and_named_apart() {
+        let dir = tempfile::tempdir().unwrap();
+        let scenarios = vec!["standard".to_owned()];
+        let planner = Reference {
+            gamma: Some(0.9),
+            v41_terms: Some(V41Terms::WithoutBonus),
+            ..reference("planner", "tempreg-v4.1")
+        };
+        assert_eq!(planner.name(), "planner-gamma-0.9-without-bonus");
+        let jobs = planner.jobs(dir.path(), &scenarios, 20).unwrap();
+        let args: Vec<&str> = jobs[0].args.iter().map(|a| a.to_str().unwrap()).collect();
+        assert_eq!(args[args.len() - 4..], ["--gamma", "0.9", "--v41-terms", "without-bonus"]);
+        let json = dir.path().join("references/planner-gamma-0.9-without-bonus/tempreg-v4.1/standard.json");
+        assert_eq!(jobs[0].stdout_to.as_deref(), Some(json.as_path()));
+        std::fs::write(&json, r#"{"control_score": 0.6}"#).unwrap();
+        write_csv(
+            dir.path(),
+            &[planner, reference("planner", "tempreg-v4.1")],
+            &scenarios,
+            &["control_score"],
+        )
+        .unwrap();
+        let csv = std::fs::read_to_string(dir.path().join("references.csv")).unwrap();
+        assert_eq!(
+            csv,
+            "policy,env,scenario,control_score\nplanner-gamma-0.9-without-bonus,tempreg-v4.1,standard,0.6\n"
+        );
     }
 
     /// A test runs once per scenario: its JSON there, the job is not made again.

@@ -707,6 +707,10 @@ pub struct EvalArgs {
         conflicts_with = "model"
     )]
     pub policy: Option<FixedPolicy>,
+    /// The discount the planner plans with (--policy planner only), to see what a
+    /// shorter horizon than the agents' costs a policy that plans [default: SPEC's 0.99].
+    #[arg(long, requires = "policy", conflicts_with = "model")]
+    pub gamma: Option<f64>,
     /// A trained model to evaluate greedily: a run directory (its model.bin, or best.bin
     /// with --which best).
     #[arg(long)]

@@ -20,6 +20,9 @@ struct EvalJson<'a> {
     #[serde(skip_serializing_if = "Option::is_none")]
     v41_terms: Option<&'static str>,
     policy: &'a str,
+    /// The discount the planner planned with.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    gamma: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     model: Option<String>,
     seed: u64,
@@ -32,15 +35,30 @@ struct EvalJson<'a> {
 
 /// What acts in the evaluated episodes.
 pub enum Evaluated {
-    Fixed(FixedPolicy),
-    Model { dir: PathBuf, q: Box<QFunction> },
+    /// A fixed policy; `gamma` is the discount it plans with, where it plans.
+    Fixed {
+        kind: FixedPolicy,
+        gamma: f64,
+    },
+    Model {
+        dir: PathBuf,
+        q: Box<QFunction>,
+    },
 }
 
 impl Evaluated {
     fn name(&self) -> &'static str {
         match self {
-            Self::Fixed(kind) => kind.name(),
+            Self::Fixed { kind, .. } => kind.name(),
             Self::Model { .. } => "greedy",
+        }
+    }
+
+    /// The discount it plans with, for a policy that plans.
+    fn planning_gamma(&self) -> Option<f64> {
+        match self {
+            Self::Fixed { kind, gamma } if kind.values_its_actions() => Some(*gamma),
+            _ => None,
         }
     }
 }
@@ -88,10 +106,29 @@ pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
             let reading = Reading { v41_terms: args.v41_terms.unwrap_or_default(), ..Reading::default() };
             let spec = spec.with_reading(reading).map_err(|e| UsageError(format!("--v41-terms: {e}")))?;
             kind.on(&spec, runtime::GAMMA).map_err(|e| UsageError(format!("--{e}")))?;
-            (spec, Evaluated::Fixed(kind))
+            (spec, Evaluated::Fixed { kind, gamma: planning_gamma(kind, args.gamma)? })
         }
         (None, None) => unreachable!("clap requires --policy or --model"),
     })
+}
+
+/// The discount `policy` plans with: `gamma` for the planner, SPEC's where it is left out.
+///
+/// # Errors
+/// A usage error if `gamma` is given to a policy that does not plan, or lies outside
+/// [0, 1].
+fn planning_gamma(policy: FixedPolicy, gamma: Option<f64>) -> Result<f64, UsageError> {
+    match gamma {
+        None => Ok(runtime::GAMMA),
+        Some(_) if !policy.values_its_actions() => Err(UsageError(format!(
+            "--gamma applies to --policy planner only; policy {} does not plan",
+            policy.name()
+        ))),
+        Some(g) if !(0.0..=1.0).contains(&g) => {
+            Err(UsageError(format!("--gamma must be in [0, 1]; got {g}")))
+        }
+        Some(g) => Ok(g),
+    }
 }
 
 /// Every core the process may use.
@@ -101,8 +138,8 @@ pub fn default_threads() -> usize {
 
 fn run_policy(spec: &EnvSpec, evaluated: &Evaluated, episodes: u64, seed: u64, threads: usize) -> Evaluation {
     match evaluated {
-        Evaluated::Fixed(kind) => {
-            let policy = kind.on(spec, runtime::GAMMA).expect("checked by plan");
+        Evaluated::Fixed { kind, gamma } => {
+            let policy = kind.on(spec, *gamma).expect("checked by plan");
             evaluate(spec, || policy.clone(), episodes, seed, threads)
         }
         Evaluated::Model { q, .. } => evaluate(spec, || q.as_ref().clone(), episodes, seed, threads),
@@ -115,9 +152,10 @@ fn json<'a>(spec: &'a EnvSpec, evaluated: &Evaluated, seed: u64, result: &Evalua
         scenario: spec.scenario.name(),
         v41_terms: ablation(spec),
         policy: evaluated.name(),
+        gamma: evaluated.planning_gamma(),
         model: match evaluated {
             Evaluated::Model { dir, .. } => Some(dir.display().to_string()),
-            Evaluated::Fixed(_) => None,
+            Evaluated::Fixed { .. } => None,
         },
         seed,
         episodes: result.episodes,
@@ -135,7 +173,10 @@ fn ablation(spec: &EnvSpec) -> Option<&'static str> {
 fn print_table(spec: &EnvSpec, evaluated: &Evaluated, seed: u64, result: &Evaluation) {
     let source = match evaluated {
         Evaluated::Model { dir, .. } => format!("greedy model {}", dir.display()),
-        Evaluated::Fixed(kind) => format!("policy {}", kind.name()),
+        Evaluated::Fixed { kind, .. } => match evaluated.planning_gamma() {
+            Some(gamma) => format!("policy {} planning at γ {gamma}", kind.name()),
+            None => format!("policy {}", kind.name()),
+        },
     };
     let terms = ablation(spec).map(|name| format!(" (V4.1's terms: {name})")).unwrap_or_default();
     println!("{spec}{terms}, {source}, {} episodes, seed {seed}", result.episodes);

@@ -189,6 +189,24 @@ fn eval_of_a_fixed_policy_under_v41_without_a_term() {
     assert!(returns(&no_bonus) < returns(&all) - 100.0, "{all} {no_bonus}");
 }
 
+/// The planner plans at SPEC's discount unless told another, and says which it planned
+/// at; a myopic one (γ 0) does not look ahead to the +20 and meets fewer switches.
+#[test]
+fn eval_of_the_planner_at_another_discount() {
+    let eval = |extra: &[&str]| {
+        let args = ["eval", "--env", "tempreg-v4.1", "--policy", "planner", "--episodes", "5", "--json"];
+        stdout_lines(&launcher(&[&args[..], extra].concat())).remove(0)
+    };
+    let (spec, told_spec, myopic) = (eval(&[]), eval(&["--gamma", "0.99"]), eval(&["--gamma", "0"]));
+    assert_eq!(spec["gamma"], 0.99, "{spec}");
+    assert_eq!(spec, told_spec);
+    assert_eq!(myopic["gamma"], 0.0, "{myopic}");
+    let met = |r: &serde_json::Value| r["preheat_score_1deg"].as_f64().unwrap();
+    assert!(met(&myopic) < met(&spec), "{myopic} {spec}");
+    let thermostat = ["eval", "--env", "tempreg-v4.1", "--policy", "thermostat", "--episodes", "2", "--json"];
+    assert!(stdout_lines(&launcher(&thermostat)).remove(0).get("gamma").is_none());
+}
+
 #[test]
 fn eval_table_and_the_main_job() {
     let output = launcher(&[
@@ -569,6 +587,15 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
             "v41_terms",
         ),
         (&["eval", "--model", "r", "--v41-terms", "without-bonus"], "--v41-terms"),
+        (
+            &["eval", "--env", "tempreg-v4.1", "--policy", "thermostat", "--gamma", "0.9"],
+            "--gamma applies to --policy planner only; policy thermostat does not plan",
+        ),
+        (
+            &["eval", "--env", "tempreg-v4.1", "--policy", "planner", "--gamma", "1.5"],
+            "--gamma must be in [0, 1]",
+        ),
+        (&["eval", "--model", "r", "--gamma", "0.9"], "--gamma"),
         (&["imitate", "--rounds", "0"], "--rounds"),
         (&["imitate", "--window", "0"], "--window"),
         (&["imitate", "--env", "mountaincar-v1", "--teacher", "planner"], "planner is a temperature policy"),
