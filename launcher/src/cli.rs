@@ -270,9 +270,17 @@ pub struct RunArgs {
     /// The learning rate the decay ends at (with --lr-decay-updates).
     #[arg(long, allow_hyphen_values = true)]
     pub lr_final: Option<f64>,
-    /// Discount factor.
+    /// Discount factor (the first update's, with --gamma-rise-updates).
     #[arg(long, allow_hyphen_values = true)]
     pub gamma: Option<f64>,
+    /// Gradient steps over which the discount rises from --gamma to --gamma-final, the
+    /// horizon 1/(1 − γ) growing by the same factor each step, constant afterwards
+    /// [default: 0, no rise; 1-step returns only].
+    #[arg(long)]
+    pub gamma_rise_updates: Option<u64>,
+    /// The discount the rise ends at (with --gamma-rise-updates).
+    #[arg(long, allow_hyphen_values = true)]
+    pub gamma_final: Option<f64>,
     /// Minibatch size.
     #[arg(long)]
     pub batch_size: Option<usize>,
@@ -380,7 +388,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` and `--extend` take from the run instead.
-const TRAINING_FLAGS: [&str; 44] = [
+const TRAINING_FLAGS: [&str; 46] = [
     "actors",
     "remote_actors",
     "env",
@@ -398,6 +406,8 @@ const TRAINING_FLAGS: [&str; 44] = [
     "lr_decay_updates",
     "lr_final",
     "gamma",
+    "gamma_rise_updates",
+    "gamma_final",
     "batch_size",
     "memory_size",
     "target_update",
@@ -434,7 +444,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 44] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 46] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -471,6 +481,8 @@ impl RunArgs {
             ("lr_decay_updates", "learner.learning_rate_decay_updates", value(&self.lr_decay_updates)),
             ("lr_final", "learner.learning_rate_final", value(&self.lr_final)),
             ("gamma", "learner.gamma", value(&self.gamma)),
+            ("gamma_rise_updates", "learner.gamma_rise_updates", value(&self.gamma_rise_updates)),
+            ("gamma_final", "learner.gamma_final", value(&self.gamma_final)),
             ("batch_size", "learner.batch_size", value(&self.batch_size)),
             ("memory_size", "learner.memory_size", value(&self.memory_size)),
             ("target_update", "learner.target_update", value(&self.target_update)),
@@ -836,7 +848,7 @@ mod tests {
         --eps-min 0.1 --eps-decay-steps 10 --replay-ratio 0.5 --n-step 3 --sync-every 2 \
         --validation-interval 3 --validation-episodes 4 --algo per --target q-learning \
         --network dueling --replay prioritized --loss huber --lr 0.01 --lr-decay-updates 20 \
-        --lr-final 0.001 --gamma 0.9 \
+        --lr-final 0.001 --gamma 0.9 --gamma-rise-updates 0 --gamma-final 0 \
         --batch-size 8 --memory-size 80 --target-update 9 --target-tau 0.25 --per-tau 0.6 \
         --per-beta 0.4 --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
         --bonus-step taken-at-1 --v41-terms all --mcv2-records episode --mcv2-record-start start \

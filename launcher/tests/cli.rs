@@ -299,10 +299,11 @@ fn the_main_job_trains_and_writes_a_complete_run_directory() {
     assert!(String::from_utf8_lossy(&output.stderr).contains("--extend"), "names the way on");
 }
 
-/// A decaying step size goes from the flags into the run's config and the learner: the
-/// scalars log Adam's rate falling along the schedule (every 1,000 updates).
+/// A decaying step size and a rising discount go from the flags into the run's config
+/// and the learner: the scalars log Adam's rate falling and γ rising along their
+/// schedules (every 1,000 updates).
 #[test]
-fn a_decaying_learning_rate_is_logged_as_it_falls() {
+fn a_decaying_learning_rate_and_a_rising_discount_are_logged_as_they_go() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");
     let output = launcher(&[
@@ -323,6 +324,12 @@ fn a_decaying_learning_rate_is_logged_as_it_falls() {
         "2000",
         "--lr-final",
         "0.002",
+        "--gamma",
+        "0.9",
+        "--gamma-rise-updates",
+        "2000",
+        "--gamma-final",
+        "0.99",
         "--run-dir",
         run.to_str().unwrap(),
         "--quiet",
@@ -331,22 +338,33 @@ fn a_decaying_learning_rate_is_logged_as_it_falls() {
     let config = std::fs::read_to_string(run.join("config.toml")).unwrap();
     assert!(
         config.contains("learning_rate_decay_updates = 2000")
-            && config.contains("learning_rate_final = 0.002"),
+            && config.contains("learning_rate_final = 0.002")
+            && config.contains("gamma_rise_updates = 2000")
+            && config.contains("gamma_final = 0.99"),
         "{config}"
     );
     let scalars = std::fs::read_to_string(run.join("scalars.csv")).unwrap();
-    let rates: Vec<f64> = scalars
-        .lines()
-        .filter_map(|line| match line.split(',').collect::<Vec<_>>()[..] {
-            [_, _, "charts/learning_rate", value] => Some(value.parse().unwrap()),
-            _ => None,
-        })
-        .collect();
+    let logged = |tag: &str| -> Vec<f64> {
+        scalars
+            .lines()
+            .filter_map(|line| match line.split(',').collect::<Vec<_>>()[..] {
+                [_, _, logged, value] if logged == tag => Some(value.parse().unwrap()),
+                _ => None,
+            })
+            .collect()
+    };
     // 8 days of 288 steps make 2,304 transitions and, from the 32nd, 2,272 updates: the
     // rate is logged after 1,000 (halfway down) and 2,000 (at the end of the decay).
+    let rates = logged("charts/learning_rate");
     assert!(rates.len() >= 2, "{scalars}");
     assert!((rates[0] - 0.006).abs() < 1e-9, "{rates:?}");
     assert!(rates[1..].iter().all(|&rate| rate == 0.002), "{rates:?}");
+    // Halfway, the horizon is the geometric mean of 10 and 100 steps.
+    let gammas = logged("charts/gamma");
+    assert_eq!(gammas.len(), rates.len(), "{scalars}");
+    // The scalars hold f32s.
+    assert!((gammas[0] - (1.0 - 1.0 / 1000f64.sqrt())).abs() < 1e-6, "{gammas:?}");
+    assert!(gammas[1..].iter().all(|&gamma| gamma == 0.99), "{gammas:?}");
 }
 
 /// Every file of the run directory `run`, by name, with its bytes.
@@ -505,6 +523,11 @@ fn bad_training_input_fails_before_a_run_directory_exists() {
         (vec!["--lr", "-1"], "learning_rate must be in (0, 1]; the config has -1"),
         (vec!["--lr", "inf"], "learning_rate must be in (0, 1]"),
         (vec!["--gamma", "1.5"], "gamma must be in [0, 1]"),
+        (vec!["--gamma-final", "0.99"], "gamma_final must be 0 without gamma_rise_updates"),
+        (
+            vec!["--gamma-rise-updates", "9", "--gamma-final", "0.99", "--n-step", "3"],
+            "n_step must be 1 with gamma_rise_updates",
+        ),
         (vec!["--batch-size", "0"], "batch_size must be in 1..=65536"),
         (vec!["--batch-size", "600", "--memory-size", "500"], "batch_size must be at most memory_size"),
         (vec!["--memory-size", "0"], "memory_size must be in 1..=1073741824"),

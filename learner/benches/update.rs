@@ -32,6 +32,8 @@ fn learner(
         learning_rate_decay_updates: 0,
         learning_rate_final: 0.0,
         gamma: 0.99,
+        gamma_rise_updates: 0,
+        gamma_final: 0.0,
         batch_size,
         memory_size: 20_000,
         target_update: 1000,

@@ -320,6 +320,8 @@ mod tests {
             learning_rate_decay_updates: 0,
             learning_rate_final: 0.0,
             gamma: 0.99,
+            gamma_rise_updates: 0,
+            gamma_final: 0.0,
             batch_size: 16,
             memory_size: 1,
             target_update: 1,

@@ -62,8 +62,17 @@ pub struct LearnerConfig {
     /// The step size the decay ends at; only with `learning_rate_decay_updates`.
     #[serde(default)]
     pub learning_rate_final: f64,
-    /// Discount factor γ.
+    /// Discount factor γ: throughout, or the first update's when it rises.
     pub gamma: f64,
+    /// Gradient steps over which the discount rises from `gamma` to `gamma_final`, 1 − γ
+    /// falling geometrically (the horizon 1/(1 − γ) grows by the same factor each step,
+    /// François-Lavet et al. 2015's progressive discount), constant afterwards. 0, which
+    /// configs written before the key get, keeps `gamma` throughout.
+    #[serde(default)]
+    pub gamma_rise_updates: u64,
+    /// The discount the rise ends at; only with `gamma_rise_updates`.
+    #[serde(default)]
+    pub gamma_final: f64,
     /// Transitions per gradient step.
     pub batch_size: usize,
     /// Replay capacity in transitions.
@@ -130,6 +139,38 @@ impl StepSize {
     }
 }
 
+/// The discount over the run: `start` rising to `end` over `rise_updates` gradient steps,
+/// 1 − γ falling geometrically.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Discount {
+    /// The first update's γ.
+    pub start: f64,
+    /// The γ from update `rise_updates` on.
+    pub end: f64,
+    /// Length of the rise; 0 for none.
+    pub rise_updates: u64,
+}
+
+impl Discount {
+    /// The γ of the update that follows `updates` updates.
+    pub fn after(self, updates: u64) -> f64 {
+        match self.rise_updates {
+            0 => self.start,
+            rise if updates >= rise => self.end,
+            rise => {
+                let done = updates as f64 / rise as f64;
+                1.0 - (1.0 - self.start).powf(1.0 - done) * (1.0 - self.end).powf(done)
+            }
+        }
+    }
+}
+
+/// γ^k for every step count k a transition may span, into `powers`.
+fn discount_powers(gamma: f64, powers: &mut Vec<f32>) {
+    powers.clear();
+    powers.extend((0..=u8::MAX).map(|k| gamma.powi(i32::from(k)) as f32));
+}
+
 /// The target update's τ that configs written before the key get: a hard copy.
 fn hard_copy() -> f64 {
     1.0
@@ -153,6 +194,11 @@ impl LearnerConfig {
             end: self.learning_rate_final,
             decay_updates: self.learning_rate_decay_updates,
         }
+    }
+
+    /// The discount over the run.
+    pub fn discount(&self) -> Discount {
+        Discount { start: self.gamma, end: self.gamma_final, rise_updates: self.gamma_rise_updates }
     }
 
     /// The named algorithm these axes make, if they make one.
@@ -257,7 +303,7 @@ pub struct Learner {
     batch: SampledBatch,
     errors: Vec<f32>,
     slopes: Vec<f32>,
-    /// γ^k for every step count k a transition may span.
+    /// γ^k for every step count k a transition may span, γ that of the next update.
     discounts: Vec<f32>,
     /// The target network's Q of the minibatch's s', kept by slot where the trainer's
     /// rows are independent ([`Trainer::rows_independent`]).
@@ -299,12 +345,14 @@ impl Learner {
         let side = || {
             TargetSide::new(trainer.rows_independent(), config.memory_size, config.batch_size, layout.actions)
         };
+        let mut discounts = Vec::new();
+        discount_powers(config.discount().after(updates), &mut discounts);
         Self {
             next_target: side(),
             current_target: (config.advantage_learning > 0.0).then(side),
             errors: vec![0.0; config.batch_size],
             slopes: vec![0.0; config.batch_size],
-            discounts: (0..=u8::MAX).map(|k| config.gamma.powi(i32::from(k)) as f32).collect(),
+            discounts,
             config,
             layout,
             trainer,
@@ -494,6 +542,9 @@ impl Learner {
         }
         self.trainer.descend(&self.batch.actions, &self.slopes, self.config.step_size().after(self.updates));
         self.updates += 1;
+        if self.updates <= self.config.gamma_rise_updates {
+            discount_powers(self.config.discount().after(self.updates), &mut self.discounts);
+        }
         if self.updates.is_multiple_of(self.config.target_update) {
             self.trainer.move_target(self.config.target_tau as f32);
             self.next_target.target_changed();
@@ -542,6 +593,8 @@ mod tests {
             learning_rate_decay_updates: 0,
             learning_rate_final: 0.0,
             gamma: 0.9,
+            gamma_rise_updates: 0,
+            gamma_final: 0.0,
             batch_size: 4,
             memory_size: 64,
             target_update: 3,
@@ -902,6 +955,55 @@ mod tests {
             ..config(Algorithm::Ddqn)
         };
         assert_eq!(config.step_size(), decaying);
+    }
+
+    #[test]
+    fn the_discount_rises_geometrically_in_its_horizon_then_stays() {
+        let rising = Discount { start: 0.9, end: 0.99, rise_updates: 4 };
+        let horizons: Vec<f64> = (0..6).map(|k| 1.0 / (1.0 - rising.after(k))).collect();
+        let ten_to = |power: f64| 10f64.powf(power);
+        for (horizon, expected) in
+            horizons.iter().zip([10.0, ten_to(1.25), ten_to(1.5), ten_to(1.75), 100.0, 100.0])
+        {
+            assert!((horizon - expected).abs() < 1e-9, "{horizons:?}");
+        }
+        let constant = Discount { rise_updates: 0, ..rising };
+        assert!((0..6).all(|k| constant.after(k) == 0.9));
+        let config =
+            LearnerConfig { gamma: 0.9, gamma_final: 0.99, gamma_rise_updates: 4, ..config(Algorithm::Ddqn) };
+        assert_eq!(config.discount(), rising);
+    }
+
+    /// Each update bootstraps with the discount of its index: a rising learner makes the
+    /// updates of a constant one whose γ is set to the schedule's before each, and not
+    /// those of the first γ kept; restored mid-rise, it goes on from its count.
+    #[test]
+    fn the_discount_rises_with_the_updates() {
+        let rising =
+            LearnerConfig { gamma: 0.5, gamma_final: 0.99, gamma_rise_updates: 3, ..config(Algorithm::Ddqn) };
+        let schedule = rising.discount();
+        let constant = || LearnerConfig { gamma: 0.5, ..config(Algorithm::Ddqn) };
+        let mut learners =
+            [rising.clone(), constant(), constant()].map(|config| Learner::new(config, &layout(), 4));
+        for learner in &mut learners {
+            learner.observe(&transitions());
+        }
+        let mut restored = None;
+        for update in 0..5 {
+            discount_powers(schedule.after(update), &mut learners[1].discounts);
+            if update == 2 {
+                let state = learners[0].state().unwrap();
+                restored = Some(Learner::restore(rising.clone(), &layout(), state).unwrap());
+            }
+            let stats = learners.each_mut().map(|learner| learner.update().unwrap());
+            if let Some(restored) = &mut restored {
+                assert_eq!(restored.update().unwrap(), stats[0], "update {update}");
+            }
+        }
+        let [rose, set, kept] = learners.map(|learner| online_parameters(&learner));
+        assert_eq!(rose, set);
+        assert_ne!(rose, kept);
+        assert_eq!(online_parameters(&restored.unwrap()), rose);
     }
 
     /// Each update takes the step size of its index on both trainers: a decaying learner

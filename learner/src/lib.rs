@@ -52,7 +52,8 @@ mod trainer;
 pub use algorithm::Algorithm;
 pub use imitation::{EpochStats, Fit, Imitation};
 pub use learner::{
-    Backend, Learner, LearnerConfig, LearnerState, NumericalError, StateError, StepSize, UpdateStats,
+    Backend, Discount, Learner, LearnerConfig, LearnerState, NumericalError, StateError, StepSize,
+    UpdateStats,
 };
 pub use loss::Loss;
 pub use network::{Network, QNetwork, initial_parameters};

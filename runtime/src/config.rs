@@ -258,6 +258,8 @@ impl TrainConfig {
                 learning_rate_decay_updates: 0,
                 learning_rate_final: 0.0,
                 gamma: GAMMA,
+                gamma_rise_updates: 0,
+                gamma_final: 0.0,
                 batch_size: batch,
                 memory_size: memory,
                 target_update: target,
@@ -413,7 +415,7 @@ impl TrainConfig {
         }
         let l = &self.learner;
         let bounded = |value: u64, max: u64| (1..=max).contains(&value);
-        let checks: [(bool, &str, &str); 33] = [
+        let checks: [(bool, &str, &str); 38] = [
             (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
             (u64::from(self.actors) <= MAX_ACTORS, "actors", "in 0..=1024"),
             (u64::from(self.remote_actors) <= MAX_ACTORS, "remote_actors", "in 0..=1024"),
@@ -435,6 +437,19 @@ impl TrainConfig {
             ),
             (l.learning_rate_decay_updates <= MAX_STEPS, "learning_rate_decay_updates", "at most 2^53"),
             ((0.0..=1.0).contains(&l.gamma), "gamma", "in [0, 1]"),
+            ((0.0..=1.0).contains(&l.gamma_final), "gamma_final", "in [0, 1]"),
+            (l.gamma_rise_updates > 0 || l.gamma_final == 0.0, "gamma_final", "0 without gamma_rise_updates"),
+            (l.gamma_rise_updates <= MAX_STEPS, "gamma_rise_updates", "at most 2^53"),
+            (
+                l.gamma_rise_updates == 0 || (l.gamma < 1.0 && l.gamma_final < 1.0),
+                "gamma",
+                "below 1 with gamma_rise_updates (1 − γ falls geometrically), as gamma_final",
+            ),
+            (
+                l.gamma_rise_updates == 0 || self.n_step == 1,
+                "n_step",
+                "1 with gamma_rise_updates (the actors add n-step returns up at a fixed γ)",
+            ),
             (bounded(l.batch_size as u64, MAX_BATCH), "batch_size", "in 1..=65536"),
             (bounded(l.memory_size as u64, MAX_MEMORY), "memory_size", "in 1..=1073741824"),
             (l.batch_size <= l.memory_size, "batch_size", "at most memory_size"),
@@ -778,6 +793,13 @@ pub(crate) mod tests {
                 "learning_rate_final = -1e-5\nlearning_rate_decay_updates = 10",
                 "learning_rate_final must be in [0, 1]",
             ),
+            ("gamma_final = 0.99", "gamma_final must be 0 without gamma_rise_updates; the config has 0.99"),
+            ("gamma_final = 1.5\ngamma_rise_updates = 10", "gamma_final must be in [0, 1]"),
+            (
+                "gamma = 1.0\ngamma_final = 0.99\ngamma_rise_updates = 10",
+                "gamma must be below 1 with gamma_rise_updates",
+            ),
+            ("gamma_final = 1.0\ngamma_rise_updates = 10", "gamma must be below 1 with gamma_rise_updates"),
             ("target_tau = 0.0", "target_tau must be in (0, 1]; the config has 0.0"),
             ("target_tau = 1.5", "target_tau must be in (0, 1]"),
             ("advantage_learning = 1.0", "advantage_learning must be in [0, 1); the config has 1.0"),
@@ -827,6 +849,8 @@ pub(crate) mod tests {
         let added = [
             "learning_rate_decay_updates",
             "learning_rate_final",
+            "gamma_rise_updates",
+            "gamma_final",
             "target_tau",
             "adam_epsilon",
             "learning_starts",

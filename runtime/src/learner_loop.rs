@@ -613,6 +613,7 @@ impl LearnerLoop {
             ("charts/updates_per_second".to_owned(), updates.saturating_sub(w.updates) as f64 / seconds),
             ("charts/epsilon".to_owned(), self.config.epsilon_at(steps)),
             ("charts/learning_rate".to_owned(), self.config.learner.step_size().after(updates)),
+            ("charts/gamma".to_owned(), self.config.learner.discount().after(updates)),
         ];
         let actors =
             self.weights_lag.iter().zip(&self.waiting_seconds).enumerate().flat_map(|(slot, (lag, wait))| {

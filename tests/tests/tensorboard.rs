@@ -8,13 +8,14 @@ use std::process::Command;
 use integration_tests::{launcher_binary, python_with};
 
 /// The tags every run logs (besides one `validation/NAME` per column of validation.csv).
-const TAGS: [&str; 10] = [
+const TAGS: [&str; 11] = [
     "losses/td_loss",
     "losses/q_values",
     "charts/episodic_return",
     "charts/episodic_length",
     "charts/epsilon",
     "charts/learning_rate",
+    "charts/gamma",
     "charts/SPS",
     "charts/updates_per_second",
     "actors/0/weights_lag",
