@@ -191,7 +191,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 60] = [
+pub const CAUSES: [Cause; 62] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -373,6 +373,20 @@ pub const CAUSES: [Cause; 60] = [
     final_tests("v4.1", &[""], "horizon-tempreg-final", "v4.1-gamma-0.95", "γ 0.95 (SPEC: 0.99)"),
     final_tests("v4.1", &[""], "horizon-tempreg-final", "v4.1-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
     final_tests("v4.0", &[""], "horizon-tempreg-final", "v4.0-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
+    final_tests(
+        "v4.1",
+        &[""],
+        "gamma-rise-tempreg-final",
+        "v4.1-gamma-0.9-to-0.99",
+        "γ rising from 0.9 to 0.99 over the run",
+    ),
+    final_tests(
+        "v4.1",
+        &[""],
+        "gamma-rise-tempreg-final",
+        "v4.1-gamma-0.9-to-0.99-by-750",
+        "γ rising from 0.9 to 0.99 by episode 750",
+    ),
     v41_ablation("v4.1-without-energy", "V4.1 without its energy term"),
     v41_ablation("v4.1-without-bonus", "V4.1 without its +20"),
     final_tests("v4.1", &[""], "nstep-tempreg-final", "v4.1-n3", "3-step returns"),
