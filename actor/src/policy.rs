@@ -65,6 +65,20 @@ impl FixedPolicy {
 }
 
 impl FixedPolicy {
+    /// Checks that it can plan at the discount `gamma` (`eval --gamma`, a reference's).
+    ///
+    /// # Errors
+    /// In words naming gamma, if it does not plan or `gamma` lies outside [0, 1].
+    pub fn check_gamma(self, gamma: f64) -> Result<(), String> {
+        if !self.values_its_actions() {
+            Err(format!("gamma applies to the planner only; policy {} does not plan", self.name()))
+        } else if !(0.0..=1.0).contains(&gamma) {
+            Err(format!("gamma must be in [0, 1]; got {gamma}"))
+        } else {
+            Ok(())
+        }
+    }
+
     /// The policy itself, to act on `spec`'s env, with the agents' discount `gamma` (the
     /// planner's).
     ///

@@ -56,12 +56,7 @@ impl Reference {
         let env: EnvId = self.env.parse().map_err(|e| format!("{named}: {e}"))?;
         policy.check(env.family(), env).map_err(|e| format!("{named}: {e}"))?;
         if let Some(gamma) = self.gamma {
-            if !policy.values_its_actions() {
-                return Err(format!("{named}: gamma applies to the planner; {} does not plan", self.policy));
-            }
-            if !(0.0..=1.0).contains(&gamma) {
-                return Err(format!("{named}: gamma must be in [0, 1]; the file has {gamma}"));
-            }
+            policy.check_gamma(gamma).map_err(|e| format!("{named}: {e}"))?;
         }
         let reading = Reading { v41_terms: self.v41_terms.unwrap_or_default(), ..Reading::default() };
         for scenario in scenarios {
@@ -199,10 +194,11 @@ mod tests {
         assert!(planner(Some(0.9), Some(V41Terms::WithoutBonus)).resolve(&scenarios).is_ok());
         let refused = |r: Reference| r.resolve(&scenarios).unwrap_err();
         assert!(
-            refused(Reference { gamma: Some(0.9), ..reference("thermostat", "tempreg-v4.1") })
-                .contains("reference thermostat-gamma-0.9 on tempreg-v4.1: gamma applies to the planner")
+            refused(Reference { gamma: Some(0.9), ..reference("thermostat", "tempreg-v4.1") }).contains(
+                "reference thermostat-gamma-0.9 on tempreg-v4.1: gamma applies to the planner only"
+            )
         );
-        assert!(refused(planner(Some(1.5), None)).contains("gamma must be in [0, 1]; the file has 1.5"));
+        assert!(refused(planner(Some(1.5), None)).contains("gamma must be in [0, 1]; got 1.5"));
         assert!(
             refused(Reference {
                 v41_terms: Some(V41Terms::WithoutBonus),

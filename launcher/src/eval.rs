@@ -106,29 +106,13 @@ pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
             let reading = Reading { v41_terms: args.v41_terms.unwrap_or_default(), ..Reading::default() };
             let spec = spec.with_reading(reading).map_err(|e| UsageError(format!("--v41-terms: {e}")))?;
             kind.on(&spec, runtime::GAMMA).map_err(|e| UsageError(format!("--{e}")))?;
-            (spec, Evaluated::Fixed { kind, gamma: planning_gamma(kind, args.gamma)? })
+            if let Some(gamma) = args.gamma {
+                kind.check_gamma(gamma).map_err(|e| UsageError(format!("--{e}")))?;
+            }
+            (spec, Evaluated::Fixed { kind, gamma: args.gamma.unwrap_or(runtime::GAMMA) })
         }
         (None, None) => unreachable!("clap requires --policy or --model"),
     })
-}
-
-/// The discount `policy` plans with: `gamma` for the planner, SPEC's where it is left out.
-///
-/// # Errors
-/// A usage error if `gamma` is given to a policy that does not plan, or lies outside
-/// [0, 1].
-fn planning_gamma(policy: FixedPolicy, gamma: Option<f64>) -> Result<f64, UsageError> {
-    match gamma {
-        None => Ok(runtime::GAMMA),
-        Some(_) if !policy.values_its_actions() => Err(UsageError(format!(
-            "--gamma applies to --policy planner only; policy {} does not plan",
-            policy.name()
-        ))),
-        Some(g) if !(0.0..=1.0).contains(&g) => {
-            Err(UsageError(format!("--gamma must be in [0, 1]; got {g}")))
-        }
-        Some(g) => Ok(g),
-    }
 }
 
 /// Every core the process may use.

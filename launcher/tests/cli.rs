@@ -612,7 +612,7 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
         (&["eval", "--model", "r", "--v41-terms", "without-bonus"], "--v41-terms"),
         (
             &["eval", "--env", "tempreg-v4.1", "--policy", "thermostat", "--gamma", "0.9"],
-            "--gamma applies to --policy planner only; policy thermostat does not plan",
+            "--gamma applies to the planner only; policy thermostat does not plan",
         ),
         (
             &["eval", "--env", "tempreg-v4.1", "--policy", "planner", "--gamma", "1.5"],
