@@ -415,7 +415,7 @@ impl TrainConfig {
         }
         let l = &self.learner;
         let bounded = |value: u64, max: u64| (1..=max).contains(&value);
-        let checks: [(bool, &str, &str); 38] = [
+        let checks: [(bool, &str, &str); 39] = [
             (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
             (u64::from(self.actors) <= MAX_ACTORS, "actors", "in 0..=1024"),
             (u64::from(self.remote_actors) <= MAX_ACTORS, "remote_actors", "in 0..=1024"),
@@ -440,11 +440,9 @@ impl TrainConfig {
             ((0.0..=1.0).contains(&l.gamma_final), "gamma_final", "in [0, 1]"),
             (l.gamma_rise_updates > 0 || l.gamma_final == 0.0, "gamma_final", "0 without gamma_rise_updates"),
             (l.gamma_rise_updates <= MAX_STEPS, "gamma_rise_updates", "at most 2^53"),
-            (
-                l.gamma_rise_updates == 0 || (l.gamma < 1.0 && l.gamma_final < 1.0),
-                "gamma",
-                "below 1 with gamma_rise_updates (1 − γ falls geometrically), as gamma_final",
-            ),
+            // 1 − γ falls geometrically, from a positive start to a positive end.
+            (l.gamma_rise_updates == 0 || l.gamma < 1.0, "gamma", "below 1 with gamma_rise_updates"),
+            (l.gamma_rise_updates == 0 || l.gamma_final < 1.0, "gamma_final", "below 1"),
             (
                 l.gamma_rise_updates == 0 || self.n_step == 1,
                 "n_step",
@@ -799,7 +797,7 @@ pub(crate) mod tests {
                 "gamma = 1.0\ngamma_final = 0.99\ngamma_rise_updates = 10",
                 "gamma must be below 1 with gamma_rise_updates",
             ),
-            ("gamma_final = 1.0\ngamma_rise_updates = 10", "gamma must be below 1 with gamma_rise_updates"),
+            ("gamma_final = 1.0\ngamma_rise_updates = 10", "gamma_final must be below 1; the config has 1.0"),
             ("target_tau = 0.0", "target_tau must be in (0, 1]; the config has 0.0"),
             ("target_tau = 1.5", "target_tau must be in (0, 1]"),
             ("advantage_learning = 1.0", "advantage_learning must be in [0, 1); the config has 1.0"),
