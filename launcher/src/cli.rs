@@ -686,6 +686,10 @@ pub struct RolloutArgs {
     /// every action.
     #[arg(long, group = "player", value_parser = named_parser(FixedPolicy::ALL, FixedPolicy::name))]
     pub policy: Option<FixedPolicy>,
+    /// The discount the planner plans with (--policy planner only, as `eval --gamma`)
+    /// [default: SPEC's 0.99].
+    #[arg(long, requires = "policy", conflicts_with_all = ["model", "actions"])]
+    pub gamma: Option<f64>,
     /// Which network of the --model run [default: final].
     #[arg(long, value_enum, requires = "model", conflicts_with = "actions")]
     pub which: Option<Which>,

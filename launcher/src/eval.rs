@@ -106,13 +106,21 @@ pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
             let reading = Reading { v41_terms: args.v41_terms.unwrap_or_default(), ..Reading::default() };
             let spec = spec.with_reading(reading).map_err(|e| UsageError(format!("--v41-terms: {e}")))?;
             kind.on(&spec, runtime::GAMMA).map_err(|e| UsageError(format!("--{e}")))?;
-            if let Some(gamma) = args.gamma {
-                kind.check_gamma(gamma).map_err(|e| UsageError(format!("--{e}")))?;
-            }
-            (spec, Evaluated::Fixed { kind, gamma: args.gamma.unwrap_or(runtime::GAMMA) })
+            (spec, Evaluated::Fixed { kind, gamma: planning_gamma(kind, args.gamma)? })
         }
         (None, None) => unreachable!("clap requires --policy or --model"),
     })
+}
+
+/// The discount `kind` plans with: `--gamma`'s, checked, or SPEC's where it is left out.
+///
+/// # Errors
+/// A usage error naming --gamma if `kind` does not plan or `gamma` lies outside [0, 1].
+pub(crate) fn planning_gamma(kind: FixedPolicy, gamma: Option<f64>) -> Result<f64, UsageError> {
+    match gamma {
+        Some(gamma) => kind.check_gamma(gamma).map(|()| gamma).map_err(|e| UsageError(format!("--{e}"))),
+        None => Ok(runtime::GAMMA),
+    }
 }
 
 /// Every core the process may use.

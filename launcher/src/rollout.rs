@@ -129,7 +129,8 @@ pub fn write(args: &RolloutArgs, out: &mut dyn Write) -> anyhow::Result<()> {
         });
     }
     if let Some(kind) = args.policy {
-        let mut policy = kind.on(&spec, runtime::GAMMA).map_err(|e| UsageError(format!("--{e}")))?;
+        let gamma = crate::eval::planning_gamma(kind, args.gamma)?;
+        let mut policy = kind.on(&spec, gamma).map_err(|e| UsageError(format!("--{e}")))?;
         return write_episodes(args, out, &mut env, |episode, t, observation, chosen| {
             if t == 0 {
                 policy.begin_episode(args.seed.wrapping_add(episode));

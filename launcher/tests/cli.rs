@@ -112,6 +112,11 @@ fn tempreg_rollout_of_a_fixed_policy() {
         let best = q.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         assert_eq!(q.iter().position(|&v| v == best), step["action"].as_u64().map(|a| a as usize), "{step}");
     }
+    // Told SPEC's discount it plans as by default; told another, it values the actions otherwise.
+    let one = ["rollout", "--env", "tempreg-v4.1", "--policy", "planner", "--seed", "5"];
+    assert_eq!(stdout_lines(&launcher(&[&one[..], &["--gamma", "0.99"]].concat())), steps[..288]);
+    let myopic = stdout_lines(&launcher(&[&one[..], &["--gamma", "0"]].concat()));
+    assert_ne!(numbers(&myopic[0]["q"]), numbers(&steps[0]["q"]));
     let thermostat = stdout_lines(&launcher(&["rollout", "--env", "tempreg-v4.0", "--policy", "thermostat"]));
     assert_eq!(thermostat.len(), 288);
     assert!(thermostat.iter().all(|step| step.get("q").is_none()), "a rule has no values");
@@ -599,6 +604,11 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
         (&["rollout", "--env", "tempreg-v4.1", "--policy", "planner", "--actions", "1"], "--actions"),
         (&["rollout", "--env", "tempreg-v4.1", "--policy", "planner", "--model", "r"], "--model"),
         (&["rollout", "--env", "tempreg-v4.1", "--episodes", "2", "--actions", "1"], "--episodes"),
+        (
+            &["rollout", "--env", "tempreg-v4.1", "--policy", "thermostat", "--gamma", "0.9"],
+            "--gamma applies to the planner only",
+        ),
+        (&["rollout", "--env", "tempreg-v4.1", "--actions", "1", "--gamma", "0.9"], "--gamma"),
         (&["eval", "--env", "tempreg-v4.1", "--policy", "energy-pump"], "MountainCar policy"),
         (&["eval", "--env", "mountaincar-v2", "--policy", "planner"], "planner is a temperature policy"),
         (&["eval", "--env", "tempreg-v4.1", "--policy", "greedy"], "greedy"),
