@@ -1,8 +1,9 @@
 """One CSV of the imitation runs' tests beside the planner they imitate.
 
 Reads OUT_DIR/NAME/SCENARIO.json (`bench/imitation_tempreg.sh`) and the planner's
-references of `final-tempreg` (docs/results/final-tempreg/references/planner/ENV/), and
-writes OUT_DIR/summary.csv: per network (and per planner env) and scenario, the return
+references of `final-tempreg` (docs/results/final-tempreg/references/planner/ENV/), and the
+planner at γ 0.9 (`horizon-tempreg-final`'s, named `planner-gamma-0.9`, the teacher of the
+`-gamma-0.9` networks), and writes OUT_DIR/summary.csv: per network (and per planner env) and scenario, the return
 under the env's own reward and the test figures, and on V4.1 the return's parts: the +20s
 (20 per switch met within 1°, `preheat_score_1deg` of the episode's 12 switches), the
 energy term (288 steps of 0.5 · (window − heater − cooler)) and the band penalties (the
@@ -22,7 +23,8 @@ SWITCHES = 12
 BONUS = 20.0
 FIGURES = ["control_score", "preheat_score", "preheat_score_1deg", "heater", "cooler", "window",
            "energy_per_step"]
-PLANNER = "docs/results/final-tempreg/references/planner"
+PLANNERS = [("planner", "docs/results/final-tempreg/references/planner"),
+            ("planner-gamma-0.9", "docs/results/horizon-tempreg-final/references/planner-gamma-0.9")]
 
 
 def row(name, result):
@@ -44,10 +46,11 @@ def main():
         with open(path) as f:
             rows.append(row(os.path.basename(os.path.dirname(path)), json.load(f)))
     envs = sorted({r["env"] for r in rows})
-    for env in envs:
-        for path in sorted(glob.glob(os.path.join(PLANNER, env, "*.json"))):
-            with open(path) as f:
-                rows.append(row("planner", json.load(f)))
+    for name, planner in PLANNERS:
+        for env in envs:
+            for path in sorted(glob.glob(os.path.join(planner, env, "*.json"))):
+                with open(path) as f:
+                    rows.append(row(name, json.load(f)))
     columns = ["network", "env", "scenario", "episodes", "return"] + FIGURES + [
         "bonus_part", "energy_part", "band_part"]
     with open(os.path.join(out_dir, "summary.csv"), "w", newline="") as f:

@@ -2,9 +2,10 @@
 //! network fitted to values must fit them to choose as the planner does
 //! (docs/results/README.md, "Can the network hold the planner's policy").
 //!
-//!     cargo run --release -p actor --example action_gaps [EPISODES]
+//!     cargo run --release -p actor --example action_gaps [EPISODES] [GAMMA...]
 //!
-//! For V4.1 and V4.0 on the standard scenario, the planner's episodes (seed 0): the share of
+//! For V4.1 and V4.0 on the standard scenario and each discount the planner plans with
+//! (SPEC's 0.99 unless GAMMAs are given), the planner's episodes (seed 0): the share of
 //! steps whose best action beats the second best by less than each threshold, at the step
 //! whose countdown shows 1 (where V4.1 pays its +20) and at the others, the median of those
 //! gaps, and the spread of the best value across states.
@@ -15,9 +16,16 @@ use envs::{EnvId, EnvSpec};
 
 fn main() {
     let episodes = std::env::args().nth(1).map_or(200, |n| n.parse().expect("EPISODES: a whole number"));
-    for id in [EnvId::TempRegV41, EnvId::TempRegV40] {
+    let mut gammas: Vec<f64> =
+        std::env::args().skip(2).map(|g| g.parse().expect("GAMMA: a number in [0, 1]")).collect();
+    if gammas.is_empty() {
+        gammas.push(0.99);
+    }
+    for (id, gamma) in
+        [EnvId::TempRegV41, EnvId::TempRegV40].into_iter().flat_map(|id| gammas.iter().map(move |&g| (id, g)))
+    {
         let spec = EnvSpec::standard(id);
-        let planner = || Planner::for_spec(&spec, 0.99).expect("a temperature env");
+        let planner = || Planner::for_spec(&spec, gamma).expect("a temperature env");
         let no_pupil: Option<&(dyn Fn() -> UniformRandom + Sync)> = None;
         let (_, taught) = demonstrate(&spec, planner, no_pupil, episodes, 0, 2);
         let (mut at_bonus, mut elsewhere, mut best) = (Vec::new(), Vec::new(), Vec::new());
@@ -38,21 +46,24 @@ fn main() {
             |gaps: &[f32], t: f32| 100.0 * gaps.iter().filter(|&&g| g < t).count() as f64 / gaps.len() as f64;
         for threshold in [0.1, 0.5, 1.0, 5.0] {
             println!(
-                "{}: gap below {threshold}: at countdown 1 {:.1}% of steps, elsewhere {:.1}%",
+                "{} at γ {gamma}: gap below {threshold}: at countdown 1 {:.1}% of steps, elsewhere {:.1}%",
                 id.name(),
                 below(&at_bonus, threshold),
                 below(&elsewhere, threshold)
             );
         }
         println!(
-            "{}: median gap at countdown 1 {:.2}, elsewhere {:.2}",
+            "{} at γ {gamma}: median gap at countdown 1 {:.2}, elsewhere {:.2}",
             id.name(),
             median(&mut at_bonus),
             median(&mut elsewhere)
         );
         let mean = best.iter().sum::<f64>() / best.len() as f64;
         let spread = (best.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / best.len() as f64).sqrt();
-        println!("{}: best value across states: mean {mean:.2}, standard deviation {spread:.2}", id.name());
+        println!(
+            "{} at γ {gamma}: best value across states: mean {mean:.2}, standard deviation {spread:.2}",
+            id.name()
+        );
     }
 }
 

@@ -772,6 +772,10 @@ pub struct ImitateArgs {
     /// values: every gap to the best over 1 − α.
     #[arg(long, default_value = "actions", value_parser = named_parser(Fit::ALL, Fit::name))]
     pub fit: Fit,
+    /// The discount the teacher plans with (the planner only, as `eval --gamma`); the
+    /// first round's actor, where it plans, plans with it too [default: SPEC's 0.99].
+    #[arg(long)]
+    pub gamma: Option<f64>,
     /// Environment and reward structure [default: tempreg-v4.1, or the --config file's].
     #[arg(long, value_parser = env_id_parser())]
     pub env: Option<EnvId>,

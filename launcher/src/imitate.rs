@@ -35,6 +35,7 @@ pub fn run(args: &ImitateArgs) -> anyhow::Result<PathBuf> {
     let orders = ImitationOrders {
         config,
         teacher: args.teacher,
+        teacher_gamma: crate::eval::planning_gamma(args.teacher, args.gamma)?,
         first_actor: args.first_acted_by,
         fit: args.fit,
         episodes: args.episodes,

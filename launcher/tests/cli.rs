@@ -637,6 +637,8 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
             "thermostat follows a rule and has no action values",
         ),
         (&["imitate", "--fit", "q-values"], "q-values"),
+        (&["imitate", "--teacher", "thermostat", "--gamma", "0.9"], "--gamma applies to the planner only"),
+        (&["imitate", "--gamma", "1.5"], "--gamma must be in [0, 1]"),
         (&["--bogus"], "--bogus"),
     ];
     for (args, expected) in cases {
@@ -697,6 +699,18 @@ fn imitate_writes_a_network_that_eval_reads() {
     let rows: Vec<Vec<&str>> = log.lines().skip(1).map(|line| line.split(',').collect()).collect();
     assert_eq!(rows.iter().map(|r| r[1]).collect::<Vec<_>>(), ["planner"; 3], "{log}");
     assert!(loss(&rows[2]) < loss(&rows[0]), "{log}");
+    assert!(rows.iter().all(|r| r[8] == "0.99"), "the teacher's discount is logged: {log}");
+    // Planning at a shorter horizon, the teacher's values lie nearer zero, so the same
+    // network starts nearer them.
+    let short = dir.path().join("short-horizon");
+    let output =
+        launcher(&[&args[..], &["--gamma", "0.9", "--run-dir", short.to_str().unwrap()][..]].concat());
+    assert!(output.status.success(), "{}", String::from_utf8_lossy(&output.stderr));
+    let short_log = std::fs::read_to_string(short.join("imitation.csv")).unwrap();
+    let short_rows: Vec<Vec<&str>> =
+        short_log.lines().skip(1).map(|line| line.split(',').collect()).collect();
+    assert!(short_rows.iter().all(|r| r[8] == "0.9"), "{short_log}");
+    assert!(loss(&short_rows[0]) < loss(&rows[0]), "{short_log} against {log}");
 
     // A window holds only the latest demonstrations: one episode's of each round; the
     // first round is acted by the policy named.

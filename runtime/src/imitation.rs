@@ -10,7 +10,7 @@ use envs::{MetricsReport, derive_seed};
 use learner::{Fit, Imitation};
 use serde::{Deserialize, Serialize};
 
-use crate::config::{GAMMA, TrainConfig};
+use crate::config::TrainConfig;
 use crate::{RunDir, UsageError};
 
 /// What to imitate and for how long.
@@ -20,6 +20,9 @@ pub struct ImitationOrders {
     pub config: TrainConfig,
     /// The policy imitated.
     pub teacher: FixedPolicy,
+    /// The discount the teacher plans with, where it plans, and the first actor with it
+    /// (SPEC's is [`crate::GAMMA`]; `eval --gamma` checks one for the planner).
+    pub teacher_gamma: f64,
     /// The policy that acts in the first round's episodes, the teacher labelling them;
     /// `None`: the teacher itself (behaviour cloning's data).
     pub first_actor: Option<FixedPolicy>,
@@ -57,6 +60,8 @@ pub struct ImitationRow {
     pub loss: f64,
     /// See [`learner::EpochStats::agreement`].
     pub agreement: f64,
+    /// The discount the teacher plans with; `None` for a teacher that follows a rule.
+    pub teacher_gamma: Option<f64>,
 }
 
 impl RunDir {
@@ -78,10 +83,11 @@ pub fn imitate(
 ) -> anyhow::Result<()> {
     let config = &orders.config;
     let spec = config.validate_to_start()?;
-    let teacher = orders.teacher.on(&spec, GAMMA).map_err(|e| UsageError(format!("--teacher: {e}")))?;
+    let teacher =
+        orders.teacher.on(&spec, orders.teacher_gamma).map_err(|e| UsageError(format!("--teacher: {e}")))?;
     let first_actor = orders
         .first_actor
-        .map(|policy| policy.on(&spec, GAMMA))
+        .map(|policy| policy.on(&spec, orders.teacher_gamma))
         .transpose()
         .map_err(|e| UsageError(format!("--first-acted-by: {e}")))?;
     let first_acted_by = orders.first_actor.unwrap_or(orders.teacher).name();
@@ -159,6 +165,7 @@ pub fn imitate(
                 epoch,
                 loss: stats.loss,
                 agreement: stats.agreement,
+                teacher_gamma: orders.teacher.values_its_actions().then_some(orders.teacher_gamma),
             };
             log.serialize(&row)?;
             log.flush()?;
@@ -172,7 +179,7 @@ pub fn imitate(
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::config::Preset;
+    use crate::config::{GAMMA, Preset};
     use envs::EnvId;
 
     fn orders(teacher: FixedPolicy, fit: Fit, rounds: u32) -> ImitationOrders {
@@ -181,6 +188,7 @@ mod tests {
         ImitationOrders {
             config,
             teacher,
+            teacher_gamma: GAMMA,
             first_actor,
             fit,
             episodes: 1,
