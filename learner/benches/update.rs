@@ -1,8 +1,9 @@
 //! Gradient steps per second: one DDQN update (sample, two forwards, loss, backward,
 //! Adam) for the dissertation's two networks, on each backend, on one learner thread;
 //! the fused update on two threads (`update_threads = 2`), on 3-step transitions, which
-//! must cost what 1-step ones do, and with advantage learning (its target network's Q of
-//! s kept by slot as that of s' is); and the
+//! must cost what 1-step ones do, with advantage learning (its target network's Q of
+//! s kept by slot as that of s' is), and while the discount rises (its powers recomputed
+//! after every update); and the
 //! rate gemm reaches on the temperature network's widest product, the peak the updates'
 //! arithmetic is set against. Criterion's throughput of an update is its floating-point
 //! operations per second ([`update_flops`]; "elem/s" reads as FLOP/s).
@@ -93,9 +94,16 @@ fn updates(c: &mut Criterion) {
                 let id = format!("{backend:?}/{name}/3-step");
                 group.bench_function(id, |b| b.iter(|| n_step.update().unwrap()));
                 let widen = |config: &mut LearnerConfig| config.advantage_learning = 0.9;
-                let mut advantage = self::learner(inputs, hidden, actions, batch, backend, 1, widen);
+                let mut advantage = self::learner(inputs, hidden.clone(), actions, batch, backend, 1, widen);
                 let id = format!("{backend:?}/{name}/advantage-learning");
                 group.bench_function(id, |b| b.iter(|| advantage.update().unwrap()));
+                // A rise longer than any bench, so that every update is one of it.
+                let rise = |config: &mut LearnerConfig| {
+                    (config.gamma, config.gamma_final, config.gamma_rise_updates) = (0.9, 0.99, 1 << 40);
+                };
+                let mut rising = self::learner(inputs, hidden, actions, batch, backend, 1, rise);
+                let id = format!("{backend:?}/{name}/rising-discount");
+                group.bench_function(id, |b| b.iter(|| rising.update().unwrap()));
             }
         }
     }

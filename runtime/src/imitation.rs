@@ -150,12 +150,10 @@ pub fn imitate(
             MetricsReport::TempReg(report) => report.control_score,
             MetricsReport::MountainCar(_) => None,
         };
+        // A planner records its values whatever the fit; an action fit is given none.
+        let values: &[f32] = if orders.fit.needs_values() { &demonstrations.values } else { &[] };
         for epoch in 1..=orders.epochs {
-            let stats = imitation.epoch(
-                &demonstrations.observations,
-                &demonstrations.actions,
-                &demonstrations.values,
-            )?;
+            let stats = imitation.epoch(&demonstrations.observations, &demonstrations.actions, values)?;
             let row = ImitationRow {
                 round,
                 acted_by: if round == 1 { first_acted_by.to_owned() } else { "network".to_owned() },
@@ -197,6 +195,21 @@ mod tests {
             window,
             threads: 1,
         }
+    }
+
+    /// The planner's actions are fitted though it records its values too: the default
+    /// `launcher imitate`.
+    #[test]
+    fn the_planners_actions_are_imitated() {
+        let dir = tempfile::tempdir().unwrap();
+        let run = dir.path().join("run");
+        let mut rows = Vec::new();
+        imitate(&run, &orders(FixedPolicy::Planner, Fit::Actions, 2), &mut |row| rows.push(row.clone()))
+            .unwrap();
+        let acted: Vec<(u32, &str, Option<f64>)> =
+            rows.iter().map(|r| (r.round, r.acted_by.as_str(), r.teacher_gamma)).collect();
+        assert_eq!(acted, [(1, "planner", Some(GAMMA)), (2, "network", Some(GAMMA))]);
+        assert!(run.join(RunDir::MODEL).is_file());
     }
 
     /// A teacher that cannot act on the env, a value fit of a teacher without values and
