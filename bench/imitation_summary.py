@@ -1,13 +1,14 @@
 """One CSV of the imitation runs' tests beside the planner they imitate.
 
 Reads OUT_DIR/NAME/SCENARIO.json (`bench/imitation_tempreg.sh`) and the planner's
-references of `final-tempreg` (docs/results/final-tempreg/references/planner/ENV/), and the
-planner at γ 0.9 (`horizon-tempreg-final`'s, named `planner-gamma-0.9`, the teacher of the
-`-gamma-0.9` networks), and writes OUT_DIR/summary.csv: per network (and per planner env) and scenario, the return
-under the env's own reward and the test figures, and on V4.1 the return's parts: the +20s
-(20 per switch met within 1°, `preheat_score_1deg` of the episode's 12 switches), the
-energy term (288 steps of 0.5 · (window − heater − cooler)) and the band penalties (the
-rest), as `bench/tempreg_return_parts.py` splits a return step by step.
+references of `final-tempreg` (docs/results/final-tempreg/references/planner/ENV/) and, as
+`planner-gamma-0.9` and `planner-gamma-0.95`, those of `horizon-tempreg-final` at those
+discounts (the teachers of the `-gamma-0.9` and `-gamma-0.95` networks), and writes
+OUT_DIR/summary.csv: per network (and per planner env) and scenario, the return under the
+env's own reward and the test figures, and on V4.1 the return's parts: the +20s (20 per
+switch met within 1°, `preheat_score_1deg` of the episode's 12 switches), the energy term
+(288 steps of 0.5 · (window − heater − cooler)) and the band penalties (the rest), as
+`bench/tempreg_return_parts.py` splits a return step by step.
 
     python3 bench/imitation_summary.py [OUT_DIR]
 """
@@ -24,7 +25,8 @@ BONUS = 20.0
 FIGURES = ["control_score", "preheat_score", "preheat_score_1deg", "heater", "cooler", "window",
            "energy_per_step"]
 PLANNERS = [("planner", "docs/results/final-tempreg/references/planner"),
-            ("planner-gamma-0.9", "docs/results/horizon-tempreg-final/references/planner-gamma-0.9")]
+            ("planner-gamma-0.9", "docs/results/horizon-tempreg-final/references/planner-gamma-0.9"),
+            ("planner-gamma-0.95", "docs/results/horizon-tempreg-final/references/planner-gamma-0.95")]
 
 
 def row(name, result):

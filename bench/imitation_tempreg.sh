@@ -6,7 +6,7 @@
 # with advantage learning's α, its fixed point of them; with `--fit one-value` one drawn
 # action's value per demonstration; with `--window N`, only the latest N demonstrations
 # held, as Q-learning's replay memory; with `--first-acted-by random`, the first round's
-# episodes random, as Q-learning's first ones explore; with `--gamma 0.9`, the planner
+# episodes random, as Q-learning's first ones explore; with `--gamma 0.9` or 0.95, the planner
 # planning at that discount, its values those of the shorter horizon), then tests
 # the network on every scenario of its env, 1000 episodes each, as the experiments test
 # their agents:
@@ -73,6 +73,8 @@ configurations=(
   "v41-values-dagger-gamma-0.9-seed1 6 10 --env tempreg-v4.1 --fit values --gamma 0.9 --seed 1"
   "v41-one-value-window-gamma-0.9 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600 --gamma 0.9"
   "v41-one-value-window-gamma-0.9-seed1 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600 --gamma 0.9 --seed 1"
+  "v41-one-value-window-gamma-0.95 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600 --gamma 0.95"
+  "v41-one-value-window-gamma-0.95-seed1 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600 --gamma 0.95 --seed 1"
   "v41-dagger-gamma-0.9 6 10 --env tempreg-v4.1 --gamma 0.9"
   "v41-advantages-dagger-gamma-0.9 6 10 --env tempreg-v4.1 --fit advantages --gamma 0.9"
 )

@@ -97,9 +97,11 @@ fn updates(c: &mut Criterion) {
                 let mut advantage = self::learner(inputs, hidden.clone(), actions, batch, backend, 1, widen);
                 let id = format!("{backend:?}/{name}/advantage-learning");
                 group.bench_function(id, |b| b.iter(|| advantage.update().unwrap()));
-                // A rise longer than any bench, so that every update is one of it.
+                // A rise longer than any bench, so that every update recomputes the powers,
+                // from 0.99 to 0.99, so that the values, and with them the arithmetic, are
+                // the constant case's.
                 let rise = |config: &mut LearnerConfig| {
-                    (config.gamma, config.gamma_final, config.gamma_rise_updates) = (0.9, 0.99, 1 << 40);
+                    (config.gamma_final, config.gamma_rise_updates) = (config.gamma, 1 << 40);
                 };
                 let mut rising = self::learner(inputs, hidden, actions, batch, backend, 1, rise);
                 let id = format!("{backend:?}/{name}/rising-discount");
