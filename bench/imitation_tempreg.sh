@@ -34,9 +34,9 @@ printf 'learner.learning_rate = 2.5e-3\n' > "$configs/lr-2.5e-3.toml"
 printf 'learner.advantage_learning = 0.9\n' > "$configs/al-0.9.toml"
 printf 'learner.network = "dueling"\n' > "$configs/dueling.toml"
 # NAME ROUNDS EPOCHS FLAGS... (500 episodes a round unless FLAGS say). The -window runs
-# take Q-learning's data and steps at the final preset: 1500 episodes, the latest 57,600
-# transitions held, a step of 256 per transition (64 passes over the window per 50
-# episodes of 288 steps).
+# take Q-learning's data and steps at the final preset: 1500 episodes (V4.0's 1000), the
+# latest 57,600 transitions held, a step of 256 per transition (64 passes over the window
+# per 50 episodes of 288 steps).
 configurations=(
   "v41-bc 1 20 --env tempreg-v4.1"
   "v41-dagger 6 10 --env tempreg-v4.1"
@@ -76,6 +76,10 @@ configurations=(
   "v41-one-value-window-gamma-0.95 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600 --gamma 0.95"
   "v41-one-value-window-gamma-0.95-seed1 30 64 --env tempreg-v4.1 --fit one-value --episodes 50 --window 57600 --gamma 0.95 --seed 1"
   "v41-dagger-gamma-0.9 6 10 --env tempreg-v4.1 --gamma 0.9"
+  "v41-raw-one-value-window 30 64 --env tempreg-v4.1 --preset tempreg-final-raw --fit one-value --episodes 50 --window 57600"
+  "v41-raw-one-value-window-seed1 30 64 --env tempreg-v4.1 --preset tempreg-final-raw --fit one-value --episodes 50 --window 57600 --seed 1"
+  "v40-one-value-window 20 64 --env tempreg-v4.0 --fit one-value --episodes 50 --window 57600"
+  "v40-one-value-window-seed1 20 64 --env tempreg-v4.0 --fit one-value --episodes 50 --window 57600 --seed 1"
   "v41-advantages-dagger-gamma-0.9 6 10 --env tempreg-v4.1 --fit advantages --gamma 0.9"
 )
 scenarios="standard switch-12 switch-144 hot small-changes fast-small"

@@ -191,7 +191,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 62] = [
+pub const CAUSES: [Cause; 64] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -480,6 +480,36 @@ pub const CAUSES: [Cause; 62] = [
             what: "the reward planned from the observation",
         },
     },
+    // What the band is bounded by under this network, these inputs and γ (gap 2, "At every
+    // horizon, the band the agents hold is the one the value fit holds").
+    Cause {
+        experiment: "final-tempreg",
+        label: Some("v4.1"),
+        place: Place::Test("standard"),
+        metrics: &["control_score"],
+        suffixes: &["", "-raw"],
+        explanation: Explanation::Measured(
+            "the band is what the network's value fit holds with the reward's optimum given: \
+             regressed on the planner's values with Q-learning's data and steps and no \
+             bootstrapping (imitation-tempreg, one-value-window), SPEC's network holds 53.2 and \
+             49.6% at γ 0.99 (2 seeds; the agents 50.8%), 59.0 and 54.3% at γ 0.9 (57.1%), with \
+             raw inputs 56.1 and 52.2% (54.5%), the planner 65.5%; the values spread across \
+             states about 58 times the band's median gap between actions",
+        ),
+    },
+    Cause {
+        experiment: "final-tempreg",
+        label: Some("v4.0"),
+        place: Place::Test("standard"),
+        metrics: &["control_score"],
+        suffixes: &[""],
+        explanation: Explanation::Measured(
+            "the band is what the network's value fit holds with the reward's optimum given: \
+             regressed on the V4.0 planner's values with Q-learning's data and steps and no \
+             bootstrapping (imitation-tempreg, v40-one-value-window), SPEC's network holds 47.1 \
+             and 43.9% (2 seeds; the agents 46.3%), the planner 52.7%",
+        ),
+    },
     Cause {
         experiment: "final-tempreg",
         label: None,
@@ -490,7 +520,11 @@ pub const CAUSES: [Cause; 62] = [
             "gap 2 (docs/results, asymptote-tempreg and seeds-tempreg-final): training to 3,000 \
              episodes does not close it (one seed per reading), nor do single seeds: of 20 final \
              V4.1 agents (10 seeds, both readings) none holds the band 58% of the standard \
-             scenario's steps, of 20 V4.0 agents none 53%",
+             scenario's steps, of 20 V4.0 agents none 53%; given the planner's values in \
+             Q-learning's data and steps, SPEC's network meets 90.0 and 90.4% of V4.1's switches \
+             within 1° (imitation-tempreg, one-value-window), where the agents meet 60.9%: the \
+             preheating is lost with the bootstrapped target, and how the dissertation's kept \
+             it is open",
         ),
     },
 ];

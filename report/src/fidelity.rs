@@ -961,12 +961,13 @@ mod tests {
             ],
             ..curves_only("final-tempreg", &[])
         };
-        let control = final_v41_test("standard", "control_score");
+        // switch-12's row: the standard one has a cause measured apart as well.
+        let control = final_v41_test("switch-12", "control_score");
         for suffix in ["", "-raw"] {
             let (why, standing) =
                 explain(control, suffix, Agent::Final, &[], std::slice::from_ref(&references));
             assert!(
-                why.starts_with("the reward planned from the observation (final-tempreg reference planner): 65.6% ± 0.2; open: gap 2"),
+                why.starts_with("the reward planned from the observation (final-tempreg reference planner): 30.0% ± 0.2; open: gap 2"),
                 "{why}"
             );
             assert_eq!(standing, Standing::Open);
