@@ -47,7 +47,7 @@ pub use metrics::{
 pub use mountain_car::{
     MountainCar, MountainCarEpisode, MountainCarParams, MountainCarReward, MountainCarScenario,
 };
-pub use reading::{BonusStep, Reading, RecordScope, RecordStart, V41Terms};
+pub use reading::{BonusStep, InsideStart, Reading, RecordScope, RecordStart, V41Terms};
 pub use seeding::{EnvRng, derive_seed, rng_from_seed};
 pub use spec::{AnyEnv, EnvId, EnvSpec, EpisodeSummary, Family, Scenario, SpecError};
 pub use tempreg::{TempReg, TempRegEpisode, TempRegParams, TempRegReward, TempRegScenario};

@@ -17,6 +17,37 @@ pub struct Reading {
     pub mcv2_records: RecordScope,
     /// What MCV2's records start from.
     pub mcv2_record_start: RecordStart,
+    /// Where the temperature envs' inside temperature starts an episode.
+    pub inside_start: InsideStart,
+}
+
+/// The first inside temperature of a temperature episode. The seed does not say how V4
+/// sets it; its hot test climate states one ("the inside temperature is 50 at the start
+/// of every new episode"), which a rule drawing from the climate's range would not need.
+/// Which it is moves the control score: an episode that starts far from its target
+/// spends its first steps outside the band whatever the policy.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "kebab-case")]
+pub enum InsideStart {
+    /// SPEC: uniform in the season's [target min, target max], drawn apart from the target.
+    #[default]
+    Uniform,
+    /// At the first target, inside its band from the first step. The uniform draw is still
+    /// made, so every other draw of an episode is SPEC's.
+    FirstTarget,
+}
+
+impl InsideStart {
+    /// Every reading.
+    pub const ALL: [Self; 2] = [Self::Uniform, Self::FirstTarget];
+
+    /// The name in configs and flags.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Uniform => "uniform",
+            Self::FirstTarget => "first-target",
+        }
+    }
 }
 
 /// The step on which V4.1's +20 for being within 1° of the next target is paid. The

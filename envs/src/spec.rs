@@ -152,6 +152,14 @@ pub enum SpecError {
         /// The env whose rule it reads.
         applies_to: EnvId,
     },
+    /// A reading of the temperature envs' start for another env.
+    #[error("{key} reads how a temperature episode starts, not {env}'s; leave it at its default")]
+    StartDoesNotApply {
+        /// The env asked for.
+        env: EnvId,
+        /// The reading's config key.
+        key: &'static str,
+    },
 }
 
 /// An env id with a scenario: everything needed to build an env.
@@ -203,6 +211,9 @@ impl EnvSpec {
             if changed && self.id != applies_to {
                 return Err(SpecError::ReadingDoesNotApply { env: self.id, key, applies_to });
             }
+        }
+        if reading.inside_start != defaults.inside_start && self.id.family() != Family::TempReg {
+            return Err(SpecError::StartDoesNotApply { env: self.id, key: "inside_start" });
         }
         Ok(Self { reading, ..self })
     }

@@ -9,7 +9,7 @@ use rand::RngExt;
 use serde::{Deserialize, Serialize};
 
 use crate::env::{Env, Step};
-use crate::reading::Reading;
+use crate::reading::{InsideStart, Reading};
 use crate::seeding::{EnvRng, rng_from_seed};
 
 /// Number of actions: every (heater, cooler, window) combination.
@@ -526,7 +526,8 @@ impl Env for TempReg {
     }
 
     /// Draws, in this order: the climate, its noise shift, the curve offset, the first
-    /// target, the first inside temperature (unless fixed), then the next target.
+    /// target, the first inside temperature (unless fixed; drawn, and then set to the
+    /// target, under the `first-target` reading), then the next target.
     fn reset(&mut self) {
         let rng = &mut self.rng;
         self.climate = rng.random_range(0..self.params.climates.len());
@@ -537,7 +538,13 @@ impl Env for TempReg {
         let target = rng.random_range(climate.target_min..=climate.target_max);
         self.inside = match self.params.inside_start {
             Some(inside) => inside,
-            None => rng.random_range(climate.target_min..=climate.target_max),
+            None => {
+                let drawn = rng.random_range(climate.target_min..=climate.target_max);
+                match self.reading.inside_start {
+                    InsideStart::Uniform => drawn,
+                    InsideStart::FirstTarget => target,
+                }
+            }
         };
         self.schedule = TargetSchedule::new(target, &self.params, climate, rng);
         self.components = Components::from_action(0);
@@ -966,6 +973,30 @@ mod tests {
             assert!((40.0..=60.0).contains(&env.schedule().target));
             assert!((42.0 - 1e-9..=58.0 + 1e-9).contains(&env.outside_at(0)));
         }
+    }
+
+    /// Under the `first-target` reading an episode starts at its first target, and every
+    /// other draw is SPEC's: the same seed gives the same climate, curve and targets; the
+    /// hot climate keeps its fixed start.
+    #[test]
+    fn the_first_target_reading_starts_inside_at_the_target() {
+        let at_target = Reading { inside_start: InsideStart::FirstTarget, ..Reading::default() };
+        let standard = TempRegScenario::Standard.params();
+        let mut spec = TempReg::new(standard.clone(), TempRegReward::V41, 8);
+        let mut read = TempReg::with_reading(standard, TempRegReward::V41, at_target, 8);
+        let mut apart = 0;
+        for _ in 0..50 {
+            spec.reset();
+            read.reset();
+            assert_eq!(read.inside(), read.schedule().target);
+            assert_eq!(read.schedule(), spec.schedule());
+            assert_eq!(read.outside_at(0), spec.outside_at(0));
+            apart += usize::from((spec.inside() - spec.schedule().target).abs() > 0.5);
+        }
+        assert!(apart > 40, "SPEC's start is mostly outside the band: {apart} of 50");
+        let mut hot = TempReg::with_reading(TempRegScenario::Hot.params(), TempRegReward::V41, at_target, 8);
+        hot.reset();
+        assert_eq!(hot.inside(), 50.0);
     }
 
     #[test]

@@ -6,7 +6,7 @@ use serde::Serialize;
 use std::path::PathBuf;
 
 use actor::{Exploration, FixedPolicy, TimeLimit};
-use envs::{BonusStep, EnvId, RecordScope, RecordStart, V41Terms};
+use envs::{BonusStep, EnvId, InsideStart, RecordScope, RecordStart, V41Terms};
 use learner::{Algorithm, Fit, Network, ReplayKind, TargetRule};
 use runtime::{ObservationScaling, Preset, UsageError};
 
@@ -361,6 +361,10 @@ pub struct RunArgs {
     /// or are set by the first step [default: start].
     #[arg(long, value_parser = named_parser(RecordStart::ALL, RecordStart::name))]
     pub mcv2_record_start: Option<RecordStart>,
+    /// Variant (tempreg): the first inside temperature uniform in the season's target
+    /// range, or at the first target [default: uniform].
+    #[arg(long, value_parser = named_parser(InsideStart::ALL, InsideStart::name))]
+    pub inside_start: Option<InsideStart>,
     /// Variant: Adam's ε [default: 1e-5, burn's; PyTorch's is 1e-8].
     #[arg(long, allow_hyphen_values = true)]
     pub adam_epsilon: Option<f64>,
@@ -388,7 +392,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` and `--extend` take from the run instead.
-const TRAINING_FLAGS: [&str; 46] = [
+const TRAINING_FLAGS: [&str; 47] = [
     "actors",
     "remote_actors",
     "env",
@@ -431,6 +435,7 @@ const TRAINING_FLAGS: [&str; 46] = [
     "v41_terms",
     "mcv2_records",
     "mcv2_record_start",
+    "inside_start",
     "adam_epsilon",
     "learning_starts",
     "advantage_learning",
@@ -444,7 +449,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 46] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 47] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -472,6 +477,7 @@ impl RunArgs {
             ("v41_terms", "v41_terms", value(&self.v41_terms)),
             ("mcv2_records", "mcv2_records", value(&self.mcv2_records)),
             ("mcv2_record_start", "mcv2_record_start", value(&self.mcv2_record_start)),
+            ("inside_start", "inside_start", value(&self.inside_start)),
             ("algo", "learner.algorithm", value(&self.algo)),
             ("target", "learner.target", value(&self.target)),
             ("network", "learner.network", value(&self.network)),
@@ -738,6 +744,11 @@ pub struct EvalArgs {
     /// energy term or its +20; a --model plays under its run's terms [default: all].
     #[arg(long, value_parser = named_parser(V41Terms::ALL, V41Terms::name), conflicts_with = "model")]
     pub v41_terms: Option<V41Terms>,
+    /// Variant (tempreg, --policy only): the first inside temperature uniform in the
+    /// season's target range, or at the first target; a --model plays under its run's
+    /// [default: uniform].
+    #[arg(long, value_parser = named_parser(InsideStart::ALL, InsideStart::name), conflicts_with = "model")]
+    pub inside_start: Option<InsideStart>,
     /// Episodes to run, each with its own seed derived from --seed.
     #[arg(long, default_value_t = 1000, value_parser = clap::value_parser!(u64).range(1..=10_000_000))]
     pub episodes: u64,

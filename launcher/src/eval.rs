@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use actor::{Evaluation, FixedPolicy, QFunction, evaluate};
 use comfy_table::{Table, presets::UTF8_FULL_CONDENSED};
-use envs::{EnvSpec, MetricsReport, MountainCarReport, Reading, TempRegReport, V41Terms};
+use envs::{EnvSpec, InsideStart, MetricsReport, MountainCarReport, Reading, TempRegReport, V41Terms};
 use serde::Serialize;
 
 use crate::cli::{EvalArgs, Which};
@@ -19,6 +19,9 @@ struct EvalJson<'a> {
     /// V4.1's terms, where an ablation leaves one out.
     #[serde(skip_serializing_if = "Option::is_none")]
     v41_terms: Option<&'static str>,
+    /// The first inside temperature's rule, where it is not SPEC's.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    inside_start: Option<&'static str>,
     policy: &'a str,
     /// The discount the planner planned with.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -105,6 +108,8 @@ pub fn plan(args: &EvalArgs) -> anyhow::Result<(EnvSpec, Evaluated)> {
             let spec = env_spec(args.env.expect("clap requires --env without --model"), &args.scenario)?;
             let reading = Reading { v41_terms: args.v41_terms.unwrap_or_default(), ..Reading::default() };
             let spec = spec.with_reading(reading).map_err(|e| UsageError(format!("--v41-terms: {e}")))?;
+            let reading = Reading { inside_start: args.inside_start.unwrap_or_default(), ..reading };
+            let spec = spec.with_reading(reading).map_err(|e| UsageError(format!("--inside-start: {e}")))?;
             kind.on(&spec, runtime::GAMMA).map_err(|e| UsageError(format!("--{e}")))?;
             (spec, Evaluated::Fixed { kind, gamma: planning_gamma(kind, args.gamma)? })
         }
@@ -143,6 +148,7 @@ fn json<'a>(spec: &'a EnvSpec, evaluated: &Evaluated, seed: u64, result: &Evalua
         env: spec.id.name(),
         scenario: spec.scenario.name(),
         v41_terms: ablation(spec),
+        inside_start: started(spec),
         policy: evaluated.name(),
         gamma: evaluated.planning_gamma(),
         model: match evaluated {
@@ -162,6 +168,11 @@ fn ablation(spec: &EnvSpec) -> Option<&'static str> {
     (spec.reading.v41_terms != V41Terms::All).then(|| spec.reading.v41_terms.name())
 }
 
+/// The name of the first inside temperature's rule where `spec`'s is not SPEC's.
+fn started(spec: &EnvSpec) -> Option<&'static str> {
+    (spec.reading.inside_start != InsideStart::Uniform).then(|| spec.reading.inside_start.name())
+}
+
 fn print_table(spec: &EnvSpec, evaluated: &Evaluated, seed: u64, result: &Evaluation) {
     let source = match evaluated {
         Evaluated::Model { dir, .. } => format!("greedy model {}", dir.display()),
@@ -171,7 +182,8 @@ fn print_table(spec: &EnvSpec, evaluated: &Evaluated, seed: u64, result: &Evalua
         },
     };
     let terms = ablation(spec).map(|name| format!(" (V4.1's terms: {name})")).unwrap_or_default();
-    println!("{spec}{terms}, {source}, {} episodes, seed {seed}", result.episodes);
+    let start = started(spec).map(|name| format!(" (inside starting: {name})")).unwrap_or_default();
+    println!("{spec}{terms}{start}, {source}, {} episodes, seed {seed}", result.episodes);
     let mut table = Table::new();
     table.load_style(UTF8_FULL_CONDENSED);
     match result.metrics.report() {

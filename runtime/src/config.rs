@@ -5,7 +5,9 @@
 use std::path::Path;
 
 use actor::{Exploration, LinearSchedule, TimeLimit};
-use envs::{BonusStep, Env, EnvId, EnvSpec, Family, Reading, RecordScope, RecordStart, V41Terms};
+use envs::{
+    BonusStep, Env, EnvId, EnvSpec, Family, InsideStart, Reading, RecordScope, RecordStart, V41Terms,
+};
 use learner::{Algorithm, Backend, LearnerConfig, Loss, Network, ReplayKind};
 use protocol::{NetworkLayout, OneHot};
 use serde::{Deserialize, Serialize};
@@ -131,6 +133,9 @@ pub struct TrainConfig {
     /// What MCV2's records start from (a variant, mountaincar-v2 only).
     #[serde(default)]
     pub mcv2_record_start: RecordStart,
+    /// Where a temperature episode's inside temperature starts (a variant, tempreg only).
+    #[serde(default)]
+    pub inside_start: InsideStart,
     /// The learner's parameters.
     pub learner: LearnerConfig,
 }
@@ -249,6 +254,7 @@ impl TrainConfig {
             v41_terms: V41Terms::All,
             mcv2_records: RecordScope::Episode,
             mcv2_record_start: RecordStart::Start,
+            inside_start: InsideStart::Uniform,
             learner: LearnerConfig {
                 target: rule,
                 network,
@@ -362,6 +368,7 @@ impl TrainConfig {
             v41_terms: self.v41_terms,
             mcv2_records: self.mcv2_records,
             mcv2_record_start: self.mcv2_record_start,
+            inside_start: self.inside_start,
         }
     }
 
@@ -826,6 +833,7 @@ pub(crate) mod tests {
         agree(&V41Terms::ALL, V41Terms::name);
         agree(&RecordScope::ALL, RecordScope::name);
         agree(&RecordStart::ALL, RecordStart::name);
+        agree(&InsideStart::ALL, InsideStart::name);
     }
 
     /// A run directory's config.toml from before the variant keys reads as SPEC's readings.
@@ -840,6 +848,7 @@ pub(crate) mod tests {
             "v41_terms",
             "mcv2_records",
             "mcv2_record_start",
+            "inside_start",
         ] {
             assert!(table.remove(key).is_some(), "{key}");
         }
