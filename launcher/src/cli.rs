@@ -871,6 +871,7 @@ mod tests {
         --batch-size 8 --memory-size 80 --target-update 9 --target-tau 0.25 --per-tau 0.6 \
         --per-beta 0.4 --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
         --bonus-step taken-at-1 --v41-terms all --mcv2-records episode --mcv2-record-start start \
+        --inside-start uniform \
         --adam-epsilon 1e-8 --learning-starts 50 --advantage-learning 0.5 --update-threads 1";
 
     fn keys(table: &toml::Table, prefix: &str, found: &mut Vec<String>) {

@@ -194,6 +194,22 @@ fn eval_of_a_fixed_policy_under_v41_without_a_term() {
     assert!(returns(&no_bonus) < returns(&all) - 100.0, "{all} {no_bonus}");
 }
 
+/// A fixed policy plays episodes that start at their first target when told: the JSON
+/// names the rule, and a thermostat, outside the band in SPEC's start's first steps,
+/// holds it more of the episode.
+#[test]
+fn eval_of_a_fixed_policy_from_the_first_target() {
+    let eval = |extra: &[&str]| {
+        let args = ["eval", "--env", "tempreg-v4.1", "--policy", "thermostat", "--episodes", "20", "--json"];
+        stdout_lines(&launcher(&[&args[..], extra].concat())).remove(0)
+    };
+    let (spec, at_target) = (eval(&[]), eval(&["--inside-start", "first-target"]));
+    assert!(spec.get("inside_start").is_none(), "{spec}");
+    assert_eq!(at_target["inside_start"], "first-target", "{at_target}");
+    let control = |r: &serde_json::Value| r["control_score"].as_f64().unwrap();
+    assert!(control(&at_target) > control(&spec), "{at_target} {spec}");
+}
+
 /// The planner plans at SPEC's discount unless told another, and says which it planned
 /// at; a myopic one (γ 0) does not look ahead to the +20 and meets fewer switches.
 #[test]
@@ -547,6 +563,10 @@ fn bad_training_input_fails_before_a_run_directory_exists() {
         (vec!["--envs-per-actor", "0"], "envs_per_actor must be in 1..=1024"),
         (vec!["--validation-interval", "0"], "validation_interval must be at least 1"),
         (vec!["--env", "mountaincar-v1", "--preset", "tempreg-final"], "does not fit"),
+        (
+            vec!["--env", "mountaincar-v1", "--inside-start", "first-target"],
+            "inside_start reads how a temperature episode starts, not mountaincar-v1's",
+        ),
         (vec!["--config", "/nonexistent/config.toml"], "cannot read it"),
         (vec!["--config", &malformed], "malformed.toml"),
         (vec!["--config", &unknown_key], "learning_rat"),
@@ -620,6 +640,11 @@ fn bad_input_is_a_usage_error_with_exit_code_2() {
             "v41_terms",
         ),
         (&["eval", "--model", "r", "--v41-terms", "without-bonus"], "--v41-terms"),
+        (
+            &["eval", "--env", "mountaincar-v2", "--policy", "energy-pump", "--inside-start", "first-target"],
+            "--inside-start: inside_start reads how a temperature episode starts",
+        ),
+        (&["eval", "--model", "r", "--inside-start", "first-target"], "--inside-start"),
         (
             &["eval", "--env", "tempreg-v4.1", "--policy", "thermostat", "--gamma", "0.9"],
             "--gamma applies to the planner only; policy thermostat does not plan",

@@ -770,6 +770,12 @@ pub(crate) mod tests {
             (spec.reading.mcv2_records, spec.reading.mcv2_record_start),
             (RecordScope::Training, RecordStart::FirstStep)
         );
+        let file = write("env = \"tempreg-v4.0\"\ninside_start = \"first-target\"\n");
+        let (_, spec) = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap();
+        assert_eq!(spec.reading.inside_start, InsideStart::FirstTarget);
+        let file = write("env = \"mountaincar-v1\"\ninside_start = \"first-target\"\n");
+        let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
+        assert!(err.contains("inside_start") && err.contains("mountaincar-v1"), "{err}");
         let file = write("env = \"tempreg-v4.0\"\nbonus_step = \"shows-1\"\n");
         let err = TrainConfig::resolve(Some(file.path()), toml::Table::new()).unwrap_err().to_string();
         assert!(err.contains("bonus_step") && err.contains("tempreg-v4.1"), "{err}");
