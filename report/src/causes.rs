@@ -110,6 +110,8 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
 
 /// The seed's range for the countdown (section 4.2), where SPEC scales it over [1, 24].
 const SEED_COUNTDOWN_RANGE: &str = "the countdown scaled over the seed's range {1, …, 288}";
+/// The `inside_start = "first-target"` reading's change, for the table.
+const FIRST_TARGET_START: &str = "episodes started at their first target";
 
 /// Figure 4.1's DDQN curve (SPEC's reading) beside the configuration `label` of
 /// `experiment`, the same base-preset DDQN with `change`.
@@ -191,7 +193,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 64] = [
+pub const CAUSES: [Cause; 67] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -246,6 +248,7 @@ pub const CAUSES: [Cause; 64] = [
     },
     figure_4_1_ddqn("countdown-onehot-tempreg", "countdown-one-hot", "a one-hot countdown"),
     figure_4_1_ddqn("countdown-range-tempreg", "countdown-seed-range", SEED_COUNTDOWN_RANGE),
+    figure_4_1_ddqn("inside-start-tempreg", "first-target", FIRST_TARGET_START),
     // Figure 4.1 as if drawn with the parameters chosen after it (gap 1).
     Cause {
         experiment: "algorithms-tempreg",
@@ -373,6 +376,8 @@ pub const CAUSES: [Cause; 64] = [
     final_tests("v4.1", &[""], "horizon-tempreg-final", "v4.1-gamma-0.95", "γ 0.95 (SPEC: 0.99)"),
     final_tests("v4.1", &[""], "horizon-tempreg-final", "v4.1-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
     final_tests("v4.0", &[""], "horizon-tempreg-final", "v4.0-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
+    final_tests("v4.1", &[""], "inside-start-tempreg-final", "v4.1-first-target", FIRST_TARGET_START),
+    final_tests("v4.0", &[""], "inside-start-tempreg-final", "v4.0-first-target", FIRST_TARGET_START),
     final_tests(
         "v4.1",
         &[""],

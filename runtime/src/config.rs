@@ -29,16 +29,21 @@ pub enum Preset {
     /// The temperature final parameters with the raw observations as the network's
     /// inputs, the reading that comes nearest the dissertation (docs/results, issue 19).
     TempregFinalRaw,
+    /// The temperature final parameters with every episode started at its first target
+    /// (`inside_start = "first-target"`), the reading under which the final agents hold
+    /// the published band (docs/results, issue 19, gap 2).
+    TempregFinalFirstTarget,
 }
 
 impl Preset {
     /// Every preset, in the order the command line lists them.
-    pub const ALL: [Self; 5] = [
+    pub const ALL: [Self; 6] = [
         Self::MountaincarBase,
         Self::MountaincarFinal,
         Self::TempregBase,
         Self::TempregFinal,
         Self::TempregFinalRaw,
+        Self::TempregFinalFirstTarget,
     ];
 
     /// The preset called `name` on the command line and in configs.
@@ -62,13 +67,17 @@ impl Preset {
             Self::TempregBase => "tempreg-base",
             Self::TempregFinal => "tempreg-final",
             Self::TempregFinalRaw => "tempreg-final-raw",
+            Self::TempregFinalFirstTarget => "tempreg-final-first-target",
         }
     }
 
     fn family(self) -> Family {
         match self {
             Self::MountaincarBase | Self::MountaincarFinal => Family::MountainCar,
-            Self::TempregBase | Self::TempregFinal | Self::TempregFinalRaw => Family::TempReg,
+            Self::TempregBase
+            | Self::TempregFinal
+            | Self::TempregFinalRaw
+            | Self::TempregFinalFirstTarget => Family::TempReg,
         }
     }
 }
@@ -217,13 +226,18 @@ impl TrainConfig {
             Preset::MountaincarBase => (5e-4, 0.01, 20_000, 20_000, 128, 1000),
             Preset::MountaincarFinal => (5e-4, 0.05, 50_000, 100_000, 512, 1000),
             Preset::TempregBase => (1e-4, 0.01, 57_600, 28_800, 128, 1440),
-            Preset::TempregFinal | Preset::TempregFinalRaw => (2.5e-4, 0.001, 28_800, 57_600, 256, 14_400),
+            Preset::TempregFinal | Preset::TempregFinalRaw | Preset::TempregFinalFirstTarget => {
+                (2.5e-4, 0.001, 28_800, 57_600, 256, 14_400)
+            }
         };
         // The dissertation's final choice; the base presets are for every algorithm.
         let (rule, network, replay) = Algorithm::Ddqn.axes();
         let episodes = match (preset, env) {
             (Preset::MountaincarFinal, EnvId::MountainCarV2) => 1350,
-            (Preset::TempregFinal | Preset::TempregFinalRaw, EnvId::TempRegV40) => 1000,
+            (
+                Preset::TempregFinal | Preset::TempregFinalRaw | Preset::TempregFinalFirstTarget,
+                EnvId::TempRegV40,
+            ) => 1000,
             _ => 1500,
         };
         Self {
@@ -254,7 +268,11 @@ impl TrainConfig {
             v41_terms: V41Terms::All,
             mcv2_records: RecordScope::Episode,
             mcv2_record_start: RecordStart::Start,
-            inside_start: InsideStart::Uniform,
+            inside_start: if preset == Preset::TempregFinalFirstTarget {
+                InsideStart::FirstTarget
+            } else {
+                InsideStart::Uniform
+            },
             learner: LearnerConfig {
                 target: rule,
                 network,
@@ -691,6 +709,19 @@ pub(crate) mod tests {
             assert_eq!(as_final, spec);
         }
         assert_eq!(Preset::from_name("tempreg-final-raw"), Some(Preset::TempregFinalRaw));
+    }
+
+    #[test]
+    fn the_first_target_preset_is_the_final_one_with_episodes_started_at_the_target() {
+        for env in [EnvId::TempRegV40, EnvId::TempRegV41, EnvId::TempRegV42] {
+            let at_target = TrainConfig::preset(Preset::TempregFinalFirstTarget, env);
+            assert_eq!(at_target.validate().unwrap().reading.inside_start, InsideStart::FirstTarget);
+            let as_final =
+                TrainConfig { preset: Preset::TempregFinal, inside_start: InsideStart::Uniform, ..at_target };
+            assert_eq!(as_final, TrainConfig::preset(Preset::TempregFinal, env));
+        }
+        let name = "tempreg-final-first-target";
+        assert_eq!(Preset::from_name(name), Some(Preset::TempregFinalFirstTarget));
     }
 
     #[test]
