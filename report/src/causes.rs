@@ -193,7 +193,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 67] = [
+pub const CAUSES: [Cause; 69] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -378,6 +378,8 @@ pub const CAUSES: [Cause; 67] = [
     final_tests("v4.0", &[""], "horizon-tempreg-final", "v4.0-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
     final_tests("v4.1", &[""], "inside-start-tempreg-final", "v4.1-first-target", FIRST_TARGET_START),
     final_tests("v4.0", &[""], "inside-start-tempreg-final", "v4.0-first-target", FIRST_TARGET_START),
+    final_tests("v4.1", &["-raw"], "inside-start-tempreg-final-raw", "v4.1-first-target", FIRST_TARGET_START),
+    final_tests("v4.0", &["-raw"], "inside-start-tempreg-final-raw", "v4.0-first-target", FIRST_TARGET_START),
     final_tests(
         "v4.1",
         &[""],
