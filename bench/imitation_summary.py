@@ -3,7 +3,9 @@
 Reads OUT_DIR/NAME/SCENARIO.json (`bench/imitation_tempreg.sh`) and the planner's
 references of `final-tempreg` (docs/results/final-tempreg/references/planner/ENV/) and, as
 `planner-gamma-0.9` and `planner-gamma-0.95`, those of `horizon-tempreg-final` at those
-discounts (the teachers of the `-gamma-0.9` and `-gamma-0.95` networks), and writes
+discounts (the teachers of the `-gamma-0.9` and `-gamma-0.95` networks) and, as
+`planner-first-target`, that of `inside-start-tempreg-final` from the first target (the
+teacher of the `-first-target` networks), and writes
 OUT_DIR/summary.csv: per network (and per planner env) and scenario, the return under the
 env's own reward and the test figures, and on V4.1 the return's parts: the +20s (20 per
 switch met within 1°, `preheat_score_1deg` of the episode's 12 switches), the energy term
@@ -26,7 +28,9 @@ FIGURES = ["control_score", "preheat_score", "preheat_score_1deg", "heater", "co
            "energy_per_step"]
 PLANNERS = [("planner", "docs/results/final-tempreg/references/planner"),
             ("planner-gamma-0.9", "docs/results/horizon-tempreg-final/references/planner-gamma-0.9"),
-            ("planner-gamma-0.95", "docs/results/horizon-tempreg-final/references/planner-gamma-0.95")]
+            ("planner-gamma-0.95", "docs/results/horizon-tempreg-final/references/planner-gamma-0.95"),
+            ("planner-first-target",
+             "docs/results/inside-start-tempreg-final/references/planner-first-target")]
 
 
 def row(name, result):

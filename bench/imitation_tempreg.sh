@@ -7,7 +7,8 @@
 # action's value per demonstration; with `--window N`, only the latest N demonstrations
 # held, as Q-learning's replay memory; with `--first-acted-by random`, the first round's
 # episodes random, as Q-learning's first ones explore; with `--gamma 0.9` or 0.95, the planner
-# planning at that discount, its values those of the shorter horizon), then tests
+# planning at that discount, its values those of the shorter horizon; with `--preset
+# tempreg-final-first-target`, every episode started at its first target), then tests
 # the network on every scenario of its env, 1000 episodes each, as the experiments test
 # their agents:
 #
@@ -81,6 +82,10 @@ configurations=(
   "v40-one-value-window 20 64 --env tempreg-v4.0 --fit one-value --episodes 50 --window 57600"
   "v40-one-value-window-seed1 20 64 --env tempreg-v4.0 --fit one-value --episodes 50 --window 57600 --seed 1"
   "v41-advantages-dagger-gamma-0.9 6 10 --env tempreg-v4.1 --fit advantages --gamma 0.9"
+  "v41-first-target-one-value-window 30 64 --env tempreg-v4.1 --preset tempreg-final-first-target --fit one-value --episodes 50 --window 57600"
+  "v41-first-target-one-value-window-seed1 30 64 --env tempreg-v4.1 --preset tempreg-final-first-target --fit one-value --episodes 50 --window 57600 --seed 1"
+  "v40-first-target-one-value-window 20 64 --env tempreg-v4.0 --preset tempreg-final-first-target --fit one-value --episodes 50 --window 57600"
+  "v40-first-target-one-value-window-seed1 20 64 --env tempreg-v4.0 --preset tempreg-final-first-target --fit one-value --episodes 50 --window 57600 --seed 1"
 )
 scenarios="standard switch-12 switch-144 hot small-changes fast-small"
 for configuration in "${configurations[@]}"; do

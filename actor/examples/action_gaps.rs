@@ -2,29 +2,39 @@
 //! network fitted to values must fit them to choose as the planner does
 //! (docs/results/README.md, "Can the network hold the planner's policy").
 //!
-//!     cargo run --release -p actor --example action_gaps [EPISODES] [GAMMA...]
+//!     cargo run --release -p actor --example action_gaps [EPISODES] [GAMMA...] [START]
 //!
 //! For V4.1 and V4.0 on the standard scenario and each discount the planner plans with
-//! (SPEC's 0.99 unless GAMMAs are given), the planner's episodes (seed 0): the share of
+//! (SPEC's 0.99 unless GAMMAs are given), the planner's episodes (seed 0), started inside
+//! as START says (an `inside_start` name; SPEC's uniform draw unless given): the share of
 //! steps whose best action beats the second best by less than each threshold, at the step
 //! whose countdown shows 1 (where V4.1 pays its +20) and at the others, the median of those
 //! gaps, and the spread of the best value across states.
 
 use actor::{Planner, UniformRandom, demonstrate};
 use envs::tempreg::{ACTIONS, OBS_COUNTDOWN, OBSERVATION_LEN};
-use envs::{EnvId, EnvSpec};
+use envs::{EnvId, EnvSpec, InsideStart, Reading};
 
 fn main() {
     let episodes = std::env::args().nth(1).map_or(200, |n| n.parse().expect("EPISODES: a whole number"));
-    let mut gammas: Vec<f64> =
-        std::env::args().skip(2).map(|g| g.parse().expect("GAMMA: a number in [0, 1]")).collect();
+    let (starts, gammas): (Vec<String>, Vec<String>) =
+        std::env::args().skip(2).partition(|arg| InsideStart::ALL.iter().any(|s| s.name() == arg));
+    let inside_start = starts.last().map_or(InsideStart::Uniform, |name| {
+        *InsideStart::ALL.iter().find(|s| s.name() == name).expect("partitioned by name")
+    });
+    let mut gammas: Vec<f64> = gammas
+        .iter()
+        .map(|g| g.parse().expect("GAMMA: a number in [0, 1], or START: an inside_start"))
+        .collect();
     if gammas.is_empty() {
         gammas.push(0.99);
     }
+    println!("inside temperature starting: {}", inside_start.name());
     for (id, gamma) in
         [EnvId::TempRegV41, EnvId::TempRegV40].into_iter().flat_map(|id| gammas.iter().map(move |&g| (id, g)))
     {
-        let spec = EnvSpec::standard(id);
+        let reading = Reading { inside_start, ..Reading::default() };
+        let spec = EnvSpec::standard(id).with_reading(reading).expect("a temperature env takes either start");
         let planner = || Planner::for_spec(&spec, gamma).expect("a temperature env");
         let no_pupil: Option<&(dyn Fn() -> UniformRandom + Sync)> = None;
         let (_, taught) = demonstrate(&spec, planner, no_pupil, episodes, 0, 2);

@@ -900,6 +900,10 @@ mod tests {
         assert_eq!(definition.references[0].policy, "thermostat");
         let pump = reference.replace("thermostat", "energy-pump");
         assert!(parse(&format!("{pump}{tests}")).unwrap_err().contains("is a MountainCar policy"));
+        let started = format!("{reference}inside_start = \"first-target\"\n{tests}");
+        assert_eq!(parse(&started).unwrap().references[0].inside_start, Some(envs::InsideStart::FirstTarget));
+        let misspelt = started.replace("first-target", "first_target");
+        assert!(parse(&misspelt).unwrap_err().contains("first_target"));
     }
 
     #[test]

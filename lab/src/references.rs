@@ -12,14 +12,15 @@
 //! ```
 //!
 //! NAME is the policy's, with `-gamma-G` where the reference plans at another discount
-//! than SPEC's and `-TERMS` where it is paid V4.1 without one of its terms.
+//! than SPEC's, `-TERMS` where it is paid V4.1 without one of its terms and `-START` where
+//! its episodes start inside at another rule than SPEC's.
 
 use std::ffi::OsString;
 use std::path::{Path, PathBuf};
 
 use actor::FixedPolicy;
 use anyhow::Context;
-use envs::{EnvId, EnvSpec, Reading, V41Terms};
+use envs::{EnvId, EnvSpec, InsideStart, Reading, V41Terms};
 use serde::{Deserialize, Serialize};
 
 use crate::pool::Job;
@@ -39,14 +40,17 @@ pub struct Reference {
     /// V4.1's terms it is paid (`eval --v41-terms`) [default: all].
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub v41_terms: Option<V41Terms>,
+    /// Where its episodes' inside temperature starts (`eval --inside-start`) [default: SPEC's].
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub inside_start: Option<InsideStart>,
 }
 
 impl Reference {
     /// Its policy and env, checked against `scenarios`.
     ///
     /// # Errors
-    /// An unknown policy or env, a policy that cannot act in the env, or a scenario the
-    /// env does not have; each names the reference.
+    /// An unknown policy or env, a policy that cannot act in the env, a scenario the env
+    /// does not have, or terms or a start the env does not take; each names the reference.
     pub fn resolve(&self, scenarios: &[String]) -> Result<(FixedPolicy, EnvId), String> {
         let named = format!("reference {} on {}", self.name(), self.env);
         let policy = FixedPolicy::named(&self.policy).ok_or_else(|| {
@@ -58,7 +62,11 @@ impl Reference {
         if let Some(gamma) = self.gamma {
             policy.check_gamma(gamma).map_err(|e| format!("{named}: {e}"))?;
         }
-        let reading = Reading { v41_terms: self.v41_terms.unwrap_or_default(), ..Reading::default() };
+        let reading = Reading {
+            v41_terms: self.v41_terms.unwrap_or_default(),
+            inside_start: self.inside_start.unwrap_or_default(),
+            ..Reading::default()
+        };
         for scenario in scenarios {
             EnvSpec::new(env, scenario)
                 .and_then(|spec| spec.with_reading(reading))
@@ -67,11 +75,12 @@ impl Reference {
         Ok((policy, env))
     }
 
-    /// The policy's name, with the discount and the terms where they are not SPEC's.
+    /// The policy's name, with the discount, the terms and the start where they are set.
     pub fn name(&self) -> String {
         let gamma = self.gamma.map(|g| format!("-gamma-{g}")).unwrap_or_default();
         let terms = self.v41_terms.map(|t| format!("-{}", t.name())).unwrap_or_default();
-        format!("{}{gamma}{terms}", self.policy)
+        let start = self.inside_start.map(|s| format!("-{}", s.name())).unwrap_or_default();
+        format!("{}{gamma}{terms}{start}", self.policy)
     }
 
     fn dir(&self, experiment: &Path) -> PathBuf {
@@ -111,6 +120,9 @@ impl Reference {
                 }
                 if let Some(terms) = self.v41_terms {
                     args.extend(["--v41-terms".into(), terms.name().into()]);
+                }
+                if let Some(start) = self.inside_start {
+                    args.extend(["--inside-start".into(), start.name().into()]);
                 }
                 Job {
                     what: format!("reference {} on {} {scenario}", self.name(), self.env),
@@ -175,7 +187,7 @@ mod tests {
     use super::*;
 
     fn reference(policy: &str, env: &str) -> Reference {
-        Reference { policy: policy.into(), env: env.into(), gamma: None, v41_terms: None }
+        Reference { policy: policy.into(), env: env.into(), gamma: None, v41_terms: None, inside_start: None }
     }
 
     #[test]
@@ -206,24 +218,41 @@ mod tests {
             })
             .contains("v41_terms")
         );
+        let first_target = Reference {
+            inside_start: Some(InsideStart::FirstTarget),
+            ..reference("energy-pump", "mountaincar-v1")
+        };
+        let refusal = first_target.resolve(&["standard".to_owned()]).unwrap_err();
+        assert!(
+            refusal.starts_with("reference energy-pump-first-target on mountaincar-v1: ")
+                && refusal.contains("inside_start"),
+            "{refusal}"
+        );
     }
 
-    /// A planner at another discount and under V4.1 without a term is its own reference:
-    /// its own directory and CSV name, and `eval` is told both.
+    /// A planner at another discount, under V4.1 without a term and from another start is
+    /// its own reference: its own directory and CSV name, and `eval` is told all three.
     #[test]
-    fn a_reference_at_another_discount_and_terms_is_told_to_eval_and_named_apart() {
+    fn a_reference_at_another_discount_terms_and_start_is_told_to_eval_and_named_apart() {
         let dir = tempfile::tempdir().unwrap();
         let scenarios = vec!["standard".to_owned()];
         let planner = Reference {
             gamma: Some(0.9),
             v41_terms: Some(V41Terms::WithoutBonus),
+            inside_start: Some(InsideStart::FirstTarget),
             ..reference("planner", "tempreg-v4.1")
         };
-        assert_eq!(planner.name(), "planner-gamma-0.9-without-bonus");
+        assert_eq!(planner.name(), "planner-gamma-0.9-without-bonus-first-target");
+        assert!(planner.resolve(&scenarios).is_ok());
         let jobs = planner.jobs(dir.path(), &scenarios, 20).unwrap();
         let args: Vec<&str> = jobs[0].args.iter().map(|a| a.to_str().unwrap()).collect();
-        assert_eq!(args[args.len() - 4..], ["--gamma", "0.9", "--v41-terms", "without-bonus"]);
-        let json = dir.path().join("references/planner-gamma-0.9-without-bonus/tempreg-v4.1/standard.json");
+        assert_eq!(
+            args[args.len() - 6..],
+            ["--gamma", "0.9", "--v41-terms", "without-bonus", "--inside-start", "first-target"]
+        );
+        let json = dir
+            .path()
+            .join("references/planner-gamma-0.9-without-bonus-first-target/tempreg-v4.1/standard.json");
         assert_eq!(jobs[0].stdout_to.as_deref(), Some(json.as_path()));
         std::fs::write(&json, r#"{"control_score": 0.6}"#).unwrap();
         write_csv(
@@ -236,7 +265,7 @@ mod tests {
         let csv = std::fs::read_to_string(dir.path().join("references.csv")).unwrap();
         assert_eq!(
             csv,
-            "policy,env,scenario,control_score\nplanner-gamma-0.9-without-bonus,tempreg-v4.1,standard,0.6\n"
+            "policy,env,scenario,control_score\nplanner-gamma-0.9-without-bonus-first-target,tempreg-v4.1,standard,0.6\n"
         );
     }
 
