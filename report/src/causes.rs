@@ -104,6 +104,8 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     the +20's step, Adam's ε, a later start or the countdown over the seed's range; raw inputs lift all four algorithms and leave \
     each 62–118 below its published reading, and with the final preset's parameters as well \
     they end at -110 to -128 (algorithms-tempreg-final-raw), DDQN not the highest, PER not clearly worst; \
+    episodes started at their first target lift all four by 72-87 and keep SPEC's order, PER \
+    highest at the end (algorithms-tempreg-first-target); \
     not the reward's scale: an agent with the published V4.1 test figures earns -29 to -87 under \
     SPEC's reward (seeds-tempreg-final/return-parts.csv) and a planner of it -24 (final-tempreg's \
     references), so the curves' gap is the agents' (gap 2)";
@@ -193,7 +195,7 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 69] = [
+pub const CAUSES: [Cause; 67] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -248,7 +250,6 @@ pub const CAUSES: [Cause; 69] = [
     },
     figure_4_1_ddqn("countdown-onehot-tempreg", "countdown-one-hot", "a one-hot countdown"),
     figure_4_1_ddqn("countdown-range-tempreg", "countdown-seed-range", SEED_COUNTDOWN_RANGE),
-    figure_4_1_ddqn("inside-start-tempreg", "first-target", FIRST_TARGET_START),
     // Figure 4.1 as if drawn with the parameters chosen after it (gap 1).
     Cause {
         experiment: "algorithms-tempreg",
@@ -268,7 +269,7 @@ pub const CAUSES: [Cause; 69] = [
         label: None,
         place: Place::Curve,
         metrics: &[],
-        suffixes: &["", "-raw"],
+        suffixes: &["", "-raw", "-first-target"],
         explanation: Explanation::Open(FIGURE_4_1),
     },
     target_copy_curve("target-copy-tempreg-raw", "target_update=28800", "raw observations"),
@@ -376,8 +377,6 @@ pub const CAUSES: [Cause; 69] = [
     final_tests("v4.1", &[""], "horizon-tempreg-final", "v4.1-gamma-0.95", "γ 0.95 (SPEC: 0.99)"),
     final_tests("v4.1", &[""], "horizon-tempreg-final", "v4.1-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
     final_tests("v4.0", &[""], "horizon-tempreg-final", "v4.0-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
-    final_tests("v4.1", &[""], "inside-start-tempreg-final", "v4.1-first-target", FIRST_TARGET_START),
-    final_tests("v4.0", &[""], "inside-start-tempreg-final", "v4.0-first-target", FIRST_TARGET_START),
     final_tests("v4.1", &["-raw"], "inside-start-tempreg-final-raw", "v4.1-first-target", FIRST_TARGET_START),
     final_tests("v4.0", &["-raw"], "inside-start-tempreg-final-raw", "v4.0-first-target", FIRST_TARGET_START),
     final_tests(
@@ -480,11 +479,24 @@ pub const CAUSES: [Cause; 69] = [
         label: None,
         place: Place::Tests,
         metrics: &[],
-        suffixes: &["", "-raw"],
+        suffixes: &["", "-raw", "-first-target"],
         explanation: Explanation::Reference {
             experiment: "final-tempreg",
             policy: "planner",
             what: "the reward planned from the observation",
+        },
+    },
+    // The same planner from the first target: the band the start gives by itself.
+    Cause {
+        experiment: "final-tempreg",
+        label: None,
+        place: Place::Tests,
+        metrics: &[],
+        suffixes: &["", "-raw", "-first-target"],
+        explanation: Explanation::Reference {
+            experiment: "final-tempreg-first-target",
+            policy: "planner-first-target",
+            what: "the reward planned from the observation, episodes started at their first target",
         },
     },
     // What the band is bounded by under this network, these inputs and γ (gap 2, "At every
@@ -522,16 +534,17 @@ pub const CAUSES: [Cause; 69] = [
         label: None,
         place: Place::Tests,
         metrics: &[],
-        suffixes: &["", "-raw"],
+        suffixes: &["", "-raw", "-first-target"],
         explanation: Explanation::Open(
             "gap 2 (docs/results, asymptote-tempreg and seeds-tempreg-final): training to 3,000 \
              episodes does not close it (one seed per reading), nor do single seeds: of 20 final \
              V4.1 agents (10 seeds, both readings) none holds the band 58% of the standard \
              scenario's steps, of 20 V4.0 agents none 53%; given the planner's values in \
              Q-learning's data and steps, SPEC's network meets 90.0 and 90.4% of V4.1's switches \
-             within 1° (imitation-tempreg, one-value-window), where the agents meet 60.9%: the \
-             preheating is lost with the bootstrapped target, and how the dissertation's kept \
-             it is open",
+             within 1° (imitation-tempreg, one-value-window), where the agents meet 60.9%, and \
+             from the first target 87.4 and 93.9% (first-target-one-value-window), where the \
+             agents meet 65.6%: the preheating is lost with the bootstrapped target, and how \
+             the dissertation's kept it is open",
         ),
     },
 ];

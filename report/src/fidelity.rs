@@ -92,14 +92,33 @@ pub struct OpenPointReading {
     pub name: &'static str,
     /// The same, in a few words, for a table cell.
     pub short: &'static str,
+    /// What its experiments' reference controllers' names end with (`lab::Reference`'s
+    /// name), where the reading changes what a fixed policy does and they are tested
+    /// under it; empty where it does not, and its experiments test none.
+    pub references: &'static str,
 }
 
 /// The other readings the fidelity section counts when their experiments are there.
-pub const READINGS_OF_OPEN_POINTS: &[OpenPointReading] = &[OpenPointReading {
-    suffix: "-raw",
-    name: "raw observations (`observation_scaling = \"none\"`)",
-    short: "raw observations",
-}];
+pub const READINGS_OF_OPEN_POINTS: &[OpenPointReading] = &[
+    OpenPointReading {
+        suffix: "-raw",
+        name: "raw observations (`observation_scaling = \"none\"`)",
+        short: "raw observations",
+        references: "",
+    },
+    OpenPointReading {
+        suffix: "-first-target",
+        name: "episodes started at their first target (`inside_start = \"first-target\"`)",
+        short: "episodes started at their first target",
+        references: "-first-target",
+    },
+];
+
+/// The name a reference controller `policy` has in the experiments of the reading `suffix`.
+fn reference_name(policy: &str, suffix: &str) -> String {
+    let tail = READINGS_OF_OPEN_POINTS.iter().find(|r| r.suffix == suffix).map_or("", |r| r.references);
+    format!("{policy}{tail}")
+}
 
 /// The experiment `name` with `suffix`, or its `--quick` twin, among `experiments`.
 fn named<'a>(experiments: &'a [Experiment], name: &str, suffix: &str) -> Option<&'a Experiment> {
@@ -149,8 +168,9 @@ pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str, agent: 
             })
         }
         At::Reference(scenario) => {
+            let policy = reference_name(reading.label, suffix);
             let row = experiment.references.iter().find(|r| {
-                [("policy", reading.label), ("env", reading.env), ("scenario", scenario)]
+                [("policy", policy.as_str()), ("env", reading.env), ("scenario", scenario)]
                     .iter()
                     .all(|(key, value)| r.get(*key).map(String::as_str) == Some(*value))
             })?;
@@ -974,6 +994,39 @@ mod tests {
         }
         let (why, _) = explain(control, "", Agent::Final, &[], &[]);
         assert!(!why.contains("planned"), "no references, no planner: {why}");
+    }
+
+    /// A best possible control row is the thermostat's, and under a reading that changes
+    /// what a fixed policy does, the thermostat's tested under it (its references' names
+    /// end as the reading says); a reading that does not test them again has none.
+    #[test]
+    fn a_best_possible_control_row_reads_the_readings_own_thermostat() {
+        let best = &dissertation::REFERENCE_READINGS[0];
+        let references = |name: &str, policies: &[(&str, &str)]| Experiment {
+            references: policies
+                .iter()
+                .map(|&(policy, control)| {
+                    row(&[
+                        ("policy", policy),
+                        ("env", best.env),
+                        ("scenario", "switch-12"),
+                        ("episodes", "1000"),
+                        ("control_score", control),
+                    ])
+                })
+                .collect(),
+            ..curves_only(name, &[])
+        };
+        let both = [("thermostat", "0.391"), ("thermostat-first-target", "0.404")];
+        let experiments = [
+            references("final-tempreg", &both),
+            references("final-tempreg-first-target", &both),
+            references("final-tempreg-raw", &both[1..]),
+        ];
+        let control = |suffix| super::ours(&experiments, best, suffix, Agent::Final).map(|ours| ours.mean);
+        assert_eq!(control(""), Some(0.391));
+        assert_eq!(control("-first-target"), Some(0.404));
+        assert_eq!(control("-raw"), None);
     }
 
     /// A test row not reproduced counts the single agents it is the mean of that reach the
