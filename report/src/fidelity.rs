@@ -629,7 +629,15 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
     let (spec_table, standings) = table(&spec, &spec_choices, "", Agent::Final, &elsewhere, experiments);
     let published = readings().count() + dissertation::CHOICES.len();
     let mut md = String::from("## Fidelity\n\n");
-    let _ = writeln!(md, "{}", count_line("Fidelity", &verdicts(&spec, &spec_choices)));
+    let spec_measures = !spec.is_empty() || !spec_choices.is_empty();
+    if spec_measures {
+        let _ = writeln!(md, "{}", count_line("Fidelity", &verdicts(&spec, &spec_choices)));
+    } else {
+        // An experiment of another reading alone (`final-tempreg-raw`'s own report).
+        md.push_str(
+            "None of SPEC's reading's published rows is measured by the experiments of this report.\n",
+        );
+    }
     let unmeasured = published - spec.len() - spec_choices.len();
     let _ = writeln!(
         md,
@@ -650,9 +658,11 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
             spec_choices.len()
         );
     }
-    md.push_str(&standing_line(&standings, &elsewhere));
-    md.push('\n');
-    md.push_str(&spec_table);
+    if spec_measures {
+        md.push_str(&standing_line(&standings, &elsewhere));
+        md.push('\n');
+        md.push_str(&spec_table);
+    }
     let under_spec = [Elsewhere { name: "SPEC's reading", rows: &spec }];
     for (other, measured, choices) in &others {
         let _ = writeln!(md, "### With {}\n", other.name);
@@ -668,15 +678,17 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
                 Some((good(under_spec), good(verdict)))
             })
             .collect();
-        let _ = writeln!(
-            md,
-            "Of the {} rows measured under both readings, SPEC's reproduces or betters {}, this one {}; \
-             the experiments are those above, named with `{}`.\n",
-            both.len(),
-            both.iter().filter(|(spec, _)| *spec).count(),
-            both.iter().filter(|(_, other)| *other).count(),
-            other.suffix
-        );
+        if !both.is_empty() {
+            let _ = writeln!(
+                md,
+                "Of the {} rows measured under both readings, SPEC's reproduces or betters {}, this one \
+                 {}; the experiments are those above, named with `{}`.\n",
+                both.len(),
+                both.iter().filter(|(spec, _)| *spec).count(),
+                both.iter().filter(|(_, other)| *other).count(),
+                other.suffix
+            );
+        }
         md.push_str(&standing_line(&standings, &under_spec));
         md.push('\n');
         md.push_str(&other_table);
@@ -1204,6 +1216,11 @@ mod tests {
             references: vec![reference("switch-12", "0.387"), reference("switch-144", "0.88")],
             ..mountaincar.clone()
         };
+        // Another reading's experiment alone: its table, and no count of SPEC's reading.
+        let alone = section(std::slice::from_ref(&raw)).unwrap();
+        assert!(alone.contains("None of SPEC's reading's published rows is measured"), "{alone}");
+        assert!(!alone.contains("Fidelity: ") && !alone.contains("measured under both"), "{alone}");
+        assert!(alone.contains("Fidelity with raw observations"), "{alone}");
         let md = section(&[mountaincar, raw, sweeps, tempreg]).unwrap();
         // mcv1 standard (score, success) from the representative's test; mcv1 steep (score,
         // success) from every seed's; the thermostat on two scenarios; mcv2's curve at 50
