@@ -194,8 +194,21 @@ const fn shown_target_control(suffixes: &'static [&'static str], experiment: &'s
     }
 }
 
+/// `experiment`'s reference `policy` (`what` it is) beside every temperature test row of
+/// `final-tempreg`, under each reading.
+const fn planner_beside_tests(experiment: &'static str, policy: &'static str, what: &'static str) -> Cause {
+    Cause {
+        experiment: "final-tempreg",
+        label: None,
+        place: Place::Tests,
+        metrics: &[],
+        suffixes: &["", "-raw", "-first-target"],
+        explanation: Explanation::Reference { experiment, policy, what },
+    }
+}
+
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 67] = [
+pub const CAUSES: [Cause; 69] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -378,6 +391,9 @@ pub const CAUSES: [Cause; 67] = [
     final_tests("v4.1", &[""], "horizon-tempreg-final", "v4.1-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
     final_tests("v4.0", &[""], "horizon-tempreg-final", "v4.0-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
     final_tests("v4.1", &["-raw"], "inside-start-tempreg-final-raw", "v4.1-first-target", FIRST_TARGET_START),
+    // Prioritised replay, for the +20's rare large errors (gap 2), from either start.
+    final_tests("v4.1", &[""], "per-tempreg-final", "v4.1-per", "PER DDQN"),
+    final_tests("v4.1", &["-first-target"], "per-tempreg-final", "v4.1-per-first-target", "PER DDQN"),
     final_tests("v4.0", &["-raw"], "inside-start-tempreg-final-raw", "v4.0-first-target", FIRST_TARGET_START),
     final_tests(
         "v4.1",
@@ -473,32 +489,14 @@ pub const CAUSES: [Cause; 67] = [
     shown_target_control(&[""], "shown-target-tempreg-final"),
     shown_target_control(&["-raw"], "shown-target-tempreg-final-raw"),
     // What the reward asks for: a policy that plans it from the observation (docs/results,
-    // "Reference controllers"), beside every temperature test of both readings.
-    Cause {
-        experiment: "final-tempreg",
-        label: None,
-        place: Place::Tests,
-        metrics: &[],
-        suffixes: &["", "-raw", "-first-target"],
-        explanation: Explanation::Reference {
-            experiment: "final-tempreg",
-            policy: "planner",
-            what: "the reward planned from the observation",
-        },
-    },
-    // The same planner from the first target: the band the start gives by itself.
-    Cause {
-        experiment: "final-tempreg",
-        label: None,
-        place: Place::Tests,
-        metrics: &[],
-        suffixes: &["", "-raw", "-first-target"],
-        explanation: Explanation::Reference {
-            experiment: "final-tempreg-first-target",
-            policy: "planner-first-target",
-            what: "the reward planned from the observation, episodes started at their first target",
-        },
-    },
+    // "Reference controllers"), beside every temperature test of each reading, and the same
+    // planner from the first target: the band the start gives by itself.
+    planner_beside_tests("final-tempreg", "planner", "the reward planned from the observation"),
+    planner_beside_tests(
+        "final-tempreg-first-target",
+        "planner-first-target",
+        "the reward planned from the observation, episodes started at their first target",
+    ),
     // What the band is bounded by under this network, these inputs and γ (gap 2, "At every
     // horizon, the band the agents hold is the one the value fit holds").
     Cause {
