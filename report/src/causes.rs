@@ -105,7 +105,8 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     each 62–118 below its published reading, and with the final preset's parameters as well \
     they end at -110 to -128 (algorithms-tempreg-final-raw), DDQN not the highest, PER not clearly worst; \
     episodes started at their first target lift all four by 72-87 and keep SPEC's order, PER \
-    highest at the end (algorithms-tempreg-first-target); \
+    highest at the end (algorithms-tempreg-first-target), and with raw inputs as well they end \
+    at -99.5 (DDQN, the highest) to -120.6 (PER, the lowest; algorithms-tempreg-raw-first-target); \
     not the reward's scale: an agent with the published V4.1 test figures earns -29 to -87 under \
     SPEC's reward (seeds-tempreg-final/return-parts.csv) and a planner of it -24 (final-tempreg's \
     references), so the curves' gap is the agents' (gap 2)";
@@ -128,15 +129,37 @@ const fn figure_4_1_ddqn(experiment: &'static str, label: &'static str, change: 
     }
 }
 
-/// Table 4.2's target-copy curve (SPEC's reading) beside the configuration `label` of
-/// `experiment`, which differs from it in `change`.
-const fn target_copy_curve(experiment: &'static str, label: &'static str, change: &'static str) -> Cause {
+/// Figure 4.1's four curves, in the tables of the readings `suffixes` names, beside the
+/// same grid of `experiment`, which differs from theirs in `change`.
+const fn figure_4_1_grid(
+    suffixes: &'static [&'static str],
+    experiment: &'static str,
+    change: &'static str,
+) -> Cause {
+    Cause {
+        experiment: "algorithms-tempreg",
+        label: None,
+        place: Place::Curve,
+        metrics: &[],
+        suffixes,
+        explanation: Explanation::Variant { experiment, label: None, metric: None, change },
+    }
+}
+
+/// Table 4.2's target-copy curve, in the tables of the readings `suffixes` names, beside
+/// the configuration `label` of `experiment`, which differs from it in `change`.
+const fn target_copy_curve(
+    suffixes: &'static [&'static str],
+    experiment: &'static str,
+    label: &'static str,
+    change: &'static str,
+) -> Cause {
     Cause {
         experiment: "sweeps-tempreg",
         label: Some("target_update=28800"),
         place: Place::Curve,
         metrics: &[],
-        suffixes: &[""],
+        suffixes,
         explanation: Explanation::Variant { experiment, label: Some(label), metric: None, change },
     }
 }
@@ -202,13 +225,13 @@ const fn planner_beside_tests(experiment: &'static str, policy: &'static str, wh
         label: None,
         place: Place::Tests,
         metrics: &[],
-        suffixes: &["", "-raw", "-first-target"],
+        suffixes: &["", "-raw", "-first-target", "-raw-first-target"],
         explanation: Explanation::Reference { experiment, policy, what },
     }
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 69] = [
+pub const CAUSES: [Cause; 72] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -263,32 +286,35 @@ pub const CAUSES: [Cause; 69] = [
     },
     figure_4_1_ddqn("countdown-onehot-tempreg", "countdown-one-hot", "a one-hot countdown"),
     figure_4_1_ddqn("countdown-range-tempreg", "countdown-seed-range", SEED_COUNTDOWN_RANGE),
+    // Figure 4.1 with both readings, one thing from each of theirs (gap 1).
+    figure_4_1_grid(&["-raw"], "algorithms-tempreg-raw-first-target", FIRST_TARGET_START),
+    figure_4_1_grid(&["-first-target"], "algorithms-tempreg-raw-first-target", "raw observations"),
     // Figure 4.1 as if drawn with the parameters chosen after it (gap 1).
+    figure_4_1_grid(&["-raw"], "algorithms-tempreg-final-raw", "the final preset's parameters"),
     Cause {
         experiment: "algorithms-tempreg",
         label: None,
         place: Place::Curve,
         metrics: &[],
-        suffixes: &["-raw"],
-        explanation: Explanation::Variant {
-            experiment: "algorithms-tempreg-final-raw",
-            label: None,
-            metric: None,
-            change: "the final preset's parameters",
-        },
-    },
-    Cause {
-        experiment: "algorithms-tempreg",
-        label: None,
-        place: Place::Curve,
-        metrics: &[],
-        suffixes: &["", "-raw", "-first-target"],
+        suffixes: &["", "-raw", "-first-target", "-raw-first-target"],
         explanation: Explanation::Open(FIGURE_4_1),
     },
-    target_copy_curve("target-copy-tempreg-raw", "target_update=28800", "raw observations"),
-    // The sweep as if it had started from the choices made before it (gap 1).
-    target_copy_curve("target-copy-tempreg-final", "spec", "the other parameters at their final values"),
+    target_copy_curve(&[""], "target-copy-tempreg-raw", "target_update=28800", "raw observations"),
     target_copy_curve(
+        &["-first-target"],
+        "sweeps-tempreg-raw-first-target",
+        "target_update=28800",
+        "raw observations",
+    ),
+    // The sweep as if it had started from the choices made before it (gap 1).
+    target_copy_curve(
+        &[""],
+        "target-copy-tempreg-final",
+        "spec",
+        "the other parameters at their final values",
+    ),
+    target_copy_curve(
+        &[""],
         "target-copy-tempreg-final",
         "raw",
         "raw observations and the other parameters at their final values",
@@ -298,7 +324,7 @@ pub const CAUSES: [Cause; 69] = [
         label: None,
         place: Place::Curve,
         metrics: &[],
-        suffixes: &[""],
+        suffixes: &["", "-first-target", "-raw-first-target"],
         explanation: Explanation::Open(FIGURE_4_1),
     },
     final_tests("v4.1", &[""], "countdown-onehot-tempreg-final", "countdown-one-hot", "a one-hot countdown"),
@@ -532,7 +558,7 @@ pub const CAUSES: [Cause; 69] = [
         label: None,
         place: Place::Tests,
         metrics: &[],
-        suffixes: &["", "-raw", "-first-target"],
+        suffixes: &["", "-raw", "-first-target", "-raw-first-target"],
         explanation: Explanation::Open(
             "gap 2 (docs/results, asymptote-tempreg and seeds-tempreg-final): training to 3,000 \
              episodes does not close it (one seed per reading), nor do single seeds: of 20 final \

@@ -112,6 +112,12 @@ pub const READINGS_OF_OPEN_POINTS: &[OpenPointReading] = &[
         short: "episodes started at their first target",
         references: "-first-target",
     },
+    OpenPointReading {
+        suffix: "-raw-first-target",
+        name: "raw observations and episodes started at their first target",
+        short: "raw observations and episodes started at their first target",
+        references: "-first-target",
+    },
 ];
 
 /// The name a reference controller `policy` has in the experiments of the reading `suffix`.

@@ -33,17 +33,22 @@ pub enum Preset {
     /// (`inside_start = "first-target"`), the reading under which the final agents hold
     /// the published band (docs/results, issue 19, gap 2).
     TempregFinalFirstTarget,
+    /// The temperature final parameters with both: raw observations and every episode
+    /// started at its first target, the reading that reproduces the most of the
+    /// dissertation's temperature rows (docs/results, issue 19).
+    TempregFinalRawFirstTarget,
 }
 
 impl Preset {
     /// Every preset, in the order the command line lists them.
-    pub const ALL: [Self; 6] = [
+    pub const ALL: [Self; 7] = [
         Self::MountaincarBase,
         Self::MountaincarFinal,
         Self::TempregBase,
         Self::TempregFinal,
         Self::TempregFinalRaw,
         Self::TempregFinalFirstTarget,
+        Self::TempregFinalRawFirstTarget,
     ];
 
     /// The preset called `name` on the command line and in configs.
@@ -68,6 +73,7 @@ impl Preset {
             Self::TempregFinal => "tempreg-final",
             Self::TempregFinalRaw => "tempreg-final-raw",
             Self::TempregFinalFirstTarget => "tempreg-final-first-target",
+            Self::TempregFinalRawFirstTarget => "tempreg-final-raw-first-target",
         }
     }
 
@@ -77,7 +83,8 @@ impl Preset {
             Self::TempregBase
             | Self::TempregFinal
             | Self::TempregFinalRaw
-            | Self::TempregFinalFirstTarget => Family::TempReg,
+            | Self::TempregFinalFirstTarget
+            | Self::TempregFinalRawFirstTarget => Family::TempReg,
         }
     }
 }
@@ -226,16 +233,20 @@ impl TrainConfig {
             Preset::MountaincarBase => (5e-4, 0.01, 20_000, 20_000, 128, 1000),
             Preset::MountaincarFinal => (5e-4, 0.05, 50_000, 100_000, 512, 1000),
             Preset::TempregBase => (1e-4, 0.01, 57_600, 28_800, 128, 1440),
-            Preset::TempregFinal | Preset::TempregFinalRaw | Preset::TempregFinalFirstTarget => {
-                (2.5e-4, 0.001, 28_800, 57_600, 256, 14_400)
-            }
+            Preset::TempregFinal
+            | Preset::TempregFinalRaw
+            | Preset::TempregFinalFirstTarget
+            | Preset::TempregFinalRawFirstTarget => (2.5e-4, 0.001, 28_800, 57_600, 256, 14_400),
         };
         // The dissertation's final choice; the base presets are for every algorithm.
         let (rule, network, replay) = Algorithm::Ddqn.axes();
         let episodes = match (preset, env) {
             (Preset::MountaincarFinal, EnvId::MountainCarV2) => 1350,
             (
-                Preset::TempregFinal | Preset::TempregFinalRaw | Preset::TempregFinalFirstTarget,
+                Preset::TempregFinal
+                | Preset::TempregFinalRaw
+                | Preset::TempregFinalFirstTarget
+                | Preset::TempregFinalRawFirstTarget,
                 EnvId::TempRegV40,
             ) => 1000,
             _ => 1500,
@@ -258,7 +269,10 @@ impl TrainConfig {
             sync_every: 1,
             validation_interval: 50,
             validation_episodes: 100,
-            observation_scaling: if preset == Preset::TempregFinalRaw {
+            observation_scaling: if matches!(
+                preset,
+                Preset::TempregFinalRaw | Preset::TempregFinalRawFirstTarget
+            ) {
                 ObservationScaling::None
             } else {
                 ObservationScaling::Spec
@@ -268,7 +282,10 @@ impl TrainConfig {
             v41_terms: V41Terms::All,
             mcv2_records: RecordScope::Episode,
             mcv2_record_start: RecordStart::Start,
-            inside_start: if preset == Preset::TempregFinalFirstTarget {
+            inside_start: if matches!(
+                preset,
+                Preset::TempregFinalFirstTarget | Preset::TempregFinalRawFirstTarget
+            ) {
                 InsideStart::FirstTarget
             } else {
                 InsideStart::Uniform
@@ -722,6 +739,19 @@ pub(crate) mod tests {
         }
         let name = "tempreg-final-first-target";
         assert_eq!(Preset::from_name(name), Some(Preset::TempregFinalFirstTarget));
+    }
+
+    #[test]
+    fn the_raw_first_target_preset_is_the_raw_one_with_episodes_started_at_the_target() {
+        for env in [EnvId::TempRegV40, EnvId::TempRegV41, EnvId::TempRegV42] {
+            let both = TrainConfig::preset(Preset::TempregFinalRawFirstTarget, env);
+            assert_eq!(both.validate().unwrap().reading.inside_start, InsideStart::FirstTarget);
+            let as_raw =
+                TrainConfig { preset: Preset::TempregFinalRaw, inside_start: InsideStart::Uniform, ..both };
+            assert_eq!(as_raw, TrainConfig::preset(Preset::TempregFinalRaw, env));
+        }
+        let name = "tempreg-final-raw-first-target";
+        assert_eq!(Preset::from_name(name), Some(Preset::TempregFinalRawFirstTarget));
     }
 
     #[test]
