@@ -231,7 +231,7 @@ const fn planner_beside_tests(experiment: &'static str, policy: &'static str, wh
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 72] = [
+pub const CAUSES: [Cause; 74] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -417,6 +417,9 @@ pub const CAUSES: [Cause; 72] = [
     final_tests("v4.1", &[""], "horizon-tempreg-final", "v4.1-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
     final_tests("v4.0", &[""], "horizon-tempreg-final", "v4.0-gamma-0.9", "γ 0.9 (SPEC: 0.99)"),
     final_tests("v4.1", &["-raw"], "inside-start-tempreg-final-raw", "v4.1-first-target", FIRST_TARGET_START),
+    // The first-target agents with raw observations as well (the pair's reading).
+    final_tests("v4.1", &["-first-target"], "final-tempreg-raw-first-target", "v4.1", "raw observations"),
+    final_tests("v4.0", &["-first-target"], "final-tempreg-raw-first-target", "v4.0", "raw observations"),
     // Prioritised replay, for the +20's rare large errors (gap 2), from either start.
     final_tests("v4.1", &[""], "per-tempreg-final", "v4.1-per", "PER DDQN"),
     final_tests("v4.1", &["-first-target"], "per-tempreg-final", "v4.1-per-first-target", "PER DDQN"),
