@@ -111,6 +111,9 @@ const FIGURE_4_1: &str = "gap 1 (docs/results, variants-tempreg and algorithms-t
     SPEC's reward (seeds-tempreg-final/return-parts.csv) and a planner of it -24 (final-tempreg's \
     references), so the curves' gap is the agents' (gap 2)";
 
+/// Every reading's table: SPEC's and those of `crate::fidelity::READINGS_OF_OPEN_POINTS`.
+const EVERY_READING: &[&str] = &["", "-raw", "-first-target", "-raw-first-target"];
+
 /// The seed's range for the countdown (section 4.2), where SPEC scales it over [1, 24].
 const SEED_COUNTDOWN_RANGE: &str = "the countdown scaled over the seed's range {1, …, 288}";
 /// The `inside_start = "first-target"` reading's change, for the table.
@@ -225,7 +228,7 @@ const fn planner_beside_tests(experiment: &'static str, policy: &'static str, wh
         label: None,
         place: Place::Tests,
         metrics: &[],
-        suffixes: &["", "-raw", "-first-target", "-raw-first-target"],
+        suffixes: EVERY_READING,
         explanation: Explanation::Reference { experiment, policy, what },
     }
 }
@@ -296,7 +299,7 @@ pub const CAUSES: [Cause; 74] = [
         label: None,
         place: Place::Curve,
         metrics: &[],
-        suffixes: &["", "-raw", "-first-target", "-raw-first-target"],
+        suffixes: EVERY_READING,
         explanation: Explanation::Open(FIGURE_4_1),
     },
     target_copy_curve(&[""], "target-copy-tempreg-raw", "target_update=28800", "raw observations"),
@@ -561,7 +564,7 @@ pub const CAUSES: [Cause; 74] = [
         label: None,
         place: Place::Tests,
         metrics: &[],
-        suffixes: &["", "-raw", "-first-target", "-raw-first-target"],
+        suffixes: EVERY_READING,
         explanation: Explanation::Open(
             "gap 2 (docs/results, asymptote-tempreg and seeds-tempreg-final): training to 3,000 \
              episodes does not close it (one seed per reading), nor do single seeds: of 20 final \
@@ -580,6 +583,13 @@ pub const CAUSES: [Cause; 74] = [
 mod tests {
     use super::*;
     use crate::dissertation::READINGS;
+
+    #[test]
+    fn every_reading_is_specs_and_the_reports_others() {
+        let others: Vec<&str> = crate::fidelity::READINGS_OF_OPEN_POINTS.iter().map(|r| r.suffix).collect();
+        assert_eq!(EVERY_READING[0], "");
+        assert_eq!(EVERY_READING[1..], others[..]);
+    }
 
     #[test]
     fn an_entry_speaks_to_its_rows_under_its_readings_only() {

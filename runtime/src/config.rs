@@ -728,30 +728,22 @@ pub(crate) mod tests {
         assert_eq!(Preset::from_name("tempreg-final-raw"), Some(Preset::TempregFinalRaw));
     }
 
+    /// Each first-target preset is the preset it starts from with every episode started at
+    /// its first target.
     #[test]
-    fn the_first_target_preset_is_the_final_one_with_episodes_started_at_the_target() {
-        for env in [EnvId::TempRegV40, EnvId::TempRegV41, EnvId::TempRegV42] {
-            let at_target = TrainConfig::preset(Preset::TempregFinalFirstTarget, env);
-            assert_eq!(at_target.validate().unwrap().reading.inside_start, InsideStart::FirstTarget);
-            let as_final =
-                TrainConfig { preset: Preset::TempregFinal, inside_start: InsideStart::Uniform, ..at_target };
-            assert_eq!(as_final, TrainConfig::preset(Preset::TempregFinal, env));
+    fn the_first_target_presets_are_theirs_with_episodes_started_at_the_target() {
+        for (preset, from, name) in [
+            (Preset::TempregFinalFirstTarget, Preset::TempregFinal, "tempreg-final-first-target"),
+            (Preset::TempregFinalRawFirstTarget, Preset::TempregFinalRaw, "tempreg-final-raw-first-target"),
+        ] {
+            for env in [EnvId::TempRegV40, EnvId::TempRegV41, EnvId::TempRegV42] {
+                let at_target = TrainConfig::preset(preset, env);
+                assert_eq!(at_target.validate().unwrap().reading.inside_start, InsideStart::FirstTarget);
+                let as_from = TrainConfig { preset: from, inside_start: InsideStart::Uniform, ..at_target };
+                assert_eq!(as_from, TrainConfig::preset(from, env));
+            }
+            assert_eq!(Preset::from_name(name), Some(preset));
         }
-        let name = "tempreg-final-first-target";
-        assert_eq!(Preset::from_name(name), Some(Preset::TempregFinalFirstTarget));
-    }
-
-    #[test]
-    fn the_raw_first_target_preset_is_the_raw_one_with_episodes_started_at_the_target() {
-        for env in [EnvId::TempRegV40, EnvId::TempRegV41, EnvId::TempRegV42] {
-            let both = TrainConfig::preset(Preset::TempregFinalRawFirstTarget, env);
-            assert_eq!(both.validate().unwrap().reading.inside_start, InsideStart::FirstTarget);
-            let as_raw =
-                TrainConfig { preset: Preset::TempregFinalRaw, inside_start: InsideStart::Uniform, ..both };
-            assert_eq!(as_raw, TrainConfig::preset(Preset::TempregFinalRaw, env));
-        }
-        let name = "tempreg-final-raw-first-target";
-        assert_eq!(Preset::from_name(name), Some(Preset::TempregFinalRawFirstTarget));
     }
 
     #[test]
