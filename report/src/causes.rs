@@ -233,8 +233,27 @@ const fn planner_beside_tests(experiment: &'static str, policy: &'static str, wh
     }
 }
 
+/// A cause measured apart (`text`) of the `metrics` of `final-tempreg`'s configuration
+/// `agent` on `scenario`, in the tables of the readings `suffixes` names.
+const fn measured_test(
+    agent: &'static str,
+    scenario: &'static str,
+    metrics: &'static [&'static str],
+    suffixes: &'static [&'static str],
+    text: &'static str,
+) -> Cause {
+    Cause {
+        experiment: "final-tempreg",
+        label: Some(agent),
+        place: Place::Test(scenario),
+        metrics,
+        suffixes,
+        explanation: Explanation::Measured(text),
+    }
+}
+
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 74] = [
+pub const CAUSES: [Cause; 90] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -531,34 +550,215 @@ pub const CAUSES: [Cause; 74] = [
     ),
     // What the band is bounded by under this network, these inputs and γ (gap 2, "At every
     // horizon, the band the agents hold is the one the value fit holds").
-    Cause {
-        experiment: "final-tempreg",
-        label: Some("v4.1"),
-        place: Place::Test("standard"),
-        metrics: &["control_score"],
-        suffixes: &["", "-raw"],
-        explanation: Explanation::Measured(
-            "the band is what the network's value fit holds with the reward's optimum given: \
+    measured_test(
+        "v4.1",
+        "standard",
+        &["control_score"],
+        &["", "-raw"],
+        "the band is what the network's value fit holds with the reward's optimum given: \
              regressed on the planner's values with Q-learning's data and steps and no \
              bootstrapping (imitation-tempreg, one-value-window), SPEC's network holds 53.2 and \
              49.6% at γ 0.99 (2 seeds; the agents 50.8%), 59.0 and 54.3% at γ 0.9 (57.1%), with \
              raw inputs 56.1 and 52.2% (54.5%), the planner 65.5%; the values spread across \
              states about 58 times the band's median gap between actions",
-        ),
-    },
-    Cause {
-        experiment: "final-tempreg",
-        label: Some("v4.0"),
-        place: Place::Test("standard"),
-        metrics: &["control_score"],
-        suffixes: &[""],
-        explanation: Explanation::Measured(
-            "the band is what the network's value fit holds with the reward's optimum given: \
+    ),
+    measured_test(
+        "v4.0",
+        "standard",
+        &["control_score"],
+        &[""],
+        "the band is what the network's value fit holds with the reward's optimum given: \
              regressed on the V4.0 planner's values with Q-learning's data and steps and no \
              bootstrapping (imitation-tempreg, v40-one-value-window), SPEC's network holds 47.1 \
              and 43.9% (2 seeds; the agents 46.3%), the planner 52.7%",
-        ),
-    },
+    ),
+    // What each reward asks of the agents on the states they reach, and what it leaves
+    // free (docs/results, gap 2, "What the reward leaves free"): the planner's values of
+    // every action on the agents' own greedy test states.
+    measured_test(
+        "v4.1",
+        "fast-small",
+        &["energy_per_step", "heater", "cooler"],
+        &[""],
+        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
+         on the states they reach on fast-small, V4.1's reward planned would spend 0.236 per step, \
+         heater and cooler on 24.6 and 22.5% of the steps (published 0.21, 22 and 18%; the agents \
+         0.366, 35.8 and 37.5%), and a policy within 0.05 of the plan's best at every step spends \
+         0.210-0.325; the agents take an action the plan values more than 0.5 below its best at \
+         43.1% of the steps, against 24.9% on the standard scenario",
+    ),
+    measured_test(
+        "v4.1",
+        "fast-small",
+        &["energy_per_step", "heater", "cooler"],
+        &["-first-target"],
+        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
+         on the states they reach on fast-small, V4.1's reward planned would spend 0.190 per step, \
+         heater and cooler on 21.5 and 16.6% of the steps (published 0.21, 22 and 18%; the agents \
+         0.327, 31.1 and 34.2%), and a policy within 0.05 of the plan's best at every step spends \
+         0.163-0.289; the agents take an action the plan values more than 0.5 below its best at \
+         44.9% of the steps, against 23.6% on the standard scenario",
+    ),
+    measured_test(
+        "v4.1",
+        "fast-small",
+        &["energy_per_step", "heater", "cooler", "window"],
+        &["-raw-first-target"],
+        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
+         on the states they reach on fast-small, V4.1's reward planned would spend 0.223 per step, \
+         heater and cooler on 23.7 and 20.9% of the steps (published 0.21, 22 and 18%; the agents \
+         0.323, 32.2 and 32.4%), with the window open 80.2%, which V4.1 pays +0.5 a step (published \
+         42%, the agents 58.1%), and a policy within 0.05 of the plan's best at every step spends \
+         0.190-0.327; the agents take an action the plan values more than 0.5 below its best at \
+         32.3% of the steps, against 18.3% on the standard scenario",
+    ),
+    measured_test(
+        "v4.1",
+        "switch-12",
+        &["energy_per_step"],
+        &[""],
+        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
+         on the states they reach on switch-12, V4.1's reward planned would spend 0.326 per step, \
+         and a policy within 0.05 of the plan's best at every step 0.314-0.352 (on the planner's \
+         own episodes 0.407, 0.396-0.422: the published 0.37 lies between the two); the agents \
+         spend 0.419, taking an action the plan values more than 0.5 below its best at 38.6% of \
+         the steps, against 24.9% on the standard scenario",
+    ),
+    measured_test(
+        "v4.1",
+        "switch-12",
+        &["energy_per_step"],
+        &["-first-target"],
+        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
+         on the states they reach on switch-12, V4.1's reward planned would spend 0.318 per step, \
+         and a policy within 0.05 of the plan's best at every step 0.303-0.348 (on the planner's \
+         own episodes 0.403, 0.390-0.419: the published 0.37 lies between the two); the agents \
+         spend 0.416, taking an action the plan values more than 0.5 below its best at 41.5% of \
+         the steps, against 23.6% on the standard scenario",
+    ),
+    measured_test(
+        "v4.1",
+        "switch-12",
+        &["energy_per_step"],
+        &["-raw-first-target"],
+        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
+         on the states they reach on switch-12, V4.1's reward planned would spend 0.326 per step, \
+         and a policy within 0.05 of the plan's best at every step 0.308-0.356 (on the planner's \
+         own episodes 0.403, 0.390-0.419: the published 0.37 lies between the two); the agents \
+         spend 0.396, taking an action the plan values more than 0.5 below its best at 29.1% of \
+         the steps, against 18.3% on the standard scenario",
+    ),
+    measured_test(
+        "v4.1",
+        "small-changes",
+        &["energy_per_step"],
+        &["-first-target"],
+        "V4.1's reward leaves the energy free here (reward-freedom-tempreg-final, 200 episodes per \
+         agent): a policy within 0.05 of its plan's best at every step spends 0.198-0.339 per step \
+         on the agents' own small-changes states (0.275-0.388 on the planner's own episodes); the \
+         published 0.26 and the agents' 0.287 lie in it",
+    ),
+    measured_test(
+        "v4.1",
+        "small-changes",
+        &["energy_per_step"],
+        &["-raw-first-target"],
+        "V4.1's reward leaves the energy free here (reward-freedom-tempreg-final, 200 episodes per \
+         agent): a policy within 0.05 of its plan's best at every step spends 0.196-0.340 per step \
+         on the agents' own small-changes states (0.275-0.388 on the planner's own episodes); the \
+         published 0.26 and the agents' 0.319 lie in it",
+    ),
+    measured_test(
+        "v4.1",
+        "standard",
+        &["energy_per_step"],
+        &["-raw-first-target"],
+        "V4.1's reward leaves the energy free here (reward-freedom-tempreg-final, 200 episodes per \
+         agent): a policy within 0.05 of its plan's best at every step spends 0.318-0.394 per step \
+         on the planner's own episodes (the plan 0.347) and 0.231-0.339 on the agents' own states; \
+         the published 0.34 and the agents' 0.346 lie in the first",
+    ),
+    measured_test(
+        "v4.0",
+        "fast-small",
+        &["heater"],
+        &[""],
+        "V4.0's reward leaves the heater free here (reward-freedom-tempreg-final, 200 episodes per \
+         agent): a policy within 0.05 of its plan's best at every step has the heater on 10.5-39.7% \
+         of the agents' own fast-small steps (19.5-42.2% of the planner's own episodes); the \
+         published 20% and the agents' 31.3% lie in both, and the agents take an action the plan \
+         values more than 0.5 below its best at 3.8% of the steps",
+    ),
+    measured_test(
+        "v4.0",
+        "fast-small",
+        &["heater"],
+        &["-first-target"],
+        "V4.0's reward leaves the heater free here (reward-freedom-tempreg-final, 200 episodes per \
+         agent): a policy within 0.05 of its plan's best at every step has the heater on 7.5-39.2% \
+         of the agents' own fast-small steps (17.9-42.2% of the planner's own episodes); the \
+         published 20% and the agents' 29.7% lie in both, and the agents take an action the plan \
+         values more than 0.5 below its best at 3.1% of the steps",
+    ),
+    measured_test(
+        "v4.0",
+        "fast-small",
+        &["heater"],
+        &["-raw-first-target"],
+        "V4.0's reward leaves the heater free here (reward-freedom-tempreg-final, 200 episodes per \
+         agent): a policy within 0.05 of its plan's best at every step has the heater on 10.8-41.4% \
+         of the agents' own fast-small steps (17.9-42.2% of the planner's own episodes); the \
+         published 20% and the agents' 27.2% lie in both, and the agents take an action the plan \
+         values more than 0.5 below its best at 4.4% of the steps",
+    ),
+    measured_test(
+        "v4.0",
+        "hot",
+        &["cooler", "window"],
+        &[""],
+        "V4.0's reward leaves the two free here (reward-freedom-tempreg-final, 200 episodes per \
+         agent): a policy within 0.05 of its plan's best at every step has the cooler on 28.9-41.7% \
+         and the window open 35.9-65.3% of the agents' own hot steps (26.8-37.7% and 36.1-63.7% of \
+         the planner's own episodes); the agents' 31.9 and 43.7% lie in both, as does the \
+         published window's 60%, and the published cooler's 26% lies 1-3 points below them, inside \
+         what a policy within 0.5 at every step uses (19.1-68.2%); the plan itself, on the agents' \
+         states, uses the cooler 31.5% and the window 56.7%",
+    ),
+    measured_test(
+        "v4.0",
+        "hot",
+        &["cooler", "window"],
+        &["-first-target"],
+        "V4.0's reward leaves the two free here (reward-freedom-tempreg-final, 200 episodes per \
+         agent): a policy within 0.05 of its plan's best at every step has the cooler on 28.0-41.1% \
+         and the window open 33.9-63.9% of the agents' own hot steps (26.8-37.7% and 36.1-63.7% of \
+         the planner's own episodes); the agents' 31.2 and 47.5% lie in both, as does the \
+         published window's 60%, and the published cooler's 26% lies 1-2 points below them, inside \
+         what a policy within 0.5 at every step uses (17.7-63.8%); the plan itself, on the agents' \
+         states, uses the cooler 30.8% and the window 54.8%",
+    ),
+    measured_test(
+        "v4.0",
+        "hot",
+        &["cooler", "window"],
+        &["-raw-first-target"],
+        "these agents leave V4.0's reward in the hot climate (reward-freedom-tempreg-final, 200 \
+         episodes per agent): they take an action its plan values more than 0.5 below its best at \
+         51.7% of the steps, against 3.1% on the standard scenario; on their states the plan would \
+         use the cooler 39.0% and the window 52.6% (theirs 42.7 and 48.5%, published 26 and 60%), \
+         and on the planner's own episodes a policy within 0.05 of its best at every step uses \
+         them 26.8-37.7% and 36.1-63.7%",
+    ),
+    measured_test(
+        "v4.0",
+        "standard",
+        &["window"],
+        &["-first-target"],
+        "V4.0's reward leaves the window free here (reward-freedom-tempreg-final, 200 episodes per \
+         agent): a policy within 0.05 of its plan's best at every step has it open 31.4-60.6% of \
+         the agents' own standard steps (33.3-58.5% of the planner's own episodes); the published \
+         48% and the agents' 45.0% lie in both",
+    ),
     Cause {
         experiment: "final-tempreg",
         label: None,

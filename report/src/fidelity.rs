@@ -944,7 +944,8 @@ mod tests {
         let energy = final_v41_test("fast-small", "energy_per_step");
         let (why, standing) = explain(energy, "", Agent::Final, &[], &[own.clone(), variant("0.388")]);
         assert!(why.contains(": 0.205 ± 0.040 (at control 38.8% there against 46.2%: not counted)"), "{why}");
-        assert_eq!(standing, Standing::Open);
+        // Not settled elsewhere: the row keeps its cause measured apart (what V4.1 asks there).
+        assert_eq!(standing, Standing::Measured);
         // Within 2 points of the row's own control, it counts.
         let (why, standing) = explain(energy, "", Agent::Final, &[], &[own, variant("0.445")]);
         assert!(why.contains("reproduced with the countdown scaled over the seed's range"), "{why}");
@@ -972,7 +973,7 @@ mod tests {
             ),
             "{why}"
         );
-        assert_eq!(standing, Standing::Open);
+        assert_eq!(standing, Standing::Measured, "not settled elsewhere: its cause measured apart stands");
     }
 
     /// A temperature test row not reproduced shows what the planning reference scores on its
