@@ -6,9 +6,22 @@ the reward leaves there (means over the agents), the same for the planner's own
 episodes, and the agents' share of steps off the plan.
 
     python3 bench/reward_freedom_summary.py FREEDOM.csv > SUMMARY.csv
+    python3 bench/reward_freedom_summary.py --per-agent FILE FREEDOM.csv...
+
+With `--per-agent FILE`, in place of the table, one row per agent (of all the files) of
+the standard scenario: its test's
+preheating scores (the run's test of 1000 episodes, docs/results/EXPERIMENT/LABEL/
+generalization/seed-N-standard.json for the run directory .../EXPERIMENT/LABEL/seed-N)
+beside how far below the plan's best its actions fall at each part of the switch
+interval (`regret_countdown_…`) and the share of switch steps that gave up a +20 still in
+reach (`bonus_forfeited_at_countdown_1`), and the correlation of each with the ±1° score over the
+agents of each env.
 """
 
+import argparse
 import csv
+import json
+import os
 import statistics
 import sys
 from collections import defaultdict
@@ -38,22 +51,65 @@ def std(values):
     return statistics.stdev(values) if len(values) > 1 else None
 
 
+REGRETS = ["regret_countdown_1", "regret_countdown_2_4", "regret_countdown_5_8", "regret_countdown_9_on",
+           "bonus_forfeited_at_countdown_1"]
+
+
+def per_agent(lines, out_path):
+    """The standard scenario's rows per agent, and each regret's correlation with the ±1° score."""
+    regrets = defaultdict(dict)
+    for line in lines:
+        if line["scenario"] == "standard" and line["quantity"] in REGRETS and not line["actor"].startswith("planner:"):
+            regrets[(line["actor"], line["env"])][line["quantity"]] = float(line["agent"])
+    rows = []
+    for (actor, env), by in sorted(regrets.items()):
+        parts = actor.rstrip("/").split("/")
+        experiment, label, seed = parts[-3], parts[-2], parts[-1]
+        test = os.path.join("docs/results", experiment, label, "generalization", f"{seed}-standard.json")
+        with open(test) as f:
+            scores = json.load(f)
+        rows.append([experiment, label, seed, env, scores["preheat_score_1deg"], scores["preheat_score"]]
+                    + [by[r] for r in REGRETS])
+    with open(out_path, "w", newline="") as f:
+        out = csv.writer(f, lineterminator="\n")
+        out.writerow(["experiment", "config", "seed", "env", "preheat_score_1deg", "preheat_score"] + REGRETS)
+        for row in rows:
+            out.writerow(row[:4] + [f"{v:.4f}" for v in row[4:]])
+        for env in sorted({row[3] for row in rows}):
+            of_env = [row for row in rows if row[3] == env]
+            if len(of_env) > 2:
+                share = [row[4] for row in of_env]
+                out.writerow(["correlation with preheat_score_1deg", f"{len(of_env)} agents", "", env, "", ""]
+                             + [correlation(share, [row[6 + i] for row in of_env]) for i in range(len(REGRETS))])
+
+
+def correlation(xs, ys):
+    """Pearson's r as text, or empty where either side is constant."""
+    try:
+        return f"{statistics.correlation(xs, ys):.3f}"
+    except statistics.StatisticsError:
+        return ""
+
+
 def main(path):
     agents = defaultdict(list)
     planner = {}
     off = defaultdict(list)
     with open(path, newline="") as f:
-        for line in csv.DictReader(f):
-            key = (line["env"], line["scenario"], line["epsilon"])
-            if line["actor"].startswith("planner:"):
-                if line["quantity"] != "off_the_plan":
-                    planner[key + (line["quantity"],)] = line
-                continue
-            label = line["actor"].rstrip("/").split("/")[-2]
-            if line["quantity"] == "off_the_plan":
-                off[(label,) + key].append(float(line["agent"]))
-            else:
-                agents[(label,) + key + (line["quantity"],)].append(line)
+        lines = list(csv.DictReader(f))
+    for line in lines:
+        key = (line["env"], line["scenario"], line["epsilon"])
+        if line["quantity"] in REGRETS:
+            continue
+        if line["actor"].startswith("planner:"):
+            if line["quantity"] != "off_the_plan":
+                planner[key + (line["quantity"],)] = line
+            continue
+        label = line["actor"].rstrip("/").split("/")[-2]
+        if line["quantity"] == "off_the_plan":
+            off[(label,) + key].append(float(line["agent"]))
+        else:
+            agents[(label,) + key + (line["quantity"],)].append(line)
     out = csv.writer(sys.stdout, lineterminator="\n")
     out.writerow(["config", "env", "scenario", "epsilon", "quantity", "published", "agents", "agents_std",
                   "seeds", "plan_on_agents_states", "low_on_agents_states", "high_on_agents_states",
@@ -70,4 +126,17 @@ def main(path):
 
 
 if __name__ == "__main__":
-    main(sys.argv[1])
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("freedom", nargs="+")
+    parser.add_argument("--per-agent")
+    args = parser.parse_args()
+    if args.per_agent:
+        lines = []
+        for path in args.freedom:
+            with open(path, newline="") as f:
+                lines += list(csv.DictReader(f))
+        per_agent(lines, args.per_agent)
+    else:
+        if len(args.freedom) != 1:
+            parser.error("the table reads one FREEDOM.csv")
+        main(args.freedom[0])

@@ -233,6 +233,54 @@ const fn planner_beside_tests(experiment: &'static str, policy: &'static str, wh
     }
 }
 
+/// The text of an entry for a V4.1 row whose agents leave their reward's plan on
+/// `scenario` (reward-freedom-tempreg-final): what the plan would do on their own states
+/// (`plan`), what a policy within 0.05 of it spends there (`range`), what the agents do
+/// (`agents`), and their share of steps more than 0.5 below the plan's best there (`off`)
+/// and on the standard scenario (`standard`), in percent.
+macro_rules! leaves_v41_plan {
+    ($scenario:literal, $plan:literal, $range:literal, $agents:literal, $off:literal, $standard:literal) => {
+        concat!(
+            "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): on \
+             the states they reach on ",
+            $scenario,
+            ", V4.1's reward planned would spend ",
+            $plan,
+            ", and a policy within 0.05 of the plan's best at every step spends ",
+            $range,
+            "; the agents spend ",
+            $agents,
+            ", taking an action the plan values more than 0.5 below its best at ",
+            $off,
+            "% of the steps, against ",
+            $standard,
+            "% on the standard scenario"
+        )
+    };
+}
+
+/// The text of an entry for a row that `reward` does not set (reward-freedom-tempreg-final):
+/// how a policy within 0.05 of its plan's best at every step `uses` `what` on the agents'
+/// own `scenario` states, and on the planner's own episodes (`own`), then the rest.
+macro_rules! left_free {
+    ($reward:literal, $what:literal, $uses:literal, $scenario:literal, $own:literal, $rest:literal) => {
+        concat!(
+            $reward,
+            "'s reward leaves ",
+            $what,
+            " free here (reward-freedom-tempreg-final, 200 episodes per agent): a policy within 0.05 of \
+             its plan's best at every step ",
+            $uses,
+            " on the agents' own ",
+            $scenario,
+            " states (",
+            $own,
+            " on the planner's own episodes); ",
+            $rest
+        )
+    };
+}
+
 /// A cause measured apart (`text`) of the `metrics` of `final-tempreg`'s configuration
 /// `agent` on `scenario`, in the tables of the readings `suffixes` names.
 const fn measured_test(
@@ -253,7 +301,7 @@ const fn measured_test(
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 90] = [
+pub const CAUSES: [Cause; 96] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -580,184 +628,317 @@ pub const CAUSES: [Cause; 90] = [
         "fast-small",
         &["energy_per_step", "heater", "cooler"],
         &[""],
-        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
-         on the states they reach on fast-small, V4.1's reward planned would spend 0.236 per step, \
-         heater and cooler on 24.6 and 22.5% of the steps (published 0.21, 22 and 18%; the agents \
-         0.366, 35.8 and 37.5%), and a policy within 0.05 of the plan's best at every step spends \
-         0.210-0.325; the agents take an action the plan values more than 0.5 below its best at \
-         43.1% of the steps, against 24.9% on the standard scenario",
+        leaves_v41_plan!(
+            "fast-small",
+            "0.236 per step, heater and cooler on 24.6 and 22.5% of the steps (published 0.21, 22 and 18%)",
+            "0.210-0.325",
+            "0.366, heater and cooler on 35.8 and 37.5%",
+            "43.1",
+            "24.9"
+        ),
+    ),
+    measured_test(
+        "v4.1",
+        "fast-small",
+        &["energy_per_step", "heater", "cooler"],
+        &["-raw"],
+        leaves_v41_plan!(
+            "fast-small",
+            "0.246 per step, heater and cooler on 27.4 and 21.8% of the steps (published 0.21, 22 and 18%)",
+            "0.216-0.342",
+            "0.365, heater and cooler on 36.1 and 36.9%",
+            "36.4",
+            "18.8"
+        ),
     ),
     measured_test(
         "v4.1",
         "fast-small",
         &["energy_per_step", "heater", "cooler"],
         &["-first-target"],
-        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
-         on the states they reach on fast-small, V4.1's reward planned would spend 0.190 per step, \
-         heater and cooler on 21.5 and 16.6% of the steps (published 0.21, 22 and 18%; the agents \
-         0.327, 31.1 and 34.2%), and a policy within 0.05 of the plan's best at every step spends \
-         0.163-0.289; the agents take an action the plan values more than 0.5 below its best at \
-         44.9% of the steps, against 23.6% on the standard scenario",
+        leaves_v41_plan!(
+            "fast-small",
+            "0.190 per step, heater and cooler on 21.5 and 16.6% of the steps (published 0.21, 22 and 18%)",
+            "0.163-0.289",
+            "0.327, heater and cooler on 31.1 and 34.2%",
+            "44.9",
+            "23.6"
+        ),
     ),
     measured_test(
         "v4.1",
         "fast-small",
         &["energy_per_step", "heater", "cooler", "window"],
         &["-raw-first-target"],
-        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
-         on the states they reach on fast-small, V4.1's reward planned would spend 0.223 per step, \
-         heater and cooler on 23.7 and 20.9% of the steps (published 0.21, 22 and 18%; the agents \
-         0.323, 32.2 and 32.4%), with the window open 80.2%, which V4.1 pays +0.5 a step (published \
-         42%, the agents 58.1%), and a policy within 0.05 of the plan's best at every step spends \
-         0.190-0.327; the agents take an action the plan values more than 0.5 below its best at \
-         32.3% of the steps, against 18.3% on the standard scenario",
+        leaves_v41_plan!(
+            "fast-small",
+            "0.223 per step, heater and cooler on 23.7 and 20.9% of the steps (published 0.21, 22 and 18%), \
+             with the window open 80.2%, which V4.1 pays +0.5 a step (published 42%)",
+            "0.190-0.327",
+            "0.323, heater and cooler on 32.2 and 32.4%, the window 58.1%",
+            "32.3",
+            "18.3"
+        ),
     ),
     measured_test(
         "v4.1",
         "switch-12",
         &["energy_per_step"],
         &[""],
-        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
-         on the states they reach on switch-12, V4.1's reward planned would spend 0.326 per step, \
-         and a policy within 0.05 of the plan's best at every step 0.314-0.352 (on the planner's \
-         own episodes 0.407, 0.396-0.422: the published 0.37 lies between the two); the agents \
-         spend 0.419, taking an action the plan values more than 0.5 below its best at 38.6% of \
-         the steps, against 24.9% on the standard scenario",
+        leaves_v41_plan!(
+            "switch-12",
+            "0.326 per step",
+            "0.314-0.352 (on the planner's own episodes 0.407, 0.396-0.422: the published 0.37 lies between)",
+            "0.419",
+            "38.6",
+            "24.9"
+        ),
     ),
     measured_test(
         "v4.1",
         "switch-12",
         &["energy_per_step"],
         &["-first-target"],
-        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
-         on the states they reach on switch-12, V4.1's reward planned would spend 0.318 per step, \
-         and a policy within 0.05 of the plan's best at every step 0.303-0.348 (on the planner's \
-         own episodes 0.403, 0.390-0.419: the published 0.37 lies between the two); the agents \
-         spend 0.416, taking an action the plan values more than 0.5 below its best at 41.5% of \
-         the steps, against 23.6% on the standard scenario",
+        leaves_v41_plan!(
+            "switch-12",
+            "0.318 per step",
+            "0.303-0.348 (on the planner's own episodes 0.403, 0.390-0.419: the published 0.37 lies between)",
+            "0.416",
+            "41.5",
+            "23.6"
+        ),
     ),
     measured_test(
         "v4.1",
         "switch-12",
         &["energy_per_step"],
         &["-raw-first-target"],
-        "the agents leave their reward here (reward-freedom-tempreg-final, 200 episodes per agent): \
-         on the states they reach on switch-12, V4.1's reward planned would spend 0.326 per step, \
-         and a policy within 0.05 of the plan's best at every step 0.308-0.356 (on the planner's \
-         own episodes 0.403, 0.390-0.419: the published 0.37 lies between the two); the agents \
-         spend 0.396, taking an action the plan values more than 0.5 below its best at 29.1% of \
-         the steps, against 18.3% on the standard scenario",
+        leaves_v41_plan!(
+            "switch-12",
+            "0.326 per step",
+            "0.308-0.356 (on the planner's own episodes 0.403, 0.390-0.419: the published 0.37 lies between)",
+            "0.396",
+            "29.1",
+            "18.3"
+        ),
+    ),
+    measured_test(
+        "v4.1",
+        "small-changes",
+        &["energy_per_step"],
+        &["-raw"],
+        left_free!(
+            "V4.1",
+            "the energy",
+            "spends 0.234-0.356 per step",
+            "small-changes",
+            "0.284-0.391",
+            "the published 0.26 and the agents' 0.321 lie in both"
+        ),
     ),
     measured_test(
         "v4.1",
         "small-changes",
         &["energy_per_step"],
         &["-first-target"],
-        "V4.1's reward leaves the energy free here (reward-freedom-tempreg-final, 200 episodes per \
-         agent): a policy within 0.05 of its plan's best at every step spends 0.198-0.339 per step \
-         on the agents' own small-changes states (0.275-0.388 on the planner's own episodes); the \
-         published 0.26 and the agents' 0.287 lie in it",
+        left_free!(
+            "V4.1",
+            "the energy",
+            "spends 0.198-0.339 per step",
+            "small-changes",
+            "0.275-0.388",
+            "the published 0.26 and the agents' 0.287 lie in both"
+        ),
     ),
     measured_test(
         "v4.1",
         "small-changes",
         &["energy_per_step"],
         &["-raw-first-target"],
-        "V4.1's reward leaves the energy free here (reward-freedom-tempreg-final, 200 episodes per \
-         agent): a policy within 0.05 of its plan's best at every step spends 0.196-0.340 per step \
-         on the agents' own small-changes states (0.275-0.388 on the planner's own episodes); the \
-         published 0.26 and the agents' 0.319 lie in it",
+        left_free!(
+            "V4.1",
+            "the energy",
+            "spends 0.196-0.340 per step",
+            "small-changes",
+            "0.275-0.388",
+            "the published 0.26 and the agents' 0.319 lie in both"
+        ),
+    ),
+    measured_test(
+        "v4.1",
+        "standard",
+        &["energy_per_step"],
+        &["-raw"],
+        left_free!(
+            "V4.1",
+            "the energy",
+            "spends 0.240-0.337 per step",
+            "standard",
+            "0.328-0.398, the plan itself 0.355",
+            "the published 0.34 and the agents' 0.358 lie in the second"
+        ),
     ),
     measured_test(
         "v4.1",
         "standard",
         &["energy_per_step"],
         &["-raw-first-target"],
-        "V4.1's reward leaves the energy free here (reward-freedom-tempreg-final, 200 episodes per \
-         agent): a policy within 0.05 of its plan's best at every step spends 0.318-0.394 per step \
-         on the planner's own episodes (the plan 0.347) and 0.231-0.339 on the agents' own states; \
-         the published 0.34 and the agents' 0.346 lie in the first",
+        left_free!(
+            "V4.1",
+            "the energy",
+            "spends 0.231-0.339 per step",
+            "standard",
+            "0.318-0.394, the plan itself 0.347",
+            "the published 0.34 and the agents' 0.346 lie in the second"
+        ),
     ),
     measured_test(
         "v4.0",
         "fast-small",
         &["heater"],
         &[""],
-        "V4.0's reward leaves the heater free here (reward-freedom-tempreg-final, 200 episodes per \
-         agent): a policy within 0.05 of its plan's best at every step has the heater on 10.5-39.7% \
-         of the agents' own fast-small steps (19.5-42.2% of the planner's own episodes); the \
-         published 20% and the agents' 31.3% lie in both, and the agents take an action the plan \
-         values more than 0.5 below its best at 3.8% of the steps",
+        left_free!(
+            "V4.0",
+            "the heater",
+            "has it on 10.5-39.7% of the steps",
+            "fast-small",
+            "19.5-42.2%",
+            "the published 20% and the agents' 31.3% lie in both, and the agents take an action the plan \
+             values more than 0.5 below its best at 3.8% of the steps"
+        ),
+    ),
+    measured_test(
+        "v4.0",
+        "fast-small",
+        &["heater"],
+        &["-raw"],
+        left_free!(
+            "V4.0",
+            "the heater",
+            "has it on 14.0-41.4% of the steps",
+            "fast-small",
+            "19.5-42.2%",
+            "the published 20% and the agents' 30.0% lie in both, and the agents take an action the plan \
+             values more than 0.5 below its best at 3.4% of the steps"
+        ),
     ),
     measured_test(
         "v4.0",
         "fast-small",
         &["heater"],
         &["-first-target"],
-        "V4.0's reward leaves the heater free here (reward-freedom-tempreg-final, 200 episodes per \
-         agent): a policy within 0.05 of its plan's best at every step has the heater on 7.5-39.2% \
-         of the agents' own fast-small steps (17.9-42.2% of the planner's own episodes); the \
-         published 20% and the agents' 29.7% lie in both, and the agents take an action the plan \
-         values more than 0.5 below its best at 3.1% of the steps",
+        left_free!(
+            "V4.0",
+            "the heater",
+            "has it on 7.5-39.2% of the steps",
+            "fast-small",
+            "17.9-42.2%",
+            "the published 20% and the agents' 29.7% lie in both, and the agents take an action the plan \
+             values more than 0.5 below its best at 3.1% of the steps"
+        ),
     ),
     measured_test(
         "v4.0",
         "fast-small",
         &["heater"],
         &["-raw-first-target"],
-        "V4.0's reward leaves the heater free here (reward-freedom-tempreg-final, 200 episodes per \
-         agent): a policy within 0.05 of its plan's best at every step has the heater on 10.8-41.4% \
-         of the agents' own fast-small steps (17.9-42.2% of the planner's own episodes); the \
-         published 20% and the agents' 27.2% lie in both, and the agents take an action the plan \
-         values more than 0.5 below its best at 4.4% of the steps",
+        left_free!(
+            "V4.0",
+            "the heater",
+            "has it on 10.8-41.4% of the steps",
+            "fast-small",
+            "17.9-42.2%",
+            "the published 20% and the agents' 27.2% lie in both, and the agents take an action the plan \
+             values more than 0.5 below its best at 4.4% of the steps"
+        ),
     ),
     measured_test(
         "v4.0",
         "hot",
         &["cooler", "window"],
         &[""],
-        "V4.0's reward leaves the two free here (reward-freedom-tempreg-final, 200 episodes per \
-         agent): a policy within 0.05 of its plan's best at every step has the cooler on 28.9-41.7% \
-         and the window open 35.9-65.3% of the agents' own hot steps (26.8-37.7% and 36.1-63.7% of \
-         the planner's own episodes); the agents' 31.9 and 43.7% lie in both, as does the \
-         published window's 60%, and the published cooler's 26% lies 1-3 points below them, inside \
-         what a policy within 0.5 at every step uses (19.1-68.2%); the plan itself, on the agents' \
-         states, uses the cooler 31.5% and the window 56.7%",
+        left_free!(
+            "V4.0",
+            "the cooler and the window",
+            "has the cooler on 28.9-41.7% and the window open 35.9-65.3% of the steps",
+            "hot",
+            "26.8-37.7% and 36.1-63.7%",
+            "the agents' 31.9 and 43.7% lie in both, as does the published window's 60%, and the published \
+             cooler's 26% lies 1-3 points below them, inside what a policy within 0.5 at every step uses \
+             (19.1-68.2%); the plan itself, on the agents' states, uses the cooler 31.5% and the window 56.7%"
+        ),
     ),
     measured_test(
         "v4.0",
         "hot",
         &["cooler", "window"],
         &["-first-target"],
-        "V4.0's reward leaves the two free here (reward-freedom-tempreg-final, 200 episodes per \
-         agent): a policy within 0.05 of its plan's best at every step has the cooler on 28.0-41.1% \
-         and the window open 33.9-63.9% of the agents' own hot steps (26.8-37.7% and 36.1-63.7% of \
-         the planner's own episodes); the agents' 31.2 and 47.5% lie in both, as does the \
-         published window's 60%, and the published cooler's 26% lies 1-2 points below them, inside \
-         what a policy within 0.5 at every step uses (17.7-63.8%); the plan itself, on the agents' \
-         states, uses the cooler 30.8% and the window 54.8%",
+        left_free!(
+            "V4.0",
+            "the cooler and the window",
+            "has the cooler on 28.0-41.1% and the window open 33.9-63.9% of the steps",
+            "hot",
+            "26.8-37.7% and 36.1-63.7%",
+            "the agents' 31.2 and 47.5% lie in both, as does the published window's 60%, and the published \
+             cooler's 26% lies 1-2 points below them, inside what a policy within 0.5 at every step uses \
+             (17.7-63.8%); the plan itself, on the agents' states, uses the cooler 30.8% and the window 54.8%"
+        ),
     ),
     measured_test(
         "v4.0",
         "hot",
         &["cooler", "window"],
         &["-raw-first-target"],
-        "these agents leave V4.0's reward in the hot climate (reward-freedom-tempreg-final, 200 \
-         episodes per agent): they take an action its plan values more than 0.5 below its best at \
-         51.7% of the steps, against 3.1% on the standard scenario; on their states the plan would \
-         use the cooler 39.0% and the window 52.6% (theirs 42.7 and 48.5%, published 26 and 60%), \
-         and on the planner's own episodes a policy within 0.05 of its best at every step uses \
-         them 26.8-37.7% and 36.1-63.7%",
+        "these agents leave V4.0's reward in the hot climate (reward-freedom-tempreg-final, 200 episodes \
+         per agent): they take an action its plan values more than 0.5 below its best at 51.7% of the \
+         steps, against 3.1% on the standard scenario; on their states the plan would use the cooler \
+         39.0% and the window 52.6% (theirs 42.7 and 48.5%, published 26 and 60%), and on the planner's \
+         own episodes a policy within 0.05 of its best at every step uses them 26.8-37.7% and 36.1-63.7%",
+    ),
+    measured_test(
+        "v4.0",
+        "standard",
+        &["window"],
+        &["-raw"],
+        left_free!(
+            "V4.0",
+            "the window",
+            "has it open 32.6-60.5% of the steps",
+            "standard",
+            "33.3-57.5%",
+            "the published 48% and the agents' 43.8% lie in both"
+        ),
     ),
     measured_test(
         "v4.0",
         "standard",
         &["window"],
         &["-first-target"],
-        "V4.0's reward leaves the window free here (reward-freedom-tempreg-final, 200 episodes per \
-         agent): a policy within 0.05 of its plan's best at every step has it open 31.4-60.6% of \
-         the agents' own standard steps (33.3-58.5% of the planner's own episodes); the published \
-         48% and the agents' 45.0% lie in both",
+        left_free!(
+            "V4.0",
+            "the window",
+            "has it open 31.4-60.6% of the steps",
+            "standard",
+            "33.3-58.5%",
+            "the published 48% and the agents' 45.0% lie in both"
+        ),
+    ),
+    // Where the +20 is lost: not at the switch step (gap 2, "What the reward leaves free").
+    measured_test(
+        "v4.1",
+        "standard",
+        &["preheat_score_1deg"],
+        EVERY_READING,
+        "the switches are lost before the switch step, and the share follows how closely the agents \
+         follow their reward (reward-freedom-tempreg-final, per-agent.csv, 200 episodes per agent): at \
+         countdown 1 they give up a +20 still in reach at 0.9-1.8% of the switches (the four readings' \
+         means), so nearly all the 17-39% they miss were out of reach by then; over the 20 V4.1 agents \
+         of the four readings the ±1° share falls as their actions fall further below the plan's best, \
+         at countdowns 5-8 (r = -0.74) and while holding the band at 9 and over (r = -0.86): SPEC's \
+         agents a mean 0.88 and 0.28 below it a step, meeting 60.9%, the raw ones 0.49 and 0.19, \
+         meeting 82.5%; given the planner's values, the same network meets 90.0 and 90.4% \
+         (imitation-tempreg): what the agents lack is the precision their bootstrapped values follow \
+         the reward with, and how the dissertation's agent had it is open",
     ),
     Cause {
         experiment: "final-tempreg",

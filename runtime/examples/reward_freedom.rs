@@ -14,13 +14,18 @@
 //! own episodes on ENV (`planner:ENV:START` started inside as the `inside_start` START
 //! says, SPEC's uniform draw otherwise). For every scenario, EPISODES episodes (seed 0) give one CSV line
 //! per ε and quantity: heater, cooler and window (share of steps on), energy (per step,
-//! SPEC's 0.5 per heater and per cooler) and `off_the_plan`, the share of steps whose
-//! action the planner values more than ε below its best (`actor` only).
+//! SPEC's 0.5 per heater and per cooler), `off_the_plan`, the share of steps whose
+//! action the planner values more than ε below its best (`actor` only), and
+//! `regret_countdown_…`, the mean of how far below its best the planner values the
+//! action taken, over the steps at those countdowns, and `bonus_forfeited_at_countdown_1`,
+//! the share of the steps at countdown 1 whose action the plan values more than 10 (half
+//! V4.1's +20) below its best (these two the same at every ε).
 
+use std::ops::RangeInclusive;
 use std::path::Path;
 
-use actor::{Planner, QFunction, demonstrate};
-use envs::tempreg::ACTIONS;
+use actor::{Demonstrations, Planner, QFunction, demonstrate};
+use envs::tempreg::{ACTIONS, OBS_COUNTDOWN, OBSERVATION_LEN};
 use envs::{EnvId, EnvSpec, InsideStart, Reading};
 use runtime::{GAMMA, RunDir, load_model};
 
@@ -87,7 +92,7 @@ fn main() -> anyhow::Result<()> {
                     let mut replay = agent();
                     let mut chosen = vec![0; taught.len()];
                     replay.greedy_rows(&taught.observations, &mut chosen);
-                    (spec, steps_of(&taught.values, &taught.actions, &chosen))
+                    (spec, steps_of(&taught, &chosen))
                 }
                 Acting::Planner(_, inside_start) => {
                     let reading = Reading { inside_start: *inside_start, ..Reading::default() };
@@ -95,7 +100,7 @@ fn main() -> anyhow::Result<()> {
                     let planner = || Planner::for_spec(&spec, GAMMA).expect("a temperature env");
                     let no_pupil: Option<&(dyn Fn() -> Planner + Sync)> = None;
                     let (_, taught) = demonstrate(&spec, planner, no_pupil, episodes, 0, 2);
-                    (spec, steps_of(&taught.values, &taught.actions, &taught.actions))
+                    (spec, steps_of(&taught, &taught.actions))
                 }
             };
             assert_eq!(steps.len() as u64, episodes * u64::from(spec.step_limit()), "whole episodes");
@@ -109,25 +114,52 @@ fn main() -> anyhow::Result<()> {
     Ok(())
 }
 
-/// One step: the planner's value of every action, its choice (the cheapest of equals)
-/// and the action the actor took.
+/// One step: the planner's value of every action, its choice (the cheapest of equals),
+/// the action the actor took and the countdown it was taken at.
+#[derive(Clone, Copy)]
 struct Step {
     values: [f64; ACTIONS],
     planned: usize,
     taken: usize,
+    countdown: u32,
 }
 
-fn steps_of(values: &[f32], planned: &[usize], taken: &[usize]) -> Vec<Step> {
-    values
+/// The steps of `taught`, the planner's labels of the actor's episodes, with the actor's
+/// actions `taken`.
+fn steps_of(taught: &Demonstrations, taken: &[usize]) -> Vec<Step> {
+    let observations = taught.observations.chunks_exact(OBSERVATION_LEN);
+    taught
+        .values
         .chunks_exact(ACTIONS)
-        .zip(planned.iter().zip(taken))
-        .map(|(v, (&planned, &taken))| Step {
+        .zip(observations)
+        .zip(taught.actions.iter().zip(taken))
+        .map(|((v, observation), (&planned, &taken))| Step {
             values: std::array::from_fn(|a| f64::from(v[a])),
             planned,
             taken,
+            // The countdown is a whole number of steps, observed unscaled.
+            #[expect(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+            countdown: observation[OBS_COUNTDOWN] as u32,
         })
         .collect()
 }
+
+/// Where in the switch interval an action's shortfall from the plan is counted: V4.1's
+/// +20 falls due on the step at countdown 1, set up by the steps before it.
+const REGRET_BY_COUNTDOWN: [(&str, RangeInclusive<u32>); 4] = [
+    ("regret_countdown_1", 1..=1),
+    ("regret_countdown_2_4", 2..=4),
+    ("regret_countdown_5_8", 5..=8),
+    ("regret_countdown_9_on", 9..=u32::MAX),
+];
+
+/// How far below its best the plan values the action taken.
+fn regret(step: &Step) -> f64 {
+    step.values.iter().copied().fold(f64::NEG_INFINITY, f64::max) - step.values[step.taken]
+}
+
+/// Half of V4.1's +20: a shortfall at countdown 1 beyond it forfeits the bonus.
+const FORFEIT: f64 = 10.0;
 
 /// The CSV tails (`quantity,agent,planner,low,high`) of `steps` at `epsilon`.
 fn freedom(steps: &[Step], epsilon: f64) -> Vec<String> {
@@ -155,6 +187,20 @@ fn freedom(steps: &[Step], epsilon: f64) -> Vec<String> {
         lines.push(format!("{name},{},{},{},{}", sum[0] / n, sum[1] / n, sum[2] / n, sum[3] / n));
     }
     lines.push(format!("off_the_plan,{},,,", off_the_plan / n));
+    for (name, countdowns) in REGRET_BY_COUNTDOWN {
+        let regrets: Vec<f64> =
+            steps.iter().filter(|step| countdowns.contains(&step.countdown)).map(regret).collect();
+        if !regrets.is_empty() {
+            lines.push(format!("{name},{},,,", regrets.iter().sum::<f64>() / regrets.len() as f64));
+        }
+    }
+    // The step at countdown 1 is planned exactly (its outside is observed), so an action
+    // valued half V4.1's +20 below the best there gave up a bonus the step could still earn.
+    let last: Vec<&Step> = steps.iter().filter(|step| step.countdown == 1).collect();
+    if !last.is_empty() {
+        let forfeited = last.iter().filter(|step| regret(step) > FORFEIT).count();
+        lines.push(format!("bonus_forfeited_at_countdown_1,{},,,", forfeited as f64 / last.len() as f64));
+    }
     lines
 }
 
@@ -166,8 +212,8 @@ mod tests {
     /// action far ahead it pins each to that action's.
     #[test]
     fn a_tie_leaves_everything_free_and_a_clear_best_pins_it() {
-        let tie = Step { values: [1.0; ACTIONS], planned: 0, taken: 0 };
-        let mut clear = Step { values: [0.0; ACTIONS], planned: 5, taken: 6 };
+        let tie = Step { values: [1.0; ACTIONS], planned: 0, taken: 0, countdown: 1 };
+        let mut clear = Step { values: [0.0; ACTIONS], planned: 5, taken: 6, countdown: 3 };
         clear.values[5] = 10.0;
         let lines = freedom(&[tie], 0.1);
         assert_eq!(lines[0], "heater,0,0,0,1");
@@ -178,5 +224,18 @@ mod tests {
         assert_eq!(lines[2], "window,0,1,1,1");
         assert_eq!(lines[3], "energy,1,0.5,0.5,0.5");
         assert_eq!(lines[4], "off_the_plan,1,,,");
+        assert_eq!(lines[5..], ["regret_countdown_2_4,10,,,"], "only the countdowns taken are counted");
+        let lines =
+            freedom(&[Step { countdown: 24, ..clear }, Step { countdown: 9, taken: 5, ..clear }], 0.1);
+        assert_eq!(lines[5..], ["regret_countdown_9_on,5,,,"], "the mean over the steps counted");
+        let mut forfeits = Step { countdown: 1, ..clear };
+        forfeits.values[5] = 12.0;
+        let mut near = Step { countdown: 1, ..clear };
+        near.values[6] = 0.5;
+        assert_eq!(
+            freedom(&[forfeits, near], 0.1)[5..],
+            ["regret_countdown_1,10.75,,,", "bonus_forfeited_at_countdown_1,0.5,,,"],
+            "12 below the best forfeits the bonus, 9.5 not"
+        );
     }
 }
