@@ -301,7 +301,7 @@ const fn measured_test(
 }
 
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 96] = [
+pub const CAUSES: [Cause; 98] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -922,6 +922,28 @@ pub const CAUSES: [Cause; 96] = [
             "33.3-58.5%",
             "the published 48% and the agents' 45.0% lie in both"
         ),
+    ),
+    // The ±0.5° score is no part of V4.1's reward, which pays for 1° (docs/results, "What
+    // SPEC's rewards ask for"); SPEC's table settles its rows elsewhere.
+    measured_test(
+        "v4.1",
+        "standard",
+        &["preheat_score"],
+        &["-raw", "-first-target", "-raw-first-target"],
+        "the ±0.5° score is not what V4.1 pays for: its +20 asks for 1° at the switch step, and V4.1's \
+         reward planned lands within 0.5° at 3.3% of the standard scenario's switches while meeting 1° \
+         at 91.0% (from the first target 3.2 and 93.0%; final-tempreg's and final-tempreg-first-target's \
+         references): the published 52% and ours are by-products of how an agent gets there",
+    ),
+    measured_test(
+        "v4.1",
+        "switch-144",
+        &["preheat_score"],
+        &["-raw-first-target"],
+        "the ±0.5° score is not what V4.1 pays for: its +20 asks for 1° at the switch step, and V4.1's \
+         reward planned from the first target lands within 0.5° at 1.25% of switch-144's switches while \
+         meeting 1° at 79.7% (final-tempreg-first-target's references): the published 50% and ours are \
+         by-products of how an agent gets there",
     ),
     // Where the +20 is lost: not at the switch step (gap 2, "What the reward leaves free").
     measured_test(
