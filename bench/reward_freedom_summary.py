@@ -9,13 +9,12 @@ episodes, and the agents' share of steps off the plan.
     python3 bench/reward_freedom_summary.py --per-agent FILE FREEDOM.csv...
 
 With `--per-agent FILE`, in place of the table, one row per agent (of all the files) of
-the standard scenario: its test's
-preheating scores (the run's test of 1000 episodes, docs/results/EXPERIMENT/LABEL/
-generalization/seed-N-standard.json for the run directory .../EXPERIMENT/LABEL/seed-N)
-beside how far below the plan's best its actions fall at each part of the switch
-interval (`regret_countdown_…`) and the share of switch steps that gave up a +20 still in
-reach (`bonus_forfeited_at_countdown_1`), and the correlation of each with the ±1° score over the
-agents of each env.
+the standard scenario: its test's preheating scores (the run's test of 1000 episodes,
+docs/results/EXPERIMENT/LABEL/generalization/seed-N-standard.json for the run directory
+.../EXPERIMENT/LABEL/seed-N) beside how far below the plan's best its actions fall at
+each part of the switch interval (`regret_countdown_…`) and the share of switch steps
+that gave up a +20 still in reach (`bonus_forfeited_at_countdown_1`), and the
+correlation of each with the ±1° score over the agents of each env.
 """
 
 import argparse
@@ -51,15 +50,16 @@ def std(values):
     return statistics.stdev(values) if len(values) > 1 else None
 
 
-REGRETS = ["regret_countdown_1", "regret_countdown_2_4", "regret_countdown_5_8", "regret_countdown_9_on",
+# The lines that count the standard scenario's switch interval by part, not a component.
+BY_COUNTDOWN = ["regret_countdown_1", "regret_countdown_2_4", "regret_countdown_5_8", "regret_countdown_9_on",
            "bonus_forfeited_at_countdown_1"]
 
 
 def per_agent(lines, out_path):
-    """The standard scenario's rows per agent, and each regret's correlation with the ±1° score."""
+    """The standard scenario's rows per agent, and each one's correlation with the ±1° score."""
     regrets = defaultdict(dict)
     for line in lines:
-        if line["scenario"] == "standard" and line["quantity"] in REGRETS and not line["actor"].startswith("planner:"):
+        if line["scenario"] == "standard" and line["quantity"] in BY_COUNTDOWN and not line["actor"].startswith("planner:"):
             regrets[(line["actor"], line["env"])][line["quantity"]] = float(line["agent"])
     rows = []
     for (actor, env), by in sorted(regrets.items()):
@@ -69,10 +69,10 @@ def per_agent(lines, out_path):
         with open(test) as f:
             scores = json.load(f)
         rows.append([experiment, label, seed, env, scores["preheat_score_1deg"], scores["preheat_score"]]
-                    + [by[r] for r in REGRETS])
+                    + [by[r] for r in BY_COUNTDOWN])
     with open(out_path, "w", newline="") as f:
         out = csv.writer(f, lineterminator="\n")
-        out.writerow(["experiment", "config", "seed", "env", "preheat_score_1deg", "preheat_score"] + REGRETS)
+        out.writerow(["experiment", "config", "seed", "env", "preheat_score_1deg", "preheat_score"] + BY_COUNTDOWN)
         for row in rows:
             out.writerow(row[:4] + [f"{v:.4f}" for v in row[4:]])
         for env in sorted({row[3] for row in rows}):
@@ -80,7 +80,7 @@ def per_agent(lines, out_path):
             if len(of_env) > 2:
                 share = [row[4] for row in of_env]
                 out.writerow(["correlation with preheat_score_1deg", f"{len(of_env)} agents", "", env, "", ""]
-                             + [correlation(share, [row[6 + i] for row in of_env]) for i in range(len(REGRETS))])
+                             + [correlation(share, [row[6 + i] for row in of_env]) for i in range(len(BY_COUNTDOWN))])
 
 
 def correlation(xs, ys):
@@ -99,7 +99,7 @@ def main(path):
         lines = list(csv.DictReader(f))
     for line in lines:
         key = (line["env"], line["scenario"], line["epsilon"])
-        if line["quantity"] in REGRETS:
+        if line["quantity"] in BY_COUNTDOWN:
             continue
         if line["actor"].startswith("planner:"):
             if line["quantity"] != "off_the_plan":

@@ -12,8 +12,8 @@
 //! EPSILONS is a comma-separated list (`0.05,0.5`); each ACTOR a run directory (its
 //! `model.bin`, under the rules it was trained with) or `planner:ENV` for the planner's
 //! own episodes on ENV (`planner:ENV:START` started inside as the `inside_start` START
-//! says, SPEC's uniform draw otherwise). For every scenario, EPISODES episodes (seed 0) give one CSV line
-//! per ε and quantity: heater, cooler and window (share of steps on), energy (per step,
+//! says, SPEC's uniform draw otherwise). For every scenario, EPISODES episodes (seed 0)
+//! give one CSV line per ε and quantity: heater, cooler and window (share of steps on), energy (per step,
 //! SPEC's 0.5 per heater and per cooler), `off_the_plan`, the share of steps whose
 //! action the planner values more than ε below its best (`actor` only), and
 //! `regret_countdown_…`, the mean of how far below its best the planner values the
@@ -22,12 +22,12 @@
 //! V4.1's +20) below its best (these two the same at every ε).
 
 use std::ops::RangeInclusive;
-use std::path::Path;
+use std::path::PathBuf;
 
 use actor::{Demonstrations, Planner, QFunction, demonstrate};
 use envs::tempreg::{ACTIONS, OBS_COUNTDOWN, OBSERVATION_LEN};
 use envs::{EnvId, EnvSpec, InsideStart, Reading};
-use runtime::{GAMMA, RunDir, load_model};
+use runtime::{GAMMA, RunDir, TrainConfig, load_model};
 
 /// What is counted of an action: the heater's, cooler's and window's bits
 /// (`envs::tempreg`'s components, 1 when on), then SPEC's energy, 0.5 per heater and per
@@ -46,7 +46,7 @@ fn quantity(index: usize, action: usize) -> f64 {
 
 /// Who acts: a trained network, or the planner itself.
 enum Acting {
-    Model { dir: String, env: EnvId },
+    Model { dir: PathBuf, config: Box<TrainConfig> },
     Planner(EnvId, InsideStart),
 }
 
@@ -73,23 +73,26 @@ fn main() -> anyhow::Result<()> {
                     .ok_or_else(|| anyhow::anyhow!("{name}: START is not an inside_start"))?;
                 Acting::Planner(env.parse().map_err(anyhow::Error::msg)?, start)
             }
-            None => Acting::Model { dir: name.clone(), env: RunDir::open(Path::new(name)).config()?.env },
+            None => {
+                let dir = PathBuf::from(name);
+                let config = Box::new(RunDir::open(&dir).config()?);
+                Acting::Model { dir, config }
+            }
         };
         let id = match &acting {
-            Acting::Model { env, .. } | Acting::Planner(env, _) => *env,
+            Acting::Model { config, .. } => config.env,
+            Acting::Planner(env, _) => *env,
         };
         for scenario in id.scenario_names() {
             let (spec, steps) = match &acting {
-                Acting::Model { dir, .. } => {
-                    let config = RunDir::open(Path::new(dir)).config()?;
+                Acting::Model { dir, config } => {
                     let spec = config.env_spec_on(id, scenario)?;
-                    let model = Path::new(dir).join(RunDir::MODEL);
-                    let layout = config.network_layout(&spec);
-                    let agent = || load_model(&model, &layout).expect("the model loaded once loads again");
+                    let q = load_model(&dir.join(RunDir::MODEL), &config.network_layout(&spec))?;
+                    let agent = || q.clone();
                     let agent: &(dyn Fn() -> QFunction + Sync) = &agent;
                     let planner = || Planner::for_spec(&spec, GAMMA).expect("a temperature env");
                     let (_, taught) = demonstrate(&spec, planner, Some(agent), episodes, 0, 2);
-                    let mut replay = agent();
+                    let mut replay = q.clone();
                     let mut chosen = vec![0; taught.len()];
                     replay.greedy_rows(&taught.observations, &mut chosen);
                     (spec, steps_of(&taught, &chosen))
