@@ -312,7 +312,13 @@ struct Elsewhere<'a> {
     /// What differs there, for a table cell.
     name: &'a str,
     rows: &'a [(&'static Reading, Ours, Verdict)],
+    /// The parameter choices swept there.
+    choices: &'a [(&'static Choice, Swept)],
 }
+
+/// The other reading of a table whose tests read every seed's network of its best
+/// validation.
+const BEST_AGENTS: &str = "each seed's best agent";
 
 /// How a row that is not reproduced stands, the better-settled first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -514,13 +520,48 @@ fn explain(
     (parts.join("; "), standing)
 }
 
+/// A sweep's best value and the published choice, each with its mean and spread.
+fn swept_figures(choice: &Choice, swept: &Swept) -> String {
+    let (best, mean, spread) = &swept.best;
+    format!(
+        "best {best} ({}); {}: {}",
+        with_spread(Some(*mean), Some(*spread), false),
+        choice.value,
+        with_spread(Some(swept.chosen.0), Some(swept.chosen.1), false)
+    )
+}
+
+/// The last column of a parameter choice that is not reproduced, and how it stands: the
+/// same sweep `elsewhere`, a choice reproduced there settling it as a test row is settled.
+fn explain_choice(choice: &'static Choice, elsewhere: &[Elsewhere<'_>]) -> (String, Standing) {
+    let mut standing = Standing::Open;
+    let parts: Vec<String> = elsewhere
+        .iter()
+        .filter_map(|other| {
+            let (_, swept) = other.choices.iter().find(|(c, _)| std::ptr::eq(*c, choice))?;
+            let verdict = swept.verdict();
+            if verdict != Verdict::Worse {
+                standing = Standing::Elsewhere;
+            }
+            Some(format!(
+                "{} with {}: {}",
+                verdict.name(Better::Neither),
+                other.name,
+                swept_figures(choice, swept)
+            ))
+        })
+        .collect();
+    let why = if parts.is_empty() { "none measured yet".to_owned() } else { parts.join("; ") };
+    (why, standing)
+}
+
 /// The table of `measured` (its tests read `agent`) and `choices`, its config column
 /// naming the experiments with `suffix`, each reading not reproduced set beside
 /// `elsewhere` and [`CAUSES`] ([`explain`]) and each parameter choice not reproduced
 /// open; with how those rows stand.
 fn table(
     measured: &[(&'static Reading, Ours, Verdict)],
-    choices: &[(&Choice, Swept)],
+    choices: &[(&'static Choice, Swept)],
     suffix: &str,
     agent: Agent,
     elsewhere: &[Elsewhere<'_>],
@@ -561,25 +602,23 @@ fn table(
         );
     }
     for (choice, swept) in choices {
-        let (best, mean, spread) = &swept.best;
         let why = if swept.verdict() == Verdict::Worse {
-            standings.push(Standing::Open);
-            "none measured yet"
+            let (why, standing) = explain_choice(choice, elsewhere);
+            standings.push(standing);
+            why
         } else {
-            ""
+            String::new()
         };
         let _ = writeln!(
             md,
-            "| {} {} chosen | {} | {}{suffix}/{}=… | choice, last validation | {} | best {best} ({}); {}: {} | {} seeds | {} | {why} |",
+            "| {} {} chosen | {} | {}{suffix}/{}=… | choice, last validation | {} | {} | {} seeds | {} | {why} |",
             choice.env,
             choice.key,
             choice.source,
             choice.experiment,
             choice.key,
             choice.value,
-            with_spread(Some(*mean), Some(*spread), false),
-            choice.value,
-            with_spread(Some(swept.chosen.0), Some(swept.chosen.1), false),
+            swept_figures(choice, swept),
             swept.seeds,
             swept.verdict().name(Better::Neither)
         );
@@ -605,6 +644,19 @@ fn standing_line(standings: &[Standing], elsewhere: &[Elsewhere<'_>]) -> String 
     )
 }
 
+/// The test rows of each seed's best agent under the reading of `suffix`.
+fn best_tests(experiments: &[Experiment], suffix: &str) -> Vec<(&'static Reading, Ours, Verdict)> {
+    measured(experiments, suffix, Agent::Best)
+        .into_iter()
+        .filter(|(r, ..)| matches!(r.at, At::Test(_)))
+        .collect()
+}
+
+/// `best`, a table's best agents, as another reading of it; none where none was tested.
+fn best_agents_of<'a>(best: &'a [(&'static Reading, Ours, Verdict)]) -> Option<Elsewhere<'a>> {
+    (!best.is_empty()).then_some(Elsewhere { name: BEST_AGENTS, rows: best, choices: &[] })
+}
+
 /// The fidelity section of a report of `experiments`: its count line and a row per
 /// reading they measure under SPEC's reading, then the same for each other reading of
 /// the open points they hold, with the rows both measure compared; `None` if they
@@ -623,15 +675,10 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
     if spec.is_empty() && spec_choices.is_empty() && others.is_empty() {
         return None;
     }
-    let best: Vec<_> = measured(experiments, "", Agent::Best)
-        .into_iter()
-        .filter(|(r, ..)| matches!(r.at, At::Test(_)))
-        .collect();
+    let best = best_tests(experiments, "");
     let mut elsewhere: Vec<Elsewhere<'_>> =
-        others.iter().map(|(other, measured, _)| Elsewhere { name: other.short, rows: measured }).collect();
-    if !best.is_empty() {
-        elsewhere.push(Elsewhere { name: "each seed's best agent", rows: &best });
-    }
+        others.iter().map(|(other, rows, choices)| Elsewhere { name: other.short, rows, choices }).collect();
+    elsewhere.extend(best_agents_of(&best));
     let (spec_table, standings) = table(&spec, &spec_choices, "", Agent::Final, &elsewhere, experiments);
     let published = readings().count() + dissertation::CHOICES.len();
     let mut md = String::from("## Fidelity\n\n");
@@ -669,13 +716,15 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
         md.push('\n');
         md.push_str(&spec_table);
     }
-    let under_spec = [Elsewhere { name: "SPEC's reading", rows: &spec }];
     for (other, measured, choices) in &others {
         let _ = writeln!(md, "### With {}\n", other.name);
         let line = count_line(&format!("Fidelity with {}", other.name), &verdicts(measured, choices));
         let _ = writeln!(md, "{line}\n");
+        let best = best_tests(experiments, other.suffix);
+        let mut elsewhere = vec![Elsewhere { name: "SPEC's reading", rows: &spec, choices: &spec_choices }];
+        elsewhere.extend(best_agents_of(&best));
         let (other_table, standings) =
-            table(measured, choices, other.suffix, Agent::Final, &under_spec, experiments);
+            table(measured, choices, other.suffix, Agent::Final, &elsewhere, experiments);
         let good = |v: &Verdict| *v != Verdict::Worse;
         let both: Vec<(bool, bool)> = measured
             .iter()
@@ -695,7 +744,7 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
                 other.suffix
             );
         }
-        md.push_str(&standing_line(&standings, &under_spec));
+        md.push_str(&standing_line(&standings, &elsewhere));
         md.push('\n');
         md.push_str(&other_table);
     }
@@ -1181,10 +1230,12 @@ mod tests {
             first_goals: Vec::new(),
             references: Vec::new(),
         };
-        // The same experiment under raw observations, its steep score now near the paper's.
+        // The same experiment under raw observations, its steep score further from the
+        // paper's, its best agents' near it.
         let mut raw = mountaincar.clone();
         raw.name = "final-mountaincar-raw".into();
-        raw.seed_tests[0].insert("mean_reward_mean".into(), "-141".into());
+        raw.seed_tests[0].insert("mean_reward_mean".into(), "-152".into());
+        raw.seed_tests[1].insert("mean_reward_mean".into(), "-141".into());
         // A sweep: the published learning rate within the best one's spread, the
         // published batch size outside it.
         let swept = |label: &str, mean: &str, std: &str| crate::Configuration {
@@ -1203,6 +1254,18 @@ mod tests {
             tests: Vec::new(),
             seed_tests: Vec::new(),
             ..mountaincar.clone()
+        };
+        // The same sweeps with raw observations: now the batch size is within the best
+        // one's spread and the learning rate outside it.
+        let raw_sweeps = Experiment {
+            name: "sweeps-mountaincar-raw".into(),
+            configurations: vec![
+                swept("learning_rate=0.001", "-118", "3"),
+                swept("learning_rate=0.0005", "-126", "4"),
+                swept("batch_size=512", "-121", "5"),
+                swept("batch_size=256", "-120", "5"),
+            ],
+            ..sweeps.clone()
         };
         // The thermostat's control: within the estimate's margin on switch-12, not on switch-144.
         let reference = |scenario: &str, control: &str| {
@@ -1228,7 +1291,7 @@ mod tests {
         assert!(alone.contains("None of SPEC's reading's published rows is measured"), "{alone}");
         assert!(!alone.contains("Fidelity: ") && !alone.contains("measured under both"), "{alone}");
         assert!(alone.contains("Fidelity with raw observations"), "{alone}");
-        let md = section(&[mountaincar, raw, sweeps, tempreg]).unwrap();
+        let md = section(&[mountaincar, raw, sweeps, raw_sweeps, tempreg]).unwrap();
         // mcv1 standard (score, success) from the representative's test; mcv1 steep (score,
         // success) from every seed's; the thermostat on two scenarios; mcv2's curve at 50
         // and 100 and its peak.
@@ -1251,15 +1314,16 @@ mod tests {
         ] {
             assert!(md.contains(line), "{line}\nnot in\n{md}");
         }
-        // Each row not reproduced says how it stands: the steep score is reproduced under
-        // raw observations and by the best agents; nothing else measured speaks to the rest.
+        // Each row not reproduced says how it stands: the steep score is reproduced by the
+        // best agents, the batch size under raw observations; nothing else measured speaks
+        // to the rest.
         for line in [
-            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -150.3 ± 4.0 | 5 seeds | worse | reproduced with raw observations: -141.0 ± 4.0; reproduced with each seed's best agent: -142.0 ± 4.0 |",
+            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -150.3 ± 4.0 | 5 seeds | worse | worse with raw observations: -152.0 ± 4.0; reproduced with each seed's best agent: -142.0 ± 4.0 |",
             "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, standard | 100.0% | 91.8% | seed 3 (± s.e.) | worse | worse with raw observations: 91.8% |",
             "| 5 seeds | reproduced |  |",
             "| 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs | none measured yet |",
-            "| 5 seeds | differs | none measured yet |",
-            "Of the 5 rows not reproduced, 1 are reproduced or better under another reading here (raw observations, each seed's best agent) or in an experiment that changes one thing, 0 have a cause measured apart and 4 stay open (the last column).",
+            "| 5 seeds | differs | reproduced with raw observations: best 256 (-120.0 ± 5.0); 512: -121.0 ± 5.0 |",
+            "Of the 5 rows not reproduced, 2 are reproduced or better under another reading here (raw observations, each seed's best agent) or in an experiment that changes one thing, 0 have a cause measured apart and 3 stay open (the last column).",
         ] {
             assert!(md.contains(line), "{line}\nnot in\n{md}");
         }
@@ -1277,9 +1341,13 @@ mod tests {
         let (spec, raw) = md.split_once("### With raw observations").unwrap();
         assert!(!spec.contains("final-mountaincar-raw/"), "{spec}");
         for line in [
-            "Fidelity with raw observations (`observation_scaling = \"none\"`): 3 reproduced, 1 better, 2 worse of 6 published rows",
-            "Of the 6 rows measured under both readings, SPEC's reproduces or betters 3, this one 4;",
-            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar-raw/mcv1 | test, steep | -139.0 | -141.0 ± 4.0 | 5 seeds | reproduced |",
+            "Fidelity with raw observations (`observation_scaling = \"none\"`): 3 reproduced, 1 better, 4 worse of 8 published rows",
+            "Of the 6 rows measured under both readings, SPEC's reproduces or betters 3, this one 3;",
+            // This table's own best agents are another reading of it, as SPEC's are of SPEC's.
+            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar-raw/mcv1 | test, steep | -139.0 | -152.0 ± 4.0 | 5 seeds | worse | worse with SPEC's reading: -150.3 ± 4.0; reproduced with each seed's best agent: -141.0 ± 4.0 |",
+            // A parameter choice is set beside the same sweep under SPEC's reading.
+            "| mountaincar-v1 learning_rate chosen | section 3.3, Table 3.1 | sweeps-mountaincar-raw/learning_rate=… | choice, last validation | 0.0005 | best 0.001 (-118.0 ± 3.0); 0.0005: -126.0 ± 4.0 | 5 seeds | differs | reproduced with SPEC's reading: best 0.001 (-120.0 ± 10.0); 0.0005: -126.0 ± 9.0 |",
+            "Of the 4 rows not reproduced, 2 are reproduced or better under another reading here (SPEC's reading, each seed's best agent) or in an experiment that changes one thing, 0 have a cause measured apart and 2 stay open (the last column).",
         ] {
             assert!(raw.contains(line), "{line}\nnot in\n{raw}");
         }
