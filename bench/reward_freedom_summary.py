@@ -1,6 +1,7 @@
 """One table of `runtime/examples/reward_freedom.rs`'s lines: per env, scenario, ε and
-quantity, the published figure (SPEC.md, section 4.5's results), the agents' mean and
-standard deviation over their seeds (each run directory `.../LABEL/seed-N` one agent of
+quantity (a component's use, energy, the control or a preheating score), the published
+figure (SPEC.md, section 4.5's results), the agents' mean and standard deviation over
+their seeds (each run directory `.../LABEL/seed-N` one agent of
 the configuration LABEL), the planner's choice on the agents' own states and the range
 the reward leaves there (means over the agents), the same for the planner's own
 episodes, and the agents' share of steps off the plan.
@@ -25,20 +26,25 @@ import statistics
 import sys
 from collections import defaultdict
 
-# SPEC.md, "Dissertation's results": heater / cooler / window shares and energy per step.
+# SPEC.md, "Dissertation's results": control and preheating scores, heater / cooler /
+# window shares and energy per step.
 PUBLISHED = {
-    ("tempreg-v4.0", "standard"): {"heater": 0.33, "cooler": 0.33, "window": 0.48, "energy": 0.33},
-    ("tempreg-v4.1", "standard"): {"heater": 0.34, "cooler": 0.34, "window": 0.65, "energy": 0.34},
-    ("tempreg-v4.0", "switch-12"): {"energy": 0.41},
-    ("tempreg-v4.1", "switch-12"): {"energy": 0.37},
-    ("tempreg-v4.0", "switch-144"): {"energy": 0.57},
-    ("tempreg-v4.1", "switch-144"): {"energy": 0.56},
-    ("tempreg-v4.0", "hot"): {"heater": 0.30, "cooler": 0.26, "window": 0.60},
-    ("tempreg-v4.1", "hot"): {"heater": 0.29, "cooler": 0.37, "window": 0.76},
-    ("tempreg-v4.0", "small-changes"): {"energy": 0.27},
-    ("tempreg-v4.1", "small-changes"): {"energy": 0.26},
-    ("tempreg-v4.0", "fast-small"): {"heater": 0.20, "cooler": 0.29, "window": 0.41, "energy": 0.25},
-    ("tempreg-v4.1", "fast-small"): {"heater": 0.22, "cooler": 0.18, "window": 0.42, "energy": 0.21},
+    ("tempreg-v4.0", "standard"): {"control": 0.53, "preheat": 0.68, "preheat_1deg": 0.90,
+                                   "heater": 0.33, "cooler": 0.33, "window": 0.48, "energy": 0.33},
+    ("tempreg-v4.1", "standard"): {"control": 0.58, "preheat": 0.52, "preheat_1deg": 0.90,
+                                   "heater": 0.34, "cooler": 0.34, "window": 0.65, "energy": 0.34},
+    ("tempreg-v4.0", "switch-12"): {"control": 0.15, "preheat": 0.53, "energy": 0.41},
+    ("tempreg-v4.1", "switch-12"): {"control": 0.26, "preheat": 0.43, "energy": 0.37},
+    ("tempreg-v4.0", "switch-144"): {"control": 0.26, "preheat": 0.75, "energy": 0.57},
+    ("tempreg-v4.1", "switch-144"): {"control": 0.24, "preheat": 0.50, "energy": 0.56},
+    ("tempreg-v4.0", "hot"): {"control": 0.33, "preheat": 0.53, "heater": 0.30, "cooler": 0.26, "window": 0.60},
+    ("tempreg-v4.1", "hot"): {"control": 0.20, "preheat": 0.20, "heater": 0.29, "cooler": 0.37, "window": 0.76},
+    ("tempreg-v4.0", "small-changes"): {"control": 0.61, "preheat": 0.72, "energy": 0.27},
+    ("tempreg-v4.1", "small-changes"): {"control": 0.72, "preheat": 0.67, "energy": 0.26},
+    ("tempreg-v4.0", "fast-small"): {"control": 0.32, "preheat": 0.51,
+                                     "heater": 0.20, "cooler": 0.29, "window": 0.41, "energy": 0.25},
+    ("tempreg-v4.1", "fast-small"): {"control": 0.59, "preheat": 0.66,
+                                     "heater": 0.22, "cooler": 0.18, "window": 0.42, "energy": 0.21},
 }
 
 

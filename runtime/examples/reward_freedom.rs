@@ -1,11 +1,11 @@
-//! How much of a temperature agent's component use and energy its reward pins down: on
+//! How much of a temperature agent's component use, energy and scores its reward pins down: on
 //! the states the agent's own greedy episodes visit, the planner (`eval --policy
 //! planner`, the reward planned from the observation) values every action, and the
 //! actions within ε of its best are the ones the reward leaves to choose between. A
 //! component's use then ranges, over the policies that always take such an action, from
 //! the share of steps where every one of them has it on (`low`) to the share where one
-//! of them has (`high`); energy per step likewise (docs/results/README.md, "What the
-//! reward leaves free").
+//! of them has (`high`); energy per step, the control score and the preheating scores
+//! likewise (docs/results/README.md, "What the reward leaves free").
 //!
 //!     cargo run --release -p runtime --example reward_freedom EPISODES EPSILONS ACTOR...
 //!
@@ -14,7 +14,9 @@
 //! own episodes on ENV (`planner:ENV:START` started inside as the `inside_start` START
 //! says, SPEC's uniform draw otherwise). For every scenario, EPISODES episodes (seed 0)
 //! give one CSV line per ε and quantity: heater, cooler and window (share of steps on), energy (per step,
-//! SPEC's 0.5 per heater and per cooler), `off_the_plan`, the share of steps whose
+//! SPEC's 0.5 per heater and per cooler), `control` (share of steps that end within 0.5
+//! of the target), `preheat` and `preheat_1deg` (share of the steps at countdown 1 that
+//! end within 0.5 and 1.0 of the new target), `off_the_plan`, the share of steps whose
 //! action the planner values more than ε below its best (`actor` only), and
 //! `regret_countdown_…`, the mean of how far below its best the planner values the
 //! action taken, over the steps at those countdowns, and `bonus_forfeited_at_countdown_1`,
@@ -25,24 +27,59 @@ use std::ops::RangeInclusive;
 use std::path::PathBuf;
 
 use actor::{Demonstrations, Planner, QFunction, demonstrate};
-use envs::tempreg::{ACTIONS, OBS_COUNTDOWN, OBSERVATION_LEN};
+use envs::tempreg::{
+    ACTIONS, Components, OBS_COUNTDOWN, OBS_INSIDE, OBS_NEXT_TARGET, OBS_OUTSIDE, OBS_TARGET,
+    OBSERVATION_LEN, TARGET_BAND, next_inside,
+};
 use envs::{EnvId, EnvSpec, InsideStart, Reading};
 use runtime::{GAMMA, RunDir, TrainConfig, load_model};
 
-/// What is counted of an action: the heater's, cooler's and window's bits
-/// (`envs::tempreg`'s components, 1 when on), then SPEC's energy, 0.5 per heater and per
-/// cooler.
-const QUANTITIES: [&str; 4] = ["heater", "cooler", "window", "energy"];
-
-fn quantity(index: usize, action: usize) -> f64 {
-    let on = |bit: usize| f64::from(u8::from(action & bit != 0));
-    match QUANTITIES[index] {
-        "heater" => on(4),
-        "cooler" => on(2),
-        "window" => on(1),
-        _ => 0.5 * (on(4) + on(2)),
-    }
+/// What is counted of an action, on the steps it is counted on.
+struct Quantity {
+    name: &'static str,
+    /// Whether a step is counted.
+    counted: fn(&Step) -> bool,
+    /// The measure of an action on a counted step.
+    of: fn(&Step, usize) -> f64,
 }
+
+/// 1 where the action has `bit` on (`envs::tempreg`'s components: heater 4, cooler 2,
+/// window 1).
+fn on(action: usize, bit: usize) -> f64 {
+    f64::from(u8::from(action & bit != 0))
+}
+
+/// 1 where a temperature is within `band` of where it is measured from.
+fn within(distance: f64, band: f64) -> f64 {
+    f64::from(u8::from(distance <= band))
+}
+
+/// The heater's, cooler's and window's use, SPEC's energy (0.5 per heater and per
+/// cooler), then the test's temperature scores as one step decides them
+/// (`envs::tempreg`'s episode counts): the control score's step within 0.5 of the target,
+/// and on the step at countdown 1, whose end is the switch, the preheating scores'
+/// landing within 0.5 and 1.0 of the new target.
+const QUANTITIES: [Quantity; 7] = [
+    Quantity { name: "heater", counted: |_| true, of: |_, action| on(action, 4) },
+    Quantity { name: "cooler", counted: |_| true, of: |_, action| on(action, 2) },
+    Quantity { name: "window", counted: |_| true, of: |_, action| on(action, 1) },
+    Quantity { name: "energy", counted: |_| true, of: |_, action| 0.5 * (on(action, 4) + on(action, 2)) },
+    Quantity {
+        name: "control",
+        counted: |_| true,
+        of: |step, action| within(step.from_target[action], TARGET_BAND),
+    },
+    Quantity {
+        name: "preheat",
+        counted: |step| step.countdown == 1,
+        of: |step, action| within(step.from_next_target[action], TARGET_BAND),
+    },
+    Quantity {
+        name: "preheat_1deg",
+        counted: |step| step.countdown == 1,
+        of: |step, action| within(step.from_next_target[action], 2.0 * TARGET_BAND),
+    },
+];
 
 /// Who acts: a trained network, or the planner itself.
 enum Acting {
@@ -118,13 +155,16 @@ fn main() -> anyhow::Result<()> {
 }
 
 /// One step: the planner's value of every action, its choice (the cheapest of equals),
-/// the action the actor took and the countdown it was taken at.
+/// the action the actor took, the countdown it was taken at, and how far from the target
+/// and from the next target each action leaves the inside temperature.
 #[derive(Clone, Copy)]
 struct Step {
     values: [f64; ACTIONS],
     planned: usize,
     taken: usize,
     countdown: u32,
+    from_target: [f64; ACTIONS],
+    from_next_target: [f64; ACTIONS],
 }
 
 /// The steps of `taught`, the planner's labels of the actor's episodes, with the actor's
@@ -136,13 +176,22 @@ fn steps_of(taught: &Demonstrations, taken: &[usize]) -> Vec<Step> {
         .chunks_exact(ACTIONS)
         .zip(observations)
         .zip(taught.actions.iter().zip(taken))
-        .map(|((v, observation), (&planned, &taken))| Step {
-            values: std::array::from_fn(|a| f64::from(v[a])),
-            planned,
-            taken,
-            // The countdown is a whole number of steps, observed unscaled.
-            #[expect(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
-            countdown: observation[OBS_COUNTDOWN] as u32,
+        .map(|((v, observation), (&planned, &taken))| {
+            // Observed unscaled: the network scales its inputs itself.
+            let seen = |at: usize| f64::from(observation[at]);
+            let after: [f64; ACTIONS] = std::array::from_fn(|a| {
+                next_inside(seen(OBS_INSIDE), seen(OBS_OUTSIDE), Components::from_action(a))
+            });
+            Step {
+                values: std::array::from_fn(|a| f64::from(v[a])),
+                planned,
+                taken,
+                // The countdown is a whole number of steps.
+                #[expect(clippy::cast_possible_truncation, clippy::cast_sign_loss)]
+                countdown: observation[OBS_COUNTDOWN] as u32,
+                from_target: after.map(|inside| (inside - seen(OBS_TARGET)).abs()),
+                from_next_target: after.map(|inside| (inside - seen(OBS_NEXT_TARGET)).abs()),
+            }
         })
         .collect()
 }
@@ -166,30 +215,34 @@ const FORFEIT: f64 = 10.0;
 
 /// The CSV tails (`quantity,agent,planner,low,high`) of `steps` at `epsilon`.
 fn freedom(steps: &[Step], epsilon: f64) -> Vec<String> {
-    let n = steps.len() as f64;
-    let mut lines = Vec::new();
-    let mut off_the_plan = 0.0;
-    let mut sums = [[0.0; 4]; QUANTITIES.len()];
-    for step in steps {
+    let near = |step: &Step| -> Vec<usize> {
         let best = step.values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-        let near: Vec<usize> = (0..ACTIONS).filter(|&a| step.values[a] >= best - epsilon).collect();
-        off_the_plan += f64::from(u8::from(step.values[step.taken] < best - epsilon));
-        for (index, sum) in sums.iter_mut().enumerate() {
-            let of = |action| quantity(index, action);
-            let (low, high) = near
-                .iter()
-                .map(|&a| of(a))
+        (0..ACTIONS).filter(|&a| step.values[a] >= best - epsilon).collect()
+    };
+    let mut lines = Vec::new();
+    for quantity in &QUANTITIES {
+        let counted: Vec<&Step> = steps.iter().filter(|step| (quantity.counted)(step)).collect();
+        if counted.is_empty() {
+            continue;
+        }
+        let mut sum = [0.0; 4];
+        for step in &counted {
+            let of = |action| (quantity.of)(step, action);
+            let (low, high) = near(step)
+                .into_iter()
+                .map(of)
                 .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), v| (l.min(v), h.max(v)));
             sum[0] += of(step.taken);
             sum[1] += of(step.planned);
             sum[2] += low;
             sum[3] += high;
         }
+        let n = counted.len() as f64;
+        lines.push(format!("{},{},{},{},{}", quantity.name, sum[0] / n, sum[1] / n, sum[2] / n, sum[3] / n));
     }
-    for (name, sum) in QUANTITIES.iter().zip(&sums) {
-        lines.push(format!("{name},{},{},{},{}", sum[0] / n, sum[1] / n, sum[2] / n, sum[3] / n));
-    }
-    lines.push(format!("off_the_plan,{},,,", off_the_plan / n));
+    let off_the_plan = steps.iter().filter(|step| !near(step).contains(&step.taken)).count();
+    let n = steps.len() as f64;
+    lines.push(format!("off_the_plan,{},,,", off_the_plan as f64 / n));
     for (name, countdowns) in REGRET_BY_COUNTDOWN {
         let regrets: Vec<f64> =
             steps.iter().filter(|step| countdowns.contains(&step.countdown)).map(regret).collect();
@@ -211,34 +264,71 @@ fn freedom(steps: &[Step], epsilon: f64) -> Vec<String> {
 mod tests {
     use super::*;
 
-    /// With every action valued alike the reward leaves each component free; with one
+    /// A step at `countdown` whose every action leaves the inside temperature 2° from
+    /// both targets, with the planner's `values`.
+    fn step(values: [f64; ACTIONS], planned: usize, taken: usize, countdown: u32) -> Step {
+        Step {
+            values,
+            planned,
+            taken,
+            countdown,
+            from_target: [2.0; ACTIONS],
+            from_next_target: [2.0; ACTIONS],
+        }
+    }
+
+    /// The line of `quantity` in `lines`, if there is one.
+    fn line<'a>(lines: &'a [String], quantity: &str) -> Option<&'a str> {
+        lines.iter().map(String::as_str).find(|line| line.split(',').next() == Some(quantity))
+    }
+
+    /// With every action valued alike the reward leaves each quantity free; with one
     /// action far ahead it pins each to that action's.
     #[test]
     fn a_tie_leaves_everything_free_and_a_clear_best_pins_it() {
-        let tie = Step { values: [1.0; ACTIONS], planned: 0, taken: 0, countdown: 1 };
-        let mut clear = Step { values: [0.0; ACTIONS], planned: 5, taken: 6, countdown: 3 };
-        clear.values[5] = 10.0;
+        let mut tie = step([1.0; ACTIONS], 0, 0, 1);
+        tie.from_target[3] = 0.2;
+        tie.from_next_target[0] = 0.3;
+        tie.from_next_target[1] = 0.8;
         let lines = freedom(&[tie], 0.1);
-        assert_eq!(lines[0], "heater,0,0,0,1");
-        assert_eq!(lines[3], "energy,0,0,0,1");
+        assert_eq!(line(&lines, "heater"), Some("heater,0,0,0,1"));
+        assert_eq!(line(&lines, "energy"), Some("energy,0,0,0,1"));
+        assert_eq!(line(&lines, "control"), Some("control,0,0,0,1"), "only action 3 ends within 0.5");
+        assert_eq!(line(&lines, "preheat"), Some("preheat,1,1,0,1"), "action 0 lands within 0.5");
+        assert_eq!(line(&lines, "preheat_1deg"), Some("preheat_1deg,1,1,0,1"));
+        let mut clear = step([0.0; ACTIONS], 5, 6, 3);
+        clear.values[5] = 10.0;
+        clear.from_target[5] = 0.5;
         let lines = freedom(&[clear], 0.1);
-        assert_eq!(lines[0], "heater,1,1,1,1", "action 5 has the heater on");
-        assert_eq!(lines[1], "cooler,1,0,0,0", "the actor's 6 has the cooler on, 5 not");
-        assert_eq!(lines[2], "window,0,1,1,1");
-        assert_eq!(lines[3], "energy,1,0.5,0.5,0.5");
-        assert_eq!(lines[4], "off_the_plan,1,,,");
-        assert_eq!(lines[5..], ["regret_countdown_2_4,10,,,"], "only the countdowns taken are counted");
-        let lines =
-            freedom(&[Step { countdown: 24, ..clear }, Step { countdown: 9, taken: 5, ..clear }], 0.1);
-        assert_eq!(lines[5..], ["regret_countdown_9_on,5,,,"], "the mean over the steps counted");
-        let mut forfeits = Step { countdown: 1, ..clear };
+        assert_eq!(line(&lines, "heater"), Some("heater,1,1,1,1"), "action 5 has the heater on");
+        assert_eq!(line(&lines, "cooler"), Some("cooler,1,0,0,0"), "the actor's 6 has the cooler on, 5 not");
+        assert_eq!(line(&lines, "window"), Some("window,0,1,1,1"));
+        assert_eq!(line(&lines, "energy"), Some("energy,1,0.5,0.5,0.5"));
+        assert_eq!(line(&lines, "control"), Some("control,0,1,1,1"), "0.5 from the target is within");
+        assert_eq!(line(&lines, "preheat"), None, "only the steps at countdown 1 end at a switch");
+        assert_eq!(line(&lines, "off_the_plan"), Some("off_the_plan,1,,,"));
+        let regrets = |lines: &[String]| -> Vec<String> {
+            lines.iter().filter(|line| line.contains("countdown")).cloned().collect()
+        };
+        assert_eq!(regrets(&lines), ["regret_countdown_2_4,10,,,"], "only the countdowns taken are counted");
+        let lines = freedom(&[step(clear.values, 5, 6, 24), step(clear.values, 5, 5, 9)], 0.1);
+        assert_eq!(regrets(&lines), ["regret_countdown_9_on,5,,,"], "the mean over the steps counted");
+        let mut forfeits = step(clear.values, 5, 6, 1);
         forfeits.values[5] = 12.0;
-        let mut near = Step { countdown: 1, ..clear };
+        let mut near = step(clear.values, 5, 6, 1);
         near.values[6] = 0.5;
+        near.from_next_target[5] = 0.9;
+        let lines = freedom(&[forfeits, near], 0.1);
         assert_eq!(
-            freedom(&[forfeits, near], 0.1)[5..],
+            regrets(&lines),
             ["regret_countdown_1,10.75,,,", "bonus_forfeited_at_countdown_1,0.5,,,"],
             "12 below the best forfeits the bonus, 9.5 not"
+        );
+        assert_eq!(line(&lines, "preheat"), Some("preheat,0,0,0,0"));
+        assert_eq!(
+            line(&lines, "preheat_1deg"),
+            Some("preheat_1deg,0,0.5,0.5,0.5"),
+            "the mean over the switches: the plan's 5 lands within 1° on the second"
         );
     }
 }
