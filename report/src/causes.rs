@@ -300,8 +300,41 @@ const fn measured_test(
     }
 }
 
+/// The text of an entry for a control row whose agents hold the band less than their
+/// `reward` asks on `scenario` (reward-freedom-tempreg-final): the share of steps its plan
+/// would hold on their own states under each of the four readings (`plan`), how far from
+/// it any policy within 0.05 of the plan's best at every step can be (`width`, in points),
+/// the agents' shares (`agents`) and the `published` figure.
+macro_rules! below_plan {
+    ($reward:literal, $scenario:literal, $plan:literal, $width:literal, $agents:literal, $published:literal) => {
+        concat!(
+            "the agents hold the band less than their reward asks (reward-freedom-tempreg-final, 200 \
+             episodes per agent): on the states they reach on ",
+            $scenario,
+            ", ",
+            $reward,
+            "'s reward planned would hold it on ",
+            $plan,
+            " of the steps (SPEC's reading, raw observations, the first target, both), and every policy \
+             within 0.05 of the plan's best at every step within ",
+            $width,
+            " points of that; the agents hold it on ",
+            $agents,
+            " (published ",
+            $published,
+            ")"
+        )
+    };
+}
+
+/// A cause measured apart (`text`) of the control score of `final-tempreg`'s configuration
+/// `agent` on `scenario`, under every reading.
+const fn holds_below_plan(agent: &'static str, scenario: &'static str, text: &'static str) -> Cause {
+    measured_test(agent, scenario, &["control_score"], EVERY_READING, text)
+}
+
 /// Every entry, in the order their texts are shown.
-pub const CAUSES: [Cause; 98] = [
+pub static CAUSES: [Cause; 112] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -922,6 +955,198 @@ pub const CAUSES: [Cause; 98] = [
             "33.3-58.5%",
             "the published 48% and the agents' 45.0% lie in both"
         ),
+    ),
+    // V4.0 asks nothing within 1.5° of the next target in the last 8 steps, and after the
+    // switch pays +0.5 a step in the band: landing within 0.5° is worth at most about that.
+    measured_test(
+        "v4.0",
+        "switch-144",
+        &["preheat_score"],
+        &[""],
+        left_free!(
+            "V4.0",
+            "the landing within 0.5° of the new target",
+            "lands there at 46.3-70.2% of the switches",
+            "switch-144",
+            "26.5-40.8%",
+            "the agents' 64.8% lies in the first and the published 75% 5 points above it, and one within \
+             0.5 (one step's +0.5 in the band) at every switch step lands there at 2.3-91.3%; the plan \
+             itself lands there at 61.9% of the agents' switches and 35.8% of its own. On switch-144 these \
+             agents take an action the plan values more than 0.5 below its best at 54.2% of the steps, \
+             against 6.3% on the standard scenario"
+        ),
+    ),
+    measured_test(
+        "v4.0",
+        "switch-144",
+        &["preheat_score"],
+        &["-raw"],
+        left_free!(
+            "V4.0",
+            "the landing within 0.5° of the new target",
+            "lands there at 41.4-65.6% of the switches",
+            "switch-144",
+            "26.5-40.8%",
+            "the agents' 68.5% lies 3 points above the first and the published 75% 9 points above it, and \
+             one within 0.5 (one step's +0.5 in the band) at every switch step lands there at 2.1-86.4%; \
+             the plan itself lands there at 56.7% of the agents' switches and 35.8% of its own. On \
+             switch-144 these agents take an action the plan values more than 0.5 below its best at 60.5% \
+             of the steps, against 3.2% on the standard scenario"
+        ),
+    ),
+    measured_test(
+        "v4.0",
+        "switch-144",
+        &["preheat_score"],
+        &["-first-target"],
+        left_free!(
+            "V4.0",
+            "the landing within 0.5° of the new target",
+            "lands there at 40.4-61.2% of the switches",
+            "switch-144",
+            "25.5-40.3%",
+            "the agents' 65.6% lies 4 points above the first and the published 75% 14 points above it, \
+             and one within 0.5 (one step's +0.5 in the band) at every switch step lands there at \
+             2.0-77.7%; the plan itself lands there at 52.8% of the agents' switches and 34.5% of its own. \
+             On switch-144 these agents take an action the plan values more than 0.5 below its best at \
+             69.7% of the steps, against 5.0% on the standard scenario"
+        ),
+    ),
+    measured_test(
+        "v4.0",
+        "switch-144",
+        &["preheat_score"],
+        &["-raw-first-target"],
+        left_free!(
+            "V4.0",
+            "the landing within 0.5° of the new target",
+            "lands there at 36.3-58.2% of the switches",
+            "switch-144",
+            "25.5-40.3%",
+            "the agents' 55.8% lies in the first and the published 75% 17 points above it, and one within \
+             0.5 (one step's +0.5 in the band) at every switch step lands there at 1.8-78.8%; the plan \
+             itself lands there at 50.6% of the agents' switches and 34.5% of its own. On switch-144 these \
+             agents take an action the plan values more than 0.5 below its best at 62.6% of the steps, \
+             against 3.2% on the standard scenario"
+        ),
+    ),
+    measured_test(
+        "v4.0",
+        "standard",
+        &["preheat_score"],
+        &["-raw-first-target"],
+        left_free!(
+            "V4.0",
+            "the landing within 0.5° of the new target",
+            "lands there at 39.5-78.9% of the switches",
+            "standard",
+            "37.4-59.5%",
+            "the published 68% and the agents' 60.5% lie in the first; the plan itself lands there at \
+             64.1% of the agents' switches and 54.5% of its own"
+        ),
+    ),
+    // Either reward pins the share of steps in the band on the agents' own states far more
+    // tightly than their component use; the agents fall short of it.
+    holds_below_plan(
+        "v4.1",
+        "standard",
+        below_plan!(
+            "V4.1",
+            "standard",
+            "62.1, 64.3, 67.8 and 68.4%",
+            "0.2",
+            "51.1, 54.8, 57.3 and 59.1%",
+            "58%"
+        ),
+    ),
+    holds_below_plan(
+        "v4.1",
+        "switch-12",
+        below_plan!(
+            "V4.1",
+            "switch-12",
+            "30.5, 35.2, 33.0 and 37.1%",
+            "0.3",
+            "20.1, 24.9, 22.1 and 26.5%",
+            "26%"
+        ),
+    ),
+    holds_below_plan(
+        "v4.1",
+        "switch-144",
+        below_plan!(
+            "V4.1",
+            "switch-144",
+            "22.4, 28.1, 23.3 and 28.4%",
+            "0.2",
+            "15.7, 19.0, 15.9 and 19.7%",
+            "24%"
+        ),
+    ),
+    holds_below_plan(
+        "v4.1",
+        "small-changes",
+        below_plan!(
+            "V4.1",
+            "small-changes",
+            "76.6, 81.1, 83.7 and 86.5%",
+            "0.4",
+            "58.0, 64.6, 65.6 and 71.9%",
+            "72%"
+        ),
+    ),
+    holds_below_plan(
+        "v4.1",
+        "fast-small",
+        below_plan!(
+            "V4.1",
+            "fast-small",
+            "71.8, 75.7, 74.2 and 81.5%",
+            "1.5",
+            "46.1, 53.8, 46.6 and 59.2%",
+            "59%"
+        ),
+    ),
+    holds_below_plan(
+        "v4.0",
+        "standard",
+        below_plan!(
+            "V4.0",
+            "standard",
+            "52.0, 52.5, 55.8 and 56.1%",
+            "1.1",
+            "46.6, 50.2, 52.0 and 54.0%",
+            "53%"
+        ),
+    ),
+    holds_below_plan(
+        "v4.0",
+        "switch-12",
+        below_plan!(
+            "V4.0",
+            "switch-12",
+            "13.7, 14.4, 14.8 and 15.3%",
+            "1.4",
+            "10.0, 12.5, 11.5 and 13.6%",
+            "15%"
+        ),
+    ),
+    holds_below_plan(
+        "v4.0",
+        "small-changes",
+        below_plan!(
+            "V4.0",
+            "small-changes",
+            "66.5, 67.9, 71.2 and 71.1%",
+            "4.0",
+            "56.6, 63.2, 62.9 and 64.5%",
+            "61%"
+        ),
+    ),
+    holds_below_plan(
+        "v4.0",
+        "hot",
+        below_plan!("V4.0", "hot", "53.5, 47.0, 53.7 and 34.9%", "1.1", "44.4, 35.9, 47.5 and 25.8%", "33%"),
     ),
     // The ±0.5° score is no part of V4.1's reward, which pays for 1° (docs/results, "What
     // SPEC's rewards ask for"); SPEC's table settles its rows elsewhere.

@@ -1043,14 +1043,14 @@ mod tests {
         let references = Experiment {
             references: vec![
                 reference("thermostat", "tempreg-v4.1", "standard", "0.661"),
-                reference("planner", "tempreg-v4.1", "switch-12", "0.30"),
+                reference("planner", "tempreg-v4.1", "hot", "0.30"),
                 reference("planner", "tempreg-v4.1", "standard", "0.656"),
                 reference("planner", "tempreg-v4.0", "standard", "0.528"),
             ],
             ..curves_only("final-tempreg", &[])
         };
-        // switch-12's row: the standard one has a cause measured apart as well.
-        let control = final_v41_test("switch-12", "control_score");
+        // The hot climate's row: the other scenarios' have a cause measured apart as well.
+        let control = final_v41_test("hot", "control_score");
         for suffix in ["", "-raw"] {
             let (why, standing) =
                 explain(control, suffix, Agent::Final, &[], std::slice::from_ref(&references));
