@@ -48,6 +48,14 @@ PUBLISHED = {
 }
 
 
+def label_of(actor):
+    """The configuration of a run directory `.../LABEL/seed-N`; `LABEL-ensemble` for an
+    `ensemble:DIR+DIR...` of them, which counts as one agent."""
+    if actor.startswith("ensemble:"):
+        return label_of(actor.removeprefix("ensemble:").split("+")[0]) + "-ensemble"
+    return actor.rstrip("/").split("/")[-2]
+
+
 def mean(values):
     return statistics.fmean(values) if values else None
 
@@ -65,7 +73,8 @@ def per_agent(lines, out_path):
     """The standard scenario's rows per agent, and each one's correlation with the ±1° score."""
     regrets = defaultdict(dict)
     for line in lines:
-        if line["scenario"] == "standard" and line["quantity"] in BY_COUNTDOWN and not line["actor"].startswith("planner:"):
+        if (line["scenario"] == "standard" and line["quantity"] in BY_COUNTDOWN
+                and not line["actor"].startswith(("planner:", "ensemble:"))):
             regrets[(line["actor"], line["env"])][line["quantity"]] = float(line["agent"])
     rows = []
     for (actor, env), by in sorted(regrets.items()):
@@ -111,7 +120,7 @@ def main(path):
             if line["quantity"] != "off_the_plan":
                 planner[key + (line["quantity"],)] = line
             continue
-        label = line["actor"].rstrip("/").split("/")[-2]
+        label = label_of(line["actor"])
         if line["quantity"] == "off_the_plan":
             off[(label,) + key].append(float(line["agent"]))
         else:

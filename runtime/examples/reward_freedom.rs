@@ -10,7 +10,9 @@
 //!     cargo run --release -p runtime --example reward_freedom EPISODES EPSILONS ACTOR...
 //!
 //! EPSILONS is a comma-separated list (`0.05,0.5`); each ACTOR a run directory (its
-//! `model.bin`, under the rules it was trained with) or `planner:ENV` for the planner's
+//! `model.bin`, under the rules it was trained with), `ensemble:DIR+DIR...` for run
+//! directories of one env and its rules acting as one (the greedy action of their mean
+//! Q-values; a DIR holding `+` cannot be named there), or `planner:ENV` for the planner's
 //! own episodes on ENV (`planner:ENV:START` started inside as the `inside_start` START
 //! says, SPEC's uniform draw otherwise). For every scenario, EPISODES episodes (seed 0)
 //! give one CSV line per ε and quantity: heater, cooler and window (share of steps on), energy (per step,
@@ -81,10 +83,70 @@ const QUANTITIES: [Quantity; 7] = [
     },
 ];
 
-/// Who acts: a trained network, or the planner itself.
+/// Who acts: trained networks (one, or several as one), or the planner itself.
 enum Acting {
-    Model { dir: PathBuf, config: Box<TrainConfig> },
+    Model { members: Vec<(PathBuf, TrainConfig)> },
     Planner(EnvId, InsideStart),
+}
+
+/// Trained networks acting as one: the greedy action of their mean Q-values (the first
+/// of equals, as a single network's), so that where the seeds' errors differ they
+/// average out and where they share one it stays. One member acts as that network.
+#[derive(Clone)]
+struct Ensemble(Vec<QFunction>);
+
+impl Ensemble {
+    /// The greedy action of each observation laid end to end in `observations`.
+    fn greedy_rows(&mut self, observations: &[f32]) -> Vec<usize> {
+        let mut sum: Vec<f32> = Vec::new();
+        for member in &mut self.0 {
+            let q = member.q_values_batch(observations);
+            if sum.is_empty() {
+                sum.extend_from_slice(q);
+            } else {
+                sum.iter_mut().zip(q).for_each(|(total, value)| *total += value);
+            }
+        }
+        #[expect(clippy::cast_precision_loss, reason = "a handful of members")]
+        let members = self.0.len() as f32;
+        sum.chunks_exact(ACTIONS)
+            .map(|q| kernels::argmax(&q.iter().map(|v| v / members).collect::<Vec<_>>()))
+            .collect()
+    }
+}
+
+impl actor::Policy for Ensemble {
+    fn act(&mut self, observation: &[f32]) -> usize {
+        self.greedy_rows(observation)[0]
+    }
+}
+
+/// The members of an ACTOR that names run directories (`ensemble:DIR+DIR...`, or one
+/// DIR), each with its config; they must play the same env under the same rules.
+fn members(name: &str) -> anyhow::Result<Vec<(PathBuf, TrainConfig)>> {
+    let dirs: Vec<&str> = match name.strip_prefix("ensemble:") {
+        Some(dirs) => dirs.split('+').collect(),
+        None => vec![name],
+    };
+    let members = dirs
+        .into_iter()
+        .map(|dir| {
+            let dir = PathBuf::from(dir);
+            let config = RunDir::open(&dir).config()?;
+            Ok((dir, config))
+        })
+        .collect::<anyhow::Result<Vec<_>>>()?;
+    let (_, first) = &members[0];
+    for (dir, config) in &members[1..] {
+        anyhow::ensure!(
+            (config.env, config.reading()) == (first.env, first.reading()),
+            "{name}: {} does not play {} under the rules of {}",
+            dir.display(),
+            first.env.name(),
+            members[0].0.display()
+        );
+    }
+    Ok(members)
 }
 
 fn main() -> anyhow::Result<()> {
@@ -110,28 +172,28 @@ fn main() -> anyhow::Result<()> {
                     .ok_or_else(|| anyhow::anyhow!("{name}: START is not an inside_start"))?;
                 Acting::Planner(env.parse().map_err(anyhow::Error::msg)?, start)
             }
-            None => {
-                let dir = PathBuf::from(name);
-                let config = Box::new(RunDir::open(&dir).config()?);
-                Acting::Model { dir, config }
-            }
+            None => Acting::Model { members: members(name)? },
         };
         let id = match &acting {
-            Acting::Model { config, .. } => config.env,
+            Acting::Model { members } => members[0].1.env,
             Acting::Planner(env, _) => *env,
         };
         for scenario in id.scenario_names() {
             let (spec, steps) = match &acting {
-                Acting::Model { dir, config } => {
-                    let spec = config.env_spec_on(id, scenario)?;
-                    let q = load_model(&dir.join(RunDir::MODEL), &config.network_layout(&spec))?;
-                    let agent = || q.clone();
-                    let agent: &(dyn Fn() -> QFunction + Sync) = &agent;
+                Acting::Model { members } => {
+                    let spec = members[0].1.env_spec_on(id, scenario)?;
+                    let networks = members
+                        .iter()
+                        .map(|(dir, config)| {
+                            load_model(&dir.join(RunDir::MODEL), &config.network_layout(&spec))
+                        })
+                        .collect::<Result<Vec<_>, _>>()?;
+                    let ensemble = Ensemble(networks);
+                    let agent = || ensemble.clone();
+                    let agent: &(dyn Fn() -> Ensemble + Sync) = &agent;
                     let planner = || Planner::for_spec(&spec, GAMMA).expect("a temperature env");
                     let (_, taught) = demonstrate(&spec, planner, Some(agent), episodes, 0, 2);
-                    let mut replay = q.clone();
-                    let mut chosen = vec![0; taught.len()];
-                    replay.greedy_rows(&taught.observations, &mut chosen);
+                    let chosen = ensemble.clone().greedy_rows(&taught.observations);
                     (spec, steps_of(&taught, &chosen))
                 }
                 Acting::Planner(_, inside_start) => {
@@ -280,6 +342,47 @@ mod tests {
     /// The line of `quantity` in `lines`, if there is one.
     fn line<'a>(lines: &'a [String], quantity: &str) -> Option<&'a str> {
         lines.iter().map(String::as_str).find(|line| line.split(',').next() == Some(quantity))
+    }
+
+    /// A small temperature network with weights fixed by `seed`.
+    fn network(seed: usize) -> QFunction {
+        let layout = protocol::NetworkLayout::scaled(
+            &envs::Family::TempReg.observation_ranges(),
+            vec![4],
+            ACTIONS,
+            false,
+        );
+        let parameters = (0..layout.parameter_count())
+            .map(|i| ((i * 7919 + seed * 104_729) % 1000) as f32 / 500.0 - 1.0)
+            .collect();
+        let snapshot =
+            protocol::WeightSnapshot { version: 1, learner_updates: 0, env_steps: 0, layout, parameters };
+        QFunction::new(&snapshot).unwrap()
+    }
+
+    /// One member acts as its network; two act on their mean Q-values, one step at a time
+    /// as in a batch.
+    #[test]
+    fn an_ensemble_takes_the_greedy_action_of_its_mean_q_values() {
+        let observations: Vec<f32> =
+            (0..OBSERVATION_LEN * 50).map(|i| ((i * 37) % 61) as f32 - 20.0).collect();
+        let (mut a, mut b) = (network(1), network(2));
+        let mut alone = vec![0; 50];
+        a.greedy_rows(&observations, &mut alone);
+        assert_eq!(Ensemble(vec![a.clone()]).greedy_rows(&observations), alone);
+        assert_eq!(Ensemble(vec![a.clone(), a.clone()]).greedy_rows(&observations), alone);
+        let (qa, qb) = (a.q_values_batch(&observations).to_vec(), b.q_values_batch(&observations).to_vec());
+        let mean: Vec<usize> = qa
+            .chunks_exact(ACTIONS)
+            .zip(qb.chunks_exact(ACTIONS))
+            .map(|(x, y)| kernels::argmax(&x.iter().zip(y).map(|(x, y)| (x + y) / 2.0).collect::<Vec<_>>()))
+            .collect();
+        let mut pair = Ensemble(vec![a, b]);
+        assert_eq!(pair.greedy_rows(&observations), mean);
+        assert_ne!(mean, alone, "the second network moves some choices");
+        let stepped: Vec<usize> =
+            observations.chunks_exact(OBSERVATION_LEN).map(|o| actor::Policy::act(&mut pair, o)).collect();
+        assert_eq!(stepped, mean);
     }
 
     /// With every action valued alike the reward leaves each quantity free; with one
