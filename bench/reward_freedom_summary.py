@@ -49,10 +49,11 @@ PUBLISHED = {
 
 
 def label_of(actor):
-    """The configuration of a run directory `.../LABEL/seed-N`; `LABEL-ensemble` for an
-    `ensemble:DIR+DIR...` of them, which counts as one agent."""
+    """The configuration of a run directory `.../LABEL/seed-N`; `LABEL-ensemble-of-K` for
+    an `ensemble:DIR+DIR...` of K of them, which counts as one agent."""
     if actor.startswith("ensemble:"):
-        return label_of(actor.removeprefix("ensemble:").split("+")[0]) + "-ensemble"
+        members = actor.removeprefix("ensemble:").split("+")
+        return f"{label_of(members[0])}-ensemble-of-{len(members)}"
     return actor.rstrip("/").split("/")[-2]
 
 
