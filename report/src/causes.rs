@@ -334,7 +334,7 @@ const fn holds_below_plan(agent: &'static str, scenario: &'static str, text: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub static CAUSES: [Cause; 112] = [
+pub static CAUSES: [Cause; 114] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -497,6 +497,20 @@ pub static CAUSES: [Cause; 112] = [
         "learning-rate-decay-tempreg-final",
         "v4.1-dueling-lr-decay",
         "Duelling DDQN, Adam's learning rate decaying to 2.5e-5",
+    ),
+    final_tests(
+        "v4.1",
+        &["-raw"],
+        "learning-rate-decay-tempreg-final-raw",
+        "v4.1-raw-lr-decay",
+        "Adam's learning rate decaying to 2.5e-5",
+    ),
+    final_tests(
+        "v4.1",
+        &["-raw-first-target"],
+        "learning-rate-decay-tempreg-final-raw",
+        "v4.1-raw-first-target-lr-decay",
+        "Adam's learning rate decaying to 2.5e-5",
     ),
     final_tests("v4.1", &[""], "batch-tempreg-final", "v4.1-batch-1024", "minibatches of 1024"),
     final_tests("v4.1", &[""], "wide-tempreg-final", "v4.1-hidden-256-256", "hidden layers of 256 and 256"),
@@ -1183,9 +1197,11 @@ pub static CAUSES: [Cause; 112] = [
          of the four readings the ±1° share falls as their actions fall further below the plan's best, \
          at countdowns 5-8 (r = -0.74) and while holding the band at 9 and over (r = -0.86): SPEC's \
          agents a mean 0.88 and 0.28 below it a step, meeting 60.9%, the raw ones 0.49 and 0.19, \
-         meeting 82.5%; given the planner's values, the same network meets 90.0 and 90.4% \
-         (imitation-tempreg): what the agents lack is the precision their bootstrapped values follow \
-         the reward with, and how the dissertation's agent had it is open",
+         meeting 82.5%; acting on the mean Q-values of all five seeds (ensembles.csv), the raw agents \
+         meet 88.2% and hold the band on 58.0% of the steps, SPEC's 63.7 and 52.3%: the raw seeds' \
+         errors are largely their own, SPEC's shared; given the planner's values, the same network \
+         meets 90.0 and 90.4% (imitation-tempreg): what the agents lack is the precision their \
+         bootstrapped values follow the reward with, and how the dissertation's agent had it is open",
     ),
     Cause {
         experiment: "final-tempreg",
