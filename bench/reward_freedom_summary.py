@@ -48,13 +48,27 @@ PUBLISHED = {
 }
 
 
+def run_of(model):
+    """The run directory of a model: `RUN` itself, or the `RUN` of `RUN/best.bin`."""
+    model = model.rstrip("/")
+    return os.path.dirname(model) if model.endswith(".bin") else model
+
+
 def label_of(actor):
-    """The configuration of a run directory `.../LABEL/seed-N`; `LABEL-ensemble-of-K` for
-    an `ensemble:DIR+DIR...` of K of them, which counts as one agent."""
-    if actor.startswith("ensemble:"):
-        members = actor.removeprefix("ensemble:").split("+")
-        return f"{label_of(members[0])}-ensemble-of-{len(members)}"
-    return actor.rstrip("/").split("/")[-2]
+    """The configuration of a run directory `.../LABEL/seed-N`; `LABEL-best` for one of
+    its other models (`.../LABEL/seed-N/best.bin`); `LABEL-ensemble-of-K` for an
+    `ensemble:M+M...` of K of them and `LABEL-mean-weights-of-K` for a `mean-weights:`
+    one, with `-one-run` before it where every member is a model of one run. Each counts
+    as one agent."""
+    for prefix in ("ensemble:", "mean-weights:"):
+        if actor.startswith(prefix):
+            members = actor.removeprefix(prefix).split("+")
+            one_run = "-one-run" if len({run_of(m) for m in members}) == 1 else ""
+            return f"{label_of(run_of(members[0]))}{one_run}-{prefix[:-1]}-of-{len(members)}"
+    model = actor.rstrip("/")
+    if model.endswith(".bin"):
+        return f"{label_of(run_of(model))}-{os.path.basename(model).removesuffix('.bin')}"
+    return model.split("/")[-2]
 
 
 def mean(values):
@@ -75,7 +89,8 @@ def per_agent(lines, out_path):
     regrets = defaultdict(dict)
     for line in lines:
         if (line["scenario"] == "standard" and line["quantity"] in BY_COUNTDOWN
-                and not line["actor"].startswith(("planner:", "ensemble:"))):
+                and not line["actor"].startswith(("planner:", "ensemble:", "mean-weights:"))
+                and not line["actor"].endswith(".bin")):
             regrets[(line["actor"], line["env"])][line["quantity"]] = float(line["agent"])
     rows = []
     for (actor, env), by in sorted(regrets.items()):

@@ -334,7 +334,7 @@ const fn holds_below_plan(agent: &'static str, scenario: &'static str, text: &'s
 }
 
 /// Every entry, in the order their texts are shown.
-pub static CAUSES: [Cause; 114] = [
+pub static CAUSES: [Cause; 115] = [
     Cause {
         experiment: "final-mountaincar",
         label: Some("mcv1"),
@@ -374,6 +374,20 @@ pub static CAUSES: [Cause; 114] = [
             metric: None,
             change: "a terminal time limit as well",
         },
+    },
+    Cause {
+        experiment: "final-mountaincar",
+        label: Some("mcv1"),
+        place: Place::Curve,
+        metrics: &[],
+        suffixes: &["-raw"],
+        explanation: Explanation::Measured(
+            "the published peak is one run's (\"near -100 … but this behaviour is inconsistent\", \
+             section 3.3; \"can reach -105 reward, but not consistently\", section 3.4): each raw \
+             seed's own curve peaks at -101.5 to -113.2 (mean -106.5; within 10 of -100 in 4 of 5), \
+             at episodes 1250 to 1400, so the mean over seeds peaks lower \
+             (final-mountaincar-raw/mcv1/seed-*/validation.csv)",
+        ),
     },
     Cause {
         experiment: "algorithms-mountaincar",

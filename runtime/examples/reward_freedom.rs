@@ -9,10 +9,12 @@
 //!
 //!     cargo run --release -p runtime --example reward_freedom EPISODES EPSILONS ACTOR...
 //!
-//! EPSILONS is a comma-separated list (`0.05,0.5`); each ACTOR a run directory (its
-//! `model.bin`, under the rules it was trained with), `ensemble:DIR+DIR...` for run
-//! directories of one env and its rules acting as one (the greedy action of their mean
-//! Q-values; a DIR holding `+` cannot be named there), or `planner:ENV` for the planner's
+//! EPSILONS is a comma-separated list (`0.05,0.5`); each ACTOR a trained network, M, under
+//! the rules it was trained with (a run directory, for its `model.bin`, or a model file
+//! in one, `RUN/best.bin`), `ensemble:M+M...` for networks of one env and its rules
+//! acting as one (the greedy action of their mean Q-values; an M holding `+` cannot be
+//! named there), `mean-weights:M+M...` for one network whose parameters are the mean of
+//! theirs (snapshots of one run), or `planner:ENV` for the planner's
 //! own episodes on ENV (`planner:ENV:START` started inside as the `inside_start` START
 //! says, SPEC's uniform draw otherwise). For every scenario, EPISODES episodes (seed 0)
 //! give one CSV line per ε and quantity: heater, cooler and window (share of steps on), energy (per step,
@@ -34,7 +36,8 @@ use envs::tempreg::{
     OBSERVATION_LEN, TARGET_BAND, next_inside,
 };
 use envs::{EnvId, EnvSpec, InsideStart, Reading};
-use runtime::{GAMMA, RunDir, TrainConfig, load_model};
+use protocol::WeightSnapshot;
+use runtime::{GAMMA, RunDir, TrainConfig, load_snapshot};
 
 /// What is counted of an action, on the steps it is counted on.
 struct Quantity {
@@ -85,7 +88,7 @@ const QUANTITIES: [Quantity; 7] = [
 
 /// Who acts: trained networks (one, or several as one), or the planner itself.
 enum Acting {
-    Model { members: Vec<(PathBuf, TrainConfig)> },
+    Model { together: Together, members: Vec<(PathBuf, TrainConfig)> },
     Planner(EnvId, InsideStart),
 }
 
@@ -121,32 +124,70 @@ impl actor::Policy for Ensemble {
     }
 }
 
-/// The members of an ACTOR that names run directories (`ensemble:DIR+DIR...`, or one
-/// DIR), each with its config; they must play the same env under the same rules.
-fn members(name: &str) -> anyhow::Result<Vec<(PathBuf, TrainConfig)>> {
-    let dirs: Vec<&str> = match name.strip_prefix("ensemble:") {
-        Some(dirs) => dirs.split('+').collect(),
-        None => vec![name],
+/// How the members of an ACTOR that names trained networks act together.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Together {
+    /// On the mean of their Q-values (`ensemble:`, or one network alone).
+    MeanQ,
+    /// As one network whose every parameter is the mean of theirs (`mean-weights:`):
+    /// meaningful for snapshots of one run, which train from the same start.
+    MeanWeights,
+}
+
+/// The members of an ACTOR that names trained networks (`ensemble:M+M...`,
+/// `mean-weights:M+M...`, or one M), each the path of its model with its run's config;
+/// they must play the same env under the same rules. An M is a run directory (its
+/// `model.bin`) or a model file in one (`RUN/best.bin`).
+fn members(name: &str) -> anyhow::Result<(Together, Vec<(PathBuf, TrainConfig)>)> {
+    let (together, models) = if let Some(models) = name.strip_prefix("ensemble:") {
+        (Together::MeanQ, models.split('+').collect())
+    } else if let Some(models) = name.strip_prefix("mean-weights:") {
+        (Together::MeanWeights, models.split('+').collect())
+    } else {
+        (Together::MeanQ, vec![name])
     };
-    let members = dirs
+    let members = models
         .into_iter()
-        .map(|dir| {
-            let dir = PathBuf::from(dir);
+        .map(|model| {
+            let model = PathBuf::from(model);
+            let (dir, model) = if model.is_file() {
+                let dir = model.parent().map_or_else(|| PathBuf::from("."), PathBuf::from);
+                (dir, model)
+            } else {
+                let file = model.join(RunDir::MODEL);
+                (model, file)
+            };
             let config = RunDir::open(&dir).config()?;
-            Ok((dir, config))
+            Ok((model, config))
         })
         .collect::<anyhow::Result<Vec<_>>>()?;
     let (_, first) = &members[0];
-    for (dir, config) in &members[1..] {
+    for (model, config) in &members[1..] {
         anyhow::ensure!(
             (config.env, config.reading()) == (first.env, first.reading()),
             "{name}: {} does not play {} under the rules of {}",
-            dir.display(),
+            model.display(),
             first.env.name(),
             members[0].0.display()
         );
     }
-    Ok(members)
+    Ok((together, members))
+}
+
+/// One network whose every parameter is the mean of the `snapshots`' (of one layout).
+fn mean_weights(snapshots: &[WeightSnapshot]) -> anyhow::Result<QFunction> {
+    let mut mean = snapshots[0].clone();
+    for snapshot in &snapshots[1..] {
+        anyhow::ensure!(
+            snapshot.layout == mean.layout,
+            "mean-weights: the members' networks differ in layout"
+        );
+        mean.parameters.iter_mut().zip(&snapshot.parameters).for_each(|(total, p)| *total += p);
+    }
+    #[expect(clippy::cast_precision_loss, reason = "a handful of members")]
+    let members = snapshots.len() as f32;
+    mean.parameters.iter_mut().for_each(|p| *p /= members);
+    QFunction::new(&mean).map_err(anyhow::Error::msg)
 }
 
 fn main() -> anyhow::Result<()> {
@@ -172,22 +213,30 @@ fn main() -> anyhow::Result<()> {
                     .ok_or_else(|| anyhow::anyhow!("{name}: START is not an inside_start"))?;
                 Acting::Planner(env.parse().map_err(anyhow::Error::msg)?, start)
             }
-            None => Acting::Model { members: members(name)? },
+            None => {
+                let (together, members) = members(name)?;
+                Acting::Model { together, members }
+            }
         };
         let id = match &acting {
-            Acting::Model { members } => members[0].1.env,
+            Acting::Model { members, .. } => members[0].1.env,
             Acting::Planner(env, _) => *env,
         };
         for scenario in id.scenario_names() {
             let (spec, steps) = match &acting {
-                Acting::Model { members } => {
+                Acting::Model { together, members } => {
                     let spec = members[0].1.env_spec_on(id, scenario)?;
-                    let networks = members
+                    let snapshots = members
                         .iter()
-                        .map(|(dir, config)| {
-                            load_model(&dir.join(RunDir::MODEL), &config.network_layout(&spec))
-                        })
+                        .map(|(model, config)| load_snapshot(model, &config.network_layout(&spec)))
                         .collect::<Result<Vec<_>, _>>()?;
+                    let networks = match together {
+                        Together::MeanQ => snapshots
+                            .iter()
+                            .map(|snapshot| QFunction::new(snapshot).map_err(anyhow::Error::msg))
+                            .collect::<Result<Vec<_>, _>>()?,
+                        Together::MeanWeights => vec![mean_weights(&snapshots)?],
+                    };
                     let ensemble = Ensemble(networks);
                     let agent = || ensemble.clone();
                     let agent: &(dyn Fn() -> Ensemble + Sync) = &agent;
@@ -383,6 +432,50 @@ mod tests {
         let stepped: Vec<usize> =
             observations.chunks_exact(OBSERVATION_LEN).map(|o| actor::Policy::act(&mut pair, o)).collect();
         assert_eq!(stepped, mean);
+    }
+
+    /// A run's other model is named by its file, and `mean-weights:` makes one network of
+    /// the mean of its members' parameters; a member of another env is refused.
+    #[test]
+    fn a_run_s_models_act_as_one_network_of_their_mean_weights() {
+        let dir = tempfile::tempdir().unwrap();
+        let run_at = dir.path().join("run");
+        let config = TrainConfig::preset(runtime::Preset::TempregFinalRaw, EnvId::TempRegV41);
+        let run = RunDir::create(&run_at, &config).unwrap();
+        let spec = config.env_spec_on(config.env, "standard").unwrap();
+        let layout = config.network_layout(&spec);
+        let parameters = |seed: usize| -> Vec<f32> {
+            (0..layout.parameter_count())
+                .map(|i| ((i * 7919 + seed * 104_729) % 1000) as f32 / 5000.0 - 0.1)
+                .collect()
+        };
+        let device = learner::Backend::Flex.device();
+        for (name, seed) in [(RunDir::MODEL, 1), (RunDir::BEST, 2)] {
+            let network = learner::QNetwork::from_parameters(&layout, &parameters(seed), &device);
+            run.write_model(name, &network).unwrap();
+        }
+        let (model, best) = (run_at.display().to_string(), run_at.join(RunDir::BEST).display().to_string());
+        let (together, named) = members(&format!("mean-weights:{model}+{best}")).unwrap();
+        assert_eq!(together, Together::MeanWeights);
+        let paths: Vec<PathBuf> = named.iter().map(|(path, _)| path.clone()).collect();
+        assert_eq!(paths, [run_at.join(RunDir::MODEL), run_at.join(RunDir::BEST)]);
+        let snapshots: Vec<WeightSnapshot> =
+            paths.iter().map(|path| load_snapshot(path, &layout).unwrap()).collect();
+        let mean: Vec<f32> = parameters(1).iter().zip(parameters(2)).map(|(a, b)| (a + b) / 2.0).collect();
+        let expected = WeightSnapshot { parameters: mean, ..snapshots[0].clone() };
+        let observations: Vec<f32> =
+            (0..OBSERVATION_LEN * 20).map(|i| ((i * 37) % 61) as f32 - 20.0).collect();
+        let mut averaged = mean_weights(&snapshots).unwrap();
+        let mut direct = QFunction::new(&expected).unwrap();
+        assert_eq!(averaged.q_values_batch(&observations), direct.q_values_batch(&observations));
+        let mut alone = mean_weights(&snapshots[..1]).unwrap();
+        let mut first = QFunction::new(&snapshots[0]).unwrap();
+        assert_eq!(alone.q_values_batch(&observations), first.q_values_batch(&observations));
+        assert_eq!(members(&best).unwrap().0, Together::MeanQ, "one model acts as its network");
+        let other_at = dir.path().join("other");
+        RunDir::create(&other_at, &TrainConfig { env: EnvId::TempRegV40, ..config }).unwrap();
+        let refused = members(&format!("ensemble:{model}+{}", other_at.display())).unwrap_err();
+        assert!(refused.to_string().contains("does not play tempreg-v4.1"), "{refused}");
     }
 
     /// With every action valued alike the reward leaves each quantity free; with one
