@@ -365,6 +365,10 @@ pub struct RunArgs {
     /// range, or at the first target [default: uniform].
     #[arg(long, value_parser = named_parser(InsideStart::ALL, InsideStart::name))]
     pub inside_start: Option<InsideStart>,
+    /// Keep every validated network, as `validated-EPISODE.bin` in the run directory
+    /// [default: only the last and the best].
+    #[arg(long)]
+    pub keep_validated: bool,
     /// Variant: Adam's ε [default: 1e-5, burn's; PyTorch's is 1e-8].
     #[arg(long, allow_hyphen_values = true)]
     pub adam_epsilon: Option<f64>,
@@ -392,7 +396,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` and `--extend` take from the run instead.
-const TRAINING_FLAGS: [&str; 47] = [
+const TRAINING_FLAGS: [&str; 48] = [
     "actors",
     "remote_actors",
     "env",
@@ -436,6 +440,7 @@ const TRAINING_FLAGS: [&str; 47] = [
     "mcv2_records",
     "mcv2_record_start",
     "inside_start",
+    "keep_validated",
     "adam_epsilon",
     "learning_starts",
     "advantage_learning",
@@ -449,7 +454,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 47] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 48] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -478,6 +483,7 @@ impl RunArgs {
             ("mcv2_records", "mcv2_records", value(&self.mcv2_records)),
             ("mcv2_record_start", "mcv2_record_start", value(&self.mcv2_record_start)),
             ("inside_start", "inside_start", value(&self.inside_start)),
+            ("keep_validated", "keep_validated", value(&self.keep_validated.then_some(true))),
             ("algo", "learner.algorithm", value(&self.algo)),
             ("target", "learner.target", value(&self.target)),
             ("network", "learner.network", value(&self.network)),
@@ -871,7 +877,7 @@ mod tests {
         --batch-size 8 --memory-size 80 --target-update 9 --target-tau 0.25 --per-tau 0.6 \
         --per-beta 0.4 --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
         --bonus-step taken-at-1 --v41-terms all --mcv2-records episode --mcv2-record-start start \
-        --inside-start uniform \
+        --inside-start uniform --keep-validated \
         --adam-epsilon 1e-8 --learning-starts 50 --advantage-learning 0.5 --update-threads 1";
 
     fn keys(table: &toml::Table, prefix: &str, found: &mut Vec<String>) {

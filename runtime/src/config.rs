@@ -152,6 +152,11 @@ pub struct TrainConfig {
     /// Where a temperature episode's inside temperature starts (a variant, tempreg only).
     #[serde(default)]
     pub inside_start: InsideStart,
+    /// Whether every validated network is kept, as `validated-EPISODE.bin` beside
+    /// `best.bin`, for ensembles and averages of a run's networks (off: a run keeps its
+    /// last and its best).
+    #[serde(default)]
+    pub keep_validated: bool,
     /// The learner's parameters.
     pub learner: LearnerConfig,
 }
@@ -290,6 +295,7 @@ impl TrainConfig {
             } else {
                 InsideStart::Uniform
             },
+            keep_validated: false,
             learner: LearnerConfig {
                 target: rule,
                 network,
@@ -908,6 +914,7 @@ pub(crate) mod tests {
             "mcv2_records",
             "mcv2_record_start",
             "inside_start",
+            "keep_validated",
         ] {
             assert!(table.remove(key).is_some(), "{key}");
         }

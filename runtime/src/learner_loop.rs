@@ -701,11 +701,18 @@ impl LearnerLoop {
         let Pending { mut row, parameters, .. } = self.pending.take().expect("checked above");
         let result = result.context("the validation thread failed")?;
         fill(&mut row, &result);
-        if row.mean_reward.is_finite() && self.best_reward.is_none_or(|best| row.mean_reward > best) {
+        let is_best =
+            row.mean_reward.is_finite() && self.best_reward.is_none_or(|best| row.mean_reward > best);
+        if is_best || self.config.keep_validated {
             let layout = self.config.network_layout(&self.spec);
             let network = QNetwork::from_parameters(&layout, &parameters, &Backend::Flex.device());
-            self.run.write_model(RunDir::BEST, &network)?;
-            self.best_reward = Some(row.mean_reward);
+            if is_best {
+                self.run.write_model(RunDir::BEST, &network)?;
+                self.best_reward = Some(row.mean_reward);
+            }
+            if self.config.keep_validated {
+                self.run.write_model(&RunDir::validated(row.episode), &network)?;
+            }
         }
         self.log.serialize(&row)?;
         self.log.flush()?;

@@ -37,6 +37,10 @@ impl RunDir {
     pub const MODEL: &'static str = "model.bin";
     /// Name of the model that validated best so far (the network that was validated).
     pub const BEST: &'static str = "best.bin";
+    /// Name of the network validated at `episode`, kept where `keep_validated` says so.
+    pub fn validated(episode: u64) -> String {
+        format!("validated-{episode}.bin")
+    }
     /// Name of the newest checkpoint.
     pub const CHECKPOINT: &'static str = "checkpoint.bin";
     /// Name of the learner's account of the run.
@@ -115,16 +119,21 @@ impl RunDir {
 
     /// A new run in `into`, locked, that goes on from the finished run in `from` with
     /// `config` (its config with another episode budget): `from`'s checkpoint, validation
-    /// log, best model and scalar logs copied, so `--resume`'s code trains it on; `from`
+    /// log, best model, kept validated networks and scalar logs copied, so `--resume`'s code trains it on; `from`
     /// is only read.
     ///
     /// # Errors
     /// [`RunDir::create`]'s, and if a file cannot be copied.
     pub fn extend(from: &Path, into: &Path, config: &TrainConfig) -> anyhow::Result<Self> {
         let run = Self::create(into, config)?;
+        let validated = fs::read_dir(from)
+            .with_context(|| format!("reading {}", from.display()))?
+            .filter_map(|entry| entry.ok().map(|entry| PathBuf::from(entry.file_name())))
+            .filter(|name| name.to_str().is_some_and(|n| n.starts_with("validated-") && n.ends_with(".bin")));
         let copied = [Self::CHECKPOINT, Self::VALIDATION, Self::BEST, scalars::CSV]
             .into_iter()
             .map(PathBuf::from)
+            .chain(validated)
             .chain(
                 scalars::event_file(from).and_then(|file| file.strip_prefix(from).ok().map(Path::to_owned)),
             )
@@ -571,5 +580,30 @@ mod tests {
             old.contains("format version 1; this launcher reads version 3 (a checkpoint from before"),
             "{old}"
         );
+    }
+
+    /// A run extended from a finished one takes its kept validated networks with the
+    /// rest, byte for byte, and nothing else of the directory.
+    #[test]
+    fn an_extended_run_takes_the_validated_networks_kept() {
+        let dir = tempfile::tempdir().unwrap();
+        let config = crate::config::tests::small_config(1);
+        let from = RunDir::create(&dir.path().join("from"), &config).unwrap();
+        for (name, bytes) in [
+            (RunDir::validated(2), b"two".as_slice()),
+            (RunDir::validated(4), b"four"),
+            (RunDir::BEST.to_owned(), b"best"),
+            ("notes.txt".to_owned(), b"mine"),
+        ] {
+            from.write(&name, bytes).unwrap();
+        }
+        let into = RunDir::extend(from.path(), &dir.path().join("into"), &config).unwrap();
+        for name in [RunDir::validated(2), RunDir::validated(4), RunDir::BEST.to_owned()] {
+            assert_eq!(
+                fs::read(into.path().join(&name)).unwrap(),
+                fs::read(from.path().join(&name)).unwrap()
+            );
+        }
+        assert!(!into.path().join("notes.txt").exists());
     }
 }

@@ -89,30 +89,63 @@ mod tests {
         fn finish(&mut self) {}
     }
 
-    /// `best.bin` is the network of the best validation, bit for bit what was validated:
-    /// played under the validation's own seed and episodes it earns that row's return,
-    /// though later validations were worse.
-    #[test]
-    fn best_bin_holds_the_network_of_the_best_validation() {
+    /// A small V4.1 run of 16 episodes validated every 2, which keeps every validated
+    /// network if `keep_validated`; its directory (alive while the first is) and rows.
+    fn trained(
+        keep_validated: bool,
+    ) -> (tempfile::TempDir, RunDir, TrainConfig, EnvSpec, Vec<crate::ValidationRow>) {
         let mut config = TrainConfig::preset(Preset::TempregBase, envs::EnvId::TempRegV41);
         (config.episodes, config.validation_interval, config.validation_episodes) = (16, 2, 3);
         (config.learner.hidden, config.learner.batch_size, config.learner.memory_size) = (vec![8], 16, 2000);
-        config.seed = 2;
+        (config.seed, config.keep_validated) = (2, keep_validated);
         let spec = config.validate().unwrap();
         let dir = tempfile::tempdir().unwrap();
         let run = RunDir::create(&dir.path().join("run"), &config).unwrap();
         train(&spec, &config, &run, Start::Fresh, Some(1), &mut Unwatched).unwrap();
         let mut log = csv::Reader::from_path(run.path().join(RunDir::VALIDATION)).unwrap();
         let rows: Vec<crate::ValidationRow> = log.deserialize().collect::<Result<_, _>>().unwrap();
+        (dir, run, config, spec, rows)
+    }
+
+    /// The return the model file `name` of `run` earns under the validation's own seed
+    /// and episodes.
+    fn replayed(run: &RunDir, name: &str, config: &TrainConfig, spec: &EnvSpec) -> Option<f64> {
+        let q = load_model(&run.path().join(name), &config.network_layout(spec)).unwrap();
+        let seed = envs::derive_seed(config.seed, crate::learner_loop::VALIDATION_STREAM);
+        actor::evaluate(spec, || q.clone(), config.validation_episodes, seed, 1).training_reward.mean()
+    }
+
+    /// `best.bin` is the network of the best validation, bit for bit what was validated:
+    /// played under the validation's own seed and episodes it earns that row's return,
+    /// though later validations were worse. No other validated network is kept.
+    #[test]
+    fn best_bin_holds_the_network_of_the_best_validation() {
+        let (_dir, run, config, spec, rows) = trained(false);
         let best = rows.iter().map(|r| r.mean_reward).fold(f64::NEG_INFINITY, f64::max);
         assert!(rows.last().unwrap().mean_reward < best, "the last validation must be worse here: {rows:?}");
-        let layout = config.network_layout(&spec);
-        let q = load_model(&run.path().join(RunDir::BEST), &layout).unwrap();
-        let seed = envs::derive_seed(config.seed, crate::learner_loop::VALIDATION_STREAM);
-        let replayed = actor::evaluate(&spec, || q.clone(), config.validation_episodes, seed, 1);
-        assert_eq!(replayed.training_reward.mean(), Some(best));
-        let last = load_model(&run.path().join(RunDir::MODEL), &layout).unwrap();
-        let final_played = actor::evaluate(&spec, || last.clone(), config.validation_episodes, seed, 1);
-        assert_ne!(final_played.training_reward.mean(), Some(best), "model.bin is the final network");
+        assert_eq!(replayed(&run, RunDir::BEST, &config, &spec), Some(best));
+        assert_ne!(
+            replayed(&run, RunDir::MODEL, &config, &spec),
+            Some(best),
+            "model.bin is the final network"
+        );
+        assert!(rows.iter().all(|row| !run.path().join(RunDir::validated(row.episode)).exists()));
+    }
+
+    /// With `keep_validated`, each validation's network is kept as `validated-EPISODE.bin`,
+    /// bit for bit the one its row validated, and the run trains as without it.
+    #[test]
+    fn kept_validated_networks_are_those_their_rows_validated() {
+        let (_dir, run, config, spec, rows) = trained(true);
+        let (_unkept, _, _, _, without) = trained(false);
+        let returns = |rows: &[crate::ValidationRow]| rows.iter().map(|r| r.mean_reward).collect::<Vec<_>>();
+        assert_eq!(returns(&rows), returns(&without), "keeping networks changes no validation");
+        assert_eq!(rows.len(), 8);
+        for row in &rows {
+            assert_eq!(
+                replayed(&run, &RunDir::validated(row.episode), &config, &spec),
+                Some(row.mean_reward)
+            );
+        }
     }
 }
