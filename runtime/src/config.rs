@@ -154,8 +154,8 @@ pub struct TrainConfig {
     pub inside_start: InsideStart,
     /// Whether every validated network is kept, as `validated-EPISODE.bin` beside
     /// `best.bin`, for ensembles and averages of a run's networks (off: a run keeps its
-    /// last and its best).
-    #[serde(default)]
+    /// last and its best). Written only where on, so a run's config.toml reads as before.
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub keep_validated: bool,
     /// The learner's parameters.
     pub learner: LearnerConfig,
@@ -914,7 +914,6 @@ pub(crate) mod tests {
             "mcv2_records",
             "mcv2_record_start",
             "inside_start",
-            "keep_validated",
         ] {
             assert!(table.remove(key).is_some(), "{key}");
         }
@@ -935,6 +934,10 @@ pub(crate) mod tests {
         }
         let old: TrainConfig = toml::from_str(&toml::to_string(&table).unwrap()).unwrap();
         assert_eq!(old, config);
+        // Off, keeping the validated networks is not written; on, it is, and reads back.
+        assert!(!toml::to_string(&config).unwrap().contains("keep_validated"));
+        let kept = TrainConfig { keep_validated: true, ..config };
+        assert_eq!(toml::from_str::<TrainConfig>(&toml::to_string(&kept).unwrap()).unwrap(), kept);
     }
 
     #[test]
