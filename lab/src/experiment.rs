@@ -654,22 +654,24 @@ fn write_first_goals(
     RunDir::open(experiment).write("first-goal.csv", &out.into_inner().context("writing the first goals")?)
 }
 
-/// The agents of a run that are tested: the network it ended with and the one of its
-/// best validation.
+/// The agents of a run that are tested: the network it ended with, the one of its best
+/// validation and, where the run wrote it (`average_last`), its averaged network.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Agent {
     Final,
     Best,
+    Averaged,
 }
 
 impl Agent {
-    const ALL: [Self; 2] = [Self::Final, Self::Best];
+    const ALL: [Self; 3] = [Self::Final, Self::Best, Self::Averaged];
 
     /// As `eval --which` takes it.
     fn name(self) -> &'static str {
         match self {
             Self::Final => "final",
             Self::Best => "best",
+            Self::Averaged => "averaged",
         }
     }
 
@@ -678,6 +680,7 @@ impl Agent {
         match self {
             Self::Final => RunDir::MODEL,
             Self::Best => RunDir::BEST,
+            Self::Averaged => RunDir::AVERAGED,
         }
     }
 
@@ -687,6 +690,7 @@ impl Agent {
         match self {
             Self::Final => kind.to_owned(),
             Self::Best => format!("best.{kind}"),
+            Self::Averaged => format!("averaged.{kind}"),
         }
     }
 }

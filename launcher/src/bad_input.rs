@@ -52,6 +52,7 @@ const FLAG_VALUES: &[&str] = &[
     "/etc",
     "best",
     "final",
+    "averaged",
     "without-bonus",
 ];
 
@@ -96,10 +97,15 @@ const TOML_VALUES: &[&str] = &[
 ];
 
 /// Every key a config file may hold, as dotted TOML keys: those of a saved config, read
-/// off one so that a key added later is fuzzed too, and the two it takes beside them
-/// (`learner.algorithm`, which names three axes at once) or refuses (an unknown one).
+/// off one (with the keys written only where set, set) so that a key added later is
+/// fuzzed too, and the two it takes beside them (`learner.algorithm`, which names three
+/// axes at once) or refuses (an unknown one).
 static CONFIG_KEYS: LazyLock<Vec<String>> = LazyLock::new(|| {
-    let config = runtime::TrainConfig::preset(runtime::Preset::TempregFinal, envs::EnvId::TempRegV41);
+    let config = runtime::TrainConfig {
+        keep_validated: true,
+        average_last: 1,
+        ..runtime::TrainConfig::preset(runtime::Preset::TempregFinal, envs::EnvId::TempRegV41)
+    };
     let saved = toml::Table::try_from(config).expect("a config serialises");
     let mut keys = Vec::new();
     for (key, value) in saved {

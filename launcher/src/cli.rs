@@ -369,6 +369,10 @@ pub struct RunArgs {
     /// [default: only the last and the best].
     #[arg(long)]
     pub keep_validated: bool,
+    /// At the end of training, write `averaged.bin`: one network of the mean weights of
+    /// the last K validated networks (needs --keep-validated) [default: 0, none].
+    #[arg(long, value_name = "K")]
+    pub average_last: Option<u64>,
     /// Variant: Adam's ε [default: 1e-5, burn's; PyTorch's is 1e-8].
     #[arg(long, allow_hyphen_values = true)]
     pub adam_epsilon: Option<f64>,
@@ -396,7 +400,7 @@ pub struct RunArgs {
 }
 
 /// The flags that make a config, which `--resume` and `--extend` take from the run instead.
-const TRAINING_FLAGS: [&str; 48] = [
+const TRAINING_FLAGS: [&str; 49] = [
     "actors",
     "remote_actors",
     "env",
@@ -441,6 +445,7 @@ const TRAINING_FLAGS: [&str; 48] = [
     "mcv2_record_start",
     "inside_start",
     "keep_validated",
+    "average_last",
     "adam_epsilon",
     "learning_starts",
     "advantage_learning",
@@ -454,7 +459,7 @@ type FlagValue = Option<Result<toml::Value, toml::ser::Error>>;
 impl RunArgs {
     /// Each config key a flag sets, as (flag id, key, value); every key of
     /// [`runtime::TrainConfig`] has one (a test checks it).
-    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 48] {
+    fn config_keys(&self) -> [(&'static str, &'static str, FlagValue); 49] {
         fn value<T: Serialize>(flag: &Option<T>) -> FlagValue {
             flag.as_ref().map(toml::Value::try_from)
         }
@@ -484,6 +489,7 @@ impl RunArgs {
             ("mcv2_record_start", "mcv2_record_start", value(&self.mcv2_record_start)),
             ("inside_start", "inside_start", value(&self.inside_start)),
             ("keep_validated", "keep_validated", value(&self.keep_validated.then_some(true))),
+            ("average_last", "average_last", value(&self.average_last)),
             ("algo", "learner.algorithm", value(&self.algo)),
             ("target", "learner.target", value(&self.target)),
             ("network", "learner.network", value(&self.network)),
@@ -607,6 +613,8 @@ pub enum Which {
     Final,
     /// The network of the best validation (`best.bin`).
     Best,
+    /// The mean weights of the last validated networks (`averaged.bin`, `--average-last`).
+    Averaged,
 }
 
 impl Which {
@@ -615,6 +623,7 @@ impl Which {
         match self {
             Self::Final => runtime::RunDir::MODEL,
             Self::Best => runtime::RunDir::BEST,
+            Self::Averaged => runtime::RunDir::AVERAGED,
         }
     }
 }
@@ -877,7 +886,7 @@ mod tests {
         --batch-size 8 --memory-size 80 --target-update 9 --target-tau 0.25 --per-tau 0.6 \
         --per-beta 0.4 --hidden 8,4 --backend flex --observation-scaling none --time-limit terminal \
         --bonus-step taken-at-1 --v41-terms all --mcv2-records episode --mcv2-record-start start \
-        --inside-start uniform --keep-validated \
+        --inside-start uniform --keep-validated --average-last 1 \
         --adam-epsilon 1e-8 --learning-starts 50 --advantage-learning 0.5 --update-threads 1";
 
     fn keys(table: &toml::Table, prefix: &str, found: &mut Vec<String>) {

@@ -944,6 +944,46 @@ fn without_a_terminal_progress_is_one_plain_line_per_validation_interval() {
 }
 
 #[test]
+fn a_runs_averaged_network_is_written_where_asked_and_evaluated_with_which_averaged() {
+    let dir = tempfile::tempdir().unwrap();
+    let train =
+        ["--single-process", "--quiet", "--env", "mountaincar-v1", "--episodes", "4", "--hidden", "8"];
+    let validation = ["--validation-interval", "1", "--validation-episodes", "1"];
+    let trained = |name: &str, flags: &[&str]| {
+        let run = dir.path().join(name);
+        let out =
+            launcher(&[&train[..], &validation[..], flags, &["--run-dir", run.to_str().unwrap()]].concat());
+        (run, out)
+    };
+    let (averaged, out) = trained("averaged", &["--keep-validated", "--average-last", "3"]);
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    assert!(averaged.join("averaged.bin").exists() && averaged.join("validated-4.bin").exists());
+    let eval = |run: &std::path::Path| {
+        launcher(&[
+            "eval",
+            "--model",
+            run.to_str().unwrap(),
+            "--which",
+            "averaged",
+            "--episodes",
+            "1",
+            "--json",
+        ])
+    };
+    assert_eq!(stdout_lines(&eval(&averaged))[0]["policy"], "greedy");
+    let (plain, out) = trained("plain", &[]);
+    assert!(out.status.success() && !plain.join("averaged.bin").exists());
+    let refused = eval(&plain);
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&refused.stderr).contains("averaged.bin"));
+    let (_, unkept) = trained("unkept", &["--average-last", "3"]);
+    assert_eq!(unkept.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&unkept.stderr).contains("average_last must be 0 without keep_validated")
+    );
+}
+
+#[test]
 fn the_best_network_is_evaluated_played_and_exported_with_which_best() {
     let dir = tempfile::tempdir().unwrap();
     let run = dir.path().join("run");

@@ -37,7 +37,7 @@ use envs::tempreg::{
 };
 use envs::{EnvId, EnvSpec, InsideStart, Reading};
 use protocol::WeightSnapshot;
-use runtime::{GAMMA, RunDir, TrainConfig, load_snapshot};
+use runtime::{GAMMA, RunDir, TrainConfig, load_snapshot, mean_weights};
 
 /// What is counted of an action, on the steps it is counted on.
 struct Quantity {
@@ -174,22 +174,6 @@ fn members(name: &str) -> anyhow::Result<(Together, Vec<(PathBuf, TrainConfig)>)
     Ok((together, members))
 }
 
-/// One network whose every parameter is the mean of the `snapshots`' (of one layout).
-fn mean_weights(snapshots: &[WeightSnapshot]) -> anyhow::Result<QFunction> {
-    let mut mean = snapshots[0].clone();
-    for snapshot in &snapshots[1..] {
-        anyhow::ensure!(
-            snapshot.layout == mean.layout,
-            "mean-weights: the members' networks differ in layout"
-        );
-        mean.parameters.iter_mut().zip(&snapshot.parameters).for_each(|(total, p)| *total += p);
-    }
-    #[expect(clippy::cast_precision_loss, reason = "a handful of members")]
-    let members = snapshots.len() as f32;
-    mean.parameters.iter_mut().for_each(|p| *p /= members);
-    QFunction::new(&mean).map_err(anyhow::Error::msg)
-}
-
 fn main() -> anyhow::Result<()> {
     let mut args = std::env::args().skip(1);
     let usage = "usage: reward_freedom EPISODES EPSILONS ACTOR...";
@@ -235,7 +219,9 @@ fn main() -> anyhow::Result<()> {
                             .iter()
                             .map(|snapshot| QFunction::new(snapshot).map_err(anyhow::Error::msg))
                             .collect::<Result<Vec<_>, _>>()?,
-                        Together::MeanWeights => vec![mean_weights(&snapshots)?],
+                        Together::MeanWeights => {
+                            vec![QFunction::new(&mean_weights(&snapshots)?).map_err(anyhow::Error::msg)?]
+                        }
                     };
                     let ensemble = Ensemble(networks);
                     let agent = || ensemble.clone();
@@ -465,12 +451,9 @@ mod tests {
         let expected = WeightSnapshot { parameters: mean, ..snapshots[0].clone() };
         let observations: Vec<f32> =
             (0..OBSERVATION_LEN * 20).map(|i| ((i * 37) % 61) as f32 - 20.0).collect();
-        let mut averaged = mean_weights(&snapshots).unwrap();
+        let mut averaged = QFunction::new(&mean_weights(&snapshots).unwrap()).unwrap();
         let mut direct = QFunction::new(&expected).unwrap();
         assert_eq!(averaged.q_values_batch(&observations), direct.q_values_batch(&observations));
-        let mut alone = mean_weights(&snapshots[..1]).unwrap();
-        let mut first = QFunction::new(&snapshots[0]).unwrap();
-        assert_eq!(alone.q_values_batch(&observations), first.q_values_batch(&observations));
         assert_eq!(members(&best).unwrap().0, Together::MeanQ, "one model acts as its network");
         let other_at = dir.path().join("other");
         RunDir::create(&other_at, &TrainConfig { env: EnvId::TempRegV40, ..config }).unwrap();

@@ -157,8 +157,20 @@ pub struct TrainConfig {
     /// last and its best). Written only where on, so a run's config.toml reads as before.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub keep_validated: bool,
+    /// How many of the last validated networks `averaged.bin` is the mean of, written at
+    /// the end of training from their kept files (so it needs `keep_validated`): one
+    /// network whose every parameter is theirs averaged (docs/results/README.md, "One
+    /// network of a run's last validated weights"). 0, the default: none, and not written.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub average_last: u64,
     /// The learner's parameters.
     pub learner: LearnerConfig,
+}
+
+/// Whether a count is 0 (a field written only where set).
+#[expect(clippy::trivially_copy_pass_by_ref, reason = "serde's skip_serializing_if passes a reference")]
+fn is_zero(count: &u64) -> bool {
+    *count == 0
 }
 
 /// The discount of every preset (SPEC: "γ = 0.99 everywhere").
@@ -296,6 +308,7 @@ impl TrainConfig {
                 InsideStart::Uniform
             },
             keep_validated: false,
+            average_last: 0,
             learner: LearnerConfig {
                 target: rule,
                 network,
@@ -463,7 +476,7 @@ impl TrainConfig {
         }
         let l = &self.learner;
         let bounded = |value: u64, max: u64| (1..=max).contains(&value);
-        let checks: [(bool, &str, &str); 39] = [
+        let checks: [(bool, &str, &str); 41] = [
             (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
             (u64::from(self.actors) <= MAX_ACTORS, "actors", "in 0..=1024"),
             (u64::from(self.remote_actors) <= MAX_ACTORS, "remote_actors", "in 0..=1024"),
@@ -476,6 +489,12 @@ impl TrainConfig {
             (self.sync_every >= 1, "sync_every", "at least 1"),
             (self.validation_interval >= 1, "validation_interval", "at least 1"),
             (self.validation_episodes <= MAX_VALIDATION_EPISODES, "validation_episodes", "at most 1000000"),
+            (self.average_last == 0 || self.keep_validated, "average_last", "0 without keep_validated"),
+            (
+                self.average_last <= self.episodes / self.validation_interval.max(1),
+                "average_last",
+                "at most the run's validations (episodes / validation_interval)",
+            ),
             (l.learning_rate > 0.0 && l.learning_rate <= 1.0, "learning_rate", "in (0, 1]"),
             ((0.0..=1.0).contains(&l.learning_rate_final), "learning_rate_final", "in [0, 1]"),
             (
@@ -936,7 +955,8 @@ pub(crate) mod tests {
         assert_eq!(old, config);
         // Off, keeping the validated networks is not written; on, it is, and reads back.
         assert!(!toml::to_string(&config).unwrap().contains("keep_validated"));
-        let kept = TrainConfig { keep_validated: true, ..config };
+        assert!(!toml::to_string(&config).unwrap().contains("average_last"));
+        let kept = TrainConfig { keep_validated: true, average_last: 5, ..config };
         assert_eq!(toml::from_str::<TrainConfig>(&toml::to_string(&kept).unwrap()).unwrap(), kept);
     }
 
@@ -1092,6 +1112,14 @@ pub(crate) mod tests {
         let mut c = base.clone();
         c.scenario = "hot".into();
         assert!(c.validate().unwrap_err().0.contains("unknown scenario"));
+        // An average of kept networks needs them kept, and no more of them than validate.
+        let mut c = base.clone();
+        c.average_last = 2;
+        assert!(c.validate().unwrap_err().0.contains("average_last must be 0 without keep_validated"));
+        c.keep_validated = true;
+        assert!(c.validate().is_ok());
+        c.average_last = c.episodes / c.validation_interval + 1;
+        assert!(c.validate().unwrap_err().0.contains("average_last must be at most the run's validations"));
         let mut c = base;
         c.preset = Preset::TempregFinal;
         assert!(c.validate().unwrap_err().0.contains("does not fit"));

@@ -19,7 +19,7 @@ use scalars::ScalarLog;
 
 use crate::config::TrainConfig;
 use crate::remote::NetworkSummary;
-use crate::run_dir::{RunDir, Sealed, check_made_with, read_sealed};
+use crate::run_dir::{RunDir, Sealed, check_made_with, load_snapshot, mean_weights, read_sealed};
 
 /// Seed streams of the run's components, apart from the actors' (0, 1, ...).
 const LEARNER_STREAM: u64 = 1 << 62;
@@ -729,6 +729,33 @@ impl LearnerLoop {
         Ok(())
     }
 
+    /// Writes `averaged.bin`, one network of the mean weights of the last `average_last`
+    /// validated networks (their kept files), where the config asks for it. A run stopped
+    /// before it validated that often writes none and says so; its other files stand.
+    fn write_averaged(&self) -> anyhow::Result<()> {
+        let last = usize::try_from(self.config.average_last)?;
+        if last == 0 {
+            return Ok(());
+        }
+        let Some(from) = self.validations.len().checked_sub(last) else {
+            eprintln!(
+                "{}: no {} written: the run validated {} times, average_last is {last}",
+                self.run.path().display(),
+                RunDir::AVERAGED,
+                self.validations.len()
+            );
+            return Ok(());
+        };
+        let layout = self.config.network_layout(&self.spec);
+        let members = self.validations[from..]
+            .iter()
+            .map(|row| load_snapshot(&self.run.path().join(RunDir::validated(row.episode)), &layout))
+            .collect::<anyhow::Result<Vec<_>>>()?;
+        let mean = mean_weights(&members)?;
+        let network = QNetwork::from_parameters(&layout, &mean.parameters, &Backend::Flex.device());
+        self.run.write_model(RunDir::AVERAGED, &network)
+    }
+
     fn merge_rejected(&mut self, rejected: &Rejected) {
         self.summary.rejected_messages =
             rejected.by_reason.iter().map(|(reason, n)| ((*reason).to_owned(), *n)).collect();
@@ -742,6 +769,7 @@ impl LearnerLoop {
     pub fn finish(mut self, link: &mut dyn Link) -> anyhow::Result<RunSummary> {
         self.collect_validation(true)?;
         self.run.write_model(RunDir::MODEL, &self.learner.model())?;
+        self.write_averaged()?;
         self.merge_rejected(link.rejected());
         self.summary.episodes = self.episodes;
         self.summary.env_steps = self.learner.env_steps();

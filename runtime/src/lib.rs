@@ -45,7 +45,7 @@ pub use processes::{
 };
 pub use relay::{RelayOrders, relay};
 pub use remote::{TICKET, Ticket, check_endpoint, check_listening, host_name};
-pub use run_dir::{RunDir, default_run_dir, load_model, load_snapshot, private_file};
+pub use run_dir::{RunDir, default_run_dir, load_model, load_snapshot, mean_weights, private_file};
 pub use single_process::train;
 pub use supervisor::supervise;
 

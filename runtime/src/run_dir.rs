@@ -37,6 +37,9 @@ impl RunDir {
     pub const MODEL: &'static str = "model.bin";
     /// Name of the model that validated best so far (the network that was validated).
     pub const BEST: &'static str = "best.bin";
+    /// Name of the network whose every parameter is the mean of the last validated
+    /// networks', written at the end of a run where `average_last` says so.
+    pub const AVERAGED: &'static str = "averaged.bin";
     /// Name of the network validated at `episode`, kept where `keep_validated` says so.
     pub fn validated(episode: u64) -> String {
         format!("validated-{episode}.bin")
@@ -512,6 +515,24 @@ pub fn load_snapshot(path: &Path, layout: &NetworkLayout) -> anyhow::Result<Weig
     })
 }
 
+/// One network whose every parameter is the mean of the members' (snapshots of one run:
+/// averaged far apart, weights need not act as their networks do together).
+///
+/// # Errors
+/// If there are no members or their layouts differ.
+pub fn mean_weights(members: &[WeightSnapshot]) -> anyhow::Result<WeightSnapshot> {
+    let (first, others) = members.split_first().context("a mean of no networks")?;
+    let mut mean = first.clone();
+    for member in others {
+        anyhow::ensure!(member.layout == mean.layout, "the networks averaged differ in layout");
+        mean.parameters.iter_mut().zip(&member.parameters).for_each(|(total, p)| *total += p);
+    }
+    #[expect(clippy::cast_precision_loss, reason = "a handful of members")]
+    let count = members.len() as f32;
+    mean.parameters.iter_mut().for_each(|p| *p /= count);
+    Ok(mean)
+}
+
 /// The Q-function of a saved model, for evaluation.
 ///
 /// # Errors
@@ -529,6 +550,30 @@ pub fn default_run_dir(config: &TrainConfig) -> PathBuf {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The mean of snapshots is every parameter's mean; snapshots of other layouts, or
+    /// none, have none.
+    #[test]
+    fn a_mean_of_weights_is_each_parameters_mean() {
+        let layout = NetworkLayout::scaled(&[(0.0, 1.0)], vec![2], 2, false);
+        let snapshot = |parameters: Vec<f32>, layout: &NetworkLayout| WeightSnapshot {
+            version: 1,
+            learner_updates: 0,
+            env_steps: 0,
+            layout: layout.clone(),
+            parameters,
+        };
+        let count = layout.parameter_count();
+        let ones = snapshot(vec![1.0; count], &layout);
+        let ramp = snapshot((0..count).map(|i| i as f32).collect(), &layout);
+        let mean = mean_weights(&[ones.clone(), ramp]).unwrap();
+        assert_eq!(mean.parameters, (0..count).map(|i| (1.0 + i as f32) / 2.0).collect::<Vec<_>>());
+        assert_eq!(mean_weights(std::slice::from_ref(&ones)).unwrap(), ones);
+        let wider = NetworkLayout::scaled(&[(0.0, 1.0)], vec![3], 2, false);
+        let other = snapshot(vec![0.0; wider.parameter_count()], &wider);
+        assert!(mean_weights(&[ones, other]).unwrap_err().to_string().contains("differ in layout"));
+        assert!(mean_weights(&[]).unwrap_err().to_string().contains("no networks"));
+    }
 
     /// A config.toml written before the learner's axes named `learner.algorithm`.
     #[test]

@@ -90,14 +90,16 @@ mod tests {
     }
 
     /// A small V4.1 run of 16 episodes validated every 2, which keeps every validated
-    /// network if `keep_validated`; its directory (alive while the first is) and rows.
+    /// network if `keep_validated` and averages the last `average_last`; its directory
+    /// (alive while the first is) and rows.
     fn trained(
         keep_validated: bool,
+        average_last: u64,
     ) -> (tempfile::TempDir, RunDir, TrainConfig, EnvSpec, Vec<crate::ValidationRow>) {
         let mut config = TrainConfig::preset(Preset::TempregBase, envs::EnvId::TempRegV41);
         (config.episodes, config.validation_interval, config.validation_episodes) = (16, 2, 3);
         (config.learner.hidden, config.learner.batch_size, config.learner.memory_size) = (vec![8], 16, 2000);
-        (config.seed, config.keep_validated) = (2, keep_validated);
+        (config.seed, config.keep_validated, config.average_last) = (2, keep_validated, average_last);
         let spec = config.validate().unwrap();
         let dir = tempfile::tempdir().unwrap();
         let run = RunDir::create(&dir.path().join("run"), &config).unwrap();
@@ -120,7 +122,7 @@ mod tests {
     /// though later validations were worse. No other validated network is kept.
     #[test]
     fn best_bin_holds_the_network_of_the_best_validation() {
-        let (_dir, run, config, spec, rows) = trained(false);
+        let (_dir, run, config, spec, rows) = trained(false, 0);
         let best = rows.iter().map(|r| r.mean_reward).fold(f64::NEG_INFINITY, f64::max);
         assert!(rows.last().unwrap().mean_reward < best, "the last validation must be worse here: {rows:?}");
         assert_eq!(replayed(&run, RunDir::BEST, &config, &spec), Some(best));
@@ -130,14 +132,15 @@ mod tests {
             "model.bin is the final network"
         );
         assert!(rows.iter().all(|row| !run.path().join(RunDir::validated(row.episode)).exists()));
+        assert!(!run.path().join(RunDir::AVERAGED).exists());
     }
 
     /// With `keep_validated`, each validation's network is kept as `validated-EPISODE.bin`,
     /// bit for bit the one its row validated, and the run trains as without it.
     #[test]
     fn kept_validated_networks_are_those_their_rows_validated() {
-        let (_dir, run, config, spec, rows) = trained(true);
-        let (_unkept, _, _, _, without) = trained(false);
+        let (_dir, run, config, spec, rows) = trained(true, 0);
+        let (_unkept, _, _, _, without) = trained(false, 0);
         let returns = |rows: &[crate::ValidationRow]| rows.iter().map(|r| r.mean_reward).collect::<Vec<_>>();
         assert_eq!(returns(&rows), returns(&without), "keeping networks changes no validation");
         assert_eq!(rows.len(), 8);
@@ -147,5 +150,19 @@ mod tests {
                 Some(row.mean_reward)
             );
         }
+    }
+
+    /// With `average_last`, `averaged.bin` is one network whose every parameter is the
+    /// mean of the last validated networks', as their kept files hold them.
+    #[test]
+    fn averaged_bin_is_the_mean_of_the_last_validated_networks() {
+        let (_dir, run, config, spec, rows) = trained(true, 3);
+        let layout = config.network_layout(&spec);
+        let load = |name: &str| crate::load_snapshot(&run.path().join(name), &layout).unwrap();
+        let last: Vec<_> =
+            rows[rows.len() - 3..].iter().map(|row| load(&RunDir::validated(row.episode))).collect();
+        let averaged = load(RunDir::AVERAGED);
+        assert_eq!(averaged.parameters, crate::mean_weights(&last).unwrap().parameters);
+        assert_ne!(averaged.parameters, load(RunDir::MODEL).parameters, "an average, not the last network");
     }
 }

@@ -18,7 +18,7 @@ label = "ddqn"
 
 [[configs]]
 label = "dqn"
-set = { learner = { algorithm = "dqn" } }
+set = { learner = { algorithm = "dqn" }, keep_validated = true, average_last = 2 }
 
 [generalization]
 scenarios = ["standard", "steep"]
@@ -121,12 +121,17 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
         }
     }
 
-    // Every seed's final and best agents are tested, and the spread across seeds is
-    // the mean and sample deviation of those tests.
+    // Every seed's final and best agents are tested, and its averaged one where the run
+    // wrote it (dqn's), and the spread across seeds is the mean and sample deviation of
+    // those tests.
     let across = table(&root.join("generalization-seeds.csv"));
-    assert_eq!(across.len(), 2 * 2 * 2, "two configurations, two agents, two scenarios");
+    assert_eq!(across.len(), 2 * 2 * 2 + 2, "two configurations, two agents, two scenarios, dqn's averaged");
+    assert!(across.iter().filter(|row| row["agent"] == "averaged").all(|row| row["label"] == "dqn"));
     for row in &across {
-        let extension = if row["agent"] == "best" { "best.json" } else { "json" };
+        let extension = match row["agent"].as_str() {
+            "final" => "json".to_owned(),
+            agent => format!("{agent}.json"),
+        };
         let tests: Vec<serde_json::Value> = (1..=3)
             .map(|seed| {
                 let path = root
@@ -175,11 +180,12 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
     }
 
     // Again: nothing to do. Then with one run cut short after its checkpoint: only it runs,
-    // from the checkpoint, and its log has each validation once.
+    // from the checkpoint, its log has each validation once, and its averaged network is
+    // written again from the validated networks it kept.
     let output = experiment(&file, &out);
     assert!(String::from_utf8_lossy(&output.stderr).contains("(0 to do)"));
     let cut = root.join("dqn/seed-2");
-    for file in ["model.bin", "summary.json"] {
+    for file in ["model.bin", "summary.json", "averaged.bin"] {
         std::fs::remove_file(cut.join(file)).unwrap();
     }
     let output = experiment(&file, &out);
@@ -190,6 +196,7 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
     let episodes: Vec<String> =
         table(&cut.join("validation.csv")).iter().map(|r| r["episode"].clone()).collect();
     assert_eq!(episodes, ["3", "6"]);
+    assert!(cut.join("averaged.bin").exists());
 
     // A second runner on the same directory is refused while the first holds it, and so
     // is a definition whose tests changed.
