@@ -36,7 +36,6 @@ use envs::tempreg::{
     OBSERVATION_LEN, TARGET_BAND, next_inside,
 };
 use envs::{EnvId, EnvSpec, InsideStart, Reading};
-use protocol::WeightSnapshot;
 use runtime::{GAMMA, RunDir, TrainConfig, load_snapshot, mean_weights};
 
 /// What is counted of an action, on the steps it is counted on.
@@ -359,6 +358,8 @@ fn freedom(steps: &[Step], epsilon: f64) -> Vec<String> {
 
 #[cfg(test)]
 mod tests {
+    use protocol::WeightSnapshot;
+
     use super::*;
 
     /// A step at `countdown` whose every action leaves the inside temperature 2° from
@@ -390,8 +391,7 @@ mod tests {
         let parameters = (0..layout.parameter_count())
             .map(|i| ((i * 7919 + seed * 104_729) % 1000) as f32 / 500.0 - 1.0)
             .collect();
-        let snapshot =
-            protocol::WeightSnapshot { version: 1, learner_updates: 0, env_steps: 0, layout, parameters };
+        let snapshot = WeightSnapshot { version: 1, learner_updates: 0, env_steps: 0, layout, parameters };
         QFunction::new(&snapshot).unwrap()
     }
 
