@@ -8,6 +8,8 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
+use crate::fidelity::Agent;
+
 /// A CSV row, column name to text as written.
 pub type Row = BTreeMap<String, String>;
 
@@ -47,8 +49,8 @@ pub struct Experiment {
     pub configurations: Vec<Configuration>,
     /// The rows of `generalization.csv` (none without tests).
     pub tests: Vec<Row>,
-    /// The rows of `generalization-seeds.csv`: every seed's final and best agents
-    /// across seeds (none without tests, or from before every seed was tested).
+    /// The rows of `generalization-seeds.csv`: every seed's final, best and averaged
+    /// agents across seeds (none without tests, or from before every seed was tested).
     pub seed_tests: Vec<Row>,
     /// The rows of `first-goal.csv`: each MountainCar seed's first training episode
     /// that reached the goal (none for the temperature task).
@@ -109,12 +111,12 @@ impl Experiment {
         serde_json::from_str(&std::fs::read_to_string(path).ok()?).ok()
     }
 
-    /// Each seed's test of the configuration `label` on `scenario`, of its best network
-    /// where `best`, as `launcher eval --json` wrote it (`LABEL/generalization/seed-N-SCENARIO.json`,
-    /// `.best.json`), in seed order: every seed's where every seed was tested, else the
-    /// representative's alone.
-    pub fn seed_test_jsons(&self, label: &str, scenario: &str, best: bool) -> Vec<serde_json::Value> {
-        let wanted = format!("{scenario}{}.json", if best { ".best" } else { "" });
+    /// Each seed's test of the configuration `label` on `scenario`, of its `agent`
+    /// network, as `launcher eval --json` wrote it (`LABEL/generalization/seed-N-SCENARIO.json`,
+    /// `.best.json`, `.averaged.json`), in seed order: every seed's where every seed was
+    /// tested, else the representative's alone.
+    pub fn seed_test_jsons(&self, label: &str, scenario: &str, agent: Agent) -> Vec<serde_json::Value> {
+        let wanted = format!("{scenario}{}", agent.test_file_tail());
         let dir = self.dir.join(label).join("generalization");
         let Ok(entries) = std::fs::read_dir(&dir) else { return Vec::new() };
         let mut tests: Vec<(u64, serde_json::Value)> = entries

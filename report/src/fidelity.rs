@@ -70,14 +70,56 @@ pub enum Agent {
     Final,
     /// The network of each seed's best validation (`best.bin`).
     Best,
+    /// One network of the mean weights of each seed's last validated networks
+    /// (`averaged.bin`, `average_last`): not the dissertation's, an agent of ours that
+    /// changes one thing.
+    Averaged,
 }
 
 impl Agent {
+    /// The agents a table's test rows are read from beside each seed's final one.
+    const OTHERS: [Self; 2] = [Self::Best, Self::Averaged];
+
     /// As `generalization-seeds.csv`'s `agent` column writes it.
     fn name(self) -> &'static str {
         match self {
             Self::Final => "final",
             Self::Best => "best",
+            Self::Averaged => "averaged",
+        }
+    }
+
+    /// What its test files' names end with after the scenario (`launcher experiment`'s
+    /// `seed-N-SCENARIO.best.json`).
+    pub(crate) fn test_file_tail(self) -> &'static str {
+        match self {
+            Self::Final => ".json",
+            Self::Best => ".best.json",
+            Self::Averaged => ".averaged.json",
+        }
+    }
+
+    /// The other reading of a table whose tests read these networks, as its cells name it.
+    fn reading_name(self) -> &'static str {
+        match self {
+            Self::Final => "each seed's final agent",
+            Self::Best => "each seed's best agent",
+            Self::Averaged => "each seed's averaged agent",
+        }
+    }
+
+    /// The networks, as the section's text says what they are.
+    fn described(self) -> &'static str {
+        match self {
+            Self::Final => "network its training ended with (`model.bin`)",
+            Self::Best => {
+                "network of its best validation (`best.bin`; the seed does not say which network the \
+                 dissertation tested)"
+            }
+            Self::Averaged => {
+                "network of the mean weights of its last validated networks (`averaged.bin`, \
+                 `average_last`; ours, not the dissertation's: it changes one thing)"
+            }
         }
     }
 }
@@ -163,7 +205,8 @@ pub fn ours(experiments: &[Experiment], reading: &Reading, suffix: &str, agent: 
                     of: format!("{} seeds", row.get("seeds")?),
                 });
             }
-            if agent == Agent::Best {
+            // The representative's test is of its final network alone.
+            if agent != Agent::Final {
                 return None;
             }
             let row = experiment.tests.iter().find(|r| matches(r))?;
@@ -268,13 +311,12 @@ pub fn readings() -> impl Iterator<Item = &'static Reading> {
         .chain(dissertation::FIGURE_READINGS.iter())
 }
 
+/// A published reading measured: ours for it and the verdict.
+type MeasuredRow = (&'static Reading, Ours, Verdict);
+
 /// The readings `experiments` measure under the open points' reading of `suffix`, with
 /// the tests of `agent`, each with ours and the verdict.
-fn measured(
-    experiments: &[Experiment],
-    suffix: &str,
-    agent: Agent,
-) -> Vec<(&'static Reading, Ours, Verdict)> {
+fn measured(experiments: &[Experiment], suffix: &str, agent: Agent) -> Vec<MeasuredRow> {
     readings()
         .filter_map(|r| {
             let ours = ours(experiments, r, suffix, agent)?;
@@ -311,14 +353,10 @@ fn verdicts(measured: &[(&Reading, Ours, Verdict)], choices: &[(&Choice, Swept)]
 struct Elsewhere<'a> {
     /// What differs there, for a table cell.
     name: &'a str,
-    rows: &'a [(&'static Reading, Ours, Verdict)],
+    rows: &'a [MeasuredRow],
     /// The parameter choices swept there.
     choices: &'a [(&'static Choice, Swept)],
 }
-
-/// The other reading of a table whose tests read every seed's network of its best
-/// validation.
-const BEST_AGENTS: &str = "each seed's best agent";
 
 /// How a row that is not reproduced stands, the better-settled first.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord)]
@@ -354,7 +392,7 @@ fn single_agents(
     let At::Test(scenario) = reading.at else { return None };
     let experiment = named(experiments, reading.experiment, suffix)?;
     let seeds: usize = seed_tests(experiment, reading.label, scenario, agent)?.get("seeds")?.parse().ok()?;
-    let tests = experiment.seed_test_jsons(reading.label, scenario, agent == Agent::Best);
+    let tests = experiment.seed_test_jsons(reading.label, scenario, agent);
     let values: Vec<f64> = tests.iter().filter_map(|test| test[reading.metric].as_f64()).collect();
     if values.len() != seeds {
         return None;
@@ -560,7 +598,7 @@ fn explain_choice(choice: &'static Choice, elsewhere: &[Elsewhere<'_>]) -> (Stri
 /// `elsewhere` and [`CAUSES`] ([`explain`]) and each parameter choice not reproduced
 /// open; with how those rows stand.
 fn table(
-    measured: &[(&'static Reading, Ours, Verdict)],
+    measured: &[MeasuredRow],
     choices: &[(&'static Choice, Swept)],
     suffix: &str,
     agent: Agent,
@@ -644,17 +682,24 @@ fn standing_line(standings: &[Standing], elsewhere: &[Elsewhere<'_>]) -> String 
     )
 }
 
-/// The test rows of each seed's best agent under the reading of `suffix`.
-fn best_tests(experiments: &[Experiment], suffix: &str) -> Vec<(&'static Reading, Ours, Verdict)> {
-    measured(experiments, suffix, Agent::Best)
-        .into_iter()
-        .filter(|(r, ..)| matches!(r.at, At::Test(_)))
+/// The test rows of each seed's `agent` under the reading of `suffix`.
+fn agent_tests(experiments: &[Experiment], suffix: &str, agent: Agent) -> Vec<MeasuredRow> {
+    measured(experiments, suffix, agent).into_iter().filter(|(r, ..)| matches!(r.at, At::Test(_))).collect()
+}
+
+/// The test rows of each of [`Agent::OTHERS`] under the reading of `suffix`, none where
+/// that agent was not tested.
+fn other_agents_tests(experiments: &[Experiment], suffix: &str) -> Vec<(Agent, Vec<MeasuredRow>)> {
+    Agent::OTHERS
+        .iter()
+        .map(|&agent| (agent, agent_tests(experiments, suffix, agent)))
+        .filter(|(_, rows)| !rows.is_empty())
         .collect()
 }
 
-/// `best`, a table's best agents, as another reading of it; none where none was tested.
-fn best_agents_of<'a>(best: &'a [(&'static Reading, Ours, Verdict)]) -> Option<Elsewhere<'a>> {
-    (!best.is_empty()).then_some(Elsewhere { name: BEST_AGENTS, rows: best, choices: &[] })
+/// A table's other agents' test rows (from [`other_agents_tests`]) as other readings of it.
+fn other_agents_of<'a>(tests: &'a [(Agent, Vec<MeasuredRow>)]) -> impl Iterator<Item = Elsewhere<'a>> {
+    tests.iter().map(|(agent, rows)| Elsewhere { name: agent.reading_name(), rows, choices: &[] })
 }
 
 /// The fidelity section of a report of `experiments`: its count line and a row per
@@ -675,10 +720,10 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
     if spec.is_empty() && spec_choices.is_empty() && others.is_empty() {
         return None;
     }
-    let best = best_tests(experiments, "");
+    let spec_agents = other_agents_tests(experiments, "");
     let mut elsewhere: Vec<Elsewhere<'_>> =
         others.iter().map(|(other, rows, choices)| Elsewhere { name: other.short, rows, choices }).collect();
-    elsewhere.extend(best_agents_of(&best));
+    elsewhere.extend(other_agents_of(&spec_agents));
     let (spec_table, standings) = table(&spec, &spec_choices, "", Agent::Final, &elsewhere, experiments);
     let published = readings().count() + dissertation::CHOICES.len();
     let mut md = String::from("## Fidelity\n\n");
@@ -720,9 +765,9 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
         let _ = writeln!(md, "### With {}\n", other.name);
         let line = count_line(&format!("Fidelity with {}", other.name), &verdicts(measured, choices));
         let _ = writeln!(md, "{line}\n");
-        let best = best_tests(experiments, other.suffix);
+        let agents = other_agents_tests(experiments, other.suffix);
         let mut elsewhere = vec![Elsewhere { name: "SPEC's reading", rows: &spec, choices: &spec_choices }];
-        elsewhere.extend(best_agents_of(&best));
+        elsewhere.extend(other_agents_of(&agents));
         let (other_table, standings) =
             table(measured, choices, other.suffix, Agent::Final, &elsewhere, experiments);
         let good = |v: &Verdict| *v != Verdict::Worse;
@@ -748,38 +793,32 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
         md.push('\n');
         md.push_str(&other_table);
     }
-    best_agents(&mut md, experiments, &spec, &spec_choices);
+    for agent in Agent::OTHERS {
+        other_agents(&mut md, experiments, agent, &spec, &spec_choices);
+    }
     Some(md)
 }
 
-/// The count under SPEC's reading with each seed's best agent tested instead of its
-/// final one, and the test rows where the verdict changes; nothing where no best agent
-/// was tested.
-fn best_agents(
+/// The count under SPEC's reading with each seed's `agent` tested instead of its final
+/// one, and the test rows where the verdict changes; nothing where no such agent was
+/// tested.
+fn other_agents(
     md: &mut String,
     experiments: &[Experiment],
-    spec: &[(&'static Reading, Ours, Verdict)],
+    agent: Agent,
+    spec: &[MeasuredRow],
     choices: &[(&Choice, Swept)],
 ) {
-    let best = measured(experiments, "", Agent::Best);
-    let tests = |measured: &[(&'static Reading, Ours, Verdict)]| {
-        measured.iter().filter(|(r, ..)| matches!(r.at, At::Test(_))).count()
-    };
-    if tests(&best) == 0 {
+    let rows = measured(experiments, "", agent);
+    let tests =
+        |measured: &[MeasuredRow]| measured.iter().filter(|(r, ..)| matches!(r.at, At::Test(_))).count();
+    if tests(&rows) == 0 {
         return;
     }
-    md.push_str(
-        "### With each seed's best agent
-
-",
-    );
-    let line = count_line("Fidelity with each seed's best agent", &verdicts(&best, choices));
-    let _ = writeln!(
-        md,
-        "{line}
-"
-    );
-    let changed: Vec<_> = best
+    let name = agent.reading_name();
+    let _ = writeln!(md, "### With {name}\n");
+    let _ = writeln!(md, "{}\n", count_line(&format!("Fidelity with {name}"), &verdicts(&rows, choices)));
+    let changed: Vec<_> = rows
         .iter()
         .filter(|(reading, _, verdict)| {
             spec.iter().any(|(r, _, under_final)| std::ptr::eq(*r, *reading) && under_final != verdict)
@@ -788,13 +827,14 @@ fn best_agents(
         .collect();
     let _ = writeln!(
         md,
-        "The same rows, each test read from every seed's network of its best validation (`best.bin`) \
-         instead of the one its training ended with: {} test rows measured, {} with another verdict, \
-         listed here (the seed does not say which network the dissertation tested).\n",
-        tests(&best),
+        "The same rows, each test read from every seed's {} instead of the one its training ended \
+         with: {} test rows measured, {} with another verdict, listed here; a test row of an \
+         experiment that did not test these agents is not counted.\n",
+        agent.described(),
+        tests(&rows),
         changed.len()
     );
-    md.push_str(&table(&changed, &[], "", Agent::Best, &[], experiments).0);
+    md.push_str(&table(&changed, &[], "", agent, &[], experiments).0);
 }
 
 #[cfg(test)]
@@ -1123,7 +1163,7 @@ mod tests {
             };
             Experiment {
                 dir: dir.path().join(name),
-                seed_tests: vec![seed_test("final"), seed_test("best")],
+                seed_tests: vec![seed_test("final"), seed_test("best"), seed_test("averaged")],
                 ..curves_only(name, &[])
             }
         };
@@ -1135,6 +1175,9 @@ mod tests {
                 ("seed-2-fast-small.json", 0.30),
                 ("seed-10-fast-small.json", 0.18),
                 ("seed-1-fast-small.best.json", 0.40),
+                ("seed-1-fast-small.averaged.json", 0.20),
+                ("seed-2-fast-small.averaged.json", 0.21),
+                ("seed-3-fast-small.averaged.json", 0.25),
                 ("seed-1-small-changes.json", 0.10),
             ],
             "3",
@@ -1155,6 +1198,9 @@ mod tests {
         // One best network's test alone is not every seed's: no count.
         let (why, _) = explain(energy, "", Agent::Best, &[], experiments);
         assert!(!why.contains("single agents"), "{why}");
+        // The averaged networks' own files, every seed's.
+        let (why, _) = explain(energy, "", Agent::Averaged, &[], experiments);
+        assert!(why.starts_with("single agents reproducing it or better: 2 of 3; "), "{why}");
         let heater = readings()
             .find(|r| r.experiment == "final-tempreg" && r.label == "v4.1" && r.metric == "heater")
             .unwrap();
@@ -1226,6 +1272,17 @@ mod tests {
                     ("success_rate_mean", "0.92"),
                     ("success_rate_std", "0.06"),
                 ]),
+                // The averaged agents: the score better than the paper's.
+                row(&[
+                    ("label", "mcv1"),
+                    ("agent", "averaged"),
+                    ("scenario", "steep"),
+                    ("seeds", "5"),
+                    ("mean_reward_mean", "-136"),
+                    ("mean_reward_std", "1"),
+                    ("success_rate_mean", "0.93"),
+                    ("success_rate_std", "0.03"),
+                ]),
             ],
             first_goals: Vec::new(),
             references: Vec::new(),
@@ -1236,6 +1293,7 @@ mod tests {
         raw.name = "final-mountaincar-raw".into();
         raw.seed_tests[0].insert("mean_reward_mean".into(), "-152".into());
         raw.seed_tests[1].insert("mean_reward_mean".into(), "-141".into());
+        raw.seed_tests[2].insert("mean_reward_mean".into(), "-137".into());
         // A sweep: the published learning rate within the best one's spread, the
         // published batch size outside it.
         let swept = |label: &str, mean: &str, std: &str| crate::Configuration {
@@ -1318,14 +1376,23 @@ mod tests {
         // best agents, the batch size under raw observations; nothing else measured speaks
         // to the rest.
         for line in [
-            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -150.3 ± 4.0 | 5 seeds | worse | worse with raw observations: -152.0 ± 4.0; reproduced with each seed's best agent: -142.0 ± 4.0 |",
+            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -150.3 ± 4.0 | 5 seeds | worse | worse with raw observations: -152.0 ± 4.0; reproduced with each seed's best agent: -142.0 ± 4.0; better with each seed's averaged agent: -136.0 ± 1.0 |",
             "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, standard | 100.0% | 91.8% | seed 3 (± s.e.) | worse | worse with raw observations: 91.8% |",
             "| 5 seeds | reproduced |  |",
             "| 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs | none measured yet |",
             "| 5 seeds | differs | reproduced with raw observations: best 256 (-120.0 ± 5.0); 512: -121.0 ± 5.0 |",
-            "Of the 5 rows not reproduced, 2 are reproduced or better under another reading here (raw observations, each seed's best agent) or in an experiment that changes one thing, 0 have a cause measured apart and 3 stay open (the last column).",
+            "Of the 5 rows not reproduced, 2 are reproduced or better under another reading here (raw observations, each seed's best agent, each seed's averaged agent) or in an experiment that changes one thing, 0 have a cause measured apart and 3 stay open (the last column).",
         ] {
             assert!(md.contains(line), "{line}\nnot in\n{md}");
+        }
+        let (md, averaged) = md.split_once("### With each seed's averaged agent").unwrap();
+        for line in [
+            "Fidelity with each seed's averaged agent: 3 reproduced, 2 better, 3 worse of 8 published rows",
+            "network of the mean weights of its last validated networks (`averaged.bin`",
+            "2 test rows measured, 1 with another verdict",
+            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -136.0 ± 1.0 | 5 seeds | better |",
+        ] {
+            assert!(averaged.contains(line), "{line}\nnot in\n{averaged}");
         }
         let (md, best) = md.split_once("### With each seed's best agent").unwrap();
         // Under the best agents the representative-only rows (mcv1 standard) are not
@@ -1344,10 +1411,10 @@ mod tests {
             "Fidelity with raw observations (`observation_scaling = \"none\"`): 3 reproduced, 1 better, 4 worse of 8 published rows",
             "Of the 6 rows measured under both readings, SPEC's reproduces or betters 3, this one 3;",
             // This table's own best agents are another reading of it, as SPEC's are of SPEC's.
-            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar-raw/mcv1 | test, steep | -139.0 | -152.0 ± 4.0 | 5 seeds | worse | worse with SPEC's reading: -150.3 ± 4.0; reproduced with each seed's best agent: -141.0 ± 4.0 |",
+            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar-raw/mcv1 | test, steep | -139.0 | -152.0 ± 4.0 | 5 seeds | worse | worse with SPEC's reading: -150.3 ± 4.0; reproduced with each seed's best agent: -141.0 ± 4.0; better with each seed's averaged agent: -137.0 ± 1.0 |",
             // A parameter choice is set beside the same sweep under SPEC's reading.
             "| mountaincar-v1 learning_rate chosen | section 3.3, Table 3.1 | sweeps-mountaincar-raw/learning_rate=… | choice, last validation | 0.0005 | best 0.001 (-118.0 ± 3.0); 0.0005: -126.0 ± 4.0 | 5 seeds | differs | reproduced with SPEC's reading: best 0.001 (-120.0 ± 10.0); 0.0005: -126.0 ± 9.0 |",
-            "Of the 4 rows not reproduced, 2 are reproduced or better under another reading here (SPEC's reading, each seed's best agent) or in an experiment that changes one thing, 0 have a cause measured apart and 2 stay open (the last column).",
+            "Of the 4 rows not reproduced, 2 are reproduced or better under another reading here (SPEC's reading, each seed's best agent, each seed's averaged agent) or in an experiment that changes one thing, 0 have a cause measured apart and 2 stay open (the last column).",
         ] {
             assert!(raw.contains(line), "{line}\nnot in\n{raw}");
         }
