@@ -54,11 +54,13 @@ pub struct ExperimentOptions {
 /// Sample episodes of each representative agent on each scenario, for the report's grids.
 const SAMPLE_EPISODES: u64 = 6;
 /// The tiny budget of `--quick`: the same pipeline, an eighth of the network width,
-/// 10 episodes with a validation of 3 episodes every 5.
+/// 10 episodes with a validation of 3 episodes every 5, and an averaged network (where
+/// asked for) of as many of those validations as there are.
 fn quick(config: &mut TrainConfig) {
     config.episodes = 10;
     config.validation_interval = 5;
     config.validation_episodes = 3;
+    config.average_last = config.average_last.min(config.episodes / config.validation_interval);
     config.learner.hidden.iter_mut().for_each(|width| *width = (*width / 8).max(4));
 }
 

@@ -53,6 +53,10 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
         report.split("## Fidelity").nth(1).expect("a fidelity section").split("\n## ").next().unwrap();
     let (fidelity, best_agents) =
         fidelity.split_once("### With each seed's best agent").expect("a section of the best agents");
+    // The final experiments average each run's last validated networks too.
+    let (best_agents, averaged_agents) = best_agents
+        .split_once("### With each seed's averaged agent")
+        .expect("a section of the averaged agents, after the best agents'");
     let numbers = |line: &str| -> Vec<usize> {
         line.split(|c: char| !c.is_ascii_digit()).filter_map(|n| n.parse().ok()).collect()
     };
@@ -65,17 +69,19 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
     assert_eq!(counts.len(), 4, "{fidelity}");
     assert_eq!((counts[0] + counts[1] + counts[2], counts[3]), (rows.len(), rows.len()), "{fidelity}");
     assert!(rows.len() > 40, "the quick tests measure every test row: {fidelity}");
-    // The best agents' count covers the same rows; the rows it lists are those whose
-    // verdict changed, as many as it says.
-    let best_counts = numbers(
-        best_agents.lines().find_map(|l| l.strip_prefix("Fidelity with each seed's best agent: ")).unwrap(),
-    );
-    assert_eq!(best_counts[..3].iter().sum::<usize>(), rows.len(), "{best_agents}");
-    let changed = best_agents.split_once(" test rows measured, ").unwrap().1;
-    let changed: usize = changed.split_once(' ').unwrap().0.parse().unwrap();
-    assert_eq!(table_rows(best_agents).len(), changed, "{best_agents}");
+    // The best and the averaged agents' counts cover the same rows; the rows each lists
+    // are those whose verdict changed, as many as it says.
+    for (agent, section) in [("best", best_agents), ("averaged", averaged_agents)] {
+        let prefix = format!("Fidelity with each seed's {agent} agent: ");
+        let counts = numbers(section.lines().find_map(|l| l.strip_prefix(prefix.as_str())).unwrap());
+        assert_eq!(counts[..3].iter().sum::<usize>(), rows.len(), "{section}");
+        let changed = section.split_once(" test rows measured, ").unwrap().1;
+        let changed: usize = changed.split_once(' ').unwrap().0.parse().unwrap();
+        assert_eq!(table_rows(section).len(), changed, "{section}");
+    }
     // Every row has a verdict, and a row not reproduced says how it stands.
-    for row in rows.iter().chain(&table_rows(best_agents)) {
+    let listed = table_rows(best_agents).into_iter().chain(table_rows(averaged_agents));
+    for row in rows.iter().copied().chain(listed) {
         let cells: Vec<&str> = row.split('|').map(str::trim).collect();
         assert_eq!(cells.len(), 11, "{row}");
         let (verdict, standing) = (cells[8], cells[9]);
