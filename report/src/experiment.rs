@@ -8,8 +8,6 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 
-use crate::fidelity::Agent;
-
 /// A CSV row, column name to text as written.
 pub type Row = BTreeMap<String, String>;
 
@@ -33,6 +31,69 @@ impl Configuration {
     /// Its representative seed, if any seed finished.
     pub fn representative(&self) -> Option<u64> {
         self.summary.get("representative_seed").and_then(|s| s.parse().ok())
+    }
+}
+
+/// Which of each seed's networks a test row reads: the seed does not say whether the
+/// dissertation tested the network its training ended with or its best one.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Agent {
+    /// The network the run ended with (`model.bin`), or the representative seed's alone
+    /// where not every seed was tested.
+    Final,
+    /// The network of each seed's best validation (`best.bin`).
+    Best,
+    /// One network of the mean weights of each seed's last validated networks
+    /// (`averaged.bin`, `average_last`): not the dissertation's, an agent of ours that
+    /// changes one thing.
+    Averaged,
+}
+
+impl Agent {
+    /// The agents a table's test rows are read from beside each seed's final one.
+    pub(crate) const OTHERS: [Self; 2] = [Self::Best, Self::Averaged];
+
+    /// As `generalization-seeds.csv`'s `agent` column writes it.
+    pub(crate) fn name(self) -> &'static str {
+        match self {
+            Self::Final => "final",
+            Self::Best => "best",
+            Self::Averaged => "averaged",
+        }
+    }
+
+    /// What its test files' names end with after the scenario (`launcher experiment`'s
+    /// `seed-N-SCENARIO.best.json`).
+    pub(crate) fn test_file_tail(self) -> &'static str {
+        match self {
+            Self::Final => ".json",
+            Self::Best => ".best.json",
+            Self::Averaged => ".averaged.json",
+        }
+    }
+
+    /// The other reading of a table whose tests read these networks, as its cells name it.
+    pub(crate) fn reading_name(self) -> &'static str {
+        match self {
+            Self::Final => "each seed's final agent",
+            Self::Best => "each seed's best agent",
+            Self::Averaged => "each seed's averaged agent",
+        }
+    }
+
+    /// The networks, as the section's text says what they are.
+    pub(crate) fn described(self) -> &'static str {
+        match self {
+            Self::Final => "network its training ended with (`model.bin`)",
+            Self::Best => {
+                "network of its best validation (`best.bin`; the seed does not say which network the \
+                 dissertation tested)"
+            }
+            Self::Averaged => {
+                "network of the mean weights of its last validated networks (`averaged.bin`, \
+                 `average_last`; ours, not the dissertation's: it changes one thing)"
+            }
+        }
     }
 }
 

@@ -11,7 +11,7 @@ use std::fmt::Write as _;
 
 use crate::causes::{CAUSES, Explanation};
 use crate::dissertation::{self, At, Better, Choice, Reading};
-use crate::experiment::{Experiment, Row};
+use crate::experiment::{Agent, Experiment, Row};
 use crate::format::{energy, with_spread};
 
 /// Ours for one reading: a mean, its spread (the standard deviation across seeds, or a
@@ -58,69 +58,6 @@ pub fn verdict(reading: &Reading, ours: &Ours) -> Verdict {
         Better::Higher if difference > 0.0 => Verdict::Better,
         Better::Lower if difference < 0.0 => Verdict::Better,
         _ => Verdict::Worse,
-    }
-}
-
-/// Which of each seed's networks a test row reads: the seed does not say whether the
-/// dissertation tested the network its training ended with or its best one.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Agent {
-    /// The network the run ended with (`model.bin`), or the representative seed's alone
-    /// where not every seed was tested.
-    Final,
-    /// The network of each seed's best validation (`best.bin`).
-    Best,
-    /// One network of the mean weights of each seed's last validated networks
-    /// (`averaged.bin`, `average_last`): not the dissertation's, an agent of ours that
-    /// changes one thing.
-    Averaged,
-}
-
-impl Agent {
-    /// The agents a table's test rows are read from beside each seed's final one.
-    const OTHERS: [Self; 2] = [Self::Best, Self::Averaged];
-
-    /// As `generalization-seeds.csv`'s `agent` column writes it.
-    fn name(self) -> &'static str {
-        match self {
-            Self::Final => "final",
-            Self::Best => "best",
-            Self::Averaged => "averaged",
-        }
-    }
-
-    /// What its test files' names end with after the scenario (`launcher experiment`'s
-    /// `seed-N-SCENARIO.best.json`).
-    pub(crate) fn test_file_tail(self) -> &'static str {
-        match self {
-            Self::Final => ".json",
-            Self::Best => ".best.json",
-            Self::Averaged => ".averaged.json",
-        }
-    }
-
-    /// The other reading of a table whose tests read these networks, as its cells name it.
-    fn reading_name(self) -> &'static str {
-        match self {
-            Self::Final => "each seed's final agent",
-            Self::Best => "each seed's best agent",
-            Self::Averaged => "each seed's averaged agent",
-        }
-    }
-
-    /// The networks, as the section's text says what they are.
-    fn described(self) -> &'static str {
-        match self {
-            Self::Final => "network its training ended with (`model.bin`)",
-            Self::Best => {
-                "network of its best validation (`best.bin`; the seed does not say which network the \
-                 dissertation tested)"
-            }
-            Self::Averaged => {
-                "network of the mean weights of its last validated networks (`averaged.bin`, \
-                 `average_last`; ours, not the dissertation's: it changes one thing)"
-            }
-        }
     }
 }
 

@@ -16,6 +16,6 @@ pub mod figures;
 mod format;
 mod write;
 
-pub use experiment::{Configuration, Experiment, Row, find, read_csv};
+pub use experiment::{Agent, Configuration, Experiment, Row, find, read_csv};
 pub use format::with_spread;
 pub use write::{Written, counted, write};
