@@ -270,14 +270,59 @@ fn measured_choices(experiments: &[Experiment], suffix: &str) -> Vec<(&'static C
 
 /// `Fidelity…: R reproduced, B better, W worse of T published rows`.
 fn count_line(label: &str, verdicts: &[Verdict]) -> String {
-    let count = |v: Verdict| verdicts.iter().filter(|verdict| **verdict == v).count();
+    let [reproduced, better, worse] = tally(verdicts);
     format!(
-        "{label}: {} reproduced, {} better, {} worse of {} published rows",
-        count(Verdict::Reproduced),
-        count(Verdict::Better),
-        count(Verdict::Worse),
+        "{label}: {reproduced} reproduced, {better} better, {worse} worse of {} published rows",
         verdicts.len()
     )
+}
+
+/// How many of `verdicts` are reproduced, better and worse.
+fn tally(verdicts: &[Verdict]) -> [usize; 3] {
+    [Verdict::Reproduced, Verdict::Better, Verdict::Worse]
+        .map(|v| verdicts.iter().filter(|verdict| **verdict == v).count())
+}
+
+/// The counts of each reading of the open points the report measures with each agent
+/// tested, a row per reading and a column per agent, so the nearest combination to the
+/// dissertation's numbers shows at a glance; `None` where there is one cell only.
+fn readings_by_agent(experiments: &[Experiment]) -> Option<String> {
+    let readings = std::iter::once(("", "SPEC's reading"))
+        .chain(READINGS_OF_OPEN_POINTS.iter().map(|r| (r.suffix, r.short)));
+    let mut rows = Vec::new();
+    for (suffix, name) in readings {
+        let choices = measured_choices(experiments, suffix);
+        let cells = Agent::ALL.map(|agent| {
+            let measured = measured(experiments, suffix, agent);
+            let tested = agent == Agent::Final || measured.iter().any(|(r, ..)| matches!(r.at, At::Test(_)));
+            let verdicts = verdicts(&measured, &choices);
+            (tested && !verdicts.is_empty()).then(|| {
+                let [reproduced, better, worse] = tally(&verdicts);
+                format!("{reproduced} / {better} / {worse} of {}", verdicts.len())
+            })
+        });
+        if cells[0].is_some() {
+            rows.push((name, cells));
+        }
+    }
+    let filled = rows.iter().flat_map(|(_, cells)| cells).filter(|cell| cell.is_some()).count();
+    if filled < 2 {
+        return None;
+    }
+    let mut md = String::from(
+        "Every reading with every agent tested, reproduced / better / worse of the rows measured (an \
+         agent's column reads its tests, and the reading's other rows as its first column does):\n\n\
+         | reading |",
+    );
+    for agent in Agent::ALL {
+        let _ = write!(md, " {} agent |", agent.name());
+    }
+    let _ = writeln!(md, "\n|---|{}", "---|".repeat(Agent::ALL.len()));
+    for (name, cells) in rows {
+        let cells = cells.map(|cell| cell.unwrap_or_else(|| "not tested".into()));
+        let _ = writeln!(md, "| {name} | {} |", cells.join(" | "));
+    }
+    Some(md)
 }
 
 /// The verdicts of `measured` and `choices`, in the table's order.
@@ -692,6 +737,10 @@ pub fn section(experiments: &[Experiment]) -> Option<String> {
              sweep.\n",
             spec_choices.len()
         );
+    }
+    if let Some(by_agent) = readings_by_agent(experiments) {
+        md.push_str(&by_agent);
+        md.push('\n');
     }
     if spec_measures {
         md.push_str(&standing_line(&standings, &elsewhere));
@@ -1145,6 +1194,30 @@ mod tests {
         assert!(!why.contains("single agents"), "no seed row for this scenario and metric: {why}");
     }
 
+    /// The table of every reading with every agent says which agents were not tested, and
+    /// is left out where it would hold one count only.
+    #[test]
+    fn the_table_of_readings_by_agent_shows_the_agents_not_tested() {
+        let steep = |agent: &str, mean: &str| {
+            row(&[
+                ("label", "mcv1"),
+                ("agent", agent),
+                ("scenario", "steep"),
+                ("seeds", "5"),
+                ("mean_reward_mean", mean),
+                ("mean_reward_std", "2"),
+            ])
+        };
+        let mut final_only = curves_only("final-mountaincar", &[]);
+        final_only.seed_tests = vec![steep("final", "-150")];
+        assert_eq!(readings_by_agent(std::slice::from_ref(&final_only)), None);
+        let mut with_best = final_only.clone();
+        with_best.seed_tests.push(steep("best", "-140"));
+        let md = readings_by_agent(&[with_best]).unwrap();
+        assert!(md.contains("| SPEC's reading | 0 / 0 / 1 of 1 | 1 / 0 / 0 of 1 | not tested |\n"), "{md}");
+        assert!(!md.contains("raw observations"), "a reading nothing measures has no row: {md}");
+    }
+
     /// An experiment with every seed's tests, one with the representative's only and a
     /// curve: each number of the section is the CSV cell it reads, and the count line
     /// counts the rows.
@@ -1319,6 +1392,15 @@ mod tests {
             "| 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs | none measured yet |",
             "| 5 seeds | differs | reproduced with raw observations: best 256 (-120.0 ± 5.0); 512: -121.0 ± 5.0 |",
             "Of the 5 rows not reproduced, 2 are reproduced or better under another reading here (raw observations, each seed's best agent, each seed's averaged agent) or in an experiment that changes one thing, 0 have a cause measured apart and 3 stay open (the last column).",
+        ] {
+            assert!(md.contains(line), "{line}\nnot in\n{md}");
+        }
+        // Every reading with every agent, in one table: raw observations' best and averaged
+        // agents count its own tests.
+        for line in [
+            "| reading | final agent | best agent | averaged agent |",
+            "| SPEC's reading | 4 / 1 / 5 of 10 | 4 / 1 / 3 of 8 | 3 / 2 / 3 of 8 |",
+            "| raw observations | 3 / 1 / 4 of 8 | 3 / 1 / 2 of 6 | 2 / 2 / 2 of 6 |",
         ] {
             assert!(md.contains(line), "{line}\nnot in\n{md}");
         }
