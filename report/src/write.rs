@@ -379,17 +379,25 @@ fn tests_section(
     Ok(())
 }
 
-/// Every seed's final agent and the agent of its best validation, on each scenario:
-/// each metric's mean ± standard deviation across seeds. The control score at the target
+/// Every seed's final agent, the agent of its best validation and, where its runs
+/// averaged, its averaged agent, on each scenario: each metric's mean ± standard
+/// deviation across seeds. The control score at the target
 /// the observation shows (docs/choices.md) gets a column where the CSV has it: older
 /// experiments' files lack it.
 fn seed_tests_table(experiment: &Experiment, mountaincar: bool, episodes: &str, md: &mut String) {
     let shown_target =
         experiment.seed_tests.iter().any(|t| t.contains_key("control_score_shown_target_mean"));
+    let averaged =
+        experiment.seed_tests.iter().any(|t| t.get("agent").map(String::as_str) == Some("averaged"));
+    let agents = if averaged {
+        "final (the network the run ended with), best (the network of its best validation) and \
+         averaged (one network of the mean weights of its last validated networks, `average_last`)"
+    } else {
+        "final (the network the run ended with) and best (the network of its best validation)"
+    };
     let _ = writeln!(
         md,
-        "Every seed's agents, final (the network the run ended with) and best (the network of its best \
-         validation), {episodes} greedy episodes per scenario (mean ± std across seeds):\n"
+        "Every seed's agents, {agents}, {episodes} greedy episodes per scenario (mean ± std across seeds):\n"
     );
     if mountaincar {
         md.push_str(

@@ -174,6 +174,7 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
     let first = &across[0];
     let row = format!("| {} | {} | {} | 3 |", first["label"], first["agent"], first["scenario"]);
     assert!(report.contains("Every seed's agents") && report.contains(&row), "{row} in\n{report}");
+    assert!(report.contains("and averaged (one network of the mean weights"), "{report}");
     for (label, reached) in &reached {
         let row = format!("| {label} | 3 | {reached} |");
         assert!(report.contains(&row), "{row} in\n{report}");
