@@ -50,10 +50,10 @@ pub enum Agent {
 }
 
 impl Agent {
-    /// The agents a table's test rows are read from beside each seed's final one.
     /// Every agent a test row may read, the final one first.
     pub(crate) const ALL: [Self; 3] = [Self::Final, Self::Best, Self::Averaged];
 
+    /// The agents a table's test rows are read from beside each seed's final one.
     pub(crate) const OTHERS: [Self; 2] = [Self::Best, Self::Averaged];
 
     /// As `generalization-seeds.csv`'s `agent` column writes it.

@@ -60,21 +60,31 @@ fn the_quick_reproduction_writes_every_table_and_figure_from_its_csv_files() {
     let numbers = |line: &str| -> Vec<usize> {
         line.split(|c: char| !c.is_ascii_digit()).filter_map(|n| n.parse().ok()).collect()
     };
+    // The rows of a section's table of published rows, not those of the table of readings
+    // by agent (the quick experiments are SPEC's reading alone).
     fn table_rows(section: &str) -> Vec<&str> {
-        section.lines().filter(|l| l.starts_with("| ") && !l.starts_with("| published")).collect()
+        section
+            .lines()
+            .filter(|l| l.starts_with("| ") && !l.starts_with("| published"))
+            .filter(|l| !l.starts_with("| reading |") && !l.starts_with("| SPEC's reading |"))
+            .collect()
     }
+    let by_agent: Vec<usize> =
+        numbers(fidelity.lines().find(|l| l.starts_with("| SPEC's reading |")).expect("readings by agent"));
     let counts =
         numbers(fidelity.lines().find_map(|l| l.strip_prefix("Fidelity: ")).expect("the count line"));
     let rows = table_rows(fidelity);
     assert_eq!(counts.len(), 4, "{fidelity}");
     assert_eq!((counts[0] + counts[1] + counts[2], counts[3]), (rows.len(), rows.len()), "{fidelity}");
     assert!(rows.len() > 40, "the quick tests measure every test row: {fidelity}");
+    assert_eq!(by_agent[..4], counts[..], "the final agents' cell is the count line: {fidelity}");
     // The best and the averaged agents' counts cover the same rows; the rows each lists
     // are those whose verdict changed, as many as it says.
-    for (agent, section) in [("best", best_agents), ("averaged", averaged_agents)] {
+    for (column, agent, section) in [(1, "best", best_agents), (2, "averaged", averaged_agents)] {
         let prefix = format!("Fidelity with each seed's {agent} agent: ");
         let counts = numbers(section.lines().find_map(|l| l.strip_prefix(prefix.as_str())).unwrap());
         assert_eq!(counts[..3].iter().sum::<usize>(), rows.len(), "{section}");
+        assert_eq!(by_agent[4 * column..4 * column + 4], counts[..], "{agent}'s cell: {fidelity}");
         let changed = section.split_once(" test rows measured, ").unwrap().1;
         let changed: usize = changed.split_once(' ').unwrap().0.parse().unwrap();
         assert_eq!(table_rows(section).len(), changed, "{section}");
