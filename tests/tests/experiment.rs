@@ -182,7 +182,8 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
 
     // Again: nothing to do. Then with one run cut short after its checkpoint: only it runs,
     // from the checkpoint, its log has each validation once, and its averaged network is
-    // written again from the validated networks it kept.
+    // written again from the validated networks it kept: the one before the checkpoint,
+    // and the one its resumed episodes trained (from new seed streams, so another).
     let output = experiment(&file, &out);
     assert!(String::from_utf8_lossy(&output.stderr).contains("(0 to do)"));
     let cut = root.join("dqn/seed-2");
@@ -197,7 +198,15 @@ fn an_experiment_reports_what_its_runs_logged_and_a_rerun_only_finishes_what_is_
     let episodes: Vec<String> =
         table(&cut.join("validation.csv")).iter().map(|r| r["episode"].clone()).collect();
     assert_eq!(episodes, ["3", "6"]);
-    assert!(cut.join("averaged.bin").exists());
+    let config = runtime::RunDir::open(&cut).config().unwrap();
+    let layout = config.network_layout(&config.validate().unwrap());
+    let load = |name: &str| runtime::load_snapshot(&cut.join(name), &layout).unwrap();
+    let kept = [3, 6].map(|episode| load(&runtime::RunDir::validated(episode)));
+    assert_eq!(
+        load(runtime::RunDir::AVERAGED).parameters,
+        runtime::mean_weights(&kept).unwrap().parameters,
+        "the resumed run's averaged.bin is the mean of its kept networks"
+    );
 
     // A second runner on the same directory is refused while the first holds it, and so
     // is a definition whose tests changed.
