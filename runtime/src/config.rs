@@ -476,7 +476,7 @@ impl TrainConfig {
         }
         let l = &self.learner;
         let bounded = |value: u64, max: u64| (1..=max).contains(&value);
-        let checks: [(bool, &str, &str); 41] = [
+        let checks: [(bool, &str, &str); 42] = [
             (bounded(self.episodes, MAX_EPISODES), "episodes", "in 1..=1000000000"),
             (u64::from(self.actors) <= MAX_ACTORS, "actors", "in 0..=1024"),
             (u64::from(self.remote_actors) <= MAX_ACTORS, "remote_actors", "in 0..=1024"),
@@ -489,6 +489,12 @@ impl TrainConfig {
             (self.sync_every >= 1, "sync_every", "at least 1"),
             (self.validation_interval >= 1, "validation_interval", "at least 1"),
             (self.validation_episodes <= MAX_VALIDATION_EPISODES, "validation_episodes", "at most 1000000"),
+            // Nothing would be kept, nor averaged, and the run would end without saying why.
+            (
+                !self.keep_validated || self.validation_episodes > 0,
+                "keep_validated",
+                "false when validation_episodes is 0",
+            ),
             (self.average_last == 0 || self.keep_validated, "average_last", "0 without keep_validated"),
             (
                 self.average_last <= self.episodes / self.validation_interval.max(1),
@@ -1120,6 +1126,14 @@ pub(crate) mod tests {
         assert!(c.validate().is_ok());
         c.average_last = c.episodes / c.validation_interval + 1;
         assert!(c.validate().unwrap_err().0.contains("average_last must be at most the run's validations"));
+        c.average_last = 2;
+        c.validation_episodes = 0;
+        assert!(
+            c.validate()
+                .unwrap_err()
+                .0
+                .contains("keep_validated must be false when validation_episodes is 0")
+        );
         let mut c = base;
         c.preset = Preset::TempregFinal;
         assert!(c.validate().unwrap_err().0.contains("does not fit"));

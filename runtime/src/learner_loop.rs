@@ -730,8 +730,9 @@ impl LearnerLoop {
     }
 
     /// Writes `averaged.bin`, one network of the mean weights of the last `average_last`
-    /// validated networks (their kept files), where the config asks for it. A run stopped
-    /// before it validated that often writes none and says so; its other files stand.
+    /// validated networks (their kept files), where the config asks for it. The config's
+    /// checks make a run validate at least that often; one that did not writes none and
+    /// says so, and its other files stand (its model is already written).
     fn write_averaged(&self) -> anyhow::Result<()> {
         let last = usize::try_from(self.config.average_last)?;
         if last == 0 {
