@@ -849,6 +849,13 @@ mod tests {
         assert_eq!(Verdict::Worse.name(Better::Neither), "differs");
     }
 
+    /// Asserts that `text` holds each of `lines`, naming the first it lacks.
+    fn assert_contains(text: &str, lines: &[&str]) {
+        for line in lines {
+            assert!(text.contains(line), "{line}\nnot in\n{text}");
+        }
+    }
+
     fn row(pairs: &[(&str, &str)]) -> Row {
         pairs.iter().map(|(k, v)| ((*k).to_owned(), (*v).to_owned())).collect()
     }
@@ -1368,75 +1375,81 @@ mod tests {
             md.contains("Of the 2 parameter choices measured, 0 are also the value with the highest mean"),
             "{md}"
         );
-        for line in [
-            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, standard | -123.0 | -122.5 ± 0.7 | seed 3 (± s.e.) | reproduced |",
-            "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, standard | 100.0% | 91.8% | seed 3 (± s.e.) | worse |",
-            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -150.3 ± 4.0 | 5 seeds | worse |",
-            "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, steep | 95.5% | 90.0% ± 6.0 | 5 seeds | reproduced |",
-            "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 50 | -150.0 | -170.0 ± 12.0 | 5 seeds | worse |",
-            "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 100 | -190.0 | -140.0 ± 9.0 | 5 seeds | better |",
-            "| tempreg-v4.1 control_score | section 4.5 | final-tempreg/thermostat | reference, switch-12 | 35.0% | 38.7% ± 0.4 | 200 episodes (± s.e.) | reproduced |",
-            "| tempreg-v4.1 control_score | section 4.5 | final-tempreg/thermostat | reference, switch-144 | 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs |",
-            "| mountaincar-v1 learning_rate chosen | section 3.3, Table 3.1 | sweeps-mountaincar/learning_rate=… | choice, last validation | 0.0005 | best 0.001 (-120.0 ± 10.0); 0.0005: -126.0 ± 9.0 | 5 seeds | reproduced |",
-            "| mountaincar-v1 batch_size chosen | section 3.3, Table 3.1 | sweeps-mountaincar/batch_size=… | choice, last validation | 512 | best 256 (-120.0 ± 5.0); 512: -140.0 ± 5.0 | 5 seeds | differs |",
-        ] {
-            assert!(md.contains(line), "{line}\nnot in\n{md}");
-        }
+        assert_contains(
+            &md,
+            &[
+                "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, standard | -123.0 | -122.5 ± 0.7 | seed 3 (± s.e.) | reproduced |",
+                "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, standard | 100.0% | 91.8% | seed 3 (± s.e.) | worse |",
+                "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -150.3 ± 4.0 | 5 seeds | worse |",
+                "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, steep | 95.5% | 90.0% ± 6.0 | 5 seeds | reproduced |",
+                "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 50 | -150.0 | -170.0 ± 12.0 | 5 seeds | worse |",
+                "| mountaincar-v2 mean_reward | section 3.3, Figure 3.2 | final-mountaincar/mcv2 | curve, episode 100 | -190.0 | -140.0 ± 9.0 | 5 seeds | better |",
+                "| tempreg-v4.1 control_score | section 4.5 | final-tempreg/thermostat | reference, switch-12 | 35.0% | 38.7% ± 0.4 | 200 episodes (± s.e.) | reproduced |",
+                "| tempreg-v4.1 control_score | section 4.5 | final-tempreg/thermostat | reference, switch-144 | 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs |",
+                "| mountaincar-v1 learning_rate chosen | section 3.3, Table 3.1 | sweeps-mountaincar/learning_rate=… | choice, last validation | 0.0005 | best 0.001 (-120.0 ± 10.0); 0.0005: -126.0 ± 9.0 | 5 seeds | reproduced |",
+                "| mountaincar-v1 batch_size chosen | section 3.3, Table 3.1 | sweeps-mountaincar/batch_size=… | choice, last validation | 512 | best 256 (-120.0 ± 5.0); 512: -140.0 ± 5.0 | 5 seeds | differs |",
+            ],
+        );
         // Each row not reproduced says how it stands: the steep score is reproduced by the
         // best agents, the batch size under raw observations; nothing else measured speaks
         // to the rest.
-        for line in [
-            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -150.3 ± 4.0 | 5 seeds | worse | worse with raw observations: -152.0 ± 4.0; reproduced with each seed's best agent: -142.0 ± 4.0; better with each seed's averaged agent: -136.0 ± 1.0 |",
-            "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, standard | 100.0% | 91.8% | seed 3 (± s.e.) | worse | worse with raw observations: 91.8% |",
-            "| 5 seeds | reproduced |  |",
-            "| 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs | none measured yet |",
-            "| 5 seeds | differs | reproduced with raw observations: best 256 (-120.0 ± 5.0); 512: -121.0 ± 5.0 |",
-            "Of the 5 rows not reproduced, 2 are reproduced or better under another reading here (raw observations, each seed's best agent, each seed's averaged agent) or in an experiment that changes one thing, 0 have a cause measured apart and 3 stay open (the last column).",
-        ] {
-            assert!(md.contains(line), "{line}\nnot in\n{md}");
-        }
+        assert_contains(
+            &md,
+            &[
+                "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -150.3 ± 4.0 | 5 seeds | worse | worse with raw observations: -152.0 ± 4.0; reproduced with each seed's best agent: -142.0 ± 4.0; better with each seed's averaged agent: -136.0 ± 1.0 |",
+                "| mountaincar-v1 success_rate | section 3.4 | final-mountaincar/mcv1 | test, standard | 100.0% | 91.8% | seed 3 (± s.e.) | worse | worse with raw observations: 91.8% |",
+                "| 5 seeds | reproduced |  |",
+                "| 95.0% | 88.0% ± 0.4 | 200 episodes (± s.e.) | differs | none measured yet |",
+                "| 5 seeds | differs | reproduced with raw observations: best 256 (-120.0 ± 5.0); 512: -121.0 ± 5.0 |",
+                "Of the 5 rows not reproduced, 2 are reproduced or better under another reading here (raw observations, each seed's best agent, each seed's averaged agent) or in an experiment that changes one thing, 0 have a cause measured apart and 3 stay open (the last column).",
+            ],
+        );
         // Every reading with every agent, in one table: raw observations' best and averaged
         // agents count its own tests.
-        for line in [
-            "| reading | final agent | best agent | averaged agent |",
-            "| SPEC's reading | 4 / 1 / 5 of 10 | 4 / 1 / 3 of 8 | 3 / 2 / 3 of 8 |",
-            "| raw observations | 3 / 1 / 4 of 8 | 3 / 1 / 2 of 6 | 2 / 2 / 2 of 6 |",
-        ] {
-            assert!(md.contains(line), "{line}\nnot in\n{md}");
-        }
+        assert_contains(
+            &md,
+            &[
+                "| reading | final agent | best agent | averaged agent |",
+                "| SPEC's reading | 4 / 1 / 5 of 10 | 4 / 1 / 3 of 8 | 3 / 2 / 3 of 8 |",
+                "| raw observations | 3 / 1 / 4 of 8 | 3 / 1 / 2 of 6 | 2 / 2 / 2 of 6 |",
+            ],
+        );
         let (md, averaged) = md.split_once("### With each seed's averaged agent").unwrap();
-        for line in [
-            "Fidelity with each seed's averaged agent: 3 reproduced, 2 better, 3 worse of 8 published rows",
-            "network of the mean weights of its last validated networks (`averaged.bin`",
-            "2 test rows measured, 1 with another verdict",
-            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -136.0 ± 1.0 | 5 seeds | better |",
-        ] {
-            assert!(averaged.contains(line), "{line}\nnot in\n{averaged}");
-        }
+        assert_contains(
+            averaged,
+            &[
+                "Fidelity with each seed's averaged agent: 3 reproduced, 2 better, 3 worse of 8 published rows",
+                "network of the mean weights of its last validated networks (`averaged.bin`",
+                "2 test rows measured, 1 with another verdict",
+                "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -136.0 ± 1.0 | 5 seeds | better |",
+            ],
+        );
         let (md, best) = md.split_once("### With each seed's best agent").unwrap();
         // Under the best agents the representative-only rows (mcv1 standard) are not
         // measured: the two steep rows, the curves and the references are.
-        for line in [
-            "Fidelity with each seed's best agent: 4 reproduced, 1 better, 3 worse of 8 published rows",
-            "2 test rows measured, 1 with another verdict",
-            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -142.0 ± 4.0 | 5 seeds | reproduced |",
-        ] {
-            assert!(best.contains(line), "{line}\nnot in\n{best}");
-        }
+        assert_contains(
+            best,
+            &[
+                "Fidelity with each seed's best agent: 4 reproduced, 1 better, 3 worse of 8 published rows",
+                "2 test rows measured, 1 with another verdict",
+                "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar/mcv1 | test, steep | -139.0 | -142.0 ± 4.0 | 5 seeds | reproduced |",
+            ],
+        );
         assert!(!best.contains("| test, standard |"), "{best}");
         let (spec, raw) = md.split_once("### With raw observations").unwrap();
         assert!(!spec.contains("final-mountaincar-raw/"), "{spec}");
-        for line in [
-            "Fidelity with raw observations (`observation_scaling = \"none\"`): 3 reproduced, 1 better, 4 worse of 8 published rows",
-            "Of the 6 rows measured under both readings, SPEC's reproduces or betters 3, this one 3;",
-            // This table's own best agents are another reading of it, as SPEC's are of SPEC's.
-            "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar-raw/mcv1 | test, steep | -139.0 | -152.0 ± 4.0 | 5 seeds | worse | worse with SPEC's reading: -150.3 ± 4.0; reproduced with each seed's best agent: -141.0 ± 4.0; better with each seed's averaged agent: -137.0 ± 1.0 |",
-            // A parameter choice is set beside the same sweep under SPEC's reading.
-            "| mountaincar-v1 learning_rate chosen | section 3.3, Table 3.1 | sweeps-mountaincar-raw/learning_rate=… | choice, last validation | 0.0005 | best 0.001 (-118.0 ± 3.0); 0.0005: -126.0 ± 4.0 | 5 seeds | differs | reproduced with SPEC's reading: best 0.001 (-120.0 ± 10.0); 0.0005: -126.0 ± 9.0 |",
-            "Of the 4 rows not reproduced, 2 are reproduced or better under another reading here (SPEC's reading, each seed's best agent, each seed's averaged agent) or in an experiment that changes one thing, 0 have a cause measured apart and 2 stay open (the last column).",
-        ] {
-            assert!(raw.contains(line), "{line}\nnot in\n{raw}");
-        }
+        assert_contains(
+            raw,
+            &[
+                "Fidelity with raw observations (`observation_scaling = \"none\"`): 3 reproduced, 1 better, 4 worse of 8 published rows",
+                "Of the 6 rows measured under both readings, SPEC's reproduces or betters 3, this one 3;",
+                // This table's own best agents are another reading of it, as SPEC's are of SPEC's.
+                "| mountaincar-v1 mean_reward | section 3.4 | final-mountaincar-raw/mcv1 | test, steep | -139.0 | -152.0 ± 4.0 | 5 seeds | worse | worse with SPEC's reading: -150.3 ± 4.0; reproduced with each seed's best agent: -141.0 ± 4.0; better with each seed's averaged agent: -137.0 ± 1.0 |",
+                // A parameter choice is set beside the same sweep under SPEC's reading.
+                "| mountaincar-v1 learning_rate chosen | section 3.3, Table 3.1 | sweeps-mountaincar-raw/learning_rate=… | choice, last validation | 0.0005 | best 0.001 (-118.0 ± 3.0); 0.0005: -126.0 ± 4.0 | 5 seeds | differs | reproduced with SPEC's reading: best 0.001 (-120.0 ± 10.0); 0.0005: -126.0 ± 9.0 |",
+                "Of the 4 rows not reproduced, 2 are reproduced or better under another reading here (SPEC's reading, each seed's best agent, each seed's averaged agent) or in an experiment that changes one thing, 0 have a cause measured apart and 2 stay open (the last column).",
+            ],
+        );
         assert!(section(&[]).is_none());
     }
 }
