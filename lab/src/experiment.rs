@@ -34,6 +34,7 @@ pub use crate::definition::{ConfigDefinition, Configuration, Definition, General
 use crate::finished::{FinishedRuns, RunState, copy_run, run_state};
 use crate::pool::{Interrupted, Job, Tally, run_jobs};
 use crate::references::{self, cells_of};
+use report::Agent;
 use runtime::{RunDir, TrainConfig, UsageError, private_file};
 
 /// How experiments run.
@@ -457,7 +458,7 @@ fn run_definition(
                         }
                     }
                     for which in Agent::ALL {
-                        let model = run.join(which.file());
+                        let model = run.join(model_file(which));
                         let out = dir.join(test_file(seed, scenario, &which.extension("json")));
                         if !model.exists() || up_to_date(&out, &model) {
                             continue;
@@ -656,44 +657,12 @@ fn write_first_goals(
     RunDir::open(experiment).write("first-goal.csv", &out.into_inner().context("writing the first goals")?)
 }
 
-/// The agents of a run that are tested: the network it ended with, the one of its best
-/// validation and, where the run wrote it (`average_last`), its averaged network.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Agent {
-    Final,
-    Best,
-    Averaged,
-}
-
-impl Agent {
-    const ALL: [Self; 3] = [Self::Final, Self::Best, Self::Averaged];
-
-    /// As `eval --which` takes it.
-    fn name(self) -> &'static str {
-        match self {
-            Self::Final => "final",
-            Self::Best => "best",
-            Self::Averaged => "averaged",
-        }
-    }
-
-    /// Its file in the run directory.
-    fn file(self) -> &'static str {
-        match self {
-            Self::Final => RunDir::MODEL,
-            Self::Best => RunDir::BEST,
-            Self::Averaged => RunDir::AVERAGED,
-        }
-    }
-
-    /// The extension of its test files: the final agent's as before best agents were
-    /// tested, so earlier experiment directories keep their tests.
-    fn extension(self, kind: &str) -> String {
-        match self {
-            Self::Final => kind.to_owned(),
-            Self::Best => format!("best.{kind}"),
-            Self::Averaged => format!("averaged.{kind}"),
-        }
+/// The file in the run directory of the `agent` a test reads.
+fn model_file(agent: Agent) -> &'static str {
+    match agent {
+        Agent::Final => RunDir::MODEL,
+        Agent::Best => RunDir::BEST,
+        Agent::Averaged => RunDir::AVERAGED,
     }
 }
 

@@ -34,8 +34,9 @@ impl Configuration {
     }
 }
 
-/// Which of each seed's networks a test row reads: the seed does not say whether the
-/// dissertation tested the network its training ended with or its best one.
+/// Which of each seed's networks a test reads (`launcher experiment` tests each, the
+/// report reads their files): the seed does not say whether the dissertation tested the
+/// network its training ended with or its best one.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Agent {
     /// The network the run ended with (`model.bin`), or the representative seed's alone
@@ -51,13 +52,13 @@ pub enum Agent {
 
 impl Agent {
     /// Every agent a test row may read, the final one first.
-    pub(crate) const ALL: [Self; 3] = [Self::Final, Self::Best, Self::Averaged];
+    pub const ALL: [Self; 3] = [Self::Final, Self::Best, Self::Averaged];
 
     /// The agents a table's test rows are read from beside each seed's final one.
     pub(crate) const OTHERS: [Self; 2] = [Self::Best, Self::Averaged];
 
-    /// As `generalization-seeds.csv`'s `agent` column writes it.
-    pub(crate) fn name(self) -> &'static str {
+    /// As `generalization-seeds.csv`'s `agent` column and `eval --which` write it.
+    pub fn name(self) -> &'static str {
         match self {
             Self::Final => "final",
             Self::Best => "best",
@@ -65,13 +66,14 @@ impl Agent {
         }
     }
 
-    /// What its test files' names end with after the scenario (`launcher experiment`'s
-    /// `seed-N-SCENARIO.best.json`).
-    pub(crate) fn test_file_tail(self) -> &'static str {
+    /// The extension of its test files of `kind` (`json`, `log`: `seed-N-SCENARIO.best.json`):
+    /// the final agent's as before best agents were tested, so earlier experiment
+    /// directories keep their tests.
+    pub fn extension(self, kind: &str) -> String {
         match self {
-            Self::Final => ".json",
-            Self::Best => ".best.json",
-            Self::Averaged => ".averaged.json",
+            Self::Final => kind.to_owned(),
+            Self::Best => format!("best.{kind}"),
+            Self::Averaged => format!("averaged.{kind}"),
         }
     }
 
@@ -180,7 +182,7 @@ impl Experiment {
     /// `.best.json`, `.averaged.json`), in seed order: every seed's where every seed was
     /// tested, else the representative's alone.
     pub fn seed_test_jsons(&self, label: &str, scenario: &str, agent: Agent) -> Vec<serde_json::Value> {
-        let wanted = format!("{scenario}{}", agent.test_file_tail());
+        let wanted = format!("{scenario}.{}", agent.extension("json"));
         let dir = self.dir.join(label).join("generalization");
         let Ok(entries) = std::fs::read_dir(&dir) else { return Vec::new() };
         let mut tests: Vec<(u64, serde_json::Value)> = entries
