@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use anyhow::Context;
 
 use crate::dissertation;
-use crate::experiment::{Configuration, Experiment, Row};
+use crate::experiment::{Agent, Configuration, Experiment, Row};
 use crate::figures::{self, Bars, Panel, Series};
 use crate::format::{energy, with_spread};
 
@@ -387,8 +387,10 @@ fn tests_section(
 fn seed_tests_table(experiment: &Experiment, mountaincar: bool, episodes: &str, md: &mut String) {
     let shown_target =
         experiment.seed_tests.iter().any(|t| t.contains_key("control_score_shown_target_mean"));
-    let averaged =
-        experiment.seed_tests.iter().any(|t| t.get("agent").map(String::as_str) == Some("averaged"));
+    let averaged = experiment
+        .seed_tests
+        .iter()
+        .any(|t| t.get("agent").map(String::as_str) == Some(Agent::Averaged.name()));
     let agents = if averaged {
         "final (the network the run ended with), best (the network of its best validation) and \
          averaged (one network of the mean weights of its last validated networks, `average_last`)"
